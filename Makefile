@@ -1,0 +1,25 @@
+# Two commands matter: `make bench` (the main job) and `make test`.
+# The virtual environment is created and the project installed on first use;
+# re-running is a no-op when pyproject.toml and requirements.lock are unchanged.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: test bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml requirements.lock
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[test]'
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_fuzzy.py
+
+clean:
+	rm -rf $(VENV) results build *.egg-info
