@@ -19,7 +19,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) benchmarks/bench_fuzzy.py
+	$(VENV)/bin/fuzzy-foaic bench
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

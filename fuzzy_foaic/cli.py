@@ -1,27 +1,114 @@
-"""Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``)."""
+"""Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``).
+
+    fuzzy-foaic list
+    fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...]
+    fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
+
+Bad input (a malformed scenario, an unknown strategy, an unwritable --out)
+prints one line ``error: ...`` and exits with status 2, before any run starts.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from . import __version__
-from .strategies import REGISTRY
+from .bench import SCENARIOS_DIR, default_jobs, default_scenarios, plan, resolve_scenario, run_bench
+from .results import OutputError, ensure_writable, markdown_tables
+from .scenario import ScenarioError, load_scenario, parse_override
+from .strategies import REGISTRY, get_spec
 
 
 def _list(args: argparse.Namespace) -> int:
     print("strategies:")
     for spec in REGISTRY.values():
         print(f"  {spec.name:<14} {spec.title:<14} {spec.reference}")
+    print("scenarios:")
+    files = default_scenarios() + sorted((SCENARIOS_DIR / "sweeps").glob("*.toml"))
+    for path in files:
+        sc = load_scenario(path)
+        rel = path.relative_to(SCENARIOS_DIR)
+        print(f"  {str(rel):<28} {sc.description}")
     return 0
 
 
+def _load(names: list[str], sets: list[str]):
+    overrides = dict(parse_override(s) for s in sets)
+    paths = [resolve_scenario(n) for n in names] if names else default_scenarios()
+    return [load_scenario(p, overrides) for p in paths]
+
+
+def _strategies(names: list[str] | None) -> list[str] | None:
+    if not names:
+        return None
+    for n in names:
+        get_spec(n)  # raises with the known names
+    return names
+
+
+def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int) -> int:
+    scenarios = _load(scenario_names, args.set or [])
+    strategies = _strategies(args.strategy)
+    specs = plan(scenarios, strategies)
+    if not specs:
+        raise ScenarioError("--strategy: no run matches the scenarios' strategies")
+    out_dir = ensure_writable(Path(args.out))
+    records = run_bench(specs, out_dir, jobs, progress=sys.stderr.isatty(), command=sys.argv)
+    print(markdown_tables(records))
+    print(f"wrote {out_dir / 'results.json'}, {out_dir / 'results.csv'}, {out_dir / 'table.md'}")
+    unstable = [f"{r['scenario']}/{r['label']}" for r in records if not r["metrics"]["stable"]]
+    if unstable:
+        print(f"unstable runs (stopped early): {', '.join(unstable)}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    return _execute(args, [args.scenario], jobs=1)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    return _execute(args, args.scenarios, jobs=args.jobs)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--jobs = {text!r}: expected a whole number >= 1")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fuzzy-foaic", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="fuzzy-foaic", description="Benchmark of robotic contact-force controllers (Fuzzy-FO-AIC and five others)."
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command")
-    p_list = sub.add_parser("list", help="list the registered strategies")
+
+    p_list = sub.add_parser("list", help="list the registered strategies and the scenarios")
     p_list.set_defaults(func=_list)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--strategy", action="append", metavar="NAME", help="run only this strategy (repeatable)")
+        p.add_argument("--out", default="results", metavar="DIR", help="folder of the result files (default: results)")
+        p.add_argument(
+            "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
+        )
+
+    p_run = sub.add_parser("run", help="run one scenario")
+    p_run.add_argument("scenario", help="scenario file, or a name in scenarios/")
+    common(p_run)
+    p_run.set_defaults(func=_run)
+
+    p_bench = sub.add_parser("bench", help="run scenarios x strategies and print the comparison tables")
+    p_bench.add_argument("scenarios", nargs="*", help="scenario files or names (default: all in scenarios/)")
+    common(p_bench)
+    p_bench.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
+    p_bench.set_defaults(func=_bench)
     return parser
 
 
@@ -31,7 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (ScenarioError, OutputError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: the result files hold the runs that finished", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

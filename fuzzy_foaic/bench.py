@@ -1,0 +1,121 @@
+"""The benchmark: every run of the chosen scenarios, in a process pool, with result files.
+
+Runs are independent; they go to ``--jobs`` worker processes. After each
+finished run the three result files are rewritten atomically, so an
+interrupted bench keeps every finished run and never a half-written file.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from .results import environment_metadata, markdown_tables, write_results
+from .scenario import Scenario
+from .sim import RunResult, RunSpec, expand_runs, run
+
+SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def default_scenarios() -> list[Path]:
+    """Every scenario file directly in ``scenarios/`` (sweeps live in ``scenarios/sweeps/``)."""
+    return sorted(SCENARIOS_DIR.glob("*.toml"))
+
+
+def resolve_scenario(name: str) -> Path:
+    """A path, or a scenario name in ``scenarios/`` (``onedof-sine``) or ``scenarios/sweeps/``."""
+    p = Path(name)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    for folder in (SCENARIOS_DIR, SCENARIOS_DIR / "sweeps"):
+        candidate = folder / f"{name}.toml"
+        if candidate.is_file():
+            return candidate
+    return p  # load_scenario reports it missing
+
+
+def record_of(result: RunResult) -> dict:
+    """The JSON record of one run."""
+    spec = result.spec
+    sc = spec.scenario
+    return {
+        "scenario": sc.name,
+        "description": sc.description,
+        "source": sc.source,
+        "strategy": spec.strategy,
+        "label": spec.label,
+        "seed": sc.seed,
+        "overrides": dict(spec.overrides),
+        "parameters": sc.raw,
+        "metrics": result.metrics,
+        "mujoco_warnings": result.warnings,
+    }
+
+
+def _run_record(spec: RunSpec) -> dict:
+    return record_of(run(spec))
+
+
+def plan(scenarios: list[Scenario], strategies: list[str] | None) -> list[RunSpec]:
+    return [spec for sc in scenarios for spec in expand_runs(sc, strategies)]
+
+
+def run_bench(
+    specs: list[RunSpec],
+    out_dir: Path | None,
+    jobs: int,
+    progress: bool = False,
+    on_record: Callable[[dict], None] | None = None,
+    command: list[str] | None = None,
+) -> list[dict]:
+    """Run ``specs``; write the result files to ``out_dir`` after each one; return the records
+    in plan order."""
+    meta = environment_metadata()
+    meta["command"] = command or sys.argv
+    order = {id(s): i for i, s in enumerate(specs)}
+    done: dict[int, dict] = {}
+    bar = _progress_bar(len(specs), progress)
+
+    def finished(i: int, rec: dict) -> None:
+        done[i] = rec
+        if on_record:
+            on_record(rec)
+        if out_dir is not None:
+            write_results(out_dir, [done[k] for k in sorted(done)], meta)
+        if bar is not None:
+            bar.set_postfix_str(f"{rec['scenario']} {rec['label']}", refresh=False)
+            bar.update(1)
+
+    try:
+        if jobs <= 1 or len(specs) <= 1:
+            for spec in specs:
+                finished(order[id(spec)], _run_record(spec))
+        else:
+            ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+                futures = {pool.submit(_run_record, spec): order[id(spec)] for spec in specs}
+                for fut in as_completed(futures):
+                    finished(futures[fut], fut.result())
+    finally:
+        if bar is not None:
+            bar.close()
+    return [done[k] for k in sorted(done)]
+
+
+def default_jobs() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+
+
+def _progress_bar(total: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+
+__all__ = ["default_scenarios", "markdown_tables", "plan", "resolve_scenario", "run_bench"]

@@ -1,0 +1,79 @@
+"""Per-run metrics. Their names are part of the output format (results.json/csv, tables).
+
+All forces are the TRUE normal contact force ``f_e`` [N] (MuJoCo's contact
+solution), not the sensor estimate the strategy sees.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+METRIC_NAMES = (
+    "contact_time_s",
+    "peak_force_n",
+    "overshoot_pct",
+    "settling_time_s",
+    "rms_error_n",
+    "max_abs_error_n",
+    "rms_error_pct",
+    "max_error_pct",
+    "stable",
+    "wall_time_s",
+    "real_time_factor",
+)
+
+SETTLING_BAND = 0.02
+"""Settling: ``|f_e - f_d| <= 2 % f_d`` from then on."""
+
+
+def compute_metrics(
+    t: np.ndarray,
+    f_e: np.ndarray,
+    f_d: np.ndarray,
+    contact_stage_s: float,
+    stable: bool,
+    wall_time_s: float,
+    duration_s: float,
+) -> dict[str, float | bool | None]:
+    """Metrics of one run from its samples (``t`` [s], ``f_e``, ``f_d`` [N]).
+
+    * ``contact_time_s``: first sample with ``f_e > 0`` (null if none).
+    * ``peak_force_n``: max ``f_e`` in the contact stage ``t < contact_stage_s``.
+    * ``overshoot_pct``: max of ``100 (f_e - f_d) / f_d`` in the contact stage, floored at 0.
+    * ``settling_time_s``: first time after which ``|f_e - f_d| <= 2 % f_d`` holds to the end (null if never).
+    * ``rms_error_n``, ``max_abs_error_n``: over the tracking stage ``t >= contact_stage_s``;
+      ``rms_error_pct`` and ``max_error_pct`` are those over the mean ``f_d`` of that stage, in %.
+    * ``stable``: the run reached its end with a finite state and bounded force.
+    * ``wall_time_s``, ``real_time_factor`` (simulated / wall time).
+
+    An unstable run's error metrics cover the samples it reached.
+    """
+    contact = t < contact_stage_s
+    tracking = ~contact
+    err = f_e - f_d
+    touched = np.nonzero(f_e > 0.0)[0]
+    out: dict[str, float | bool | None] = {name: None for name in METRIC_NAMES}
+    out["contact_time_s"] = float(t[touched[0]]) if touched.size else None
+    if contact.any():
+        out["peak_force_n"] = float(np.max(f_e[contact]))
+        out["overshoot_pct"] = max(0.0, float(np.max(100.0 * err[contact] / f_d[contact])))
+    outside = np.nonzero(np.abs(err) > SETTLING_BAND * np.abs(f_d))[0]
+    if not outside.size:
+        out["settling_time_s"] = float(t[0])
+    elif outside[-1] < len(t) - 1 and stable:
+        out["settling_time_s"] = float(t[outside[-1] + 1])
+    if tracking.any():
+        e = err[tracking]
+        rms = float(np.sqrt(np.mean(e * e)))
+        peak = float(np.max(np.abs(e)))
+        mean_fd = float(np.mean(f_d[tracking]))
+        out["rms_error_n"] = rms
+        out["max_abs_error_n"] = peak
+        out["rms_error_pct"] = 100.0 * rms / mean_fd
+        out["max_error_pct"] = 100.0 * peak / mean_fd
+    out["stable"] = bool(stable)
+    out["wall_time_s"] = float(wall_time_s)
+    out["real_time_factor"] = float(duration_s / wall_time_s) if wall_time_s > 0 else math.inf
+    return out

@@ -1,0 +1,211 @@
+"""Plants: MuJoCo is the truth, Pinocchio (built from the SAME MJCF) is the controller's model.
+
+A plant owns the simulator; the strategies never see it. Per control period
+``T`` the loop (:mod:`fuzzy_foaic.sim`) reads :meth:`Plant.observed_force`,
+asks the strategy for the offset, gives the commanded tip position along the
+normal to :meth:`Plant.command` (inner loop: computed torque + joint PD, the
+torque held for the period), then :meth:`Plant.advance` runs the physics
+substeps, rewriting the surface stiffness ``k_e(t)`` before each.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from .scenario import Scenario, ScenarioError
+from .surface import CompliantSurface
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+
+
+def model_path(file_name: str) -> Path:
+    """Path of a model file in ``models/``; a clear error if it is missing."""
+    path = MODELS_DIR / file_name
+    if not path.is_file():
+        raise ScenarioError(f"plant.model: model file {path} not found")
+    return path
+
+
+def scaled_pinocchio_model(path: Path, mass_scale: float) -> pin.Model:
+    """Pinocchio's model of the MJCF with every body's mass and inertia times ``mass_scale``."""
+    model = pin.buildModelFromMJCF(str(path))
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(mass_scale * inertia.mass, inertia.lever.copy(), mass_scale * inertia.inertia)
+    return model
+
+
+class Plant(ABC):
+    """MuJoCo simulation + Pinocchio computed-torque inner loop + compliant surface.
+
+    Subclasses name their model elements and map a commanded tip position along
+    the surface normal to joint references (:meth:`joint_reference`).
+    """
+
+    model_file: str
+    surface_geom = "surface"
+    tool_body = "tool"
+    sensor_site = "ft_sensor"
+    force_sensor = "ft_force"
+    accel_sensor = "ft_accel"
+    tip_site = "tool_tip"
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        timing, plant = scenario.timing, scenario.plant
+        path = model_path(self.model_file)
+        self.model = mujoco.MjModel.from_xml_path(str(path))
+        self.model.opt.timestep = timing.physics_dt_s
+        self.data = mujoco.MjData(self.model)
+        self.pin_model = scaled_pinocchio_model(path, plant.model_mass_scale)
+        self.pin_data = self.pin_model.createData()
+        if self.pin_model.nv != self.model.nv:
+            raise ScenarioError(f"plant.model: Pinocchio has {self.pin_model.nv} dofs, MuJoCo {self.model.nv}")
+        self.surface = CompliantSurface(self.model, self.surface_geom, self.tool_body)
+        self.period_s = timing.period_s
+        self.substeps = timing.substeps
+        self.kp, self.kd = plant.kp, plant.kd
+        self.joint_damping = self.model.dof_damping.copy() if plant.compensate_joint_damping else None
+        self._force_adr = self.model.sensor_adr[self.model.sensor(self.force_sensor).id]
+        self._accel_adr = self.model.sensor_adr[self.model.sensor(self.accel_sensor).id]
+        self._site_id = self.model.site(self.sensor_site).id
+        self._tip_id = self.model.site(self.tip_site).id
+        self._tool_mass = float(self.model.body_subtreemass[self.model.body(self.tool_body).id])
+        self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
+        self.surface_point = np.array(self.surface_point_world(), dtype=float)  # (3,) on the true surface
+        self.reset()
+
+    # ----------------------------------------------------------------- per plant
+
+    @abstractmethod
+    def normal_world(self) -> np.ndarray:
+        """Unit surface normal ``n`` in the world frame, pointing into the surface."""
+
+    @abstractmethod
+    def surface_point_world(self) -> np.ndarray:
+        """A point of the true surface face in the world frame [m]."""
+
+    @abstractmethod
+    def initial_qpos(self, x_start: float) -> np.ndarray:
+        """Joint positions with the tip at normal coordinate ``x_start`` [m], at rest."""
+
+    @abstractmethod
+    def joint_reference(self, x_c: float, t: float) -> np.ndarray:
+        """Joint references for the tip at normal coordinate ``x_c`` [m] at time ``t`` [s]."""
+
+    # ----------------------------------------------------------------- common
+
+    @property
+    def reference_position(self) -> float:
+        """``x_r``: the estimated surface along the normal [m] (true surface at 0)."""
+        return self.scenario.surface.location_error_m
+
+    def reset(self) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self.initial_qpos(self.reference_position)
+        d.qvel[:] = 0.0
+        self.surface.set(self.scenario.surface.stiffness(0.0), self.scenario.surface.damping_n_s_per_m)
+        mujoco.mj_forward(m, d)
+        self.time_s = 0.0
+        self._q_ref_prev: np.ndarray | None = None
+        self._v_ref_prev = np.zeros(m.nv)
+        self.x_c = self.reference_position
+
+    def tip_normal_position(self) -> float:
+        """Tip coordinate along ``n`` relative to the true surface [m] (> 0: penetrating)."""
+        return float(self.normal @ (self.data.site_xpos[self._tip_id] - self.surface_point))
+
+    def contact_force(self) -> float:
+        """True normal contact force [N] (MuJoCo's contact solution): what the metrics use."""
+        return self.surface.normal_force(self.data)
+
+    def observed_force(self) -> float:
+        """Normal force from the wrist sensor [N], tool weight and inertia removed.
+
+        The force sensor gives the force the parent exerts on the tool subtree
+        (site frame), the accelerometer the tool's proper acceleration ``a - g``:
+        the contact force on the tool is ``m_tool (a - g) - F_sensor``, and the
+        pressing force is minus its component along ``n``.
+        """
+        d = self.data
+        f_site = d.sensordata[self._force_adr : self._force_adr + 3]
+        acc_site = d.sensordata[self._accel_adr : self._accel_adr + 3]
+        rot = d.site_xmat[self._site_id].reshape(3, 3)
+        return float(self.normal @ (rot @ (f_site - self._tool_mass * acc_site)))
+
+    def command(self, x_c: float) -> None:
+        """Inner loop: computed torque + joint PD towards the tip at ``x_c`` [m] along ``n``."""
+        self.x_c = x_c
+        d = self.data
+        q_ref = self.joint_reference(x_c, self.time_s)
+        if self._q_ref_prev is None:
+            self._q_ref_prev = q_ref
+        v_ref = (q_ref - self._q_ref_prev) / self.period_s
+        a_ref = (v_ref - self._v_ref_prev) / self.period_s
+        self._q_ref_prev = q_ref
+        self._v_ref_prev = v_ref
+        q, v = d.qpos, d.qvel
+        a_cmd = a_ref + self.kd * (v_ref - v) + self.kp * (q_ref - q)
+        tau = pin.rnea(self.pin_model, self.pin_data, q, v, a_cmd)
+        if self.joint_damping is not None:
+            tau = tau + self.joint_damping * v
+        d.ctrl[:] = tau
+
+    def advance(self) -> None:
+        """Run the physics for one control period, the surface stiffness following ``k_e(t)``."""
+        m, d = self.model, self.data
+        surf = self.scenario.surface
+        for _ in range(self.substeps):
+            self.surface.set(surf.stiffness(d.time), surf.damping_n_s_per_m)
+            mujoco.mj_step(m, d)
+        self.time_s += self.period_s
+
+    def diverged(self) -> bool:
+        d = self.data
+        return not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warnings raised so far, by name."""
+        out = {}
+        for i, w in enumerate(self.data.warning):
+            if w.number:
+                out[mujoco.mjtWarning(i).name] = int(w.number)
+        return out
+
+
+class OneDofPlant(Plant):
+    """The 1-DOF slider of section 4.2 (``models/onedof.xml``): the joint is the tip's x."""
+
+    model_file = "onedof.xml"
+
+    def normal_world(self) -> np.ndarray:
+        return np.array([1.0, 0.0, 0.0])
+
+    def surface_point_world(self) -> np.ndarray:
+        g = self.model.geom(self.surface_geom)
+        return np.array([g.pos[0] - g.size[0], 0.0, 0.0])
+
+    def _tip_offset(self) -> float:
+        d = mujoco.MjData(self.model)
+        mujoco.mj_kinematics(self.model, d)
+        return float(d.site_xpos[self.model.site(self.tip_site).id][0])
+
+    def initial_qpos(self, x_start: float) -> np.ndarray:
+        self._offset = self._tip_offset() - float(self.surface_point_world()[0])
+        return np.array([x_start - self._offset])
+
+    def joint_reference(self, x_c: float, t: float) -> np.ndarray:
+        return np.array([x_c - self._offset])
+
+
+PLANT_TYPES: dict[str, type[Plant]] = {"onedof": OneDofPlant}
+
+
+def make_plant(scenario: Scenario) -> Plant:
+    return PLANT_TYPES[scenario.plant.model](scenario)

@@ -1,0 +1,125 @@
+"""Result files: ``results.json``, ``results.csv``, ``table.md``, each written atomically.
+
+A file is written to a temporary name in the same folder, flushed and renamed
+over the old one, so a reader (or an interrupted bench) never sees half a file.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+from importlib import metadata
+from pathlib import Path
+
+from .metrics import METRIC_NAMES
+
+PACKAGES = ("fuzzy_foaic", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "scikit-fuzzy", "networkx", "rerun-sdk")
+LOCK_FILE = Path(__file__).resolve().parent.parent / "requirements.lock"
+
+
+class OutputError(OSError):
+    """The output folder cannot be written."""
+
+
+def ensure_writable(out_dir: Path) -> Path:
+    """Create ``out_dir`` and prove a file can be written there, before any run starts."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".probe-", delete=True):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or str(exc)
+        raise OutputError(f"--out {out_dir}: cannot write there ({reason})") from None
+    return out_dir
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file and a rename."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def environment_metadata() -> dict:
+    """Versions of what ran, and the lock of what was tested (``requirements.lock``)."""
+    versions = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    lock_lines: list[str] = []
+    lock_sha = None
+    if LOCK_FILE.is_file():
+        text = LOCK_FILE.read_text()
+        lock_sha = hashlib.sha256(text.encode()).hexdigest()
+        lock_lines = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
+    return {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "packages": versions,
+        "lock": {"file": LOCK_FILE.name, "sha256": lock_sha, "pins": lock_lines},
+    }
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "NO"
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf"
+        return f"{value:.4g}"
+    return str(value)
+
+
+def markdown_tables(records: list[dict]) -> str:
+    """One Markdown table per scenario: strategies as rows, the metrics as columns."""
+    out = []
+    for scenario in dict.fromkeys(r["scenario"] for r in records):
+        rows = [r for r in records if r["scenario"] == scenario]
+        out.append(f"### {scenario}\n")
+        desc = rows[0].get("description")
+        if desc:
+            out.append(f"{desc}\n")
+        out.append("| strategy | " + " | ".join(METRIC_NAMES) + " |")
+        out.append("|---|" + "---:|" * len(METRIC_NAMES))
+        for r in rows:
+            out.append(f"| {r['label']} | " + " | ".join(_fmt(r["metrics"][m]) for m in METRIC_NAMES) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def csv_text(records: list[dict]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["scenario", "strategy", "label", *METRIC_NAMES])
+    for r in records:
+        row = [r["scenario"], r["strategy"], r["label"]]
+        row += ["" if r["metrics"][m] is None else r["metrics"][m] for m in METRIC_NAMES]
+        writer.writerow(row)
+    return buf.getvalue()
+
+
+def write_results(out_dir: Path, records: list[dict], meta: dict) -> None:
+    """Write the three result files for the runs finished so far."""
+    doc = {"metadata": meta, "runs": records}
+    write_atomic(out_dir / "results.json", json.dumps(doc, indent=2, allow_nan=True) + "\n")
+    write_atomic(out_dir / "results.csv", csv_text(records))
+    write_atomic(out_dir / "table.md", markdown_tables(records))

@@ -1,0 +1,69 @@
+"""A MuJoCo contact whose stiffness is ``k_e(t)`` in N/m, rewritten every physics step.
+
+MuJoCo's direct-mode ``solref = (-K, -B)`` is not a stiffness in N/m: at rest
+the constraint force is ``K pen / ((1 - d) A)``, with ``d`` the (constant)
+solimp impedance and ``A`` the contact row's ``efc_diagA``, which MuJoCo takes
+from ``body_invweight0`` of the two bodies (a model constant, not the
+configuration's true inverse inertia). Scaling ``K`` and ``B`` by ``(1 - d) A``
+gives ``f = K pen + B pen'`` (``shared/docs/platform-notes.md``); a test
+measures the effective stiffness. Frictional (pyramidal) contacts carry an
+extra factor, :meth:`CompliantSurface.row_scale`.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+IMPEDANCE = 0.01
+"""Constant solimp impedance ``d`` of the surface (``solimp = d d 0.001 0.5 2``)."""
+
+
+class CompliantSurface:
+    """Sets the surface geom's ``solref`` so that contact force / penetration = ``k_e`` [N/m].
+
+    Args:
+        model: the MuJoCo model (modified in place: the surface geom's solimp/solref).
+        surface_geom: name of the surface geom (must have the highest ``priority``).
+        tool_body: name of the body that touches it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, surface_geom: str, tool_body: str) -> None:
+        self.model = model
+        self.geom_id = model.geom(surface_geom).id
+        surface_body = int(model.geom_bodyid[self.geom_id])
+        tool_id = model.body(tool_body).id
+        self.tool_body_id = tool_id
+        model.geom_solimp[self.geom_id, :] = (IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0)
+        self.diag_a = float(model.body_invweight0[tool_id, 0] + model.body_invweight0[surface_body, 0])
+        self._scale = (1.0 - IMPEDANCE) * self.diag_a * self.row_scale()
+        self._solref = model.geom_solref[self.geom_id]  # view into the model
+
+    def row_scale(self) -> float:
+        """Extra factor of a frictional pyramidal contact (1 for a frictionless ``condim = 1`` contact)."""
+        m = self.model
+        condim = int(m.geom_condim[self.geom_id])
+        if condim == 1:
+            return 1.0
+        mu = float(m.geom_friction[self.geom_id, 0])
+        if m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL:
+            return mu * mu * (1.0 + mu * mu) / (2.0 * m.opt.impratio) if mu > 0 else 1.0
+        return 1.0
+
+    def set(self, stiffness_n_per_m: float, damping_n_s_per_m: float = 0.0) -> None:
+        """Make the contact a spring ``k_e`` [N/m] with damper ``b_e`` [N s/m] from the next step on."""
+        s = self._scale
+        self._solref[0] = -stiffness_n_per_m * s
+        self._solref[1] = -damping_n_s_per_m * s
+
+    def normal_force(self, data: mujoco.MjData) -> float:
+        """Sum of the normal contact forces [N] between the surface geom and anything else."""
+        total = 0.0
+        buf = np.zeros(6)
+        g = self.geom_id
+        for i in range(data.ncon):
+            con = data.contact[i]
+            if con.geom1 == g or con.geom2 == g:
+                mujoco.mj_contactForce(self.model, data, i, buf)
+                total += buf[0]
+        return total
