@@ -157,6 +157,9 @@ class Plant(ABC):
             tau = tau + self.joint_damping * v
         d.ctrl[:] = tau
 
+    def command_is_finite(self) -> bool:
+        return bool(np.isfinite(self.data.ctrl).all())
+
     def advance(self) -> None:
         """Run the physics for one control period, the surface stiffness following ``k_e(t)``."""
         m, d = self.model, self.data
@@ -166,9 +169,19 @@ class Plant(ABC):
             mujoco.mj_step(m, d)
         self.time_s += self.period_s
 
+    _INSTABILITY_WARNINGS = (
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADCTRL,
+    )
+
     def diverged(self) -> bool:
+        """Non-finite state or command, or MuJoCo detected an instability (it then resets the state)."""
         d = self.data
-        return not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.ctrl).all()):
+            return True
+        return any(d.warning[int(w)].number for w in self._INSTABILITY_WARNINGS)
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by name."""

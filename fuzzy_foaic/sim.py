@@ -107,14 +107,20 @@ def run(spec: RunSpec) -> RunResult:
         if k == n - 1:
             break
         plant.command(x_c)
+        if not plant.command_is_finite():
+            stable = False
+            reached = k + 1
+            break
         plant.advance()
     wall = time.perf_counter() - start
     if reached < n:
         traces = {name: arr[:reached] for name, arr in traces.items()}
+    bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
+    good = slice(0, bad[0] if bad.size else len(traces["t"]))  # metrics over the finite samples
     metrics = compute_metrics(
-        traces["t"],
-        traces["f_e"],
-        traces["f_d"],
+        traces["t"][good],
+        traces["f_e"][good],
+        traces["f_d"][good],
         timing.contact_stage_s,
         stable,
         wall,

@@ -1,0 +1,133 @@
+"""Scenario files: the shipped ones load, malformed ones give one clear line and exit code 2."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from fuzzy_foaic.bench import default_scenarios
+from fuzzy_foaic.cli import main
+from fuzzy_foaic.scenario import ScenarioError, load_scenario
+from fuzzy_foaic.sim import expand_runs
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = (ROOT / "scenarios" / "onedof-constant.toml").read_text()
+
+
+def test_shipped_scenarios_load():
+    names = {load_scenario(p).name for p in default_scenarios()}
+    assert {"onedof-constant", "onedof-slope", "onedof-sine"} <= names
+
+
+def test_extends_overrides_only_what_it_names():
+    base = load_scenario(ROOT / "scenarios/onedof-constant.toml")
+    sine = load_scenario(ROOT / "scenarios/onedof-sine.toml")
+    assert sine.force.profile == "sine" and base.force.profile == "constant"
+    assert sine.strategy == base.strategy and sine.plant == base.plant and sine.timing == base.timing
+
+
+def test_paper_parameters_reach_the_strategy():
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml")
+    imp = sc.strategy.impedance
+    assert (imp.mass, imp.damping, imp.period_s) == (1.0, 44.0, 0.004)
+    assert sc.plant.model_mass_scale == 0.8
+    assert sc.surface.stiffness(1.0) == pytest.approx(4800.0)
+
+
+def test_alpha_sweep_expands_to_the_papers_orders():
+    sc = load_scenario(ROOT / "scenarios/sweeps/onedof-alpha.toml")
+    runs = expand_runs(sc)
+    assert [r.label for r in runs][0] == "io-aic"
+    alphas = [r.scenario.strategy.fractional.alpha for r in runs[1:]]
+    assert alphas == pytest.approx([1.9, 1.8, 1.7, 1.6, 1.5, 1.4, 1.3, 1.2, 1.1])
+    assert all(r.strategy == "fo-aic" for r in runs[1:])
+
+
+def _replace(old, new):
+    assert old in BASE
+    return BASE.replace(old, new)
+
+
+MALFORMED = {
+    "unknown key": (_replace("seed = 0", "seed = 0\ncolour = 'red'"), "scenario.colour"),
+    "unknown table": (BASE + "\n[controller]\ngain = 1\n", "controller"),
+    "wrong type": (_replace("duration_s = 5.0", 'duration_s = "five"'), "timing.duration_s"),
+    "out of range": (_replace("mass = 1.0 ", "mass = -1.0 "), "strategy.impedance.mass"),
+    "alpha out of (1, 2)": (_replace("alpha = 1.7", "alpha = 2.3"), "strategy.fractional.alpha"),
+    "stiffness amplitude above k0": (
+        _replace("stiffness_amplitude_n_per_m = 800.0", "stiffness_amplitude_n_per_m = 5000.0"),
+        "surface.stiffness_amplitude_n_per_m",
+    ),
+    "physics step does not divide T": (_replace("physics_dt_s = 0.001", "physics_dt_s = 0.0015"), "physics_dt_s"),
+    "contact stage beyond the run": (_replace("contact_stage_s = 1.0", "contact_stage_s = 6.0"), "timing.contact_stage_s"),
+    "unknown force profile": (_replace('profile = "constant"', 'profile = "square"'), "force.profile"),
+    "unknown plant": (_replace('model = "onedof"', 'model = "ur10"'), "plant.model"),
+    "period in the strategy": (_replace("mass = 1.0 ", "period_s = 0.004\nmass = 1.0 "), "strategy.impedance.period_s"),
+    "bad inference": (_replace('inference = "mamdani"', 'inference = "sugeno"'), "strategy.fuzzy.inference"),
+    "not TOML": ("[timing\nperiod_s = 0.004\n", "not valid TOML"),
+    "integer where a name is due": (_replace('name = "onedof-constant"', "name = 3"), "scenario.name"),
+    "location error inside the surface": (
+        _replace("location_error_m = -0.002", "location_error_m = 0.001"),
+        "surface.location_error_m",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(MALFORMED))
+def test_malformed_scenarios_fail_with_one_line_and_no_output(case, tmp_path, capsys):
+    text, key = MALFORMED[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    code = main(["bench", str(path), "--out", str(out), "--jobs", "1"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err.startswith("error: ") and "\n" not in err
+    assert key in err
+    assert not out.exists()
+
+
+def test_missing_scenario_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_extends_cycle_is_caught(tmp_path):
+    (tmp_path / "a.toml").write_text('[scenario]\nextends = "b.toml"\n')
+    (tmp_path / "b.toml").write_text('[scenario]\nextends = "a.toml"\n')
+    with pytest.raises(ScenarioError, match="cycle"):
+        load_scenario(tmp_path / "a.toml")
+
+
+def test_unknown_strategy_lists_the_known_ones(tmp_path, capsys):
+    code = main(["run", "onedof-constant", "--strategy", "pid", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "fuzzy-fo-aic" in err
+
+
+def test_bad_set_override_names_the_key(tmp_path, capsys):
+    code = main(["run", "onedof-constant", "--set", "plant.kp=-5", "--out", str(tmp_path / "o")])
+    assert code == 2 and "plant.kp" in capsys.readouterr().err
+
+
+def test_unwritable_output_is_refused_before_running(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["run", "onedof-constant", "--out", str(blocker / "sub"), "--set", "timing.duration_s=1.2"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--out" in err and "\n" not in err.strip()
+
+
+def test_list_shows_strategies_and_scenarios(capsys):
+    assert main(["list"]) == 0
+    text = capsys.readouterr().out
+    assert "fuzzy-fo-aic" in text and "onedof-sine" in text and "sweeps/onedof-alpha.toml" in text
+
+
+def test_results_json_is_written(tmp_path):
+    out = tmp_path / "o"
+    assert main(["run", "onedof-sine", "--strategy", "io-ic", "--out", str(out), "--set", "timing.duration_s=1.2"]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert [r["label"] for r in doc["runs"]] == ["io-ic"]
+    assert doc["metadata"]["packages"]["mujoco"]
+    assert doc["metadata"]["lock"]["pins"]

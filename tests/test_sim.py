@@ -1,0 +1,126 @@
+"""The loop, the metrics and the bench: determinism, divergence, result files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from fuzzy_foaic.bench import plan, run_bench
+from fuzzy_foaic.metrics import compute_metrics
+from fuzzy_foaic.results import write_atomic
+from fuzzy_foaic.scenario import load_scenario
+from fuzzy_foaic.sim import RunSpec, run
+from fuzzy_foaic.strategies import strategy_names
+
+SHORT = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
+
+
+def _timing_free(metrics):
+    return {k: v for k, v in metrics.items() if k not in ("wall_time_s", "real_time_factor")}
+
+
+def test_same_scenario_and_seed_give_identical_results():
+    sc = load_scenario("scenarios/onedof-sine.toml", {**SHORT, "sensor.noise_std_n": 0.2})
+    a = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", sc))
+    b = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", sc))
+    assert _timing_free(a.metrics) == _timing_free(b.metrics)
+    for name in a.traces:
+        np.testing.assert_array_equal(a.traces[name], b.traces[name])
+    # the seed is what makes the noise: another seed, another trace
+    other = load_scenario("scenarios/onedof-sine.toml", {**SHORT, "sensor.noise_std_n": 0.2, "scenario.seed": 1})
+    c = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", other))
+    assert not np.array_equal(a.traces["f_obs"], c.traces["f_obs"])
+
+
+def test_bench_in_a_pool_equals_the_serial_bench(tmp_path):
+    scenarios = [load_scenario(f"scenarios/onedof-{p}.toml", SHORT) for p in ("constant", "slope")]
+    specs = plan(scenarios, None)
+    serial = run_bench(specs, None, jobs=1)
+    pooled = run_bench(specs, tmp_path, jobs=2)
+    assert [r["label"] for r in pooled] == [r["label"] for r in serial] == strategy_names() * 2
+    for a, b in zip(serial, pooled):
+        assert _timing_free(a["metrics"]) == _timing_free(b["metrics"])
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert len(doc["runs"]) == 12
+    table = (tmp_path / "table.md").read_text()
+    assert "### onedof-constant" in table and "| fuzzy-fo-aic |" in table
+    csv_lines = (tmp_path / "results.csv").read_text().strip().splitlines()
+    assert len(csv_lines) == 13 and csv_lines[0].startswith("scenario,strategy,label,contact_time_s")
+
+
+def test_smoke_bench_every_strategy_is_stable_and_presses():
+    sc = load_scenario("scenarios/onedof-constant.toml", SHORT)
+    for rec in run_bench(plan([sc], None), None, jobs=2):
+        m = rec["metrics"]
+        assert m["stable"], rec["label"]
+        assert m["contact_time_s"] is not None and m["contact_time_s"] < 0.2
+        assert m["peak_force_n"] > 5.0
+
+
+def test_adaptive_strategies_track_better_than_impedance_in_the_mujoco_loop():
+    sc = load_scenario("scenarios/onedof-constant.toml", {"timing.duration_s": 3.0})
+    rms = {n: run(RunSpec(n, n, sc)).metrics["rms_error_n"] for n in ("io-ic", "fo-aic", "fuzzy-fo-aic")}
+    # Hogan's law keeps a steady error of k_d / (k_d + k_e) of f_d plus the location error's share
+    assert rms["fo-aic"] < 0.2 * rms["io-ic"]
+    assert rms["fuzzy-fo-aic"] < 0.2 * rms["io-ic"]
+
+
+def test_divergence_stops_the_run_and_the_bench_goes_on(tmp_path):
+    good = load_scenario("scenarios/onedof-constant.toml", SHORT)
+    # a position loop of 450 rad/s sampled at 4 ms is unstable (w T = 1.8)
+    bad = load_scenario("scenarios/onedof-constant.toml", {**SHORT, "plant.kp": 2e5, "plant.kd": 900.0})
+    specs = [RunSpec("io-aic", "io-aic", bad), RunSpec("io-ic", "io-ic", good)]
+    recs = run_bench(specs, tmp_path, jobs=1)
+    assert recs[0]["metrics"]["stable"] is False
+    assert recs[1]["metrics"]["stable"] is True
+    r = run(specs[0])
+    assert len(r.traces["t"]) < good.timing.steps + 1
+    assert json.loads((tmp_path / "results.json").read_text())["runs"][0]["metrics"]["stable"] is False
+
+
+def test_interrupted_bench_keeps_finished_runs_in_whole_files(tmp_path):
+    sc = load_scenario("scenarios/onedof-constant.toml", SHORT)
+    specs = plan([sc], None)
+    seen = []
+
+    def interrupt_after_two(rec):
+        seen.append(rec)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_bench(specs, tmp_path, jobs=1, on_record=interrupt_after_two)
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert 1 <= len(doc["runs"]) <= 2
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_write_atomic_replaces_whole_file(tmp_path):
+    p = tmp_path / "x.json"
+    write_atomic(p, "old")
+    write_atomic(p, "new")
+    assert p.read_text() == "new"
+    assert [q.name for q in tmp_path.iterdir()] == ["x.json"]
+
+
+def test_metrics_on_a_known_signal():
+    t = np.arange(0, 5.0, 0.004)
+    f_d = np.full_like(t, 10.0)
+    # contact at 0.1 s, overshoot to 12 N at 0.2 s, then exactly 10 N from 0.5 s, a 1 N bump at 3 s
+    f_e = np.where(t < 0.1, 0.0, 10.0)
+    f_e[(t >= 0.2) & (t < 0.204)] = 12.0
+    f_e[(t >= 0.1) & (t < 0.5) & (f_e == 10.0)] = 9.0
+    f_e[(t >= 3.0) & (t < 3.004)] = 11.0
+    m = compute_metrics(t, f_e, f_d, contact_stage_s=1.0, stable=True, wall_time_s=0.5, duration_s=5.0)
+    assert m["contact_time_s"] == pytest.approx(0.1)
+    assert m["peak_force_n"] == pytest.approx(12.0)
+    assert m["overshoot_pct"] == pytest.approx(20.0)
+    assert m["settling_time_s"] == pytest.approx(3.004)
+    n_track = np.count_nonzero(t >= 1.0)
+    assert m["rms_error_n"] == pytest.approx(np.sqrt(1.0 / n_track))
+    assert m["max_abs_error_n"] == pytest.approx(1.0)
+    assert m["rms_error_pct"] == pytest.approx(10.0 * np.sqrt(1.0 / n_track))
+    assert m["max_error_pct"] == pytest.approx(10.0)
+    assert m["real_time_factor"] == pytest.approx(10.0)
+    never = compute_metrics(t, f_e * 0.5, f_d, 1.0, True, 1.0, 5.0)
+    assert never["settling_time_s"] is None and never["overshoot_pct"] == 0.0
