@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from .ik import DampedLeastSquaresIK
 from .scenario import Scenario, ScenarioError
 from .surface import CompliantSurface
 
@@ -48,6 +49,8 @@ class Plant(ABC):
     """
 
     model_file: str
+    pinocchio_file: str | None = None
+    """The arm's own MJCF for Pinocchio when ``model_file`` is a scene that includes it."""
     surface_geom = "surface"
     tool_body = "tool"
     sensor_site = "ft_sensor"
@@ -62,7 +65,7 @@ class Plant(ABC):
         self.model = mujoco.MjModel.from_xml_path(str(path))
         self.model.opt.timestep = timing.physics_dt_s
         self.data = mujoco.MjData(self.model)
-        self.pin_model = scaled_pinocchio_model(path, plant.model_mass_scale)
+        self.pin_model = scaled_pinocchio_model(model_path(self.pinocchio_file or self.model_file), plant.model_mass_scale)
         self.pin_data = self.pin_model.createData()
         if self.pin_model.nv != self.model.nv:
             raise ScenarioError(f"plant.model: Pinocchio has {self.pin_model.nv} dofs, MuJoCo {self.model.nv}")
@@ -75,7 +78,10 @@ class Plant(ABC):
         self._accel_adr = self.model.sensor_adr[self.model.sensor(self.accel_sensor).id]
         self._site_id = self.model.site(self.sensor_site).id
         self._tip_id = self.model.site(self.tip_site).id
-        self._tool_mass = float(self.model.body_subtreemass[self.model.body(self.tool_body).id])
+        self._tool_id = self.model.body(self.tool_body).id
+        self._tool_mass = float(self.model.body_subtreemass[self._tool_id])
+        self.friction = scenario.surface.friction
+        self._vel6 = np.zeros(6)
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
         self.surface_point = np.array(self.surface_point_world(), dtype=float)  # (3,) on the true surface
         self.reset()
@@ -166,8 +172,35 @@ class Plant(ABC):
         surf = self.scenario.surface
         for _ in range(self.substeps):
             self.surface.set(surf.stiffness(d.time), surf.damping_n_s_per_m)
+            if self.friction:
+                self._apply_friction()
             mujoco.mj_step(m, d)
         self.time_s += self.period_s
+
+    FRICTION_SMOOTHING_M_S = 1e-3
+    """Below this tangential speed [m/s] the Coulomb friction is smoothed (``v / sqrt(v^2 + v_eps^2)``)."""
+
+    def _apply_friction(self) -> None:
+        """Tangential Coulomb friction ``-mu f_n v_t / |v_t|`` at the tool tip, as an external force.
+
+        MuJoCo's own friction rows inherit the surface's very soft impedance (the
+        price of the N/m normal stiffness) and give almost no friction, so the
+        polishing friction is modelled explicitly: it acts on the tool body at
+        the tip, where the wrist sensor sees it like a real contact force.
+        """
+        m, d = self.model, self.data
+        f_n = self.contact_force()
+        xfrc = d.xfrc_applied[self._tool_id]
+        if f_n <= 0.0:
+            xfrc[:] = 0.0
+            return
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, self._vel6, 0)
+        v = self._vel6[3:]
+        v_t = v - (v @ self.normal) * self.normal
+        speed = float(np.sqrt(v_t @ v_t + self.FRICTION_SMOOTHING_M_S**2))
+        force = (-self.friction * f_n / speed) * v_t
+        xfrc[:3] = force
+        xfrc[3:] = np.cross(d.site_xpos[self._tip_id] - d.xipos[self._tool_id], force)
 
     _INSTABILITY_WARNINGS = (
         mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -217,7 +250,51 @@ class OneDofPlant(Plant):
         return np.array([x_c - self._offset])
 
 
-PLANT_TYPES: dict[str, type[Plant]] = {"onedof": OneDofPlant}
+class ArmPlant(Plant):
+    """An arm polishing a vertical surface (normal world +x): force along x, motion in y, z and
+    orientation (the tool held along +x). Joint references by damped-least-squares IK."""
+
+    model_file = "polishing_scene.xml"
+    pinocchio_file = "puma560.xml"
+    home_key = "home"
+    #: tool orientation: its z axis along world +x (into the surface)
+    tool_rotation = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+
+    def __init__(self, scenario: Scenario) -> None:
+        self._ik: DampedLeastSquaresIK | None = None
+        super().__init__(scenario)
+
+    def normal_world(self) -> np.ndarray:
+        return np.array([1.0, 0.0, 0.0])
+
+    def surface_point_world(self) -> np.ndarray:
+        g = self.model.geom(self.surface_geom)
+        centre = self.model.body(g.bodyid[0]).pos + g.pos
+        return np.array([centre[0] - g.size[0], centre[1], centre[2]])
+
+    def _target(self, x_c: float, t: float) -> pin.SE3:
+        path = self.scenario.path
+        x = float(self.surface_point_world()[0]) + x_c
+        y = path.y(t, self.scenario.timing.contact_stage_s)
+        return pin.SE3(self.tool_rotation, np.array([x, y, path.height_z_m]))
+
+    def initial_qpos(self, x_start: float) -> np.ndarray:
+        if self._ik is None:
+            self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200)
+        seed = self.model.key(self.home_key).qpos.copy()
+        q = self._ik.solve(self._target(x_start, 0.0), seed)
+        if self._ik.last_error > 1e-8:
+            raise ScenarioError(f"path: the start pose is out of the arm's reach (IK error {self._ik.last_error:.2g})")
+        self._ik.iterations = 3
+        self._q_ik = q
+        return q.copy()
+
+    def joint_reference(self, x_c: float, t: float) -> np.ndarray:
+        self._q_ik = self._ik.solve(self._target(x_c, t), self._q_ik)
+        return self._q_ik
+
+
+PLANT_TYPES: dict[str, type[Plant]] = {"onedof": OneDofPlant, "puma560": ArmPlant}
 
 
 def make_plant(scenario: Scenario) -> Plant:

@@ -2,7 +2,7 @@
 
 A scenario file has the tables ``[scenario]`` (name, description, seed,
 optional ``extends``), ``[timing]``, ``[surface]``, ``[force]``, ``[plant]``,
-``[sensor]`` and ``[strategy.impedance]``, ``[strategy.fractional]``,
+``[sensor]``, ``[path]`` (arms) and ``[strategy.impedance]``, ``[strategy.fractional]``,
 ``[strategy.adaptive]``, ``[strategy.fuzzy]``, ``[strategy.pre_pid]``, plus an
 optional ``[sweep]``. ``extends = "other.toml"`` (relative to the file) starts
 from that scenario and overrides only the keys given. Every error is one
@@ -142,7 +142,7 @@ class ForceParams:
         return self.magnitude_n + self.sine_amplitude_n * math.sin(2.0 * math.pi * self.sine_frequency_hz * tau)
 
 
-PLANTS = ("onedof",)
+PLANTS = ("onedof", "puma560")
 
 
 @dataclass(frozen=True)
@@ -150,7 +150,7 @@ class PlantParams:
     """The robot and its inner loop (computed torque + PD, Pinocchio on the same MJCF)."""
 
     model: str = "onedof"
-    """Plant: ``onedof`` (section 4.2)."""
+    """Plant: ``onedof`` (section 4.2) or ``puma560`` (section 4.3, polishing)."""
     model_mass_scale: float = 0.8
     """Mass and inertia of Pinocchio's model relative to the true one (the paper: 0.8 kg for 1 kg)."""
     kp: float = 1e4
@@ -168,6 +168,38 @@ class PlantParams:
         check_range("kp", self.kp, 0.0, 1e8)
         check_range("kd", self.kd, 0.0, 1e5, lo_open=False)
         check_range("force_limit_n", self.force_limit_n, 0.0, 1e7)
+
+
+@dataclass(frozen=True)
+class PathParams:
+    """The polishing path of the arm plants (ignored by ``onedof``): strokes along the surface's y.
+
+    The tip holds the stroke start during the contact stage, then moves at
+    ``stroke_speed_m_s`` along world y, back and forth over ``stroke_length_m``.
+    """
+
+    start_y_m: float = -0.25
+    """World y of the stroke start [m]."""
+    height_z_m: float = 0.6
+    """World z of the strokes [m]."""
+    stroke_length_m: float = 0.2
+    """Length of one stroke [m]."""
+    stroke_speed_m_s: float = 0.05
+    """Tangential speed [m/s]."""
+
+    def __post_init__(self) -> None:
+        check_range("start_y_m", self.start_y_m, -1.0, 1.0, lo_open=False, hi_open=False)
+        check_range("height_z_m", self.height_z_m, 0.0, 1.5)
+        check_range("stroke_length_m", self.stroke_length_m, 0.0, 1.0, lo_open=False, hi_open=False)
+        check_range("stroke_speed_m_s", self.stroke_speed_m_s, 0.0, 1.0, lo_open=False, hi_open=False)
+
+    def y(self, t: float, contact_stage_s: float) -> float:
+        """World y of the tip reference at ``t`` [s]: a triangle wave after the contact stage."""
+        travel = max(0.0, t - contact_stage_s) * self.stroke_speed_m_s
+        if self.stroke_length_m == 0.0:
+            return self.start_y_m
+        phase = travel % (2.0 * self.stroke_length_m)
+        return self.start_y_m + (phase if phase <= self.stroke_length_m else 2.0 * self.stroke_length_m - phase)
 
 
 @dataclass(frozen=True)
@@ -207,6 +239,7 @@ class Scenario:
     force: ForceParams = field(default_factory=ForceParams)
     plant: PlantParams = field(default_factory=PlantParams)
     sensor: SensorParams = field(default_factory=SensorParams)
+    path: PathParams = field(default_factory=PathParams)
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
     sweep: SweepParams | None = None
     source: str = ""
@@ -226,6 +259,7 @@ _TABLES: dict[str, type] = {
     "force": ForceParams,
     "plant": PlantParams,
     "sensor": SensorParams,
+    "path": PathParams,
 }
 _STRATEGY_TABLES: dict[str, type] = {
     "impedance": ImpedanceParams,
@@ -305,6 +339,7 @@ def scenario_from_dict(raw: dict, source: str = "") -> Scenario:
         force=tables["force"],
         plant=tables["plant"],
         sensor=tables["sensor"],
+        path=tables["path"],
         strategy=strategy,
         sweep=sweep,
         source=source,
