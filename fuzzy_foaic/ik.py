@@ -13,6 +13,7 @@ gives the same answer as the true one.
 
 from __future__ import annotations
 
+import eigenpy
 import numpy as np
 import pinocchio as pin
 
@@ -41,26 +42,31 @@ class DampedLeastSquaresIK:
         self.tolerance = tolerance
         self.lower = model.lowerPositionLimit.copy()
         self.upper = model.upperPositionLimit.copy()
-        self._eye = np.eye(6)
+        self._damping_eye = self.lambda2 * np.eye(6)
+        self._err = np.zeros(6)
         self.last_error = np.inf
 
     def frame_pose(self, q: np.ndarray) -> pin.SE3:
         pin.framesForwardKinematics(self.model, self.data, q)
         return self.data.oMf[self.frame_id]
 
-    def solve(self, target: pin.SE3, q0: np.ndarray) -> np.ndarray:
-        """Joint positions putting the frame at ``target`` (world), starting from ``q0``."""
+    def solve(self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray, clip: bool = True) -> np.ndarray:
+        """Joint positions putting the frame at ``position`` (3,) [m] with ``rotation`` (3, 3),
+        both in the world frame, starting from ``q0``; ``clip`` to the joint limits."""
         q = np.array(q0, dtype=float)
         model, data, fid = self.model, self.data, self.frame_id
-        err = np.zeros(6)
+        err = self._err
         for _ in range(self.iterations):
-            pin.framesForwardKinematics(model, data, q)
-            current = data.oMf[fid]
-            err[:3] = target.translation - current.translation
-            err[3:] = pin.log3(target.rotation @ current.rotation.T)
-            self.last_error = float(np.linalg.norm(err))
+            pin.computeJointJacobians(model, data, q)  # also the forward kinematics
+            current = pin.updateFramePlacement(model, data, fid)
+            np.subtract(position, current.translation, out=err[:3])
+            err[3:] = pin.log3(rotation @ current.rotation.T)
+            self.last_error = float(np.sqrt(err @ err))
             if self.last_error < self.tolerance:
                 break
-            jac = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
-            q += jac.T @ np.linalg.solve(jac @ jac.T + self.lambda2 * self._eye, err)
-        return np.clip(q, self.lower, self.upper)
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            # Eigen's LLT: numpy.linalg.solve costs several times more on a 6 x 6
+            q += jac.T @ eigenpy.LLT(jac @ jac.T + self._damping_eye).solve(err)
+        if clip:
+            np.clip(q, self.lower, self.upper, out=q)
+        return q

@@ -10,6 +10,7 @@ substeps, rewriting the surface stiffness ``k_e(t)`` before each.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from pathlib import Path
 
@@ -77,13 +78,17 @@ class Plant(ABC):
         self._force_adr = self.model.sensor_adr[self.model.sensor(self.force_sensor).id]
         self._accel_adr = self.model.sensor_adr[self.model.sensor(self.accel_sensor).id]
         self._site_id = self.model.site(self.sensor_site).id
+        accel = self.model.sensor(self.accel_sensor)
+        self._accel_site_id = int(accel.objid[0])
         self._tip_id = self.model.site(self.tip_site).id
         self._tool_id = self.model.body(self.tool_body).id
         self._tool_mass = float(self.model.body_subtreemass[self._tool_id])
         self.friction = scenario.surface.friction
         self._vel6 = np.zeros(6)
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
+        self._normal_tuple = tuple(self.normal.tolist())
         self.surface_point = np.array(self.surface_point_world(), dtype=float)  # (3,) on the true surface
+        self._surface_offset = float(self.normal @ self.surface_point)
         self.reset()
 
     # ----------------------------------------------------------------- per plant
@@ -119,13 +124,16 @@ class Plant(ABC):
         self.surface.set(self.scenario.surface.stiffness(0.0), self.scenario.surface.damping_n_s_per_m)
         mujoco.mj_forward(m, d)
         self.time_s = 0.0
+        self._mujoco_reset = False
         self._q_ref_prev: np.ndarray | None = None
         self._v_ref_prev = np.zeros(m.nv)
         self.x_c = self.reference_position
 
     def tip_normal_position(self) -> float:
         """Tip coordinate along ``n`` relative to the true surface [m] (> 0: penetrating)."""
-        return float(self.normal @ (self.data.site_xpos[self._tip_id] - self.surface_point))
+        px, py, pz = self.data.site_xpos[self._tip_id].tolist()
+        nx, ny, nz = self._normal_tuple
+        return px * nx + py * ny + pz * nz - self._surface_offset
 
     def contact_force(self) -> float:
         """True normal contact force [N] (MuJoCo's contact solution): what the metrics use."""
@@ -134,16 +142,20 @@ class Plant(ABC):
     def observed_force(self) -> float:
         """Normal force from the wrist sensor [N], tool weight and inertia removed.
 
-        The force sensor gives the force the parent exerts on the tool subtree
-        (site frame), the accelerometer the tool's proper acceleration ``a - g``:
-        the contact force on the tool is ``m_tool (a - g) - F_sensor``, and the
-        pressing force is minus its component along ``n``.
+        The force sensor gives the force the parent exerts on the tool subtree,
+        the accelerometer (at the tool's centre of mass) its proper acceleration
+        ``a - g``, each in its site's frame: the contact force on the tool is
+        ``m_tool (a - g) - F_sensor``, and the pressing force is minus its
+        component along ``n``. Written in plain floats (it runs every period).
         """
         d = self.data
-        f_site = d.sensordata[self._force_adr : self._force_adr + 3]
-        acc_site = d.sensordata[self._accel_adr : self._accel_adr + 3]
-        rot = d.site_xmat[self._site_id].reshape(3, 3)
-        return float(self.normal @ (rot @ (f_site - self._tool_mass * acc_site)))
+        sd = d.sensordata
+        fa, aa = self._force_adr, self._accel_adr
+        fx, fy, fz = sd[fa : fa + 3].tolist()
+        ax, ay, az = sd[aa : aa + 3].tolist()
+        f_n = _along(self._normal_tuple, d.site_xmat[self._site_id].tolist(), fx, fy, fz)
+        a_n = _along(self._normal_tuple, d.site_xmat[self._accel_site_id].tolist(), ax, ay, az)
+        return f_n - self._tool_mass * a_n
 
     def command(self, x_c: float) -> None:
         """Inner loop: computed torque + joint PD towards the tip at ``x_c`` [m] along ``n``."""
@@ -163,8 +175,13 @@ class Plant(ABC):
             tau = tau + self.joint_damping * v
         d.ctrl[:] = tau
 
+    MAX_VALUE = 1e10
+    """MuJoCo's ``mjMAXVAL``: a larger control is refused as unstable (``mjWARN_BADCTRL``)."""
+
     def command_is_finite(self) -> bool:
-        return bool(np.isfinite(self.data.ctrl).all())
+        """The torque is finite and below ``mjMAXVAL`` (MuJoCo would silently zero it)."""
+        peak = max(abs(x) for x in self.data.ctrl.tolist())
+        return peak < self.MAX_VALUE  # False for nan too
 
     def advance(self) -> None:
         """Run the physics for one control period, the surface stiffness following ``k_e(t)``."""
@@ -176,6 +193,9 @@ class Plant(ABC):
                 self._apply_friction()
             mujoco.mj_step(m, d)
         self.time_s += self.period_s
+        if d.time < self.time_s - 0.5 * m.opt.timestep:
+            # MuJoCo resets the state (and its clock) when it detects an instability
+            self._mujoco_reset = True
 
     FRICTION_SMOOTHING_M_S = 1e-3
     """Below this tangential speed [m/s] the Coulomb friction is smoothed (``v / sqrt(v^2 + v_eps^2)``)."""
@@ -187,6 +207,7 @@ class Plant(ABC):
         price of the N/m normal stiffness) and give almost no friction, so the
         polishing friction is modelled explicitly: it acts on the tool body at
         the tip, where the wrist sensor sees it like a real contact force.
+        Plain float arithmetic: this runs every physics step.
         """
         m, d = self.model, self.data
         f_n = self.contact_force()
@@ -195,26 +216,21 @@ class Plant(ABC):
             xfrc[:] = 0.0
             return
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, self._vel6, 0)
-        v = self._vel6[3:]
-        v_t = v - (v @ self.normal) * self.normal
-        speed = float(np.sqrt(v_t @ v_t + self.FRICTION_SMOOTHING_M_S**2))
-        force = (-self.friction * f_n / speed) * v_t
-        xfrc[:3] = force
-        xfrc[3:] = np.cross(d.site_xpos[self._tip_id] - d.xipos[self._tool_id], force)
-
-    _INSTABILITY_WARNINGS = (
-        mujoco.mjtWarning.mjWARN_BADQPOS,
-        mujoco.mjtWarning.mjWARN_BADQVEL,
-        mujoco.mjtWarning.mjWARN_BADQACC,
-        mujoco.mjtWarning.mjWARN_BADCTRL,
-    )
+        vx, vy, vz = self._vel6[3:].tolist()
+        nx, ny, nz = self._normal_tuple
+        vn = vx * nx + vy * ny + vz * nz
+        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+        gain = -self.friction * f_n / math.sqrt(tx * tx + ty * ty + tz * tz + self.FRICTION_SMOOTHING_M_S**2)
+        fx, fy, fz = gain * tx, gain * ty, gain * tz
+        px, py, pz = d.site_xpos[self._tip_id].tolist()
+        cx, cy, cz = d.xipos[self._tool_id].tolist()
+        rx, ry, rz = px - cx, py - cy, pz - cz
+        xfrc[:] = (fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)
 
     def diverged(self) -> bool:
-        """Non-finite state or command, or MuJoCo detected an instability (it then resets the state)."""
+        """Non-finite state, or MuJoCo detected an instability (it then resets the state and its time)."""
         d = self.data
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all() and np.isfinite(d.ctrl).all()):
-            return True
-        return any(d.warning[int(w)].number for w in self._INSTABILITY_WARNINGS)
+        return self._mujoco_reset or not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum()))
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by name."""
@@ -272,25 +288,35 @@ class ArmPlant(Plant):
         centre = self.model.body(g.bodyid[0]).pos + g.pos
         return np.array([centre[0] - g.size[0], centre[1], centre[2]])
 
-    def _target(self, x_c: float, t: float) -> pin.SE3:
+    def _target(self, x_c: float, t: float) -> np.ndarray:
+        """Tip position (3,) [m] in the world for the normal coordinate ``x_c`` at time ``t``."""
         path = self.scenario.path
-        x = float(self.surface_point_world()[0]) + x_c
-        y = path.y(t, self.scenario.timing.contact_stage_s)
-        return pin.SE3(self.tool_rotation, np.array([x, y, path.height_z_m]))
+        tgt = self._target_buf
+        tgt[0] = self._surface_x + x_c
+        tgt[1] = path.y(t, self.scenario.timing.contact_stage_s)
+        tgt[2] = path.height_z_m
+        return tgt
 
     def initial_qpos(self, x_start: float) -> np.ndarray:
         if self._ik is None:
             self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200)
+            self._target_buf = np.zeros(3)
+            self._surface_x = float(self.surface_point_world()[0])
+        self._ik.iterations = 200
         seed = self.model.key(self.home_key).qpos.copy()
-        q = self._ik.solve(self._target(x_start, 0.0), seed)
+        q = self._ik.solve(self._target(x_start, 0.0), self.tool_rotation, seed)
         if self._ik.last_error > 1e-8:
             raise ScenarioError(f"path: the start pose is out of the arm's reach (IK error {self._ik.last_error:.2g})")
-        self._ik.iterations = 3
+        # In the loop: one damped Newton step per period from the previous reference.
+        # The target moves 0.2 mm a period; the step leaves a residual of ~1e-7 m,
+        # taken up by the next step (the error is always to the absolute target).
+        self._ik.iterations = 1
         self._q_ik = q
         return q.copy()
 
     def joint_reference(self, x_c: float, t: float) -> np.ndarray:
-        self._q_ik = self._ik.solve(self._target(x_c, t), self._q_ik)
+        # no clipping in the loop: a reference past a limit meets MuJoCo's joint limit
+        self._q_ik = self._ik.solve(self._target(x_c, t), self.tool_rotation, self._q_ik, clip=False)
         return self._q_ik
 
 
@@ -299,3 +325,14 @@ PLANT_TYPES: dict[str, type[Plant]] = {"onedof": OneDofPlant, "puma560": ArmPlan
 
 def make_plant(scenario: Scenario) -> Plant:
     return PLANT_TYPES[scenario.plant.model](scenario)
+
+
+def _along(n: tuple[float, float, float], rot9: list[float], x: float, y: float, z: float) -> float:
+    """``n . (R v)`` for a row-major 3 x 3 ``R`` given as 9 floats."""
+    nx, ny, nz = n
+    r = rot9
+    return (
+        nx * (r[0] * x + r[1] * y + r[2] * z)
+        + ny * (r[3] * x + r[4] * y + r[5] * z)
+        + nz * (r[6] * x + r[7] * y + r[8] * z)
+    )

@@ -6,14 +6,14 @@ solimp impedance and ``A`` the contact row's ``efc_diagA``, which MuJoCo takes
 from ``body_invweight0`` of the two bodies (a model constant, not the
 configuration's true inverse inertia). Scaling ``K`` and ``B`` by ``(1 - d) A``
 gives ``f = K pen + B pen'`` (``shared/docs/platform-notes.md``); a test
-measures the effective stiffness. Frictional (pyramidal) contacts carry an
-extra factor, :meth:`CompliantSurface.row_scale`.
+measures the effective stiffness. The contact is frictionless (``condim = 1``):
+with this very soft impedance MuJoCo's friction rows would give almost no
+friction, so the plant applies the polishing friction explicitly.
 """
 
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
 IMPEDANCE = 0.01
 """Constant solimp impedance ``d`` of the surface (``solimp = d d 0.001 0.5 2``)."""
@@ -34,21 +34,15 @@ class CompliantSurface:
         surface_body = int(model.geom_bodyid[self.geom_id])
         tool_id = model.body(tool_body).id
         self.tool_body_id = tool_id
+        if int(model.geom_condim[self.geom_id]) != 1:
+            raise ValueError(
+                f"geom {surface_geom!r}: condim = {int(model.geom_condim[self.geom_id])}, allowed 1 "
+                "(a frictionless contact; the polishing friction is applied explicitly by the plant)"
+            )
         model.geom_solimp[self.geom_id, :] = (IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0)
         self.diag_a = float(model.body_invweight0[tool_id, 0] + model.body_invweight0[surface_body, 0])
-        self._scale = (1.0 - IMPEDANCE) * self.diag_a * self.row_scale()
+        self._scale = (1.0 - IMPEDANCE) * self.diag_a
         self._solref = model.geom_solref[self.geom_id]  # view into the model
-
-    def row_scale(self) -> float:
-        """Extra factor of a frictional pyramidal contact (1 for a frictionless ``condim = 1`` contact)."""
-        m = self.model
-        condim = int(m.geom_condim[self.geom_id])
-        if condim == 1:
-            return 1.0
-        mu = float(m.geom_friction[self.geom_id, 0])
-        if m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL:
-            return mu * mu * (1.0 + mu * mu) / (2.0 * m.opt.impratio) if mu > 0 else 1.0
-        return 1.0
 
     def set(self, stiffness_n_per_m: float, damping_n_s_per_m: float = 0.0) -> None:
         """Make the contact a spring ``k_e`` [N/m] with damper ``b_e`` [N s/m] from the next step on."""
@@ -57,13 +51,19 @@ class CompliantSurface:
         self._solref[1] = -damping_n_s_per_m * s
 
     def normal_force(self, data: mujoco.MjData) -> float:
-        """Sum of the normal contact forces [N] between the surface geom and anything else."""
-        total = 0.0
-        buf = np.zeros(6)
+        """Sum of the normal contact forces [N] between the surface geom and anything else.
+
+        The surface's contacts are frictionless (``condim = 1``): each has one
+        constraint row, whose force is the normal force.
+        """
+        if data.ncon == 0:
+            return 0.0
+        con = data.contact
         g = self.geom_id
-        for i in range(data.ncon):
-            con = data.contact[i]
-            if con.geom1 == g or con.geom2 == g:
-                mujoco.mj_contactForce(self.model, data, i, buf)
-                total += buf[0]
-        return total
+        efc = data.efc_force
+        total = 0.0
+        # plain Python over the (few) contacts: cheaper than numpy masks at this size
+        for g1, g2, adr in zip(con.geom1.tolist(), con.geom2.tolist(), con.efc_address.tolist()):
+            if g1 == g or g2 == g:
+                total += efc[adr]
+        return float(total)

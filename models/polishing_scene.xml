@@ -5,14 +5,13 @@
   the strokes run along y at z = 0.6 m, where the arm is well conditioned
   (Jacobian condition number ~8).
 
-  The surface's stiffness k_e(t) and its friction are set at run time by
-  fuzzy_foaic.surface / fuzzy_foaic.plant (solref scaled to N/m, condim 3 with
-  the scenario's friction coefficient, elliptic cone).
+  The surface's stiffness k_e(t) is set at run time by fuzzy_foaic.surface
+  (solref scaled to N/m; the contact is frictionless, condim 1). The polishing
+  friction (the scenario's coefficient) is applied by fuzzy_foaic.plant as a
+  Coulomb force at the tool tip.
 -->
 <mujoco model="puma560 polishing scene">
   <include file="puma560.xml"/>
-
-  <option cone="elliptic"/>
 
   <visual>
     <global azimuth="150" elevation="-20"/>
@@ -20,7 +19,7 @@
 
   <default>
     <default class="surface">
-      <geom type="box" contype="0" conaffinity="1" condim="1" priority="1" friction="0 0.005 0.0001"
+      <geom type="box" contype="0" conaffinity="1" condim="1" priority="1"
             solimp="0.01 0.01 0.001 0.5 2" solref="-4000 0" rgba="0.3 0.5 0.8 0.6"/>
     </default>
   </default>
