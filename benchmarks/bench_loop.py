@@ -1,0 +1,87 @@
+"""Cost of one 6-DOF control step against the bare cost of its physics, measured in one run.
+
+Reports, for the PUMA 560 polishing scenario:
+
+* the full control step (sensor, strategy, IK, computed torque, surface update,
+  friction, physics substeps, logging): the loop of ``fuzzy_foaic.sim.run``;
+* the bare physics of that step: its ``mj_step`` calls alone, on the same scene
+  in contact;
+* their ratio (target <= 2x) and the real-time factor;
+* with ``--bench``, the wall time of the whole default bench (``fuzzy-foaic bench``,
+  6 strategies x 3 profiles x 2 plants) on ``--jobs`` workers (target <= 15 s on 2 cores).
+
+Not a test: only the ratios are meaningful across machines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+from fuzzy_foaic.plant import make_plant
+from fuzzy_foaic.scenario import load_scenario
+from fuzzy_foaic.sim import RunSpec, run
+from fuzzy_foaic.strategies import build
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def bare_physics_us(scenario, periods: int) -> float:
+    """Microseconds of ``substeps`` mj_step calls per period, in steady polishing contact."""
+    plant = make_plant(scenario)
+    strategy = build("io-aic", scenario.strategy)
+    for _ in range(400):  # reach contact and start the stroke
+        u = strategy.step(plant.observed_force(), scenario.desired_force(plant.time_s))
+        plant.command(plant.reference_position + u)
+        plant.advance()
+    assert plant.data.ncon > 0, "not in contact"
+    m, d = plant.model, plant.data
+    n = plant.substeps
+    start = time.perf_counter()
+    for _ in range(periods):
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+    return (time.perf_counter() - start) / periods * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default=str(ROOT / "scenarios/puma560-constant.toml"))
+    parser.add_argument("--strategy", default="fuzzy-fo-aic")
+    parser.add_argument("--bench", action="store_true", help="also time the whole default bench")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args()
+
+    scenario = load_scenario(args.scenario)
+    result = run(RunSpec(args.strategy, args.strategy, scenario))
+    steps = len(result.traces["t"])
+    full_us = result.metrics["wall_time_s"] / steps * 1e6
+    bare_us = bare_physics_us(scenario, steps)
+    period_us = scenario.timing.period_s * 1e6
+    print(f"6-DOF control step ({scenario.name}, {args.strategy}, {scenario.timing.substeps} physics substeps)")
+    print(f"  full control step:       {full_us:8.1f} us")
+    print(f"  bare physics (mj_step):  {bare_us:8.1f} us")
+    print(f"  ratio full / bare:       {full_us / bare_us:8.2f}x (target <= 2x)")
+    print(f"  real-time factor:        {period_us / full_us:8.1f}x")
+
+    if args.bench:
+        with tempfile.TemporaryDirectory() as out:
+            cmd = [sys.executable, "-m", "fuzzy_foaic", "bench", "--jobs", str(args.jobs), "--out", out]
+            start = time.perf_counter()
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            wall = time.perf_counter() - start
+        if proc.returncode != 0:
+            print(proc.stderr, file=sys.stderr)
+            raise SystemExit("the bench failed")
+        runs = sum(1 for line in proc.stdout.splitlines() if line.startswith("| ") and not line.startswith("| strategy"))
+        print(f"whole bench: {runs} runs on {args.jobs} workers in {wall:.1f} s (target <= 15 s on 2 cores)")
+
+
+if __name__ == "__main__":
+    main()
