@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench venv clean
+.PHONY: test bench record venv clean
 
 venv: $(STAMP)
 
@@ -20,6 +20,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic bench
+
+# One Rerun recording per scenario: recordings/<scenario>.rrd (open with: rerun FILE.rrd)
+record: $(STAMP)
+	$(VENV)/bin/fuzzy-foaic bench --rerun recordings --out recordings/results
 
 clean:
 	rm -rf $(VENV) results build *.egg-info

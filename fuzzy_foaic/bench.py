@@ -60,6 +60,12 @@ def _run_record(spec: RunSpec) -> dict:
     return record_of(run(spec))
 
 
+def _run_full(spec: RunSpec):
+    """A run with its traces and scene, for the recordings."""
+    result = run(spec, capture_scene=True)
+    return record_of(result), result
+
+
 def plan(scenarios: list[Scenario], strategies: list[str] | None) -> list[RunSpec]:
     return [spec for sc in scenarios for spec in expand_runs(sc, strategies)]
 
@@ -71,16 +77,23 @@ def run_bench(
     progress: bool = False,
     on_record: Callable[[dict], None] | None = None,
     command: list[str] | None = None,
+    on_result: Callable[[int, RunResult], None] | None = None,
 ) -> list[dict]:
     """Run ``specs``; write the result files to ``out_dir`` after each one; return the records
-    in plan order."""
+    in plan order. With ``on_result``, each run also keeps its traces and scene
+    (for the recordings) and is handed over as ``(plan index, result)``."""
     meta = environment_metadata()
     meta["command"] = command or sys.argv
     order = {id(s): i for i, s in enumerate(specs)}
     done: dict[int, dict] = {}
     bar = _progress_bar(len(specs), progress)
 
-    def finished(i: int, rec: dict) -> None:
+    def finished(i: int, out) -> None:
+        if on_result is not None:
+            rec, result = out
+            on_result(i, result)
+        else:
+            rec = out
         done[i] = rec
         if on_record:
             on_record(rec)
@@ -91,13 +104,14 @@ def run_bench(
             bar.update(1)
 
     try:
+        work = _run_full if on_result is not None else _run_record
         if jobs <= 1 or len(specs) <= 1:
             for spec in specs:
-                finished(order[id(spec)], _run_record(spec))
+                finished(order[id(spec)], work(spec))
         else:
             ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
             with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-                futures = {pool.submit(_run_record, spec): order[id(spec)] for spec in specs}
+                futures = {pool.submit(work, spec): order[id(spec)] for spec in specs}
                 for fut in as_completed(futures):
                     finished(futures[fut], fut.result())
     finally:

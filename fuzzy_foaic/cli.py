@@ -1,8 +1,9 @@
 """Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``).
 
     fuzzy-foaic list
-    fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...]
+    fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
+                      [--rerun DIR|spawn]
 
 Bad input (a malformed scenario, an unknown strategy, an unwritable --out)
 prints one line ``error: ...`` and exits with status 2, before any run starts.
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from . import __version__
 from .bench import SCENARIOS_DIR, default_jobs, default_scenarios, plan, resolve_scenario, run_bench
+from .recording import check_rrd_dir, check_rrd_path, spawn_viewer, viewer_available, write_recording
 from .results import OutputError, ensure_writable, markdown_tables
 from .scenario import ScenarioError, load_scenario, parse_override
 from .strategies import REGISTRY, get_spec
@@ -48,14 +50,44 @@ def _strategies(names: list[str] | None) -> list[str] | None:
     return names
 
 
-def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int) -> int:
+def _recording_target(value: str | None, single_file: bool):
+    """Validate ``--rerun`` before any run: a file (run), a folder (bench) or ``spawn``."""
+    if value is None:
+        return None
+    if value == "spawn":
+        if not viewer_available():
+            raise OutputError(
+                "--rerun spawn: no Rerun viewer can open here (no display, or no `rerun` binary); "
+                "use --rerun FILE.rrd and open it with `rerun FILE.rrd`"
+            )
+        return "spawn"
+    path = Path(value)
+    if single_file:
+        if path.suffix != ".rrd":
+            raise OutputError(f"--rerun {value}: expected a file name ending in .rrd, or spawn")
+        return check_rrd_path(path)
+    return check_rrd_dir(path)
+
+
+def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int, single_file: bool) -> int:
     scenarios = _load(scenario_names, args.set or [])
     strategies = _strategies(args.strategy)
     specs = plan(scenarios, strategies)
     if not specs:
         raise ScenarioError("--strategy: no run matches the scenarios' strategies")
+    target = _recording_target(args.rerun, single_file)
     out_dir = ensure_writable(Path(args.out))
-    records = run_bench(specs, out_dir, jobs, progress=sys.stderr.isatty(), command=sys.argv)
+    results: dict[int, object] = {}
+    records = run_bench(
+        specs,
+        out_dir,
+        jobs,
+        progress=sys.stderr.isatty(),
+        command=sys.argv,
+        on_result=(lambda i, r: results.__setitem__(i, r)) if target is not None else None,
+    )
+    if target is not None:
+        _write_recordings(target, [results[i] for i in sorted(results)], single_file)
     print(markdown_tables(records))
     print(f"wrote {out_dir / 'results.json'}, {out_dir / 'results.csv'}, {out_dir / 'table.md'}")
     unstable = [f"{r['scenario']}/{r['label']}" for r in records if not r["metrics"]["stable"]]
@@ -64,12 +96,25 @@ def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int) -> 
     return 0
 
 
+def _write_recordings(target, results: list, single_file: bool) -> None:
+    by_scenario: dict[str, list] = {}
+    for r in results:
+        by_scenario.setdefault(r.spec.scenario.name, []).append(r)
+    for name, runs in by_scenario.items():
+        if target == "spawn":
+            spawn_viewer(runs)
+            continue
+        path = target if single_file else target / f"{name}.rrd"
+        write_recording(path, runs)
+        print(f"wrote {path} (open it with: rerun {path})")
+
+
 def _run(args: argparse.Namespace) -> int:
-    return _execute(args, [args.scenario], jobs=1)
+    return _execute(args, [args.scenario], jobs=1, single_file=True)
 
 
 def _bench(args: argparse.Namespace) -> int:
-    return _execute(args, args.scenarios, jobs=args.jobs)
+    return _execute(args, args.scenarios, jobs=args.jobs, single_file=False)
 
 
 def _positive_int(text: str) -> int:
@@ -102,12 +147,18 @@ def build_parser() -> argparse.ArgumentParser:
     p_run = sub.add_parser("run", help="run one scenario")
     p_run.add_argument("scenario", help="scenario file, or a name in scenarios/")
     common(p_run)
+    p_run.add_argument(
+        "--rerun", metavar="FILE.rrd|spawn", help="save a Rerun recording of the runs, or open a live viewer"
+    )
     p_run.set_defaults(func=_run)
 
     p_bench = sub.add_parser("bench", help="run scenarios x strategies and print the comparison tables")
     p_bench.add_argument("scenarios", nargs="*", help="scenario files or names (default: all in scenarios/)")
     common(p_bench)
     p_bench.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
+    p_bench.add_argument(
+        "--rerun", metavar="DIR|spawn", help="write one Rerun recording per scenario into DIR, or open a live viewer"
+    )
     p_bench.set_defaults(func=_bench)
     return parser
 

@@ -46,6 +46,9 @@ class RunResult:
     traces: dict[str, np.ndarray]
     metrics: dict
     warnings: dict[str, int] = field(default_factory=dict)
+    scene: dict[str, np.ndarray] | None = None
+    """With ``capture_scene``: ``body_pos`` (n, nbody, 3) and ``body_quat`` (n, nbody, 4, w x y z)
+    in the world frame, ``contact_pos`` (n, 3) (NaN without contact), ``normal`` (3,)."""
 
 
 def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list[RunSpec]:
@@ -63,8 +66,12 @@ def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list
     return runs
 
 
-def run(spec: RunSpec) -> RunResult:
-    """Simulate one run; deterministic for a given scenario (and its seed)."""
+def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
+    """Simulate one run; deterministic for a given scenario (and its seed).
+
+    ``capture_scene`` also keeps every body's pose and the contact point each
+    period (for the Rerun recordings); it does not change the run.
+    """
     scenario = spec.scenario
     timing = scenario.timing
     plant = make_plant(scenario)
@@ -78,6 +85,12 @@ def run(spec: RunSpec) -> RunResult:
     tr_t, tr_fe, tr_fo, tr_fd, tr_ke = (traces[k] for k in ("t", "f_e", "f_obs", "f_d", "k_e"))
     tr_x, tr_xc, tr_u, tr_s, tr_rho = (traces[k] for k in ("x", "x_c", "u", "sigma", "rho"))
     period = timing.period_s
+    data = plant.data
+    if capture_scene:
+        nbody = plant.model.nbody
+        body_pos = np.full((n, nbody, 3), np.nan)
+        body_quat = np.full((n, nbody, 4), np.nan)
+        contact_pos = np.full((n, 3), np.nan)
     stable = True
     reached = n
     start = time.perf_counter()
@@ -100,6 +113,11 @@ def run(spec: RunSpec) -> RunResult:
         tr_u[k] = u
         tr_s[k] = strategy.sigma
         tr_rho[k] = strategy.rho
+        if capture_scene:
+            body_pos[k] = data.xpos
+            body_quat[k] = data.xquat
+            if data.ncon:
+                contact_pos[k] = data.contact.pos[0]
         if not (math.isfinite(f_true) and abs(f_true) <= force_limit and math.isfinite(u)) or plant.diverged():
             stable = False
             reached = k + 1
@@ -126,4 +144,12 @@ def run(spec: RunSpec) -> RunResult:
         wall,
         float(traces["t"][-1]),
     )
-    return RunResult(spec, traces, metrics, plant.warnings())
+    scene = None
+    if capture_scene:
+        scene = {
+            "body_pos": body_pos[:reached],
+            "body_quat": body_quat[:reached],
+            "contact_pos": contact_pos[:reached],
+            "normal": plant.normal.copy(),
+        }
+    return RunResult(spec, traces, metrics, plant.warnings(), scene)
