@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench record venv clean
+.PHONY: test bench record report venv clean
 
 venv: $(STAMP)
 
@@ -25,5 +25,9 @@ bench: $(STAMP)
 record: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic bench --rerun recordings --out recordings/results
 
+# The paper reproduction report: report/REPORT.md with its PNG figures
+report: $(STAMP)
+	$(VENV)/bin/fuzzy-foaic report --out report
+
 clean:
-	rm -rf $(VENV) results build *.egg-info
+	rm -rf $(VENV) results recordings report build *.egg-info

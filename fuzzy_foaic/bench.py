@@ -120,6 +120,15 @@ def run_bench(
     return [done[k] for k in sorted(done)]
 
 
+def run_many(specs: list[RunSpec], jobs: int) -> list[RunResult]:
+    """Run ``specs`` (in a pool when ``jobs > 1``); the results with their traces, in order."""
+    if jobs <= 1 or len(specs) <= 1:
+        return [run(spec) for spec in specs]
+    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        return list(pool.map(run, specs))
+
+
 def default_jobs() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
 

@@ -4,6 +4,7 @@
     fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
                       [--rerun DIR|spawn]
+    fuzzy-foaic report [--out DIR] [--reduced] [--jobs N]
 
 Bad input (a malformed scenario, an unknown strategy, an unwritable --out)
 prints one line ``error: ...`` and exits with status 2, before any run starts.
@@ -160,7 +161,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--rerun", metavar="DIR|spawn", help="write one Rerun recording per scenario into DIR, or open a live viewer"
     )
     p_bench.set_defaults(func=_bench)
+
+    p_report = sub.add_parser("report", help="write the paper reproduction report (report/REPORT.md and figures)")
+    p_report.add_argument("--out", default="report", metavar="DIR", help="output folder (default: report)")
+    p_report.add_argument("--reduced", action="store_true", help="short runs: a quick smoke test of the pipeline")
+    p_report.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
+    p_report.set_defaults(func=_report)
     return parser
+
+
+def _report(args: argparse.Namespace) -> int:
+    from .report import build_report
+
+    out = ensure_writable(Path(args.out))
+    path = build_report(out, reduced=args.reduced, jobs=args.jobs)
+    print(f"wrote {path}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

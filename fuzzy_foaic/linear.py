@@ -22,12 +22,14 @@ def simulate_linear(
     f_d: Callable[[float], float] | float,
     k_e: Callable[[float], float] | float = 4000.0,
     location_error_m: float = 0.0,
+    bilateral: bool = False,
 ) -> dict[str, np.ndarray]:
     """Run ``strategy`` on the Fig. 7 model; return ``t``, ``f_e``, ``f_d``, ``u``, ``sigma``, ``rho`` arrays.
 
     ``f_d`` [N] and ``k_e`` [N/m] are constants or functions of time [s];
     ``location_error_m`` is ``delta_p_e`` (positive: the surface is estimated
-    deeper than it is).
+    deeper than it is). ``bilateral`` makes the spring pull too (no loss of
+    contact): the small-signal linear model of the stability analysis.
     """
     f_d_fn = f_d if callable(f_d) else (lambda t, v=float(f_d): v)
     k_e_fn = k_e if callable(k_e) else (lambda t, v=float(k_e): v)
@@ -38,7 +40,8 @@ def simulate_linear(
     u = 0.0
     for k in range(n):
         t = k * period
-        f_e = k_e_fn(t) * max(location_error_m + u, 0.0)
+        d = location_error_m + u
+        f_e = k_e_fn(t) * (d if bilateral else max(d, 0.0))
         fd = f_d_fn(t)
         u = strategy.step(f_e, fd)
         out["t"][k] = t
