@@ -20,7 +20,6 @@ plots. Logging is buffered: each run's columns are sent at once with
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import mujoco
@@ -28,7 +27,7 @@ import numpy as np
 
 from .metrics import METRIC_NAMES
 from .plant import PLANT_TYPES, model_path
-from .results import OutputError, temporary_beside
+from .results import probe_writable, temporary_beside
 from .sim import RunResult
 
 APP_ID = "fuzzy_foaic"
@@ -50,28 +49,13 @@ SIGNALS = {
 
 def check_rrd_path(path: Path) -> Path:
     """Refuse an ``.rrd`` path that cannot be written, before any run starts."""
-    folder = path.parent if str(path.parent) else Path(".")
-    try:
-        if not folder.is_dir():
-            raise OSError(f"folder {folder} does not exist")
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-", delete=True):
-            pass
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise OutputError(f"--rerun {path}: cannot write there ({reason})") from None
+    probe_writable(path.parent if str(path.parent) else Path("."), f"--rerun {path}", create=False)
     return path
 
 
 def check_rrd_dir(folder: Path) -> Path:
     """Create the recordings folder and prove it can be written, before any run starts."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-", delete=True):
-            pass
-    except OSError as exc:
-        reason = exc.strerror or str(exc)
-        raise OutputError(f"--rerun {folder}: cannot write there ({reason})") from None
-    return folder
+    return probe_writable(folder, f"--rerun {folder}")
 
 
 def viewer_available() -> bool:

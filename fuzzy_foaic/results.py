@@ -28,16 +28,25 @@ class OutputError(OSError):
     """The output folder cannot be written."""
 
 
-def ensure_writable(out_dir: Path) -> Path:
-    """Create ``out_dir`` and prove a file can be written there, before any run starts."""
+def probe_writable(folder: Path, option: str, create: bool = True) -> Path:
+    """Prove a file can be written in ``folder`` (created if ``create``), before any run starts;
+    else an :class:`OutputError` naming the option (``--out DIR``, ``--rerun FILE``) and the reason."""
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out_dir, prefix=".probe-", delete=True):
+        if create:
+            folder.mkdir(parents=True, exist_ok=True)
+        elif not folder.is_dir():
+            raise OSError(f"folder {folder} does not exist")
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-", delete=True):
             pass
     except OSError as exc:
         reason = exc.strerror or str(exc)
-        raise OutputError(f"--out {out_dir}: cannot write there ({reason})") from None
-    return out_dir
+        raise OutputError(f"{option}: cannot write there ({reason})") from None
+    return folder
+
+
+def ensure_writable(out_dir: Path) -> Path:
+    """Create ``out_dir`` and prove a file can be written there, before any run starts."""
+    return probe_writable(out_dir, f"--out {out_dir}")
 
 
 def _umask_mode() -> int:
