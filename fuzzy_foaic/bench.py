@@ -43,6 +43,7 @@ def record_of(result: RunResult) -> dict:
     spec = result.spec
     sc = spec.scenario
     return {
+        "plant": sc.plant.model,
         "scenario": sc.name,
         "description": sc.description,
         "source": sc.source,
@@ -66,8 +67,14 @@ def _run_full(spec: RunSpec):
     return record_of(result), result
 
 
+PLANT_ORDER = ("onedof", "puma560", "ur5", "panda")
+
+
 def plan(scenarios: list[Scenario], strategies: list[str] | None) -> list[RunSpec]:
-    return [spec for sc in scenarios for spec in expand_runs(sc, strategies)]
+    """The runs of the scenarios, grouped by plant (1-DOF, then each arm), in file order within."""
+    rank = {p: i for i, p in enumerate(PLANT_ORDER)}
+    ordered = sorted(scenarios, key=lambda sc: rank.get(sc.plant.model, len(rank)))  # stable
+    return [spec for sc in ordered for spec in expand_runs(sc, strategies)]
 
 
 def run_bench(

@@ -4,9 +4,14 @@ The outer loop commands a Cartesian tip pose; the joint references follow it by
 
     dq = J^T (J J^T + lambda^2 I)^-1 e,   e = [p_d - p(q); log3(R_d R(q)^T)]
 
-with ``J`` the tip frame's 6 x 6 Jacobian in the world-aligned frame
+with ``J`` the tip frame's 6 x n Jacobian in the world-aligned frame
 (``LOCAL_WORLD_ALIGNED``), iterated from the previous reference (warm start):
-a few iterations per 4 ms period converge, as the target moves little.
+one iteration per 4 ms period suffices, as the target moves little.
+
+With ``axis_only`` the orientation task is the tool AXIS only (the frame's z,
+e.g. a ball-tipped polishing tool, symmetric about it): the rotation error is
+``z x z_d`` and the angular rows of ``J`` are projected off the axis, so the
+roll about the tool axis is left free (a 5-D task).
 Kinematics do not depend on masses, so the (mass-scaled) controller model
 gives the same answer as the true one.
 """
@@ -30,13 +35,20 @@ class DampedLeastSquaresIK:
     """
 
     def __init__(
-        self, model: pin.Model, frame: str, damping: float = 1e-3, iterations: int = 5, tolerance: float = 1e-10
+        self,
+        model: pin.Model,
+        frame: str,
+        damping: float = 1e-3,
+        iterations: int = 5,
+        tolerance: float = 1e-10,
+        axis_only: bool = False,
     ) -> None:
         self.model = model
         self.data = model.createData()
         self.frame_id = model.getFrameId(frame)
         if self.frame_id >= model.nframes:
             raise ValueError(f"frame = {frame!r} is not in the model")
+        self.axis_only = axis_only
         self.lambda2 = damping * damping
         self.iterations = iterations
         self.tolerance = tolerance
@@ -52,7 +64,7 @@ class DampedLeastSquaresIK:
 
     def solve(self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray, clip: bool = True) -> np.ndarray:
         """Joint positions putting the frame at ``position`` (3,) [m] with ``rotation`` (3, 3),
-        both in the world frame, starting from ``q0``; ``clip`` to the joint limits."""
+        both in the world frame, starting from ``q0``; ``clip`` every step to the joint limits."""
         q = np.array(q0, dtype=float)
         model, data, fid = self.model, self.data, self.frame_id
         err = self._err
@@ -60,13 +72,18 @@ class DampedLeastSquaresIK:
             pin.computeJointJacobians(model, data, q)  # also the forward kinematics
             current = pin.updateFramePlacement(model, data, fid)
             np.subtract(position, current.translation, out=err[:3])
-            err[3:] = pin.log3(rotation @ current.rotation.T)
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            if self.axis_only:
+                z = current.rotation[:, 2]
+                err[3:] = np.cross(z, rotation[:, 2])
+                jac[3:] -= np.outer(z, z @ jac[3:])  # no task about the tool axis
+            else:
+                err[3:] = pin.log3(rotation @ current.rotation.T)
             self.last_error = float(np.sqrt(err @ err))
             if self.last_error < self.tolerance:
                 break
-            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             # Eigen's LLT: numpy.linalg.solve costs several times more on a 6 x 6
             q += jac.T @ eigenpy.LLT(jac @ jac.T + self._damping_eye).solve(err)
-        if clip:
-            np.clip(q, self.lower, self.upper, out=q)
+            if clip:  # projected steps: a redundant arm stays inside its limits
+                np.clip(q, self.lower, self.upper, out=q)
         return q

@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .ik import DampedLeastSquaresIK
+from .robots import scene_file
 from .scenario import Scenario, ScenarioError
 from .surface import CompliantSurface
 
@@ -59,14 +60,19 @@ class Plant(ABC):
     accel_sensor = "ft_accel"
     tip_site = "tool_tip"
 
+    @classmethod
+    def model_files(cls, scenario: Scenario) -> tuple[Path, Path]:
+        """(MuJoCo model, Pinocchio model) files: ``model_file`` and ``pinocchio_file`` in ``models/``."""
+        return model_path(cls.model_file), model_path(cls.pinocchio_file or cls.model_file)
+
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         timing, plant = scenario.timing, scenario.plant
-        path = model_path(self.model_file)
-        self.model = mujoco.MjModel.from_xml_path(str(path))
+        mj_file, pin_file = self.model_files(scenario)
+        self.model = mujoco.MjModel.from_xml_path(str(mj_file))
         self.model.opt.timestep = timing.physics_dt_s
         self.data = mujoco.MjData(self.model)
-        self.pin_model = scaled_pinocchio_model(model_path(self.pinocchio_file or self.model_file), plant.model_mass_scale)
+        self.pin_model = scaled_pinocchio_model(pin_file, plant.model_mass_scale)
         self.pin_data = self.pin_model.createData()
         if self.pin_model.nv != self.model.nv:
             raise ScenarioError(f"plant.model: Pinocchio has {self.pin_model.nv} dofs, MuJoCo {self.model.nv}")
@@ -267,8 +273,9 @@ class OneDofPlant(Plant):
 
 
 class ArmPlant(Plant):
-    """An arm polishing a vertical surface (normal world +x): force along x, motion in y, z and
-    orientation (the tool held along +x). Joint references by damped-least-squares IK."""
+    """An arm polishing a vertical surface (normal world +x): force along x, motion in y and z,
+    the tool's axis held along +x (its roll left free: a ball tip is symmetric about it).
+    Joint references by damped-least-squares IK."""
 
     model_file = "polishing_scene.xml"
     pinocchio_file = "puma560.xml"
@@ -299,7 +306,7 @@ class ArmPlant(Plant):
 
     def initial_qpos(self, x_start: float) -> np.ndarray:
         if self._ik is None:
-            self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200)
+            self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
             self._target_buf = np.zeros(3)
             self._surface_x = float(self.surface_point_world()[0])
         self._ik.iterations = 200
@@ -320,7 +327,37 @@ class ArmPlant(Plant):
         return self._q_ik
 
 
-PLANT_TYPES: dict[str, type[Plant]] = {"onedof": OneDofPlant, "puma560": ArmPlant}
+class ExampleRobotArmPlant(ArmPlant):
+    """An example-robot-data arm (UR5, Panda) in the same polishing task, its scene built from
+    the package's URDF (:mod:`fuzzy_foaic.robots`) for MuJoCo and Pinocchio alike."""
+
+    arm = ""
+
+    @classmethod
+    def model_files(cls, scenario: Scenario) -> tuple[Path, Path]:
+        path = scene_file(cls.arm)
+        return path, path
+
+
+class UR5Plant(ExampleRobotArmPlant):
+    arm = "ur5"
+
+
+class PandaPlant(ExampleRobotArmPlant):
+    arm = "panda"
+
+
+PLANT_TYPES: dict[str, type[Plant]] = {
+    "onedof": OneDofPlant,
+    "puma560": ArmPlant,
+    "ur5": UR5Plant,
+    "panda": PandaPlant,
+}
+
+
+def mujoco_model_file(scenario: Scenario) -> Path:
+    """The MuJoCo model file of the scenario's plant."""
+    return PLANT_TYPES[scenario.plant.model].model_files(scenario)[0]
 
 
 def make_plant(scenario: Scenario) -> Plant:

@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 
 from .metrics import METRIC_NAMES
-from .plant import PLANT_TYPES, model_path
+from .plant import mujoco_model_file
 from .results import probe_writable, temporary_beside
 from .sim import RunResult
 
@@ -112,7 +112,7 @@ def write_recording(path: Path, results: list[RunResult]) -> None:
     try:
         rec = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}")
         rec.save(tmp, default_blueprint=blueprint(labels))
-        model = mujoco.MjModel.from_xml_path(str(model_path(PLANT_TYPES[scenario.plant.model].model_file)))
+        model = mujoco.MjModel.from_xml_path(str(mujoco_model_file(scenario)))
         _log_surface(rec, model)
         for result in results:
             _log_run(rec, model, result)
@@ -132,7 +132,7 @@ def spawn_viewer(results: list[RunResult]) -> None:
     scenario = results[0].spec.scenario
     rec = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}")
     rec.spawn(default_blueprint=blueprint([r.spec.label for r in results]))
-    model = mujoco.MjModel.from_xml_path(str(model_path(PLANT_TYPES[scenario.plant.model].model_file)))
+    model = mujoco.MjModel.from_xml_path(str(mujoco_model_file(scenario)))
     _log_surface(rec, model)
     for result in results:
         _log_run(rec, model, result)

@@ -112,28 +112,34 @@ def _fmt(value) -> str:
 
 
 def markdown_tables(records: list[dict]) -> str:
-    """One Markdown table per scenario: strategies as rows, the metrics as columns."""
+    """One Markdown table per scenario (strategies as rows, the metrics as columns), grouped by
+    plant (the 1-DOF slider, then each arm) under a heading of its own."""
     out = []
-    for scenario in dict.fromkeys(r["scenario"] for r in records):
-        rows = [r for r in records if r["scenario"] == scenario]
-        out.append(f"### {scenario}\n")
-        desc = rows[0].get("description")
-        if desc:
-            out.append(f"{desc}\n")
-        out.append("| strategy | " + " | ".join(METRIC_NAMES) + " |")
-        out.append("|---|" + "---:|" * len(METRIC_NAMES))
-        for r in rows:
-            out.append(f"| {r['label']} | " + " | ".join(_fmt(r["metrics"][m]) for m in METRIC_NAMES) + " |")
-        out.append("")
+    plants = list(dict.fromkeys(r.get("plant", "") for r in records))
+    for plant in plants:
+        if len(plants) > 1 or plant:
+            out.append(f"## {plant}\n")
+        in_plant = [r for r in records if r.get("plant", "") == plant]
+        for scenario in dict.fromkeys(r["scenario"] for r in in_plant):
+            rows = [r for r in in_plant if r["scenario"] == scenario]
+            out.append(f"### {scenario}\n")
+            desc = rows[0].get("description")
+            if desc:
+                out.append(f"{desc}\n")
+            out.append("| strategy | " + " | ".join(METRIC_NAMES) + " |")
+            out.append("|---|" + "---:|" * len(METRIC_NAMES))
+            for r in rows:
+                out.append(f"| {r['label']} | " + " | ".join(_fmt(r["metrics"][m]) for m in METRIC_NAMES) + " |")
+            out.append("")
     return "\n".join(out)
 
 
 def csv_text(records: list[dict]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["scenario", "strategy", "label", *METRIC_NAMES])
+    writer.writerow(["plant", "scenario", "strategy", "label", *METRIC_NAMES])
     for r in records:
-        row = [r["scenario"], r["strategy"], r["label"]]
+        row = [r.get("plant", ""), r["scenario"], r["strategy"], r["label"]]
         row += ["" if r["metrics"][m] is None else r["metrics"][m] for m in METRIC_NAMES]
         writer.writerow(row)
     return buf.getvalue()

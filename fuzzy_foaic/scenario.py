@@ -142,7 +142,7 @@ class ForceParams:
         return self.magnitude_n + self.sine_amplitude_n * math.sin(2.0 * math.pi * self.sine_frequency_hz * tau)
 
 
-PLANTS = ("onedof", "puma560")
+PLANTS = ("onedof", "puma560", "ur5", "panda")
 
 
 @dataclass(frozen=True)
@@ -150,7 +150,7 @@ class PlantParams:
     """The robot and its inner loop (computed torque + PD, Pinocchio on the same MJCF)."""
 
     model: str = "onedof"
-    """Plant: ``onedof`` (section 4.2) or ``puma560`` (section 4.3, polishing)."""
+    """Plant: ``onedof`` (section 4.2), or the polishing arm: ``puma560`` (section 4.3), ``ur5``, ``panda``."""
     model_mass_scale: float = 0.8
     """Mass and inertia of Pinocchio's model relative to the true one (the paper: 0.8 kg for 1 kg)."""
     kp: float = 1e4

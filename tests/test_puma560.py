@@ -40,6 +40,11 @@ def test_pinocchio_equals_mujoco_at_random_states():
         np.testing.assert_allclose(mass, _mujoco_dense_mass(m, d), rtol=0, atol=1e-9)
         # qfrc_bias = Coriolis + centrifugal + gravity; MuJoCo's damping is passive, apart
         np.testing.assert_allclose(pin.nonLinearEffects(pm, pd, q, v), d.qfrc_bias, rtol=0, atol=1e-9)
+        # the sites (tool tip, wrist sensor) are the same frames in both
+        pin.framesForwardKinematics(pm, pd, q)
+        for site in ("tool_tip", "ft_sensor", "tool_com"):
+            np.testing.assert_allclose(pd.oMf[pm.getFrameId(site)].translation, d.site(site).xpos, atol=1e-9)
+            np.testing.assert_allclose(pd.oMf[pm.getFrameId(site)].rotation, d.site(site).xmat.reshape(3, 3), atol=1e-9)
 
 
 def _arm_without_tool(tmp_path):

@@ -45,7 +45,7 @@ def test_bench_in_a_pool_equals_the_serial_bench(tmp_path):
     table = (tmp_path / "table.md").read_text()
     assert "### onedof-constant" in table and "| fuzzy-fo-aic |" in table
     csv_lines = (tmp_path / "results.csv").read_text().strip().splitlines()
-    assert len(csv_lines) == 13 and csv_lines[0].startswith("scenario,strategy,label,contact_time_s")
+    assert len(csv_lines) == 13 and csv_lines[0].startswith("plant,scenario,strategy,label,contact_time_s")
 
 
 def test_smoke_bench_every_strategy_is_stable_and_presses():

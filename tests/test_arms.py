@@ -1,0 +1,111 @@
+"""UR5 and Panda from example-robot-data: the loader, one description for both simulators,
+the polishing scene."""
+
+import importlib.metadata
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fuzzy_foaic.plant import make_plant
+from fuzzy_foaic.robots import ARMS, robots_dir, scene_file, urdf_for_mujoco
+from fuzzy_foaic.scenario import ScenarioError, load_scenario
+from fuzzy_foaic.sim import RunSpec, run
+
+NAMES = list(ARMS)
+
+
+def test_urdfs_are_found_through_the_installed_package():
+    dist = importlib.metadata.distribution("example-robot-data")
+    root = robots_dir()
+    assert str(root).startswith(str(dist.locate_file("")))
+    for arm in ARMS.values():
+        assert (root / arm.urdf).is_file()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_package_uris_resolved_and_visual_meshes_dropped(name):
+    text = urdf_for_mujoco(ARMS[name])
+    assert "package://" not in text
+    assert "<visual" not in text  # DAE visuals: MuJoCo cannot read them
+    assert ".stl" in text.lower()  # the collision meshes stand in
+
+
+def _models(name):
+    path = str(scene_file(name))
+    m = mujoco.MjModel.from_xml_path(path)
+    return m, mujoco.MjData(m), pin.buildModelFromMJCF(path)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_pinocchio_equals_mujoco_at_random_states(name):
+    m, d, pm = _models(name)
+    pd = pm.createData()
+    assert pm.nv == m.nv == len(ARMS[name].home)
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q = rng.uniform(m.jnt_range[:, 0], m.jnt_range[:, 1])
+        v = rng.uniform(-2.0, 2.0, m.nv)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        mass = pin.crba(pm, pd, q)
+        np.testing.assert_allclose(np.triu(mass) + np.triu(mass, 1).T, full, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(pin.nonLinearEffects(pm, pd, q, v), d.qfrc_bias, rtol=0, atol=1e-9)
+        # the fixed base: no free joint, the same sites in the same places
+        pin.framesForwardKinematics(pm, pd, q)
+        for site in ("tool_tip", "ft_sensor", "tool_com"):
+            np.testing.assert_allclose(pd.oMf[pm.getFrameId(site)].translation, d.site(site).xpos, atol=1e-9)
+
+
+def test_panda_fingers_are_removed():
+    m, _, _ = _models("panda")
+    names = {m.body(i).name for i in range(m.nbody)}
+    assert not {"panda_leftfinger", "panda_rightfinger"} & names
+    assert m.nq == 7
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_scene_runs_one_second_without_warnings(name):
+    m, d, _ = _models(name)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    for _ in range(int(round(1.0 / m.opt.timestep))):
+        d.ctrl[:] = d.qfrc_bias
+        mujoco.mj_step(m, d)
+    assert all(w.number == 0 for w in d.warning)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_surface_stiffness_while_polishing(name):
+    sc = load_scenario(f"scenarios/{name}-constant.toml")
+    plant = make_plant(sc)
+    d = plant.data
+    rows = []
+    for _ in range(int(round(3.0 / plant.period_s))):
+        plant.command(0.004)
+        plant.advance()
+        if d.ncon:
+            pen = -min(d.contact[i].dist for i in range(d.ncon))
+            k = sc.surface.stiffness(plant.time_s - sc.timing.physics_dt_s)
+            rows.append((plant.time_s, plant.contact_force(), pen, k, plant.observed_force()))
+    r = np.array(rows)
+    steady = r[:, 0] > 1.5
+    assert steady.sum() > 100
+    assert np.max(np.abs(r[steady, 1] / r[steady, 2] / r[steady, 3] - 1.0)) < 0.01
+    np.testing.assert_allclose(r[steady, 4], r[steady, 1], rtol=0.02)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_strategies_run_on_the_arm(name):
+    sc = load_scenario(f"scenarios/{name}-sine.toml", {"timing.duration_s": 1.5})
+    for strategy in ("io-ic", "fuzzy-fo-aic"):
+        r = run(RunSpec(strategy, strategy, sc))
+        assert r.metrics["stable"] and r.warnings == {}
+        assert r.metrics["contact_time_s"] is not None
+
+
+def test_unknown_arm_lists_the_known_ones(tmp_path):
+    with pytest.raises(ScenarioError, match="puma560.*ur5.*panda"):
+        load_scenario("scenarios/ur5-constant.toml", {"plant.model": "kuka"})
