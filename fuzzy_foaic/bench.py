@@ -53,6 +53,7 @@ def record_of(result: RunResult) -> dict:
         "overrides": dict(spec.overrides),
         "parameters": sc.raw,
         "metrics": result.metrics,
+        "stop_reason": result.stop_reason,
         "mujoco_warnings": result.warnings,
     }
 

@@ -91,9 +91,16 @@ def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int, sin
         _write_recordings(target, [results[i] for i in sorted(results)], single_file)
     print(markdown_tables(records))
     print(f"wrote {out_dir / 'results.json'}, {out_dir / 'results.csv'}, {out_dir / 'table.md'}")
-    unstable = [f"{r['scenario']}/{r['label']}" for r in records if not r["metrics"]["stable"]]
+    unstable = [r for r in records if not r["metrics"]["stable"]]
     if unstable:
-        print(f"unstable runs (stopped early): {', '.join(unstable)}")
+        first = unstable[0]
+        more = f" (and {len(unstable) - 1} more, see results.json)" if len(unstable) > 1 else ""
+        print(
+            f"error: {len(unstable)} of {len(records)} runs diverged and stopped early (the result files keep "
+            f"them): {first['scenario']}/{first['label']}: {first['stop_reason']}{more}",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

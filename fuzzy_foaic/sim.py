@@ -47,6 +47,8 @@ class RunResult:
     metrics: dict
     warnings: dict[str, int] = field(default_factory=dict)
     scene: dict[str, np.ndarray] | None = None
+    stop_reason: str | None = None
+    """Why an unstable run stopped early (``None`` for a stable run)."""
     """With ``capture_scene``: ``body_pos`` (n, nbody, 3) and ``body_quat`` (n, nbody, 4, w x y z)
     in the world frame, ``contact_pos`` (n, 3) (NaN without contact), ``normal`` (3,)."""
 
@@ -92,6 +94,7 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
         body_quat = np.full((n, nbody, 4), np.nan)
         contact_pos = np.full((n, 3), np.nan)
     stable = True
+    stop_reason = None
     reached = n
     start = time.perf_counter()
     for k in range(n):
@@ -120,6 +123,12 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
                 contact_pos[k] = data.contact.pos[0]
         if not (math.isfinite(f_true) and abs(f_true) <= force_limit and math.isfinite(u)) or plant.diverged():
             stable = False
+            if not math.isfinite(f_true) or not math.isfinite(u) or plant.diverged():
+                stop_reason = f"non-finite or reset state at t = {t:.3f} s"
+            else:
+                stop_reason = (
+                    f"contact force {f_true:.4g} N at t = {t:.3f} s beyond plant.force_limit_n = {force_limit:g} N"
+                )
             reached = k + 1
             break
         if k == n - 1:
@@ -127,6 +136,7 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
         plant.command(x_c)
         if not plant.command_is_finite():
             stable = False
+            stop_reason = f"joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {t:.3f} s"
             reached = k + 1
             break
         plant.advance()
@@ -152,4 +162,4 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
             "contact_pos": contact_pos[:reached],
             "normal": plant.normal.copy(),
         }
-    return RunResult(spec, traces, metrics, plant.warnings(), scene)
+    return RunResult(spec, traces, metrics, plant.warnings(), scene, stop_reason)

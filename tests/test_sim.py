@@ -75,6 +75,7 @@ def test_divergence_stops_the_run_and_the_bench_goes_on(tmp_path):
     assert recs[1]["metrics"]["stable"] is True
     r = run(specs[0])
     assert len(r.traces["t"]) < good.timing.steps + 1
+    assert "torque" in r.stop_reason or "state" in r.stop_reason
     assert json.loads((tmp_path / "results.json").read_text())["runs"][0]["metrics"]["stable"] is False
 
 
@@ -124,3 +125,42 @@ def test_metrics_on_a_known_signal():
     assert m["real_time_factor"] == pytest.approx(10.0)
     never = compute_metrics(t, f_e * 0.5, f_d, 1.0, True, 1.0, 5.0)
     assert never["settling_time_s"] is None and never["overshoot_pct"] == 0.0
+
+
+def test_cli_reports_divergence_in_one_line_and_keeps_the_files(tmp_path, capsys):
+    from fuzzy_foaic.cli import main
+
+    out = tmp_path / "o"
+    args = ["run", "onedof-constant", "--strategy", "io-aic", "--strategy", "io-ic", "--out", str(out)]
+    sets = ["--set", "timing.duration_s=1.5", "--set", "timing.contact_stage_s=0.5"]
+    code = main(args + sets + ["--set", "plant.kp=2e5", "--set", "plant.kd=900.0"])
+    err = capsys.readouterr().err.strip()
+    assert code == 1
+    assert err.startswith("error: 2 of 2 runs diverged") and "\n" not in err
+    doc = json.loads((out / "results.json").read_text())
+    assert [r["metrics"]["stable"] for r in doc["runs"]] == [False, False]
+    assert doc["runs"][0]["stop_reason"]
+
+
+def test_force_limit_stops_the_run_naming_the_key():
+    sc = load_scenario("scenarios/onedof-constant.toml", {**SHORT, "plant.force_limit_n": 5.0})
+    r = run(RunSpec("io-aic", "io-aic", sc))
+    assert not r.metrics["stable"]
+    assert "plant.force_limit_n = 5 N" in r.stop_reason
+
+
+def test_python_dash_m_is_the_cli():
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "fuzzy_foaic", "list"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "fuzzy-fo-aic" in proc.stdout
+
+
+def test_missing_model_file_is_a_clear_error(monkeypatch, tmp_path):
+    from fuzzy_foaic import plant as plant_module
+    from fuzzy_foaic.scenario import ScenarioError
+
+    monkeypatch.setattr(plant_module, "MODELS_DIR", tmp_path)
+    with pytest.raises(ScenarioError, match="plant.model: model file .*onedof.xml not found"):
+        plant_module.make_plant(load_scenario("scenarios/onedof-constant.toml"))
