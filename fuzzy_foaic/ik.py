@@ -75,8 +75,13 @@ class DampedLeastSquaresIK:
             jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             if self.axis_only:
                 z = current.rotation[:, 2]
-                err[3:] = np.cross(z, rotation[:, 2])
-                jac[3:] -= np.outer(z, z @ jac[3:])  # no task about the tool axis
+                zx, zy, zz = z.tolist()
+                dx, dy, dz = rotation[:, 2].tolist()
+                err[3] = zy * dz - zz * dy  # z x z_d (np.cross costs ~20x more at this size)
+                err[4] = zz * dx - zx * dz
+                err[5] = zx * dy - zy * dx
+                ang = jac[3:]
+                ang -= z[:, None] * (z @ ang)[None, :]  # no task about the tool axis
             else:
                 err[3:] = pin.log3(rotation @ current.rotation.T)
             self.last_error = float(np.sqrt(err @ err))

@@ -131,13 +131,18 @@ class Plant(ABC):
         mujoco.mj_forward(m, d)
         self.time_s = 0.0
         self._mujoco_reset = False
+        # views into MjData, fetched once (the hot path runs every physics step)
+        self._xfrc = d.xfrc_applied[self._tool_id]
+        self._tip_xpos = d.site_xpos[self._tip_id]
+        self._tool_xipos = d.xipos[self._tool_id]
+        self._friction_on = False
         self._q_ref_prev: np.ndarray | None = None
         self._v_ref_prev = np.zeros(m.nv)
         self.x_c = self.reference_position
 
     def tip_normal_position(self) -> float:
         """Tip coordinate along ``n`` relative to the true surface [m] (> 0: penetrating)."""
-        px, py, pz = self.data.site_xpos[self._tip_id].tolist()
+        px, py, pz = self._tip_xpos.tolist()
         nx, ny, nz = self._normal_tuple
         return px * nx + py * ny + pz * nz - self._surface_offset
 
@@ -186,8 +191,7 @@ class Plant(ABC):
 
     def command_is_finite(self) -> bool:
         """The torque is finite and below ``mjMAXVAL`` (MuJoCo would silently zero it)."""
-        peak = max(abs(x) for x in self.data.ctrl.tolist())
-        return peak < self.MAX_VALUE  # False for nan too
+        return max(map(abs, self.data.ctrl.tolist())) < self.MAX_VALUE  # False for nan too
 
     def advance(self) -> None:
         """Run the physics for one control period, the surface stiffness following ``k_e(t)``."""
@@ -215,28 +219,34 @@ class Plant(ABC):
         the tip, where the wrist sensor sees it like a real contact force.
         Plain float arithmetic: this runs every physics step.
         """
-        m, d = self.model, self.data
-        f_n = self.contact_force()
-        xfrc = d.xfrc_applied[self._tool_id]
+        d = self.data
+        xfrc = self._xfrc
+        if d.ncon == 0:
+            if self._friction_on:
+                xfrc[:] = 0.0
+                self._friction_on = False
+            return
+        f_n = self.surface.normal_force(d)
         if f_n <= 0.0:
             xfrc[:] = 0.0
             return
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, self._vel6, 0)
-        vx, vy, vz = self._vel6[3:].tolist()
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, self._vel6, 0)
+        _, _, _, vx, vy, vz = self._vel6.tolist()
         nx, ny, nz = self._normal_tuple
         vn = vx * nx + vy * ny + vz * nz
         tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         gain = -self.friction * f_n / math.sqrt(tx * tx + ty * ty + tz * tz + self.FRICTION_SMOOTHING_M_S**2)
         fx, fy, fz = gain * tx, gain * ty, gain * tz
-        px, py, pz = d.site_xpos[self._tip_id].tolist()
-        cx, cy, cz = d.xipos[self._tool_id].tolist()
+        px, py, pz = self._tip_xpos.tolist()
+        cx, cy, cz = self._tool_xipos.tolist()
         rx, ry, rz = px - cx, py - cy, pz - cz
         xfrc[:] = (fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)
+        self._friction_on = True
 
     def diverged(self) -> bool:
-        """Non-finite state, or MuJoCo detected an instability (it then resets the state and its time)."""
-        d = self.data
-        return self._mujoco_reset or not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum()))
+        """MuJoCo detected an instability: it then resets the state and its clock, which
+        :meth:`advance` notices. (A non-finite state shows in the forces, checked by the loop.)"""
+        return self._mujoco_reset
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by name."""
