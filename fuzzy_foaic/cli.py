@@ -17,8 +17,21 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .bench import SCENARIOS_DIR, default_jobs, default_scenarios, plan, resolve_scenario, run_bench
-from .recording import check_rrd_dir, check_rrd_path, spawn_viewer, viewer_available, write_recording
+from .bench import (
+    SCENARIOS_DIR,
+    default_jobs,
+    default_scenarios,
+    plan,
+    resolve_scenario,
+    run_bench,
+)
+from .recording import (
+    check_rrd_dir,
+    check_rrd_path,
+    spawn_viewer,
+    viewer_available,
+    write_recording,
+)
 from .results import OutputError, ensure_writable, markdown_tables
 from .scenario import ScenarioError, load_scenario, parse_override
 from .strategies import REGISTRY, get_spec

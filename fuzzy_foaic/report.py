@@ -19,16 +19,21 @@ from pathlib import Path
 
 import numpy as np
 
+from .admittance import IOAEffective, MassDamperSpring
 from .bench import SCENARIOS_DIR, run_many
 from .fuzzy import FastFuzzyRule
 from .linear import simulate_linear
 from .metrics import METRIC_NAMES
 from .results import environment_metadata, write_atomic
 from .scenario import Scenario, load_scenario, with_override
-from .sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_eq38_rederived, sigma_bound_io
+from .sigma import (
+    ConstantSigma,
+    sigma_bound_eq38,
+    sigma_bound_eq38_rederived,
+    sigma_bound_io,
+)
 from .sim import RunResult, RunSpec
 from .stability import SampledLaw
-from .admittance import IOAEffective, MassDamperSpring
 from .strategies import AdmittanceStrategy, PIDParams, PrePID, strategy_names
 
 PROFILES = ("constant", "slope", "sine")

@@ -7,6 +7,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from dynamics_check import assert_same_dynamics
 
 from fuzzy_foaic.plant import make_plant
 from fuzzy_foaic.robots import ARMS, robots_dir, scene_file, urdf_for_mujoco
@@ -40,24 +41,10 @@ def _models(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_pinocchio_equals_mujoco_at_random_states(name):
-    m, d, pm = _models(name)
-    pd = pm.createData()
+    # the fixed base: no free joint in either; the same sites in the same places
+    path = scene_file(name)
+    m, pm = assert_same_dynamics(path, path, states=50, seed=1, sites=("tool_tip", "ft_sensor", "tool_com"))
     assert pm.nv == m.nv == len(ARMS[name].home)
-    rng = np.random.default_rng(1)
-    for _ in range(50):
-        q = rng.uniform(m.jnt_range[:, 0], m.jnt_range[:, 1])
-        v = rng.uniform(-2.0, 2.0, m.nv)
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_forward(m, d)
-        full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, full)
-        mass = pin.crba(pm, pd, q)
-        np.testing.assert_allclose(np.triu(mass) + np.triu(mass, 1).T, full, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(pin.nonLinearEffects(pm, pd, q, v), d.qfrc_bias, rtol=0, atol=1e-9)
-        # the fixed base: no free joint, the same sites in the same places
-        pin.framesForwardKinematics(pm, pd, q)
-        for site in ("tool_tip", "ft_sensor", "tool_com"):
-            np.testing.assert_allclose(pd.oMf[pm.getFrameId(site)].translation, d.site(site).xpos, atol=1e-9)
 
 
 def test_panda_fingers_are_removed():

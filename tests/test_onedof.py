@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from dynamics_check import assert_same_dynamics
 
 from fuzzy_foaic.plant import OneDofPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
@@ -51,21 +52,9 @@ def test_wrist_sensor_gives_the_contact_force():
 
 def test_pinocchio_and_mujoco_agree_on_the_same_mjcf():
     path = model_path("onedof.xml")
-    m = mujoco.MjModel.from_xml_path(str(path))
-    d = mujoco.MjData(m)
+    assert_same_dynamics(path, path, states=20, seed=0, sites=("tool_tip", "ft_sensor"))
     pm = pin.buildModelFromMJCF(str(path))
-    pd = pm.createData()
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        q, v = rng.uniform(-0.1, 0.1, 1), rng.uniform(-1, 1, 1)
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_forward(m, d)
-        full = np.zeros((m.nv, m.nv))
-        mujoco.mj_fullM(m, d, full)  # MuJoCo 4 signature
-        np.testing.assert_allclose(pin.crba(pm, pd, q), full, atol=1e-9)
-        # MuJoCo's bias excludes its passive damping, which Pinocchio does not model
-        np.testing.assert_allclose(pin.nonLinearEffects(pm, pd, q, v), d.qfrc_bias, atol=1e-9)
-    assert pin.crba(pm, pd, np.zeros(1))[0, 0] == pytest.approx(1.0)  # m_r = 1 kg
+    assert pin.crba(pm, pm.createData(), np.zeros(1))[0, 0] == pytest.approx(1.0)  # m_r = 1 kg
 
 
 def test_model_mass_scale_is_the_papers_0_8_kg():

@@ -5,6 +5,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+from dynamics_check import assert_same_dynamics
 
 from fuzzy_foaic.plant import ArmPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
@@ -17,34 +18,9 @@ QN = np.array([0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, 0.0])  # the toolbox's nom
 GOLDEN_GRAVITY = np.array([-0.0000, 31.6399, 6.0351, 0.0000, 0.0283, 0.0])
 
 
-def _mujoco_dense_mass(m, d):
-    full = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, full)
-    return full
-
-
 def test_pinocchio_equals_mujoco_at_random_states():
-    m = mujoco.MjModel.from_xml_path(ARM)
-    d = mujoco.MjData(m)
-    pm = pin.buildModelFromMJCF(ARM)
-    pd = pm.createData()
+    m, pm = assert_same_dynamics(ARM, ARM, states=100, seed=0, sites=("tool_tip", "ft_sensor", "tool_com"))
     assert [pm.names[i] for i in range(1, pm.njoints)] == [m.joint(i).name for i in range(m.njnt)]
-    rng = np.random.default_rng(0)
-    for _ in range(100):
-        q = rng.uniform(m.jnt_range[:, 0], m.jnt_range[:, 1])
-        v = rng.uniform(-3.0, 3.0, m.nv)
-        d.qpos[:], d.qvel[:] = q, v
-        mujoco.mj_forward(m, d)
-        mass = pin.crba(pm, pd, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
-        np.testing.assert_allclose(mass, _mujoco_dense_mass(m, d), rtol=0, atol=1e-9)
-        # qfrc_bias = Coriolis + centrifugal + gravity; MuJoCo's damping is passive, apart
-        np.testing.assert_allclose(pin.nonLinearEffects(pm, pd, q, v), d.qfrc_bias, rtol=0, atol=1e-9)
-        # the sites (tool tip, wrist sensor) are the same frames in both
-        pin.framesForwardKinematics(pm, pd, q)
-        for site in ("tool_tip", "ft_sensor", "tool_com"):
-            np.testing.assert_allclose(pd.oMf[pm.getFrameId(site)].translation, d.site(site).xpos, atol=1e-9)
-            np.testing.assert_allclose(pd.oMf[pm.getFrameId(site)].rotation, d.site(site).xmat.reshape(3, 3), atol=1e-9)
 
 
 def _arm_without_tool(tmp_path):

@@ -5,7 +5,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fuzzy_foaic.admittance import FractionalMassDamperSpring, IOAEffective, IOAParallel, MassDamperSpring
+from fuzzy_foaic.admittance import (
+    FractionalMassDamperSpring,
+    IOAEffective,
+    IOAParallel,
+    MassDamperSpring,
+)
 from fuzzy_foaic.fractional import GrunwaldLetnikov
 from fuzzy_foaic.fuzzy import FuzzyParams, FuzzySigma
 from fuzzy_foaic.linear import simulate_linear
