@@ -641,7 +641,7 @@ def _bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
     rep.text("\n".join(lines) + "\n\n`eq. 9*`: outside the issue's grid, added to show eq. 38 where gamma beta (1 - beta) > 1.\n")
     fig, ax = plt.subplots(figsize=(10, 4))
     labels = [("IO" if k == "io-aic" else f"b{be:g} g{g:g}") + f" T{t * 1e3:g}" for k, be, g, t, _ in ratios]
-    ax.bar(range(len(ratios)), [r[-1] for r in ratios], color=["tab:red" if r[-1] > 1 else "tab:blue" for r in ratios])
+    ax.bar(range(len(ratios)), [r[-1] for r in ratios], color=["tab:red" if r[-1] > 1.0 + 1e-6 else "tab:blue" for r in ratios])
     ax.axhline(1.0, color="k", lw=1)
     ax.set_xticks(range(len(ratios)))
     ax.set_xticklabels(labels, rotation=90, fontsize=7)

@@ -98,3 +98,13 @@ def test_bench_writes_one_recording_per_scenario(tmp_path):
     assert sorted(p.name for p in rec_dir.iterdir()) == ["onedof-constant.rrd", "onedof-slope.rrd"]
     entities = _entities(rec_dir / "onedof-slope.rrd")
     assert {"/signals/io-ic/f_e", "/signals/fuzzy-fo-aic/f_e"} <= entities
+
+
+def test_spawn_without_a_viewer_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    import fuzzy_foaic.cli as cli
+
+    monkeypatch.setattr(cli, "viewer_available", lambda: False)
+    code = main(["run", "onedof-constant", "--out", str(tmp_path / "o"), "--rerun", "spawn"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "no Rerun viewer can open here" in err and "rerun FILE.rrd" in err
+    assert not (tmp_path / "o").exists()
