@@ -71,6 +71,7 @@ class Plant(ABC):
         mj_file, pin_file = self.model_files(scenario)
         self.model = mujoco.MjModel.from_xml_path(str(mj_file))
         self.model.opt.timestep = timing.physics_dt_s
+        self.model.dof_frictionloss[:] *= plant.coulomb_friction_scale
         self.data = mujoco.MjData(self.model)
         self.pin_model = scaled_pinocchio_model(pin_file, plant.model_mass_scale)
         self.pin_data = self.pin_model.createData()

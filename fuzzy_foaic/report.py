@@ -201,6 +201,8 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2) -> Path:
             runs.add(("affine", p, n), n, sc, f"{n} affine")
         sc = _variant(onedof[p], strategy__fractional__ioa_form="parallel")
         runs.add(("fuzzy-parallel", p), "fuzzy-fo-aic", sc, "fuzzy-fo-aic parallel")
+    for n in ("io-aic", "fuzzy-io-aic", "fo-aic"):
+        runs.add(("no-coulomb", n), n, _variant(base, plant__coulomb_friction_scale=0.0), f"{n} without Coulomb friction")
     for kp in KP_SWEEP:
         runs.add(("kp", kp), "fuzzy-fo-aic", _variant(base, strategy__pre_pid__kp=kp), f"kp={kp:g}")
     for s in SIGMA_SWEEP:
@@ -259,6 +261,18 @@ def _comparisons(rep: Report, runs: Runs, onedof, puma, names) -> None:
         rep.figure(fig, fig_name, title)
         for p in PROFILES:
             rep.text(f"**{scs[p].name}** — {scs[p].description}\n\n" + _metrics_table([runs[(plant, p, n)] for n in names]))
+
+    lines = ["| 1-DOF, constant force | rms error with eq. 43's friction | without its 4 N Coulomb part |", "|---|---:|---:|"]
+    for n in ("io-aic", "fuzzy-io-aic", "fo-aic"):
+        lines.append(
+            f"| {n} | {_fmt(runs[('onedof', 'constant', n)].metrics['rms_error_pct'])} % | "
+            f"{_fmt(runs[('no-coulomb', n)].metrics['rms_error_pct'])} % |"
+        )
+    rep.text(
+        "The tracking-stage oscillation of the integer-order adaptive laws on the 1-DOF is a friction limit "
+        "cycle (stick-slip with the integrating adaptation): it goes away with the Coulomb part of eq. 43 "
+        "(`plant.coulomb_friction_scale = 0`), other parameters unchanged:\n\n" + "\n".join(lines) + "\n"
+    )
 
     # claims of section 4.2 (1-DOF) and 4.3 (PUMA)
     for p in ("constant", "sine"):

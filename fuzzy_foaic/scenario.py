@@ -159,6 +159,8 @@ class PlantParams:
     """Joint PD damping gain [1/s]."""
     compensate_joint_damping: bool = False
     """Add the MJCF joints' viscous damping to the computed torque (the 1-DOF friction is unmodelled in the paper)."""
+    coulomb_friction_scale: float = 1.0
+    """Multiplies the MJCF joints' Coulomb friction (``frictionloss``; the 1-DOF's 4 N of eq. 43): 0 removes it."""
     force_limit_n: float = 1000.0
     """A contact force beyond this [N] counts as divergence: the run stops and is reported unstable."""
 
@@ -167,6 +169,7 @@ class PlantParams:
         check_range("model_mass_scale", self.model_mass_scale, 0.0, 10.0)
         check_range("kp", self.kp, 0.0, 1e8)
         check_range("kd", self.kd, 0.0, 1e5, lo_open=False)
+        check_range("coulomb_friction_scale", self.coulomb_friction_scale, 0.0, 100.0, lo_open=False, hi_open=False)
         check_range("force_limit_n", self.force_limit_n, 0.0, 1e7)
 
 
