@@ -117,8 +117,7 @@ def run_bench(
             for spec in specs:
                 finished(order[id(spec)], work(spec))
         else:
-            ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            with _pool(jobs) as pool:
                 futures = {pool.submit(work, spec): order[id(spec)] for spec in specs}
                 for fut in as_completed(futures):
                     finished(futures[fut], fut.result())
@@ -132,9 +131,14 @@ def run_many(specs: list[RunSpec], jobs: int) -> list[RunResult]:
     """Run ``specs`` (in a pool when ``jobs > 1``); the results with their traces, in order."""
     if jobs <= 1 or len(specs) <= 1:
         return [run(spec) for spec in specs]
-    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    with _pool(jobs) as pool:
         return list(pool.map(run, specs))
+
+
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    """Worker processes; forked where the platform can (the parent's imports are reused)."""
+    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
 
 
 def default_jobs() -> int:

@@ -58,10 +58,6 @@ class DampedLeastSquaresIK:
         self._err = np.zeros(6)
         self.last_error = np.inf
 
-    def frame_pose(self, q: np.ndarray) -> pin.SE3:
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.frame_id]
-
     def solve(self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray, clip: bool = True) -> np.ndarray:
         """Joint positions putting the frame at ``position`` (3,) [m] with ``rotation`` (3, 3),
         both in the world frame, starting from ``q0``; ``clip`` every step to the joint limits."""

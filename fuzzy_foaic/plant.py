@@ -276,7 +276,7 @@ class OneDofPlant(Plant):
         return float(d.site_xpos[self.model.site(self.tip_site).id][0])
 
     def initial_qpos(self, x_start: float) -> np.ndarray:
-        self._offset = self._tip_offset() - float(self.surface_point_world()[0])
+        self._offset = self._tip_offset() - float(self.surface_point[0])
         return np.array([x_start - self._offset])
 
     def joint_reference(self, x_c: float, t: float) -> np.ndarray:
@@ -319,7 +319,7 @@ class ArmPlant(Plant):
         if self._ik is None:
             self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
             self._target_buf = np.zeros(3)
-            self._surface_x = float(self.surface_point_world()[0])
+            self._surface_x = float(self.surface_point[0])
         self._ik.iterations = 200
         seed = self.model.key(self.home_key).qpos.copy()
         q = self._ik.solve(self._target(x_start, 0.0), self.tool_rotation, seed)
