@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from fuzzy_foaic.fuzzy import FastFuzzyRule, build_skfuzzy_system
+from fuzzy_foaic.control.fuzzy import FastFuzzyRule, build_skfuzzy_system
 
 
 def main() -> None:

@@ -24,10 +24,10 @@ from pathlib import Path
 
 import mujoco
 
-from fuzzy_foaic.plant import make_plant
+from fuzzy_foaic.plants import make_plant
 from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.sim import RunSpec, run
-from fuzzy_foaic.strategies import build
+from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.control.strategies import build
 
 ROOT = Path(__file__).resolve().parent.parent
 

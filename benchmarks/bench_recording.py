@@ -15,9 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from fuzzy_foaic.recording import write_recording
+from fuzzy_foaic.viz.recording import write_recording
 from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.sim import RunSpec, expand_runs, run
+from fuzzy_foaic.bench.loop import RunSpec, expand_runs, run
 
 ROOT = Path(__file__).resolve().parent.parent
 

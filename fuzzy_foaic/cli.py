@@ -17,35 +17,33 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .bench import (
-    SCENARIOS_DIR,
-    default_jobs,
-    default_scenarios,
-    plan,
-    resolve_scenario,
-    run_bench,
-)
-from .recording import (
+from .assets import scenarios_dir
+from .bench.results import OutputError, ensure_writable, markdown_tables
+from .bench.runner import default_jobs, default_scenarios, plan, resolve_scenario, run_bench
+from .control.registry import StrategyError, available, resolve
+from .scenario import ScenarioError, load_scenario, parse_override
+from .viz.recording import (
     check_rrd_dir,
     check_rrd_path,
     spawn_viewer,
     viewer_available,
     write_recording,
 )
-from .results import OutputError, ensure_writable, markdown_tables
-from .scenario import ScenarioError, load_scenario, parse_override
-from .strategies import REGISTRY, get_spec
 
 
 def _list(args: argparse.Namespace) -> int:
     print("strategies:")
-    for spec in REGISTRY.values():
-        print(f"  {spec.name:<14} {spec.title:<14} {spec.reference}")
+    for name in available():
+        r = resolve(name)
+        title = getattr(r.factory, "title", r.name)
+        where = getattr(r.factory, "reference", "") if r.source == "builtin" else r.source
+        print(f"  {r.name:<14} {title:<14} {where}")
     print("scenarios:")
-    files = default_scenarios() + sorted((SCENARIOS_DIR / "sweeps").glob("*.toml"))
+    folder = scenarios_dir()
+    files = default_scenarios() + sorted((folder / "sweeps").glob("*.toml"))
     for path in files:
         sc = load_scenario(path)
-        rel = path.relative_to(SCENARIOS_DIR)
+        rel = path.relative_to(folder)
         print(f"  {str(rel):<28} {sc.description}")
     return 0
 
@@ -60,7 +58,7 @@ def _strategies(names: list[str] | None) -> list[str] | None:
     if not names:
         return None
     for n in names:
-        get_spec(n)  # raises with the known names
+        resolve(n)  # raises with the known names
     return names
 
 
@@ -207,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return args.func(args)
-    except (ScenarioError, OutputError, ValueError) as exc:
+    except (ScenarioError, StrategyError, OutputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

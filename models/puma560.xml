@@ -4,7 +4,7 @@
   Source of every number below: P. Corke and B. Armstrong-Helouvry, "A search
   for consensus among model parameters reported for the PUMA 560 robot", ICRA
   1994, as tabulated in robotics-toolbox-python's Puma560
-  (shared/data/puma560-parameters.md). SI units (m, rad, kg, kg m^2).
+  (see docs/puma560.md). SI units (m, rad, kg, kg m^2).
 
   Frames (see models/README.md): standard DH, T_{i-1,i} = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
   Body link_i is DH frame i-1 turned by q_i about its z axis (the hinge axis is

@@ -9,10 +9,10 @@ import pinocchio as pin
 import pytest
 from dynamics_check import assert_same_dynamics
 
-from fuzzy_foaic.plant import make_plant
-from fuzzy_foaic.robots import ARMS, robots_dir, scene_file, urdf_for_mujoco
+from fuzzy_foaic.plants import make_plant
+from fuzzy_foaic.plants.robots import ARMS, robots_dir, scene_file, urdf_for_mujoco
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
-from fuzzy_foaic.sim import RunSpec, run
+from fuzzy_foaic.bench.loop import RunSpec, run
 
 NAMES = list(ARMS)
 

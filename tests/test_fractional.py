@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.special import binom, gamma
 
-from fuzzy_foaic.fractional import GrunwaldLetnikov, Oustaloup, gl_coefficients
+from fuzzy_foaic.control.fractional import GrunwaldLetnikov, Oustaloup, gl_coefficients
 
 T = 0.004
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import skfuzzy as fuzz
 
-from fuzzy_foaic.fuzzy import (
+from fuzzy_foaic.control.fuzzy import (
     CENTRES,
     LABELS,
     RULE_TABLE,

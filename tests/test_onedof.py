@@ -6,7 +6,7 @@ import pinocchio as pin
 import pytest
 from dynamics_check import assert_same_dynamics
 
-from fuzzy_foaic.plant import OneDofPlant, model_path
+from fuzzy_foaic.plants import OneDofPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
 
 SCENARIO = "scenarios/onedof-constant.toml"
@@ -70,7 +70,7 @@ def test_friction_is_eq_43():
 
 
 def test_a_run_raises_no_mujoco_warning():
-    from fuzzy_foaic.sim import RunSpec, run
+    from fuzzy_foaic.bench.loop import RunSpec, run
 
     sc = load_scenario(SCENARIO, {"timing.duration_s": 1.5})
     r = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", sc))

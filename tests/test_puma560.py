@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 from dynamics_check import assert_same_dynamics
 
-from fuzzy_foaic.plant import ArmPlant, model_path
+from fuzzy_foaic.plants import ArmPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.sim import RunSpec, run
+from fuzzy_foaic.bench.loop import RunSpec, run
 
 ARM = str(model_path("puma560.xml"))
 SCENE = str(model_path("polishing_scene.xml"))

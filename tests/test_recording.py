@@ -6,9 +6,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from fuzzy_foaic.cli import main
-from fuzzy_foaic.recording import write_recording
+from fuzzy_foaic.viz.recording import write_recording
 from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.sim import RunSpec, run
+from fuzzy_foaic.bench.loop import RunSpec, run
 
 SHORT = {"timing.duration_s": 1.2, "timing.contact_stage_s": 0.5}
 

@@ -5,10 +5,10 @@ from pathlib import Path
 
 import pytest
 
-from fuzzy_foaic.bench import default_scenarios
+from fuzzy_foaic.bench.runner import default_scenarios
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
-from fuzzy_foaic.sim import expand_runs
+from fuzzy_foaic.bench.loop import build_strategy, expand_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = (ROOT / "scenarios" / "onedof-constant.toml").read_text()
@@ -28,8 +28,9 @@ def test_extends_overrides_only_what_it_names():
 
 def test_paper_parameters_reach_the_strategy():
     sc = load_scenario(ROOT / "scenarios/onedof-constant.toml")
-    imp = sc.strategy.impedance
-    assert (imp.mass, imp.damping, imp.period_s) == (1.0, 44.0, 0.004)
+    built = build_strategy("io-aic", sc).strategy
+    imp = built.params.impedance
+    assert (imp.mass, imp.damping, built.period_s) == (1.0, 44.0, 0.004)
     assert sc.plant.model_mass_scale == 0.8
     assert sc.surface.stiffness(1.0) == pytest.approx(4800.0)
 

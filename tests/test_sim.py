@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from fuzzy_foaic.bench import plan, run_bench
-from fuzzy_foaic.metrics import compute_metrics
-from fuzzy_foaic.results import write_atomic
+from fuzzy_foaic.bench.runner import plan, run_bench
+from fuzzy_foaic.bench.metrics import compute_metrics
+from fuzzy_foaic.bench.results import write_atomic
 from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.sim import RunSpec, run
-from fuzzy_foaic.strategies import strategy_names
+from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.control.registry import builtin_names
 
 SHORT = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
 
@@ -37,7 +37,7 @@ def test_bench_in_a_pool_equals_the_serial_bench(tmp_path):
     specs = plan(scenarios, None)
     serial = run_bench(specs, None, jobs=1)
     pooled = run_bench(specs, tmp_path, jobs=2)
-    assert [r["label"] for r in pooled] == [r["label"] for r in serial] == strategy_names() * 2
+    assert [r["label"] for r in pooled] == [r["label"] for r in serial] == builtin_names() * 2
     for a, b in zip(serial, pooled):
         assert _timing_free(a["metrics"]) == _timing_free(b["metrics"])
     doc = json.loads((tmp_path / "results.json").read_text())
@@ -158,9 +158,9 @@ def test_python_dash_m_is_the_cli():
 
 
 def test_missing_model_file_is_a_clear_error(monkeypatch, tmp_path):
-    from fuzzy_foaic import plant as plant_module
+    from fuzzy_foaic.plants import base as plant_module
     from fuzzy_foaic.scenario import ScenarioError
 
-    monkeypatch.setattr(plant_module, "MODELS_DIR", tmp_path)
+    monkeypatch.setattr(plant_module, "models_dir", lambda: tmp_path)
     with pytest.raises(ScenarioError, match="plant.model: model file .*onedof.xml not found"):
         plant_module.make_plant(load_scenario("scenarios/onedof-constant.toml"))

@@ -5,18 +5,19 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fuzzy_foaic.admittance import (
+from fuzzy_foaic.control.admittance import (
     FractionalMassDamperSpring,
     IOAEffective,
     IOAParallel,
     MassDamperSpring,
 )
-from fuzzy_foaic.fractional import GrunwaldLetnikov
-from fuzzy_foaic.fuzzy import FuzzyParams, FuzzySigma
-from fuzzy_foaic.linear import simulate_linear
-from fuzzy_foaic.sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_io
-from fuzzy_foaic.strategies import (
-    REGISTRY,
+from fuzzy_foaic.control.fractional import GrunwaldLetnikov
+from fuzzy_foaic.control.fuzzy import FuzzyParams, FuzzySigma
+from fuzzy_foaic.control.linear import simulate_linear
+from fuzzy_foaic.control.sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_io
+from fuzzy_foaic.control.registry import StrategyNotFound, builtin_names, resolve
+from fuzzy_foaic.control.strategies import (
+    BUILTINS,
     AdaptiveParams,
     AdmittanceStrategy,
     FractionalParams,
@@ -25,21 +26,18 @@ from fuzzy_foaic.strategies import (
     PrePID,
     StrategyConfig,
     build,
-    get_spec,
-    sigma_bound,
-    strategy_names,
 )
 
 CFG = StrategyConfig()
-T = CFG.impedance.period_s
+T = 0.004
 M, B, K = CFG.impedance.mass, CFG.impedance.damping, CFG.impedance.stiffness
 K_E = 4000.0
 
 
 def test_registry_holds_the_six_strategies():
-    assert strategy_names() == ["io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"]
-    with pytest.raises(ValueError, match="io-ic"):
-        get_spec("pid")
+    assert builtin_names() == ["io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"]
+    with pytest.raises(StrategyNotFound, match="io-ic"):
+        resolve("pid")
 
 
 @pytest.mark.parametrize(
@@ -48,7 +46,7 @@ def test_registry_holds_the_six_strategies():
         (lambda: ImpedanceParams(mass=0.0), "mass"),
         (lambda: ImpedanceParams(damping=-1.0), "damping"),
         (lambda: ImpedanceParams(stiffness=0.0), "stiffness"),
-        (lambda: ImpedanceParams(period_s=0.0), "period_s"),
+        (lambda: build("io-ic", period_s=0.0), "period_s"),
         (lambda: FractionalParams(alpha=1.0), "alpha"),
         (lambda: FractionalParams(alpha=2.0), "alpha"),
         (lambda: FractionalParams(gl_memory=0), "gl_memory"),
@@ -76,8 +74,8 @@ def test_sigma_bounds_closed_forms():
     assert sigma_bound_io(1.0, 44.0, 0.004) == pytest.approx(0.176 / 1.176, rel=1e-12)
     # eq. (38) for m = 1, b = 44, T = 4 ms, beta = 0.7, gamma = 2
     assert sigma_bound_eq38(1.0, 44.0, 0.004, 0.7, 2.0) == pytest.approx(0.176 * 2 * 0.21 / (0.3 + 0.176), rel=1e-12)
-    assert sigma_bound(get_spec("io-aic"), CFG) == pytest.approx(sigma_bound_io(M, B, T))
-    assert sigma_bound(get_spec("fo-aic"), CFG) == pytest.approx(sigma_bound_eq38(M, B, T, 0.7, 1.0))
+    assert resolve("io-aic").factory.sigma_bound(CFG, T) == pytest.approx(sigma_bound_io(M, B, T))
+    assert resolve("fo-aic").factory.sigma_bound(CFG, T) == pytest.approx(sigma_bound_eq38(M, B, T, 0.7, 1.0))
 
 
 def _trace(strategy, duration=2.0, f_d=10.0, k_e=K_E):
@@ -162,14 +160,14 @@ def test_effective_ioa_is_eq_9_with_the_pre_p_gain():
 
 
 def test_positive_force_error_drives_the_tool_deeper():
-    for name in strategy_names():
+    for name in builtin_names():
         s = build(name)
         assert s.step(0.0, 10.0) > 0.0, name
         s.reset()
         assert s.step(20.0, 10.0) < 0.0, name
 
 
-@pytest.mark.parametrize("name", [n for n, spec in REGISTRY.items() if spec.sigma != "none"])
+@pytest.mark.parametrize("name", [b.name for b in BUILTINS if b.sigma != "none"])
 def test_adaptive_strategies_reach_constant_force(name):
     r = _trace(build(name), duration=3.0)
     assert r["t"][-1] == pytest.approx(3.0)
@@ -202,7 +200,7 @@ def test_adaptation_removes_the_ramp_error_that_a_damper_keeps():
 
 
 def test_reset_makes_runs_repeatable():
-    for name in strategy_names():
+    for name in builtin_names():
         s = build(name)
         a = simulate_linear(s, 1.0, _ramp_force, _sine_stiffness)
         b = simulate_linear(s, 1.0, _ramp_force, _sine_stiffness)

@@ -1,7 +1,7 @@
 """Plants: MuJoCo is the truth, Pinocchio (built from the SAME MJCF) is the controller's model.
 
 A plant owns the simulator; the strategies never see it. Per control period
-``T`` the loop (:mod:`fuzzy_foaic.sim`) reads :meth:`Plant.observed_force`,
+``T`` the loop (:mod:`fuzzy_foaic.bench.loop`) reads :meth:`Plant.observed_force`,
 asks the strategy for the offset, gives the commanded tip position along the
 normal to :meth:`Plant.command` (inner loop: computed torque + joint PD, the
 torque held for the period), then :meth:`Plant.advance` runs the physics
@@ -18,17 +18,16 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from ..assets import models_dir
+from ..scenario import Scenario, ScenarioError
 from .ik import DampedLeastSquaresIK
 from .robots import scene_file
-from .scenario import Scenario, ScenarioError
 from .surface import CompliantSurface
-
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
 
 def model_path(file_name: str) -> Path:
     """Path of a model file in ``models/``; a clear error if it is missing."""
-    path = MODELS_DIR / file_name
+    path = models_dir() / file_name
     if not path.is_file():
         raise ScenarioError(f"plant.model: model file {path} not found")
     return path
@@ -96,7 +95,11 @@ class Plant(ABC):
         self._normal_tuple = tuple(self.normal.tolist())
         self.surface_point = np.array(self.surface_point_world(), dtype=float)  # (3,) on the true surface
         self._surface_offset = float(self.normal @ self.surface_point)
+        self._setup()
         self.reset()
+
+    def _setup(self) -> None:
+        """Per-plant set-up once the model is loaded, before the first :meth:`reset` (default: none)."""
 
     # ----------------------------------------------------------------- per plant
 
@@ -270,13 +273,14 @@ class OneDofPlant(Plant):
         g = self.model.geom(self.surface_geom)
         return np.array([g.pos[0] - g.size[0], 0.0, 0.0])
 
-    def _tip_offset(self) -> float:
+    def _setup(self) -> None:
         d = mujoco.MjData(self.model)
         mujoco.mj_kinematics(self.model, d)
-        return float(d.site_xpos[self.model.site(self.tip_site).id][0])
+        tip_at_zero = float(d.site_xpos[self.model.site(self.tip_site).id][0])
+        self._offset = tip_at_zero - float(self.surface_point[0])
+        """Tip normal coordinate at ``q = 0`` [m]: the joint is the tip's x minus this."""
 
     def initial_qpos(self, x_start: float) -> np.ndarray:
-        self._offset = self._tip_offset() - float(self.surface_point[0])
         return np.array([x_start - self._offset])
 
     def joint_reference(self, x_c: float, t: float) -> np.ndarray:
@@ -294,9 +298,10 @@ class ArmPlant(Plant):
     #: tool orientation: its z axis along world +x (into the surface)
     tool_rotation = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 
-    def __init__(self, scenario: Scenario) -> None:
-        self._ik: DampedLeastSquaresIK | None = None
-        super().__init__(scenario)
+    def _setup(self) -> None:
+        self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
+        self._target_buf = np.zeros(3)
+        self._surface_x = float(self.surface_point[0])
 
     def normal_world(self) -> np.ndarray:
         return np.array([1.0, 0.0, 0.0])
@@ -316,10 +321,6 @@ class ArmPlant(Plant):
         return tgt
 
     def initial_qpos(self, x_start: float) -> np.ndarray:
-        if self._ik is None:
-            self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
-            self._target_buf = np.zeros(3)
-            self._surface_x = float(self.surface_point[0])
         self._ik.iterations = 200
         seed = self.model.key(self.home_key).qpos.copy()
         q = self._ik.solve(self._target(x_start, 0.0), self.tool_rotation, seed)

@@ -14,32 +14,32 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from ..assets import scenarios_dir
+from ..scenario import Scenario, scenario_parameters
+from .loop import RunResult, RunSpec, expand_runs, run, strategy_kwargs
 from .results import environment_metadata, markdown_tables, write_results
-from .scenario import Scenario
-from .sim import RunResult, RunSpec, expand_runs, run
-
-SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 
 
 def default_scenarios() -> list[Path]:
     """Every scenario file directly in ``scenarios/`` (sweeps live in ``scenarios/sweeps/``)."""
-    return sorted(SCENARIOS_DIR.glob("*.toml"))
+    return sorted(scenarios_dir().glob("*.toml"))
 
 
 def resolve_scenario(name: str) -> Path:
     """A path, or a scenario name in ``scenarios/`` (``onedof-sine``) or ``scenarios/sweeps/``."""
     p = Path(name)
-    if p.suffix == ".toml" or p.exists():
+    if p.exists():
         return p
-    for folder in (SCENARIOS_DIR, SCENARIOS_DIR / "sweeps"):
-        candidate = folder / f"{name}.toml"
+    folder = scenarios_dir()
+    stem = name[:-5] if name.endswith(".toml") else name
+    for candidate in (folder / f"{stem}.toml", folder / "sweeps" / f"{stem}.toml"):
         if candidate.is_file():
             return candidate
     return p  # load_scenario reports it missing
 
 
 def record_of(result: RunResult) -> dict:
-    """The JSON record of one run."""
+    """The JSON record of one run: what ran, with every resolved parameter, and what it gave."""
     spec = result.spec
     sc = spec.scenario
     return {
@@ -47,15 +47,30 @@ def record_of(result: RunResult) -> dict:
         "scenario": sc.name,
         "description": sc.description,
         "source": sc.source,
-        "strategy": spec.strategy,
+        "strategy": result.strategy_name,
+        "strategy_spec": spec.strategy,
         "label": spec.label,
         "seed": sc.seed,
-        "overrides": dict(spec.overrides),
-        "parameters": sc.raw,
+        "overrides": dict(sc.overrides),
+        "sweep_overrides": dict(spec.overrides),
+        "scenario_parameters": scenario_parameters(sc),
+        "strategy_parameters": result.strategy_parameters,
+        "signals": list(result.signal_names),
         "metrics": result.metrics,
         "stop_reason": result.stop_reason,
         "mujoco_warnings": result.warnings,
     }
+
+
+def check_plan(specs: list[RunSpec]) -> None:
+    """Resolve every run's strategy and validate its parameters, before any run starts
+    (a bad plug-in or ``[strategy.<name>]`` table is a one-line error, not a failed worker)."""
+    seen = set()
+    for spec in specs:
+        key = (id(spec.scenario), spec.strategy)
+        if key not in seen:
+            seen.add(key)
+            strategy_kwargs(spec.strategy, spec.scenario)
 
 
 def _run_record(spec: RunSpec) -> dict:
@@ -75,7 +90,9 @@ def plan(scenarios: list[Scenario], strategies: list[str] | None) -> list[RunSpe
     """The runs of the scenarios, grouped by plant (1-DOF, then each arm), in file order within."""
     rank = {p: i for i, p in enumerate(PLANT_ORDER)}
     ordered = sorted(scenarios, key=lambda sc: rank.get(sc.plant.model, len(rank)))  # stable
-    return [spec for sc in ordered for spec in expand_runs(sc, strategies)]
+    specs = [spec for sc in ordered for spec in expand_runs(sc, strategies)]
+    check_plan(specs)
+    return specs
 
 
 def run_bench(
@@ -92,6 +109,7 @@ def run_bench(
     (for the recordings) and is handed over as ``(plan index, result)``."""
     meta = environment_metadata()
     meta["command"] = command or sys.argv
+    meta["planned_runs"] = len(specs)
     order = {id(s): i for i, s in enumerate(specs)}
     done: dict[int, dict] = {}
     bar = _progress_bar(len(specs), progress)
@@ -106,7 +124,7 @@ def run_bench(
         if on_record:
             on_record(rec)
         if out_dir is not None:
-            write_results(out_dir, [done[k] for k in sorted(done)], meta)
+            write_results(out_dir, [done[k] for k in sorted(done)], {**meta, "complete": len(done) == len(specs)})
         if bar is not None:
             bar.set_postfix_str(f"{rec['scenario']} {rec['label']}", refresh=False)
             bar.update(1)
@@ -135,10 +153,18 @@ def run_many(specs: list[RunSpec], jobs: int) -> list[RunResult]:
         return list(pool.map(run, specs))
 
 
+START_METHOD_ENV = "FUZZY_FOAIC_START_METHOD"
+"""Environment variable naming the multiprocessing start method (``fork``, ``spawn``, ``forkserver``)."""
+
+
 def _pool(jobs: int) -> ProcessPoolExecutor:
-    """Worker processes; forked where the platform can (the parent's imports are reused)."""
-    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    """Worker processes; forked where the platform can (the parent's imports are reused), or the
+    start method named by ``FUZZY_FOAIC_START_METHOD``. Workers resolve strategies by name."""
+    methods = multiprocessing.get_all_start_methods()
+    method = os.environ.get(START_METHOD_ENV) or ("fork" if "fork" in methods else "spawn")
+    if method not in methods:
+        raise ValueError(f"{START_METHOD_ENV} = {method!r} is not allowed: choose one of {', '.join(methods)}")
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context(method))
 
 
 def default_jobs() -> int:
@@ -153,4 +179,3 @@ def _progress_bar(total: int, enabled: bool):
     return tqdm(total=total, unit="run", file=sys.stderr, dynamic_ncols=True)
 
 
-__all__ = ["default_scenarios", "markdown_tables", "plan", "resolve_scenario", "run_bench"]

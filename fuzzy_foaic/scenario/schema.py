@@ -19,15 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._check import check_choice, check_int, check_range
-from .fuzzy import FuzzyParams
-from .strategies import (
+from .._check import check_choice, check_int, check_range
+from ..control.fuzzy import FuzzyParams
+from ..control.registry import GROUP_NAMES, resolve
+from ..control.strategies import (
     AdaptiveParams,
     FractionalParams,
     ImpedanceParams,
     PIDParams,
     StrategyConfig,
-    strategy_names,
 )
 
 
@@ -244,9 +244,15 @@ class Scenario:
     sensor: SensorParams = field(default_factory=SensorParams)
     path: PathParams = field(default_factory=PathParams)
     strategy: StrategyConfig = field(default_factory=StrategyConfig)
+    """The built-ins' shared parameter groups (``[strategy.impedance]``, ...)."""
+    strategy_tables: dict = field(default_factory=dict, compare=False)
+    """``[strategy.<name>]`` tables, by strategy name: validated against that strategy's
+    ``Params`` when a run of it is planned (:func:`fuzzy_foaic.bench.loop.build_strategy`)."""
     sweep: SweepParams | None = None
     source: str = ""
     """The file it was loaded from."""
+    overrides: dict = field(default_factory=dict, compare=False)
+    """The ``--set`` overrides applied on load (dotted key -> value)."""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
     """The merged TOML tables (for re-applying overrides and for the results' metadata)."""
 
@@ -280,7 +286,8 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     raw = _read_merged(path, seen=())
     for key, value in (overrides or {}).items():
         _set_dotted(raw, key, value)
-    return scenario_from_dict(raw, source=str(path))
+    scenario = scenario_from_dict(raw, source=str(path))
+    return dataclasses.replace(scenario, overrides=dict(overrides or {}))
 
 
 def scenario_from_dict(raw: dict, source: str = "") -> Scenario:
@@ -307,16 +314,17 @@ def scenario_from_dict(raw: dict, source: str = "") -> Scenario:
 
     strat_raw = raw.get("strategy", {})
     _require_table("strategy", strat_raw)
-    _reject_unknown("strategy", strat_raw, tuple(_STRATEGY_TABLES))
-    imp_raw = dict(strat_raw.get("impedance", {}))
-    _require_table("strategy.impedance", imp_raw)
+    for key, value in strat_raw.items():
+        _require_table(f"strategy.{key}", value)
+    imp_raw = strat_raw.get("impedance", {})
     if "period_s" in imp_raw:
         raise ScenarioError("strategy.impedance.period_s: not allowed here; set the control period in [timing] period_s")
-    imp_raw["period_s"] = timing.period_s
-    parts = {}
-    for key, cls in _STRATEGY_TABLES.items():
-        parts[key] = _build(cls, imp_raw if key == "impedance" else strat_raw.get(key, {}), f"strategy.{key}")
+    parts = {key: _build(cls, strat_raw.get(key, {}), f"strategy.{key}") for key, cls in _STRATEGY_TABLES.items()}
     strategy = StrategyConfig(**parts)
+    strategy_tables = {k: v for k, v in strat_raw.items() if k not in GROUP_NAMES}
+    for name in strategy_tables:
+        if not all(c.isalnum() or c in "-_:." for c in name):
+            raise ScenarioError(f"strategy.{name}: not a strategy name (letters, digits, '-', '_')")
     if strategy.fractional.operator == "oustaloup" and strategy.fractional.oustaloup_w_h >= math.pi / timing.period_s:
         raise ScenarioError(
             f"strategy.fractional.oustaloup_w_h = {strategy.fractional.oustaloup_w_h!r} is out of range: "
@@ -344,6 +352,7 @@ def scenario_from_dict(raw: dict, source: str = "") -> Scenario:
         sensor=tables["sensor"],
         path=tables["path"],
         strategy=strategy,
+        strategy_tables=strategy_tables,
         sweep=sweep,
         source=source,
         raw=raw,
@@ -355,7 +364,18 @@ def with_override(scenario: Scenario, key: str, value: Any) -> Scenario:
     raw = _deepcopy(scenario.raw)
     raw.pop("sweep", None)
     _set_dotted(raw, key, value)
-    return scenario_from_dict(raw, scenario.source)
+    return dataclasses.replace(scenario_from_dict(raw, scenario.source), overrides=scenario.overrides)
+
+
+def scenario_parameters(scenario: Scenario) -> dict:
+    """Every field of the scenario's tables, defaults included, as plain TOML-like values."""
+    out = {"name": scenario.name, "description": scenario.description, "seed": scenario.seed}
+    for key in (*_TABLES, "strategy"):
+        out[key] = dataclasses.asdict(getattr(scenario, key))
+    out["strategy_tables"] = _deepcopy(scenario.strategy_tables)
+    if scenario.sweep is not None:
+        out["sweep"] = dataclasses.asdict(scenario.sweep)
+    return out
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -488,9 +508,7 @@ def _build_sweep(table: Any) -> SweepParams:
             raise ScenarioError(f"sweep.{key}: required")
     _expect_type("sweep.strategy", table["strategy"], str)
     _expect_type("sweep.parameter", table["parameter"], str)
-    names = strategy_names()
-    if table["strategy"] not in names:
-        raise ScenarioError(f"sweep.strategy = {table['strategy']!r} is not known: choose one of {', '.join(names)}")
+    _wrap("sweep.", lambda: resolve(table["strategy"]))
     values = table["values"]
     if not isinstance(values, list) or not values:
         raise ScenarioError("sweep.values: expected a non-empty list of numbers")
@@ -500,6 +518,6 @@ def _build_sweep(table: Any) -> SweepParams:
     if not isinstance(include, list):
         raise ScenarioError("sweep.include: expected a list of strategy names")
     for s in include:
-        if s not in names:
-            raise ScenarioError(f"sweep.include: {s!r} is not known: choose from {', '.join(names)}")
+        _expect_type("sweep.include[]", s, str)
+        _wrap("sweep.include: ", lambda s=s: resolve(s))
     return SweepParams(table["strategy"], table["parameter"], tuple(float(v) for v in values), tuple(include))

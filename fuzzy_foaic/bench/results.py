@@ -13,15 +13,17 @@ import json
 import math
 import os
 import platform
+import subprocess
 import sys
 import tempfile
-from importlib import metadata
+from importlib import metadata, resources
 from pathlib import Path
 
 from .metrics import METRIC_NAMES
 
 PACKAGES = ("fuzzy_foaic", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "scikit-fuzzy", "networkx", "rerun-sdk")
-LOCK_FILE = Path(__file__).resolve().parent.parent / "requirements.lock"
+LOCK_NAME = "requirements.lock"
+"""The lock of the tested versions, shipped with the package (a link to the repository's in a checkout)."""
 
 
 class OutputError(OSError):
@@ -87,16 +89,42 @@ def environment_metadata() -> dict:
             versions[name] = None
     lock_lines: list[str] = []
     lock_sha = None
-    if LOCK_FILE.is_file():
-        text = LOCK_FILE.read_text()
+    lock_file = Path(str(resources.files("fuzzy_foaic").joinpath(LOCK_NAME)))
+    if lock_file.is_file():
+        text = lock_file.read_text()
         lock_sha = hashlib.sha256(text.encode()).hexdigest()
         lock_lines = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
     return {
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "packages": versions,
-        "lock": {"file": LOCK_FILE.name, "sha256": lock_sha, "pins": lock_lines},
+        "lock": {"file": LOCK_NAME, "sha256": lock_sha, "pins": lock_lines},
+        "git": git_revision(),
     }
+
+
+def git_revision() -> dict | None:
+    """The commit (and whether the tree has changes) when the package runs from a git checkout."""
+    here = Path(__file__).resolve().parent
+    try:
+        top = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "--show-toplevel", "HEAD"],
+            capture_output=True, text=True, timeout=5, check=True,
+        ).stdout.split()  # fmt: skip
+        if len(top) != 2:
+            return None
+        # the package's own file must be tracked there (not a copy installed inside a checkout)
+        subprocess.run(
+            ["git", "-C", str(here), "ls-files", "--error-unmatch", Path(__file__).name],
+            capture_output=True, timeout=5, check=True,
+        )  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", top[0], "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, timeout=5, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return {"commit": top[1], "dirty": bool(dirty)}
 
 
 def _fmt(value) -> str:

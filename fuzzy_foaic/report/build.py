@@ -19,22 +19,23 @@ from pathlib import Path
 
 import numpy as np
 
-from .admittance import IOAEffective, MassDamperSpring
-from .bench import SCENARIOS_DIR, run_many
-from .fuzzy import FastFuzzyRule
-from .linear import simulate_linear
-from .metrics import METRIC_NAMES
-from .results import environment_metadata, write_atomic
-from .scenario import Scenario, load_scenario, with_override
-from .sigma import (
+from ..assets import scenarios_dir
+from ..bench.loop import RunResult, RunSpec
+from ..bench.metrics import METRIC_NAMES
+from ..bench.results import environment_metadata, write_atomic
+from ..bench.runner import run_many
+from ..control.admittance import IOAEffective, MassDamperSpring
+from ..control.fuzzy import FastFuzzyRule
+from ..control.linear import simulate_linear
+from ..control.sigma import (
     ConstantSigma,
     sigma_bound_eq38,
     sigma_bound_eq38_rederived,
     sigma_bound_io,
 )
-from .sim import RunResult, RunSpec
-from .stability import SampledLaw
-from .strategies import AdmittanceStrategy, PIDParams, PrePID, strategy_names
+from ..control.stability import SampledLaw
+from ..control.strategies import BUILTINS, AdmittanceStrategy, PIDParams, PrePID
+from ..scenario import Scenario, load_scenario, with_override
 
 PROFILES = ("constant", "slope", "sine")
 ALPHAS = (1.9, 1.8, 1.7, 1.6, 1.5, 1.4, 1.3, 1.2, 1.1)
@@ -89,7 +90,7 @@ def _scenario(name: str, reduced: bool, overrides: dict | None = None) -> Scenar
     extra = dict(overrides or {})
     if reduced:
         extra.update({"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5})
-    return load_scenario(SCENARIOS_DIR / f"{name}.toml", extra)
+    return load_scenario(scenarios_dir() / f"{name}.toml", extra)
 
 
 def _variant(sc: Scenario, **keys) -> Scenario:
@@ -180,7 +181,7 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     rep = Report(out_dir, reduced)
     runs = Runs()
-    names = strategy_names()
+    names = [b.name for b in BUILTINS]
 
     onedof = {p: _scenario(f"onedof-{p}", reduced) for p in PROFILES}
     puma = {p: _scenario(f"puma560-{p}", reduced) for p in PROFILES}
@@ -232,11 +233,13 @@ def _header(reduced: bool) -> str:
         else ""
     )
     return (
-        "# Reproduction report: Fuzzy-FO-AIC (the paper in `shared/paper/`)\n"
+        "# Reproduction report: Fuzzy-FO-AIC\n\n"
+        "Paper: *Design of a fuzzy fractional order adaptive impedance controller with integer order "
+        "approximation for stable robotic contact force tracking in uncertain environment*.\n"
         f"{note}\n"
         "Every number and figure below comes from this project's runs with the scenario files of "
-        "`scenarios/` (parameters listed at the end). The paper's figures are lost in our copy; "
-        "they are regenerated here from their captions and text. Forces are the true normal contact "
+        "`scenarios/` (parameters listed at the end). The paper's figures are "
+        "regenerated here from their captions and text. Forces are the true normal contact "
         "force; errors over the tracking stage. Strategy names: `io-ic` IO-IC, `io-aic` IO-AIC, "
         "`fuzzy-io-aic` Fuzzy-IO-AIC, `fo-ic` FO-IC, `fo-aic` FO-AIC, `fuzzy-fo-aic` Fuzzy-FO-AIC; "
         "every FO law runs through the paper's IOA unless stated.\n"
@@ -760,7 +763,7 @@ def _write(rep: Report, onedof, puma) -> None:
     for f in files:
         digest = hashlib.sha256(Path(f).read_bytes()).hexdigest()[:16]
         sc = load_scenario(f)
-        prov.append(f"- scenario `{Path(f).relative_to(SCENARIOS_DIR.parent)}` (seed {sc.seed}, sha256 {digest}…)")
+        prov.append(f"- scenario `scenarios/{Path(f).relative_to(scenarios_dir())}` (seed {sc.seed}, sha256 {digest}…)")
     prov.append(
         "- sweeps vary one key of `onedof-*.toml` at a time: alpha "
         + ", ".join(f"{a:g}" for a in ALPHAS)

@@ -25,7 +25,13 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from ._check import check_choice, check_int, check_range
+from .._check import check_choice, check_int, check_range
+
+
+GL_MEMORY_MAX = 100_000
+"""Largest Grunwald-Letnikov memory [samples] (a dot product of that length per step, ~0.8 MB)."""
+OUSTALOUP_ORDER_MAX = 50
+"""Largest Oustaloup order ``N`` (``2N + 1`` first-order sections stepped in Python)."""
 
 
 def gl_coefficients(alpha: float, count: int) -> np.ndarray:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-from ._check import check_range
+from .._check import check_range
 from .fractional import FractionalOperator
 
 

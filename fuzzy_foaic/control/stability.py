@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._check import check_range
+from .._check import check_range
 
 
 @dataclass(frozen=True)

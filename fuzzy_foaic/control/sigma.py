@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-from ._check import check_range
+from .._check import check_range
 
 
 def sigma_bound_io(mass: float, damping: float, period_s: float) -> float:

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._check import check_choice, check_int, check_range
+from .._check import check_choice, check_int, check_range
+from .params import Validated, param
 from .sigma import SigmaSource
 
 LABELS = ("NB", "NM", "NS", "ZO", "PS", "PM", "PB")
@@ -247,27 +248,24 @@ def build_skfuzzy_system(inference: str = "mamdani", universe_subdivisions: int 
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
 
+UNIVERSE_SUBDIVISIONS_MAX = 1000
+"""Largest ``n`` of the sampled output universe (``6 n + 1`` points)."""
+
+
 @dataclass(frozen=True)
-class FuzzyParams:
+class FuzzyParams(Validated):
     """Parameters of the fuzzy sigma source (section 3.3.2)."""
 
-    error_range_n: float = 10.0
-    """``X_e`` [N]: ``|e_f| = X_e`` maps to the universe edge (``K_e = 10 / X_e``)."""
-    rate_range_n_per_s: float = 500.0
-    """``X_de`` [N/s]: ``|de_f| = X_de`` maps to the universe edge (``K_de = 10 / X_de``)."""
-    output_map: str = "paper"
-    """``paper``: ``sigma = B/10 sigma*`` in ``[-B, B]`` (eq. 23-24); ``affine``: ``[-10, 10] -> [0, B]``."""
-    inference: str = "mamdani"
-    """``mamdani`` (min-max, centroid) or ``weighted-centre`` (eq. 22)."""
-    universe_subdivisions: int = 10
-    """``n``: the sampled universe has ``6 n + 1`` points (scikit-fuzzy's grid)."""
-
-    def __post_init__(self) -> None:
-        check_range("error_range_n", self.error_range_n, 0.0)
-        check_range("rate_range_n_per_s", self.rate_range_n_per_s, 0.0)
-        check_choice("output_map", self.output_map, OUTPUT_MAPS)
-        check_choice("inference", self.inference, INFERENCES)
-        check_int("universe_subdivisions", self.universe_subdivisions, 1)
+    error_range_n: float = param(10.0, unit="N", low=0.0, high=1e5, search=(1.0, 50.0, "log"),
+                                 doc="X_e: |e_f| = X_e maps to the universe edge (K_e = 10 / X_e)")
+    rate_range_n_per_s: float = param(500.0, unit="N/s", low=0.0, high=1e7, search=(20.0, 5000.0, "log"),
+                                      doc="X_de: |de_f| = X_de maps to the universe edge (K_de = 10 / X_de)")
+    output_map: str = param("paper", choices=OUTPUT_MAPS,
+                            doc="paper: sigma = B/10 sigma* in [-B, B] (eq. 23-24); affine: [-10, 10] -> [0, B]")
+    inference: str = param("mamdani", choices=INFERENCES,
+                           doc="mamdani (min-max, centroid) or weighted-centre (eq. 22)")
+    universe_subdivisions: int = param(10, low=1, high=UNIVERSE_SUBDIVISIONS_MAX,
+                                       doc="n: the sampled universe has 6 n + 1 points (scikit-fuzzy's grid)")
 
 
 class FuzzySigma(SigmaSource):

@@ -25,10 +25,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .metrics import METRIC_NAMES
-from .plant import mujoco_model_file
-from .results import probe_writable, temporary_beside
-from .sim import RunResult
+from ..bench.metrics import METRIC_NAMES
+from ..plants import mujoco_model_file
+from ..bench.results import probe_writable, temporary_beside
+from ..bench.loop import RunResult
 
 APP_ID = "fuzzy_foaic"
 TIMELINE = "sim_time"

@@ -1,0 +1,27 @@
+"""Files shipped with the package: the MJCF models and the scenario TOML files.
+
+In the repository they live at the top level (``models/``, ``scenarios/``); the
+package reaches them as ``fuzzy_foaic/models`` and ``fuzzy_foaic/scenarios``
+(links in the checkout, copies in the wheel), read through
+:mod:`importlib.resources`, so a checkout, an editable install and a wheel
+behave the same from any working directory.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+
+def _folder(name: str) -> Path:
+    return Path(str(resources.files("fuzzy_foaic").joinpath(name)))
+
+
+def models_dir() -> Path:
+    """The folder of the MJCF models."""
+    return _folder("models")
+
+
+def scenarios_dir() -> Path:
+    """The folder of the shipped scenarios (sweeps in ``sweeps/``)."""
+    return _folder("scenarios")

@@ -1,0 +1,23 @@
+"""The bench layer: the simulation loop, metrics, the process pool and the result files."""
+
+from .loop import Episode, Observation, RunResult, RunSpec, build_strategy, expand_runs, run
+from .metrics import METRIC_NAMES, compute_metrics
+from .runner import default_jobs, default_scenarios, plan, resolve_scenario, run_bench, run_many
+
+__all__ = [
+    "METRIC_NAMES",
+    "Episode",
+    "Observation",
+    "RunResult",
+    "RunSpec",
+    "build_strategy",
+    "compute_metrics",
+    "default_jobs",
+    "default_scenarios",
+    "expand_runs",
+    "plan",
+    "resolve_scenario",
+    "run",
+    "run_bench",
+    "run_many",
+]

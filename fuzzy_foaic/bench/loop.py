@@ -1,0 +1,346 @@
+"""The simulation loop, one piece of code for every scenario, plant and strategy.
+
+Per control period ``k`` (``t = k T``):
+
+1. observe the wrist force along ``n`` (plus seeded sensor noise) and ``f_d(t)``;
+2. ``u = strategy.step(f_obs, f_d)``; commanded tip ``x_c = x_r + u``;
+3. inner loop: computed torque + PD towards ``x_c`` (torque held for ``T``);
+4. physics substeps, the surface stiffness following ``k_e(t)``.
+
+:class:`Episode` is that loop a period at a time (:meth:`Episode.observe`,
+then :meth:`Episode.step` with the offset); :func:`run` drives it with a
+strategy, and so does anything else that chooses ``u`` (a learned policy).
+The run stops early when it diverges (non-finite state, or contact force
+beyond ``plant.force_limit_n``) and is reported ``stable = false``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..control.interface import Strategy, signals_of
+from ..control.params import build_params
+from ..control.registry import GROUP_NAMES, StrategyError, resolve
+from ..plants import make_plant
+from ..scenario import Scenario, ScenarioError, with_override
+from .metrics import compute_metrics
+
+TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
+"""Sampled signals of a run, one value per control period: time [s], true and observed
+normal force [N], desired force [N], surface stiffness [N/m], tip and commanded tip
+position along ``n`` relative to the true surface [m], offset ``u`` [m]. The strategy's
+own ``signals()`` (the built-ins: ``sigma``, ``rho`` [m/s]) are traces too."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of a bench: a strategy on a (possibly swept) scenario."""
+
+    label: str
+    strategy: str
+    """What names the strategy (a registry or entry-point name, or ``module:attr``);
+    every process resolves it again."""
+    scenario: Scenario
+    overrides: tuple[tuple[str, Any], ...] = ()
+    """Keys changed from the scenario by a sweep, ``(dotted key, value)``."""
+
+
+@dataclass
+class RunResult:
+    """What one run produced."""
+
+    spec: RunSpec
+    traces: dict[str, np.ndarray]
+    """One array per period: :data:`TRACE_NAMES` and the strategy's signals."""
+    metrics: dict
+    warnings: dict[str, int] = field(default_factory=dict)
+    scene: dict[str, np.ndarray] | None = None
+    """With ``capture_scene``: ``body_pos`` (n, nbody, 3) and ``body_quat`` (n, nbody, 4, w x y z)
+    in the world frame, ``contact_pos`` (n, 3) (NaN without contact), ``normal`` (3,)."""
+    stop_reason: str | None = None
+    """Why an unstable run stopped early (``None`` for a stable run)."""
+    strategy_name: str = ""
+    """The table name of the strategy (its factory's ``name``)."""
+    strategy_parameters: dict = field(default_factory=dict)
+    """Every parameter the strategy was built with, defaults and resolved choices included."""
+    signal_names: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class BuiltStrategy:
+    strategy: Strategy
+    name: str
+    parameters: dict
+
+
+def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]:
+    """Resolve ``spec`` and validate its parameters from ``scenario``.
+
+    Returns ``(table name, factory, keyword arguments, validated Params or None)``.
+    The keyword arguments come from ``[strategy.<name>]``; where the factory's
+    ``Params`` has a field named after a shared group (``impedance``, ...), the
+    shared ``[strategy.<group>]`` values are the base that table overrides.
+    """
+    resolved = resolve(spec)
+    name, factory = resolved.name, resolved.factory
+    table = scenario.strategy_tables.get(name, scenario.strategy_tables.get(spec, {}))
+    params_cls = getattr(factory, "Params", None)
+    if params_cls is None:
+        return name, factory, dict(table), None
+    if not dataclasses.is_dataclass(params_cls):
+        raise StrategyError(f"strategy {name!r}: its Params is not a dataclass")
+    hints = typing.get_type_hints(params_cls)
+    merged: dict[str, Any] = {}
+    for f in dataclasses.fields(params_cls):
+        shared = getattr(scenario.strategy, f.name, None) if f.name in GROUP_NAMES else None
+        if shared is not None and isinstance(shared, hints[f.name]):
+            group_table = table.get(f.name, {})
+            if not isinstance(group_table, Mapping):
+                raise ScenarioError(f"strategy.{name}.{f.name}: expected a table")
+            merged[f.name] = {**dataclasses.asdict(shared), **group_table}
+    for key, value in table.items():
+        if key not in merged:
+            merged[key] = value
+    try:
+        params = build_params(params_cls, merged, f"strategy.{name}")
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    kwargs = {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.init}
+    return name, factory, kwargs, params
+
+
+def build_strategy(spec: str, scenario: Scenario) -> BuiltStrategy:
+    """The strategy ``spec`` names, built with the scenario's period and parameters."""
+    name, factory, kwargs, params = strategy_kwargs(spec, scenario)
+    try:
+        strategy = factory(scenario.timing.period_s, **kwargs)
+    except TypeError as exc:
+        if params is None and kwargs:
+            raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
+        raise
+    if not callable(getattr(strategy, "step", None)) or not callable(getattr(strategy, "reset", None)):
+        raise StrategyError(f"strategy {name!r}: {factory!r} made {strategy!r}, which has no step() and reset()")
+    used = getattr(strategy, "params", None)
+    if used is None or not dataclasses.is_dataclass(used):
+        used = params
+    parameters = dataclasses.asdict(used) if used is not None else dict(kwargs)
+    return BuiltStrategy(strategy, name, parameters)
+
+
+class Observation(NamedTuple):
+    """What is known at the start of a control period."""
+
+    t: float
+    """Time [s]."""
+    f_obs: float
+    """Normal force the controller sees [N] (wrist sensor, tool gravity and inertia removed, noise)."""
+    f_d: float
+    """Desired normal force [N]."""
+    f_e: float
+    """True normal contact force [N] (for metrics and rewards, not for the controller)."""
+    x: float
+    """Tip position along the normal from the true surface [m] (> 0: penetrating)."""
+
+
+class Episode:
+    """One run of a scenario, a control period at a time; knows nothing of strategies.
+
+    Args:
+        scenario: the validated scenario.
+        capture_scene: also keep every body's pose and the contact point each
+            period (for the recordings); it does not change the run.
+    """
+
+    def __init__(self, scenario: Scenario, capture_scene: bool = False) -> None:
+        self.scenario = scenario
+        self.capture_scene = capture_scene
+        self.plant = make_plant(scenario)
+        self.n = scenario.timing.steps + 1
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the start: the plant at rest, the noise generator re-seeded, empty traces."""
+        sc = self.scenario
+        if getattr(self, "k", 0) or getattr(self, "_obs", None) is not None:
+            self.plant.reset()
+        self.rng = np.random.default_rng(sc.seed)
+        n = self.n
+        self.traces = {name: np.full(n, np.nan) for name in TRACE_NAMES}
+        self.signal_names: tuple[str, ...] = ()
+        if self.capture_scene:
+            nbody = self.plant.model.nbody
+            self._body_pos = np.full((n, nbody, 3), np.nan)
+            self._body_quat = np.full((n, nbody, 4), np.nan)
+            self._contact_pos = np.full((n, 3), np.nan)
+        self.k = 0
+        self.done = False
+        self.stable = True
+        self.stop_reason: str | None = None
+        self._obs: Observation | None = None
+        self._t0: float | None = None
+        self._wall = 0.0
+        """Wall time [s] from the first observation to the end (the strategy's time included)."""
+
+    @property
+    def x_r(self) -> float:
+        """The reference (the estimated surface) along the normal [m]."""
+        return self.plant.reference_position
+
+    def observe(self) -> Observation:
+        """The observation of the current period (drawn once; repeated calls return it)."""
+        if self.done:
+            raise RuntimeError("the episode is over: reset() it")
+        if self._obs is None:
+            if self._t0 is None:
+                self._t0 = time.perf_counter()
+            sc, plant = self.scenario, self.plant
+            t = self.k * sc.timing.period_s
+            f_obs = plant.observed_force()
+            noise = sc.sensor.noise_std_n
+            if noise:
+                f_obs += noise * float(self.rng.standard_normal())
+            self._obs = Observation(t, f_obs, sc.desired_force(t), plant.contact_force(), plant.tip_normal_position())
+        return self._obs
+
+    def step(self, u: float, signals: Mapping[str, float] | None = None) -> bool:
+        """Finish the current period with offset ``u`` [m]: record it, check for divergence,
+        command the inner loop and run the physics to the next period. Returns :attr:`done`."""
+        obs = self.observe()
+        u = float(u)
+        k, tr, plant = self.k, self.traces, self.plant
+        x_c = self.x_r + u
+        tr["t"][k] = obs.t
+        tr["f_e"][k] = obs.f_e
+        tr["f_obs"][k] = obs.f_obs
+        tr["f_d"][k] = obs.f_d
+        tr["k_e"][k] = self.scenario.surface.stiffness(obs.t)
+        tr["x"][k] = obs.x
+        tr["x_c"][k] = x_c
+        tr["u"][k] = u
+        if signals:
+            self._record_signals(k, signals)
+        if self.capture_scene:
+            data = plant.data
+            self._body_pos[k] = data.xpos
+            self._body_quat[k] = data.xquat
+            if data.ncon:
+                self._contact_pos[k] = data.contact.pos[0]
+        self._obs = None
+        reason = self._divergence(obs, u)
+        if reason is None and k < self.n - 1:
+            plant.command(x_c)
+            if not plant.command_is_finite():
+                reason = f"joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {obs.t:.3f} s"
+            else:
+                plant.advance()
+        if reason is not None:
+            self.stable = False
+            self.stop_reason = reason
+            self.done = True
+        elif k == self.n - 1:
+            self.done = True
+        self.k = k + 1
+        if self.done:
+            self._wall = time.perf_counter() - self._t0
+        return self.done
+
+    def _divergence(self, obs: Observation, u: float) -> str | None:
+        f, limit = obs.f_e, self.scenario.plant.force_limit_n
+        if not math.isfinite(f) or not math.isfinite(u) or self.plant.diverged():
+            return f"non-finite or reset state at t = {obs.t:.3f} s"
+        if abs(f) > limit:
+            return f"contact force {f:.4g} N at t = {obs.t:.3f} s beyond plant.force_limit_n = {limit:g} N"
+        return None
+
+    def _record_signals(self, k: int, signals: Mapping[str, float]) -> None:
+        for name, value in signals.items():
+            arr = self.traces.get(name)
+            if arr is None:
+                if name in TRACE_NAMES or not isinstance(name, str) or not name:
+                    raise StrategyError(f"signals(): name {name!r} is empty or taken by the loop's own traces")
+                arr = self.traces[name] = np.full(self.n, np.nan)
+                self.signal_names = (*self.signal_names, name)
+            arr[k] = float(value)
+
+    def result(self, spec: RunSpec, strategy_name: str = "", parameters: dict | None = None) -> RunResult:
+        """The run's traces (up to the last period reached), metrics and scene."""
+        reached = self.k
+        traces = {name: arr[:reached] for name, arr in self.traces.items()}
+        bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
+        good = slice(0, bad[0] if bad.size else reached)  # metrics over the finite samples
+        timing = self.scenario.timing
+        metrics = compute_metrics(
+            traces["t"][good],
+            traces["f_e"][good],
+            traces["f_d"][good],
+            timing.contact_stage_s,
+            self.stable,
+            self._wall,
+            float(traces["t"][-1]) if reached else 0.0,
+        )
+        scene = None
+        if self.capture_scene:
+            scene = {
+                "body_pos": self._body_pos[:reached],
+                "body_quat": self._body_quat[:reached],
+                "contact_pos": self._contact_pos[:reached],
+                "normal": self.plant.normal.copy(),
+            }
+        return RunResult(
+            spec,
+            traces,
+            metrics,
+            self.plant.warnings(),
+            scene,
+            self.stop_reason,
+            strategy_name or spec.strategy,
+            parameters or {},
+            self.signal_names,
+        )
+
+
+def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
+    """Simulate one run; deterministic for a given scenario (and its seed).
+
+    ``capture_scene`` also keeps every body's pose and the contact point each
+    period (for the Rerun recordings); it does not change the run.
+    """
+    built = build_strategy(spec.strategy, spec.scenario)
+    strategy = built.strategy
+    strategy.reset()
+    episode = Episode(spec.scenario, capture_scene)
+    has_signals = callable(getattr(strategy, "signals", None))
+    while not episode.done:
+        obs = episode.observe()
+        u = strategy.step(obs.f_obs, obs.f_d)
+        episode.step(u, signals_of(strategy) if has_signals else None)
+    return episode.result(spec, built.name, built.parameters)
+
+
+def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list[RunSpec]:
+    """The runs of a scenario: every (selected) strategy, or its sweep.
+
+    ``strategies`` are names or ``module:attr`` specs; without them, the six built-ins.
+    """
+    from ..control.registry import builtin_names
+
+    if scenario.sweep is None:
+        specs = strategies or builtin_names()
+        return [RunSpec(resolve(s).name, s, scenario) for s in specs]
+    sw = scenario.sweep
+    runs = [RunSpec(resolve(n).name, n, scenario) for n in sw.include if not strategies or n in strategies]
+    if not strategies or sw.strategy in strategies:
+        key = sw.parameter.rsplit(".", 1)[-1]
+        for value in sw.values:
+            variant = with_override(scenario, sw.parameter, value)
+            label = f"{resolve(sw.strategy).name}[{key}={value:g}]"
+            runs.append(RunSpec(label, sw.strategy, variant, ((sw.parameter, value),)))
+    return runs

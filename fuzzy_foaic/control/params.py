@@ -1,0 +1,211 @@
+"""Declared parameters: frozen dataclasses whose fields carry their unit, range and search range.
+
+A strategy's ``Params`` is a frozen dataclass built from :func:`param` fields::
+
+    @dataclass(frozen=True)
+    class Params(Validated):
+        kp: float = param(2e-5, unit="m/(N s)", low=0.0, doc="proportional gain", search=(1e-6, 1e-4, "log"))
+
+:class:`Validated` checks every field against its declared range in
+``__post_init__`` and raises a one-line ``ValueError`` naming the field and the
+allowed range, the same message the scenario keys give. The declared search
+ranges are what the equal-budget tuner explores (:func:`search_space`).
+Nested groups (a field whose type is another :class:`Validated` dataclass)
+are allowed; their parameters are named with dots (``impedance.mass``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .._check import check_choice, check_int, check_range
+
+_META = "fuzzy_foaic"
+
+
+@dataclass(frozen=True)
+class ParamInfo:
+    """What a :func:`param` field declares."""
+
+    unit: str
+    doc: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = True
+    high_open: bool = True
+    choices: tuple[str, ...] | None = None
+    search: tuple[float, float, str] | None = None
+    """``(low, high, "linear" | "log")``: the range a tuner explores (inside the allowed range)."""
+
+
+def param(
+    default: Any,
+    *,
+    unit: str = "",
+    doc: str = "",
+    low: float = -math.inf,
+    high: float = math.inf,
+    low_open: bool = True,
+    high_open: bool = True,
+    choices: tuple[str, ...] | None = None,
+    search: tuple[float, float, str] | tuple[float, float] | None = None,
+) -> Any:
+    """A dataclass field with its unit, documentation, allowed range and optional search range.
+
+    ``low``/``high`` bound the allowed values (open ends by default; an infinite
+    end is always open); ``choices`` makes a string field an enumeration;
+    ``search = (lo, hi[, "log"])`` declares it tunable over that range.
+    """
+    if search is not None:
+        lo, hi, *scale = search
+        scale_name = scale[0] if scale else "linear"
+        if scale_name not in ("linear", "log"):
+            raise ValueError(f"search scale {scale_name!r}: choose 'linear' or 'log'")
+        if not lo < hi or (scale_name == "log" and lo <= 0.0):
+            raise ValueError(f"search range ({lo!r}, {hi!r}) is empty or not positive on a log scale")
+        search = (float(lo), float(hi), scale_name)
+    info = ParamInfo(unit, doc, low, high, low_open, high_open, choices, search)
+    return dataclasses.field(default=default, metadata={_META: info})
+
+
+def info(cls_or_obj: Any, name: str) -> ParamInfo | None:
+    """The :class:`ParamInfo` of field ``name``, ``None`` for a plain field."""
+    for f in dataclasses.fields(cls_or_obj):
+        if f.name == name:
+            return f.metadata.get(_META)
+    raise KeyError(name)
+
+
+class Validated:
+    """Mixin for frozen parameter dataclasses: checks every :func:`param` field's declared range."""
+
+    def __post_init__(self) -> None:
+        hints = typing.get_type_hints(type(self))
+        for f in dataclasses.fields(self):
+            meta: ParamInfo | None = f.metadata.get(_META)
+            if meta is None:
+                continue
+            value = getattr(self, f.name)
+            kind = hints.get(f.name)
+            if meta.choices is not None:
+                check_choice(f.name, value, meta.choices)
+            elif kind is bool:
+                if not isinstance(value, bool):
+                    raise ValueError(f"{f.name} = {value!r} must be true or false")
+            elif kind is int:
+                hi = None if math.isinf(meta.high) else int(meta.high)
+                check_int(f.name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
+            elif kind is float:
+                check_range(f.name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+
+
+def is_group(kind: Any) -> bool:
+    """A nested parameter group: a dataclass type."""
+    return isinstance(kind, type) and dataclasses.is_dataclass(kind)
+
+
+def build_params(cls: type, table: Mapping[str, Any], path: str) -> Any:
+    """Validate a TOML table into ``cls`` (nested groups from sub-tables).
+
+    Errors are one-line ``ValueError`` s prefixed with ``path`` (the dotted key of
+    the table): unknown keys, wrong types, out-of-range values.
+    """
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{path}: expected a table, got {type(table).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = [f.name for f in dataclasses.fields(cls) if f.init]
+    kwargs: dict[str, Any] = {}
+    for key, value in table.items():
+        if key not in fields:
+            raise ValueError(f"{path}.{key}: unknown key; allowed: {', '.join(fields)}")
+        kind = hints[key]
+        if is_group(kind):
+            kwargs[key] = value if isinstance(value, kind) else build_params(kind, value, f"{path}.{key}")
+            continue
+        kwargs[key] = _coerce(f"{path}.{key}", value, kind)
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise ValueError(f"{path}.{exc}") from None
+
+
+def _coerce(path: str, value: Any, kind: Any) -> Any:
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{path} = {value!r}: expected a number")
+        return float(value)
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{path} = {value!r}: expected an integer")
+        return value
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{path} = {value!r}: expected true or false")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{path} = {value!r}: expected a string")
+        return value
+    return value
+
+
+def flatten(params: Any, prefix: str = "") -> dict[str, Any]:
+    """Every field of a (nested) parameter dataclass as ``{"group.key": value}``."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(params):
+        value = getattr(params, f.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            out.update(flatten(value, f"{prefix}{f.name}."))
+        else:
+            out[f"{prefix}{f.name}"] = value
+    return out
+
+
+def search_space(cls: type, groups: tuple[str, ...] | None = None, prefix: str = "") -> dict[str, tuple[float, float, str, type]]:
+    """The tunable parameters of ``cls``: ``{"group.key": (low, high, scale, type)}``.
+
+    ``groups`` restricts nested groups to those named (a strategy declares which
+    of a shared parameter family it uses).
+    """
+    hints = typing.get_type_hints(cls)
+    out: dict[str, tuple[float, float, str, type]] = {}
+    for f in dataclasses.fields(cls):
+        kind = hints[f.name]
+        if is_group(kind):
+            if groups is None or f.name in groups:
+                out.update(search_space(kind, None, f"{prefix}{f.name}."))
+            continue
+        meta: ParamInfo | None = f.metadata.get(_META)
+        if meta is not None and meta.search is not None:
+            lo, hi, scale = meta.search
+            out[f"{prefix}{f.name}"] = (lo, hi, scale, kind)
+    return out
+
+
+def describe(cls: type, prefix: str = "") -> list[tuple[str, str, str, str, Any]]:
+    """Rows ``(name, type, unit, allowed, default)`` of every declared parameter (for docs and ``list``)."""
+    hints = typing.get_type_hints(cls)
+    rows = []
+    for f in dataclasses.fields(cls):
+        kind = hints[f.name]
+        if is_group(kind):
+            rows += describe(kind, f"{prefix}{f.name}.")
+            continue
+        meta: ParamInfo | None = f.metadata.get(_META)
+        default = f.default if f.default is not dataclasses.MISSING else None
+        if meta is None:
+            rows.append((prefix + f.name, getattr(kind, "__name__", str(kind)), "", "", default))
+            continue
+        if meta.choices is not None:
+            allowed = " | ".join(meta.choices)
+        else:
+            left = "(" if meta.low_open or math.isinf(meta.low) else "["
+            right = ")" if meta.high_open or math.isinf(meta.high) else "]"
+            allowed = f"{left}{meta.low:g}, {meta.high:g}{right}"
+        rows.append((prefix + f.name, getattr(kind, "__name__", str(kind)), meta.unit, allowed, default))
+    return rows

@@ -1,0 +1,149 @@
+"""Finding a strategy factory by name: built-ins, installed plug-ins, ``module:attr``.
+
+Looked up in this order:
+
+1. the built-in registry (the six laws of the paper, and anything passed to
+   :func:`register` in this process);
+2. the entry-point group ``fuzzy_foaic.strategies`` of installed packages
+   (``[project.entry-points."fuzzy_foaic.strategies"] pi = "my_pkg:PIForce"``);
+3. ``module:attr``: any importable module (the current directory is put on
+   the path), e.g. ``--strategy mymodule:MyController``.
+
+The name shown in tables (and the key of its ``[strategy.<name>]`` table) is
+the factory's ``name`` attribute, else the entry-point name or ``attr``.
+Worker processes resolve the same names again, so plug-ins reach them under
+any multiprocessing start method.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import os
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from .interface import StrategyFactory
+from .strategies import BUILTINS
+
+ENTRY_POINT_GROUP = "fuzzy_foaic.strategies"
+
+GROUP_NAMES = ("impedance", "fractional", "adaptive", "fuzzy", "pre_pid")
+"""The shared parameter groups of the built-ins; no strategy may take one of these names."""
+
+
+class StrategyError(ValueError):
+    """A strategy that cannot be found or built as asked (a bad input: reported in one line)."""
+
+
+class StrategyNotFound(StrategyError):
+    """A strategy name that none of the three look-ups knows."""
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """A factory found by name."""
+
+    name: str
+    """The table name (``factory.name``, else the entry-point name or ``attr``)."""
+    factory: StrategyFactory
+    source: str
+    """``builtin``, ``entry-point <dist>`` or ``module:attr``."""
+    spec: str
+    """What was asked for (a name or ``module:attr``): workers resolve it again."""
+
+
+_REGISTRY: dict[str, StrategyFactory] = {b.name: b for b in BUILTINS}
+
+
+def register(factory: StrategyFactory, name: str | None = None) -> StrategyFactory:
+    """Add ``factory`` to this process's registry under ``name`` (default ``factory.name``).
+
+    Only for factories defined in code that every worker imports; installed
+    packages should use the entry point instead.
+    """
+    key = name or getattr(factory, "name", None) or getattr(factory, "__name__", "")
+    _check_name(key)
+    if key in _REGISTRY:
+        raise ValueError(f"strategy {key!r} is registered twice")
+    _REGISTRY[key] = factory
+    return factory
+
+
+def builtin_names() -> list[str]:
+    """The six laws of the paper, in its order."""
+    return [b.name for b in BUILTINS]
+
+
+def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def available() -> list[str]:
+    """Registered names, then installed plug-ins' (without importing them)."""
+    names = list(_REGISTRY)
+    names += [n for n in sorted(_entry_points()) if n not in _REGISTRY]
+    return names
+
+
+def resolve(spec: str) -> Resolved:
+    """The factory that ``spec`` names (see the module docstring); :class:`StrategyNotFound` if none."""
+    if not isinstance(spec, str) or not spec:
+        raise StrategyNotFound(f"strategy = {spec!r}: expected a name or module:attr")
+    if spec in _REGISTRY:
+        factory = _REGISTRY[spec]
+        return Resolved(getattr(factory, "name", spec), factory, "builtin", spec)
+    eps = _entry_points()
+    if spec in eps:
+        ep = eps[spec]
+        try:
+            factory = ep.load()
+        except Exception as exc:  # a broken plug-in is the user's input, reported in one line
+            raise StrategyNotFound(f"strategy = {spec!r}: the plug-in {ep.value} failed to import ({exc})") from None
+        dist = ep.dist.name if ep.dist is not None else "?"
+        return _named(factory, spec, f"entry-point {dist}", spec)
+    if ":" in spec:
+        module_name, _, attr = spec.partition(":")
+        factory = _import_attr(spec, module_name, attr)
+        return _named(factory, attr, "module:attr", spec)
+    known = ", ".join(available())
+    raise StrategyNotFound(
+        f"strategy = {spec!r} is not known: choose one of {known}, an installed plug-in, or module:attr"
+    )
+
+
+def _named(factory: Any, fallback: str, source: str, spec: str) -> Resolved:
+    if not callable(factory):
+        raise StrategyNotFound(f"strategy = {spec!r}: {factory!r} is not callable (expected a class or function)")
+    name = getattr(factory, "name", None)
+    name = name if isinstance(name, str) and name else fallback
+    _check_name(name)
+    return Resolved(name, factory, source, spec)
+
+
+def _import_attr(spec: str, module_name: str, attr: str) -> Any:
+    if not module_name or not attr:
+        raise StrategyNotFound(f"strategy = {spec!r}: expected module:attr, e.g. mymodule:MyController")
+    cwd = os.getcwd()
+    if cwd not in sys.path:
+        sys.path.insert(0, cwd)
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise StrategyNotFound(f"strategy = {spec!r}: cannot import {module_name!r} ({exc})") from None
+    obj: Any = module
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise StrategyNotFound(f"strategy = {spec!r}: module {module_name!r} has no {attr!r}") from None
+    return obj
+
+
+def _check_name(name: str) -> None:
+    ok = isinstance(name, str) and name and all(c.isalnum() or c in "-_" for c in name)
+    if not ok:
+        raise StrategyError(f"strategy name {name!r}: use letters, digits, '-' and '_' only")
+    if name in GROUP_NAMES:
+        raise StrategyError(f"strategy name {name!r} is a parameter group name ({', '.join(GROUP_NAMES)})")
