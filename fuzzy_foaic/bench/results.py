@@ -127,7 +127,8 @@ def git_revision() -> dict | None:
     return {"commit": top[1], "dirty": bool(dirty)}
 
 
-def _fmt(value) -> str:
+def format_value(value, digits: int = 4) -> str:
+    """One cell of a table: ``-`` for none, ``yes``/``NO``, floats to ``digits`` significant digits."""
     if value is None:
         return "-"
     if isinstance(value, bool):
@@ -135,8 +136,16 @@ def _fmt(value) -> str:
     if isinstance(value, float):
         if math.isinf(value):
             return "inf"
-        return f"{value:.4g}"
+        return f"{value:.{digits}g}"
     return str(value)
+
+
+def metrics_table(rows: list[tuple[str, dict]], names: tuple[str, ...] = METRIC_NAMES, digits: int = 4) -> str:
+    """A Markdown table: one row per ``(label, metrics)``, the metrics ``names`` as columns."""
+    lines = ["| strategy | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+    for label, metrics in rows:
+        lines.append(f"| {label} | " + " | ".join(format_value(metrics.get(m), digits) for m in names) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def markdown_tables(records: list[dict]) -> str:
@@ -154,11 +163,7 @@ def markdown_tables(records: list[dict]) -> str:
             desc = rows[0].get("description")
             if desc:
                 out.append(f"{desc}\n")
-            out.append("| strategy | " + " | ".join(METRIC_NAMES) + " |")
-            out.append("|---|" + "---:|" * len(METRIC_NAMES))
-            for r in rows:
-                out.append(f"| {r['label']} | " + " | ".join(_fmt(r["metrics"][m]) for m in METRIC_NAMES) + " |")
-            out.append("")
+            out.append(metrics_table([(r["label"], r["metrics"]) for r in rows]))
     return "\n".join(out)
 
 
