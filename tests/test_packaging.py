@@ -1,0 +1,75 @@
+"""The installable package: the wheel holds the models and scenarios and runs from anywhere;
+the control layer imports no simulator."""
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def wheel_site(tmp_path_factory):
+    """The built wheel, unpacked alone into a folder (the checkout is not on the path)."""
+    out = tmp_path_factory.mktemp("wheel")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(ROOT)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    (wheel,) = out.glob("fuzzy_foaic-*.whl")
+    site = out / "site"
+    with zipfile.ZipFile(wheel) as zf:
+        names = set(zf.namelist())
+        zf.extractall(site)
+    return wheel, names, site
+
+
+def test_wheel_holds_models_scenarios_and_lock(wheel_site):
+    _, names, _ = wheel_site
+    for model in (ROOT / "models").glob("*.xml"):
+        assert f"fuzzy_foaic/models/{model.name}" in names
+    for sc in (ROOT / "scenarios").rglob("*.toml"):
+        assert f"fuzzy_foaic/scenarios/{sc.relative_to(ROOT / 'scenarios').as_posix()}" in names
+    assert "fuzzy_foaic/requirements.lock" in names
+    assert "fuzzy_foaic/control/interface.py" in names
+
+
+def _from_wheel(site: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    return subprocess.run(
+        [sys.executable, "-m", "fuzzy_foaic", *args], capture_output=True, text=True, timeout=300, cwd=cwd, env=env
+    )
+
+
+def test_wheel_lists_and_runs_from_another_directory(wheel_site, tmp_path):
+    _, _, site = wheel_site
+    where = subprocess.run(
+        [sys.executable, "-c", "import fuzzy_foaic; print(fuzzy_foaic.__file__)"],
+        capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(site)},
+    )  # fmt: skip
+    assert Path(where.stdout.strip()).is_relative_to(site), "the wheel's copy must be the one imported"
+    listed = _from_wheel(site, tmp_path, "list")
+    assert listed.returncode == 0, listed.stderr
+    for sc in (ROOT / "scenarios").rglob("*.toml"):
+        assert sc.relative_to(ROOT / "scenarios").as_posix() in listed.stdout
+    ran = _from_wheel(
+        site, tmp_path, "run", "onedof-constant", "--strategy", "io-ic", "--set", "timing.duration_s=0.5",
+        "--set", "timing.contact_stage_s=0.25", "--out", "out",
+    )  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
+    assert (tmp_path / "out" / "results.json").is_file()
+
+
+def test_control_layer_imports_no_simulator():
+    code = (
+        "import sys, fuzzy_foaic.control, fuzzy_foaic.control.registry, fuzzy_foaic.control.strategies;"
+        "bad = [m for m in ('mujoco', 'pinocchio', 'rerun') if m in sys.modules];"
+        "print(','.join(bad)); sys.exit(1 if bad else 0)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, f"fuzzy_foaic.control imported {proc.stdout.strip()}"

@@ -1,0 +1,179 @@
+"""Bring your own controller: the conformance check over every strategy, the example plug-in
+installed and run in a bench (fork and spawn), ``module:attr`` from the README, parameter tables."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fuzzy_foaic.bench.loop import RunSpec, build_strategy, run
+from fuzzy_foaic.control.registry import StrategyError, builtin_names, resolve
+from fuzzy_foaic.scenario import ScenarioError, load_scenario
+from fuzzy_foaic.testing import ConformanceError, check_strategy
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLE = ROOT / "examples" / "pi_force_control"
+SHORT = ["--set", "timing.duration_s=1.0", "--set", "timing.contact_stage_s=0.5"]
+
+
+@pytest.fixture(scope="module")
+def example_site(tmp_path_factory):
+    """The example plug-in package really installed (pip, no network) into a folder of its own."""
+    target = tmp_path_factory.mktemp("plugin-site")
+    proc = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+         "--target", str(target), str(EXAMPLE)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return target
+
+
+def _cli(*args, cwd=None, extra_path=None, start_method=None, timeout=600):
+    env = dict(os.environ)
+    if extra_path:
+        env["PYTHONPATH"] = os.pathsep.join([str(extra_path), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    if start_method:
+        env["FUZZY_FOAIC_START_METHOD"] = start_method
+    return subprocess.run(
+        [sys.executable, "-m", "fuzzy_foaic", *args], capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env
+    )
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_builtin_passes_the_conformance_check(name):
+    report = check_strategy(resolve(name).factory)
+    assert report.closed_loop_stable, report.closed_loop_stop_reason
+    assert "sigma" in report.signal_names and "rho" in report.signal_names
+
+
+def test_the_example_passes_the_conformance_check():
+    sys.path.insert(0, str(EXAMPLE))
+    try:
+        from pi_force_control import PIForceControl
+    finally:
+        sys.path.remove(str(EXAMPLE))
+    report = check_strategy(PIForceControl)
+    assert report.closed_loop_stable and report.signal_names == ("integral_n_s",)
+    # integral action: the tracking error on the spring is far below the impedance law's k_d offset (2 N)
+    assert report.closed_loop_rms_error_n < 0.5
+
+
+class _Stateful:
+    """Breaks the interface: reset() forgets to clear the integral."""
+
+    def __init__(self, period_s):
+        self.period_s, self.acc = period_s, 0.0
+
+    def reset(self):
+        pass
+
+    def step(self, f_e, f_d):
+        self.acc += (f_d - f_e) * 1e-6
+        return self.acc
+
+
+class _NaN:
+    def __init__(self, period_s):
+        pass
+
+    def reset(self):
+        pass
+
+    def step(self, f_e, f_d):
+        return float("nan") if f_e > 40.0 else 0.0
+
+
+@pytest.mark.parametrize("factory, words", [(_Stateful, "state survives reset"), (_NaN, "step\\(\\) returned nan")])
+def test_the_conformance_check_catches_broken_strategies(factory, words):
+    with pytest.raises(ConformanceError, match=words):
+        check_strategy(factory)
+
+
+def test_installed_plugin_is_listed_by_name(example_site):
+    proc = _cli("list", extra_path=example_site)
+    assert proc.returncode == 0, proc.stderr
+    assert re.search(r"^\s+pi\s+PI force\s+entry-point pi-force-control", proc.stdout, re.M), proc.stdout
+
+
+@pytest.mark.parametrize("start_method", ["fork", "spawn"])
+def test_plugin_runs_in_a_bench_next_to_the_builtins(example_site, tmp_path, start_method):
+    out = tmp_path / "out"
+    proc = _cli(
+        "bench", "onedof-constant", "puma560-constant", "--strategy", "pi", "--strategy", "io-ic",
+        "--jobs", "2", "--out", str(out), extra_path=example_site, start_method=start_method,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    runs = {(r["scenario"], r["strategy"]): r for r in doc["runs"]}
+    assert set(runs) == {(s, n) for s in ("onedof-constant", "puma560-constant") for n in ("pi", "io-ic")}
+    pi = runs[("onedof-constant", "pi")]
+    assert pi["strategy_parameters"] == {"kp": 2e-5, "ki": 2e-3}
+    assert pi["signals"] == ["integral_n_s"] and pi["metrics"]["stable"]
+    # io-ic keeps a k_d offset; the PI's integral removes it (both on the same 1-DOF task)
+    assert pi["metrics"]["rms_error_n"] < runs[("onedof-constant", "io-ic")]["metrics"]["rms_error_n"]
+    assert "| pi |" in proc.stdout and "| io-ic |" in proc.stdout
+    assert doc["metadata"]["planned_runs"] == 4 and doc["metadata"]["complete"] is True
+
+
+def _readme_plugin() -> str:
+    """The controller of the README's "Add your controller" section, as written there."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Add your controller", 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_a_controller_written_from_the_readme_runs_as_module_attr(tmp_path):
+    code = _readme_plugin()
+    assert len(code.strip().splitlines()) <= 25, "the README promises a plug-in of about 15 lines"
+    (tmp_path / "mymodule.py").write_text(code)
+    proc = _cli(
+        "bench", "onedof-constant", "--strategy", "mymodule:MyController", "--strategy", "io-ic", *SHORT,
+        "--out", "out", cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    labels = [r["label"] for r in json.loads((tmp_path / "out" / "results.json").read_text())["runs"]]
+    assert labels == ["MyController", "io-ic"]
+
+
+def test_plugin_parameters_are_validated_with_one_line_errors(example_site, tmp_path):
+    bad = _cli("run", "onedof-constant", "--strategy", "pi", "--set", "strategy.pi.kp=-1.0", "--out", str(tmp_path),
+               extra_path=example_site)  # fmt: skip
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        "error: strategy.pi.kp = -1.0 is out of range: allowed [0, 0.01)",
+    ]
+    unknown = _cli("run", "onedof-constant", "--strategy", "pi", "--set", "strategy.pi.kq=1.0", "--out", str(tmp_path),
+                   extra_path=example_site)  # fmt: skip
+    assert unknown.returncode == 2 and "strategy.pi.kq: unknown key; allowed: kp, ki" in unknown.stderr
+
+
+def test_per_strategy_table_overrides_the_shared_group_for_that_strategy_only():
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", {"strategy.fo-aic.fractional.alpha": 1.3})
+    assert build_strategy("fo-aic", sc).parameters["fractional"]["alpha"] == 1.3
+    assert build_strategy("fuzzy-fo-aic", sc).parameters["fractional"]["alpha"] == sc.strategy.fractional.alpha
+    # the IOA form actually used is recorded, not "paper"
+    assert build_strategy("fuzzy-fo-aic", sc).parameters["fractional"]["ioa_form"] == "effective"
+    assert build_strategy("fo-aic", sc).parameters["fractional"]["ioa_form"] == "parallel"
+    with pytest.raises(ScenarioError, match=r"^strategy\.fo-aic\.fractional\.alpha = 2\.5 is out of range"):
+        build_strategy("fo-aic", load_scenario(ROOT / "scenarios/onedof-constant.toml",
+                                               {"strategy.fo-aic.fractional.alpha": 2.5}))  # fmt: skip
+
+
+def test_unknown_strategy_names_say_what_is_known():
+    with pytest.raises(StrategyError, match="choose one of io-ic, io-aic"):
+        resolve("pid")
+    with pytest.raises(StrategyError, match="cannot import 'no_such_module'"):
+        resolve("no_such_module:X")
+
+
+def test_a_run_records_the_strategys_signals_as_traces():
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", {"timing.duration_s": 0.4, "timing.contact_stage_s": 0.2})
+    result = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", sc))
+    assert result.signal_names == ("sigma", "rho")
+    assert len(result.traces["sigma"]) == len(result.traces["t"])
+    assert result.traces["rho"][0] == 0.0  # the adaptive term starts at rest
