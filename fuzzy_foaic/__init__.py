@@ -2,7 +2,7 @@
 
 Implements the fuzzy fractional-order adaptive impedance controller
 (Fuzzy-FO-AIC) and the five laws it is compared with, as interchangeable
-outer-loop strategies (:mod:`fuzzy_foaic.strategies`).
+outer-loop strategies (:mod:`fuzzy_foaic.control`).
 """
 
 __version__ = "0.1.0"

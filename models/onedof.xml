@@ -7,7 +7,7 @@
     - real mass m_r = 1 kg (slider 0.95 kg + tool 0.05 kg), paper section 4.2;
     - unmodelled friction F_f = -sign(v) (1.2 |v| + 4) N, eq. (43): joint damping
       1.2 N s/m and frictionloss 4 N;
-    - the surface stiffness k_e(t) is not set here: fuzzy_foaic.surface rewrites
+    - the surface stiffness k_e(t) is not set here: fuzzy_foaic.plants.surface rewrites
       the surface geom's solref every physics step so that contact force /
       penetration = k_e(t) in N/m (see models/README.md).
   Frames: world x is the surface normal n; the joint coordinate q is the

@@ -5,9 +5,9 @@
   the strokes run along y at z = 0.6 m, where the arm is well conditioned
   (Jacobian condition number ~8).
 
-  The surface's stiffness k_e(t) is set at run time by fuzzy_foaic.surface
+  The surface's stiffness k_e(t) is set at run time by fuzzy_foaic.plants.surface
   (solref scaled to N/m; the contact is frictionless, condim 1). The polishing
-  friction (the scenario's coefficient) is applied by fuzzy_foaic.plant as a
+  friction (the scenario's coefficient) is applied by fuzzy_foaic.plants as a
   Coulomb force at the tool tip.
 -->
 <mujoco model="puma560 polishing scene">

@@ -9,10 +9,13 @@ import pinocchio as pin
 import pytest
 from dynamics_check import assert_same_dynamics
 
+from fuzzy_foaic.assets import scenarios_dir
+from fuzzy_foaic.bench.loop import RunSpec, run
 from fuzzy_foaic.plants import make_plant
 from fuzzy_foaic.plants.robots import ARMS, robots_dir, scene_file, urdf_for_mujoco
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
-from fuzzy_foaic.bench.loop import RunSpec, run
+
+SCENARIOS = scenarios_dir()
 
 NAMES = list(ARMS)
 
@@ -66,7 +69,7 @@ def test_scene_runs_one_second_without_warnings(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_surface_stiffness_while_polishing(name):
-    sc = load_scenario(f"scenarios/{name}-constant.toml")
+    sc = load_scenario(SCENARIOS / f"{name}-constant.toml")
     plant = make_plant(sc)
     d = plant.data
     rows = []
@@ -86,7 +89,7 @@ def test_surface_stiffness_while_polishing(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_strategies_run_on_the_arm(name):
-    sc = load_scenario(f"scenarios/{name}-sine.toml", {"timing.duration_s": 1.5})
+    sc = load_scenario(SCENARIOS / f"{name}-sine.toml", {"timing.duration_s": 1.5})
     for strategy in ("io-ic", "fuzzy-fo-aic"):
         r = run(RunSpec(strategy, strategy, sc))
         assert r.metrics["stable"] and r.warnings == {}
@@ -95,4 +98,4 @@ def test_strategies_run_on_the_arm(name):
 
 def test_unknown_arm_lists_the_known_ones(tmp_path):
     with pytest.raises(ScenarioError, match="puma560.*ur5.*panda"):
-        load_scenario("scenarios/ur5-constant.toml", {"plant.model": "kuka"})
+        load_scenario(SCENARIOS / "ur5-constant.toml", {"plant.model": "kuka"})

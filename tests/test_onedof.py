@@ -6,10 +6,13 @@ import pinocchio as pin
 import pytest
 from dynamics_check import assert_same_dynamics
 
+from fuzzy_foaic.assets import scenarios_dir
 from fuzzy_foaic.plants import OneDofPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
 
-SCENARIO = "scenarios/onedof-constant.toml"
+SCENARIOS = scenarios_dir()
+
+SCENARIO = SCENARIOS / "onedof-constant.toml"
 
 
 def _push(plant, force_n, duration_s):

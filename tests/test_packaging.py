@@ -2,6 +2,7 @@
 the control layer imports no simulator."""
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -16,8 +17,12 @@ ROOT = Path(__file__).resolve().parent.parent
 def wheel_site(tmp_path_factory):
     """The built wheel, unpacked alone into a folder (the checkout is not on the path)."""
     out = tmp_path_factory.mktemp("wheel")
+    # build from a copy: setuptools' build/ folder must not linger in the checkout (stale files)
+    src = out / "src"
+    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "build", "*.egg-info", "__pycache__", "results", "recordings", "report"))  # fmt: skip
     proc = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(src)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr

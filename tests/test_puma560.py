@@ -7,9 +7,12 @@ import pinocchio as pin
 import pytest
 from dynamics_check import assert_same_dynamics
 
+from fuzzy_foaic.assets import scenarios_dir
+from fuzzy_foaic.bench.loop import RunSpec, run
 from fuzzy_foaic.plants import ArmPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.bench.loop import RunSpec, run
+
+SCENARIOS = scenarios_dir()
 
 ARM = str(model_path("puma560.xml"))
 SCENE = str(model_path("polishing_scene.xml"))
@@ -80,7 +83,7 @@ def _polish(scenario, push_m=0.004, seconds=4.0):
 
 @pytest.fixture(scope="module")
 def polishing():
-    sc = load_scenario("scenarios/puma560-constant.toml")
+    sc = load_scenario(SCENARIOS / "puma560-constant.toml")
     return sc, *_polish(sc)
 
 
@@ -108,7 +111,7 @@ def test_polishing_friction_acts_along_the_stroke(polishing):
 
 
 def test_all_strategies_run_on_the_puma():
-    sc = load_scenario("scenarios/puma560-constant.toml", {"timing.duration_s": 1.5, "timing.contact_stage_s": 1.0})
+    sc = load_scenario(SCENARIOS / "puma560-constant.toml", {"timing.duration_s": 1.5, "timing.contact_stage_s": 1.0})
     for name in ("io-ic", "io-aic", "fuzzy-fo-aic"):
         r = run(RunSpec(name, name, sc))
         assert r.metrics["stable"], name

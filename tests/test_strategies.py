@@ -14,8 +14,8 @@ from fuzzy_foaic.control.admittance import (
 from fuzzy_foaic.control.fractional import GrunwaldLetnikov
 from fuzzy_foaic.control.fuzzy import FuzzyParams, FuzzySigma
 from fuzzy_foaic.control.linear import simulate_linear
-from fuzzy_foaic.control.sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_io
 from fuzzy_foaic.control.registry import StrategyNotFound, builtin_names, resolve
+from fuzzy_foaic.control.sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_io
 from fuzzy_foaic.control.strategies import (
     BUILTINS,
     AdaptiveParams,

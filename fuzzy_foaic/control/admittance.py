@@ -1,13 +1,13 @@
 """Admittance forms: from a generalised force input ``w`` [N] to the offset ``u`` [m].
 
-Convention (``shared/docs/paper-notes.md`` section 1): ``u`` is the offset along
+Convention (:mod:`fuzzy_foaic.control.interface`, ``docs/conventions.md``): ``u`` is the offset along
 the surface normal ``n`` (positive = into the surface); the commanded position
 is ``x_c = x_r + u``. Every form solves one linear law per sample,
 
     Z(u) = w,   w = gamma(c) + rho_gain * rho,
 
 with ``c = f_d - f_e`` the force error and ``rho`` the adaptive term; the
-strategy (:mod:`fuzzy_foaic.strategies`) builds ``w``. ``rho_gain`` is the
+strategy (:mod:`fuzzy_foaic.control.strategies`) builds ``w``. ``rho_gain`` is the
 damping that multiplies ``rho`` in the law (``b`` in eq. 3, ``b/(beta(1-beta))``
 in eq. 9), which the adaptive law divides by (eq. 10).
 
@@ -82,7 +82,7 @@ class MassDamperSpring(Admittance):
 class FractionalMassDamperSpring(Admittance):
     """Fractional impedance ``m D^alpha u + b u' + k u = w`` (eq. 3 with ``k``; FO-IC with ``k > 0``).
 
-    ``D^alpha`` is any :class:`~fuzzy_foaic.fractional.FractionalOperator`
+    ``D^alpha`` is any :class:`~fuzzy_foaic.control.fractional.FractionalOperator`
     (Grunwald-Letnikov or Oustaloup); the implicit update is solved exactly
     using the operator's feedthrough: ``u_k = (w_k - m F_k + b u_{k-1} / T) /
     (m D + b / T + k)`` with ``D^alpha u_k = D u_k + F_k``.

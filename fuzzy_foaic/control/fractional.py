@@ -10,7 +10,7 @@ Two discrete operators share one interface, :class:`FractionalOperator`:
 
 The third "operator" of the paper, the integer-order approximation (IOA, eq. 6),
 is not a derivative operator but an admittance form; it lives in
-:mod:`fuzzy_foaic.admittance`.
+:mod:`fuzzy_foaic.control.admittance`.
 
 Each operator is affine in its newest input: ``y_k = feedthrough * x_k +
 free_response()``, where ``free_response`` depends only on past samples. The
@@ -26,7 +26,6 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .._check import check_choice, check_int, check_range
-
 
 GL_MEMORY_MAX = 100_000
 """Largest Grunwald-Letnikov memory [samples] (a dot product of that length per step, ~0.8 MB)."""

@@ -4,7 +4,7 @@ Ideal position loop (``x = x_c`` one sample later) and a linear spring
 environment: ``f_e,k = k_e(t_k) max(x_r + u_{k-1} - x_e, 0)`` with the
 reference ``x_r = x_e + delta_p_e`` (the location error). Used to check the
 strategies against closed forms and to study the sigma bound; the MuJoCo plants
-live in :mod:`fuzzy_foaic.sim`.
+live in :mod:`fuzzy_foaic.bench.loop`.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 The adaptive term (eq. 4, eq. 10) is ``rho_k = rho_{k-1} + sigma_k gamma c_{k-1} / B``;
 its update rate ``sigma`` is limited for stability. A *sigma source* gives
 ``sigma_k`` from the force error ``e_f = f_e - f_d`` [N] each sample: a constant
-(IO-AIC, FO-AIC) or the fuzzy system of section 3.3.2 (:mod:`fuzzy_foaic.fuzzy`).
+(IO-AIC, FO-AIC) or the fuzzy system of section 3.3.2 (:mod:`fuzzy_foaic.control.fuzzy`).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Fig. 7: ideal position loop (the tip reaches the command one period later) and
 a linear spring ``f_k = k_e u_{k-1}`` (bilateral, i.e. no loss of contact, the
 small-signal model). The outer law is this project's discretisation of an
-integer-order admittance (:class:`~fuzzy_foaic.admittance.MassDamperSpring`)
+integer-order admittance (:class:`~fuzzy_foaic.control.admittance.MassDamperSpring`)
 with a P pre-regulator ``gamma = k_p`` and the adaptive term of eq. (10):
 
     a u_k = c1 u_{k-1} + c2 u_{k-2} + k_p c_k + B rho_k,

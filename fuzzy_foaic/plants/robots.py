@@ -198,7 +198,7 @@ def _moving_ancestor_pose(spec: mujoco.MjSpec, flange: str, tool_quat) -> tuple[
     return model.body(carrier).name, pos_rel, q_rel
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def scene_file(name: str) -> Path:
     """Write the scene of arm ``name`` as MJCF (once per process) and return its path."""
     arm = get_arm(name)

@@ -1,0 +1,53 @@
+"""Complete run records: every resolved parameter, the overrides, the commit, the plan."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import typing
+from pathlib import Path
+
+from fuzzy_foaic.control.strategies import StrategyConfig
+from fuzzy_foaic.scenario.schema import _TABLES
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_records_hold_every_resolved_parameter(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzy_foaic", "bench", "onedof-constant", "--strategy", "fuzzy-fo-aic",
+         "--strategy", "io-ic", "--set", "timing.duration_s=0.5", "--set", "timing.contact_stage_s=0.25",
+         "--set", "strategy.fuzzy.rate_range_n_per_s=200", "--jobs", "1", "--out", str(out)],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "results.json").read_text())
+    meta = doc["metadata"]
+    assert meta["planned_runs"] == 2 and meta["complete"] is True
+    assert meta["lock"]["pins"] and meta["lock"]["sha256"]
+    if (ROOT / ".git").exists():
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+        assert meta["git"]["commit"] == head.strip()
+    fuzzy, io_ic = doc["runs"]
+    assert fuzzy["overrides"] == {
+        "timing.duration_s": 0.5, "timing.contact_stage_s": 0.25, "strategy.fuzzy.rate_range_n_per_s": 200,
+    }  # fmt: skip
+    params = fuzzy["scenario_parameters"]
+    for table, cls in _TABLES.items():
+        assert set(params[table]) == {f.name for f in dataclasses.fields(cls)}, table  # defaults included
+    assert params["timing"]["duration_s"] == 0.5
+    groups = fuzzy["strategy_parameters"]
+    for name, group in typing.get_type_hints(StrategyConfig).items():
+        assert set(groups[name]) == {g.name for g in dataclasses.fields(group)}, name
+    assert groups["fuzzy"]["rate_range_n_per_s"] == 200.0
+    assert groups["fractional"]["ioa_form"] == "effective"  # what ran, not "paper"
+    assert io_ic["strategy_parameters"]["impedance"]["stiffness"] == 500.0
+
+
+def test_git_revision_is_none_outside_a_checkout(tmp_path):
+    code = "from fuzzy_foaic.bench.results import git_revision; print(git_revision())"
+    env = {**os.environ, "GIT_DIR": str(tmp_path / "no-such-repo")}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert proc.stdout.strip() == "None"
