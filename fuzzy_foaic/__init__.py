@@ -6,3 +6,5 @@ outer-loop strategies (:mod:`fuzzy_foaic.control`).
 """
 
 __version__ = "0.1.0"
+
+from .control.policy import PolicyStrategy as PolicyStrategy  # noqa: E402  (a learned policy as a strategy)

@@ -41,6 +41,20 @@ class Admittance(ABC):
     def reset(self) -> None:
         """Return to rest: ``u = u' = 0`` and no history."""
 
+    @property
+    def gains(self) -> tuple[float, float]:
+        """The target ``(m_d [N s^2/m], b_d [N s/m])`` in the constructor's terms (before any IOA transform)."""
+        raise NotImplementedError(f"{type(self).__name__} has no settable gains")
+
+    def set_gains(self, mass: float, damping: float) -> None:
+        """Replace ``m_d`` [N s^2/m] and ``b_d`` [N s/m] (same meaning as the constructor's) for the next steps.
+
+        The coefficients are recomputed; the history (past offsets) is kept, so a
+        change mid-run continues from the current state: a variable impedance whose
+        gains are held over each period. ``rho_gain`` follows the new damping.
+        """
+        raise NotImplementedError(f"{type(self).__name__} has no settable gains")
+
 
 class MassDamperSpring(Admittance):
     """Integer-order impedance ``m u'' + b u' + k u = w`` (Hogan [7]).
@@ -60,13 +74,26 @@ class MassDamperSpring(Admittance):
         check_range("damping", damping, 0.0)
         check_range("stiffness", stiffness, 0.0, lo_open=False)
         check_range("period_s", period_s, 0.0)
-        self.mass, self.damping, self.stiffness, self.period_s = mass, damping, stiffness, period_s
+        self.stiffness, self.period_s = stiffness, period_s
+        self._apply_gains(mass, damping)
+        self.reset()
+
+    def _apply_gains(self, mass: float, damping: float) -> None:
+        self.mass, self.damping = mass, damping
         self.rho_gain = damping
-        t = period_s
+        t = self.period_s
         self._c1 = 2.0 * mass / t**2 + damping / t  # coefficient of u_{k-1}
         self._c2 = -mass / t**2  # coefficient of u_{k-2}
-        self._inv = 1.0 / (mass / t**2 + damping / t + stiffness)
-        self.reset()
+        self._inv = 1.0 / (mass / t**2 + damping / t + self.stiffness)
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        return self.mass, self.damping
+
+    def set_gains(self, mass: float, damping: float) -> None:
+        check_range("mass", mass, 0.0, lo_open=False)
+        check_range("damping", damping, 0.0)
+        self._apply_gains(mass, damping)
 
     def step(self, w: float) -> float:
         u = (w + self._c1 * self._u1 + self._c2 * self._u2) * self._inv
@@ -95,10 +122,23 @@ class FractionalMassDamperSpring(Admittance):
         self.operator = operator
         self.mass, self.damping, self.stiffness = mass, damping, stiffness
         self.period_s = operator.period_s
-        self.rho_gain = damping
-        self._b_t = damping / operator.period_s
-        self._inv = 1.0 / (mass * operator.feedthrough + self._b_t + stiffness)
+        self._apply_gains(mass, damping)
         self.reset()
+
+    def _apply_gains(self, mass: float, damping: float) -> None:
+        self.mass, self.damping = mass, damping
+        self.rho_gain = damping
+        self._b_t = damping / self.operator.period_s
+        self._inv = 1.0 / (mass * self.operator.feedthrough + self._b_t + self.stiffness)
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        return self.mass, self.damping
+
+    def set_gains(self, mass: float, damping: float) -> None:
+        check_range("mass", mass, 0.0, lo_open=False)
+        check_range("damping", damping, 0.0)
+        self._apply_gains(mass, damping)
 
     def step(self, w: float) -> float:
         u = (w - self.mass * self.operator.free_response() + self._b_t * self._u1) * self._inv
@@ -128,6 +168,16 @@ class IOAParallel(Admittance):
         self._damper = MassDamperSpring(0.0, damping, stiffness, period_s)
         self.rho_gain = damping
 
+    @property
+    def gains(self) -> tuple[float, float]:
+        return self._io.gains
+
+    def set_gains(self, mass: float, damping: float) -> None:
+        """Both sub-admittances take the new ``b_d``; the integer-order one the new ``m_d``."""
+        self._io.set_gains(mass, damping)
+        self._damper.set_gains(0.0, damping)
+        self.rho_gain = damping
+
     def step(self, w: float) -> float:
         return self.beta * self._io.step(w) + (1.0 - self.beta) * self._damper.step(w)
 
@@ -153,5 +203,18 @@ class IOAEffective(MassDamperSpring):
     def __init__(self, mass: float, damping: float, stiffness: float, beta: float, period_s: float) -> None:
         check_range("beta", beta, 0.0, 1.0)
         self.beta = beta
+        self._nominal = (mass, damping)
         scale = 1.0 / (beta * (1.0 - beta))
         super().__init__(mass / beta, damping * scale, stiffness * scale, period_s)
+
+    @property
+    def gains(self) -> tuple[float, float]:
+        """The nominal ``(m_d, b_d)``; the law uses ``m_d / beta`` and ``b_d / (beta (1 - beta))``."""
+        return self._nominal
+
+    def set_gains(self, mass: float, damping: float) -> None:
+        """New nominal ``m_d``, ``b_d``: the law takes ``m_d / beta`` and ``b_d / (beta (1 - beta))`` (eq. 9)."""
+        check_range("mass", mass, 0.0, lo_open=False)
+        check_range("damping", damping, 0.0)
+        self._nominal = (mass, damping)
+        self._apply_gains(mass / self.beta, damping * (1.0 / (self.beta * (1.0 - self.beta))))
