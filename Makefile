@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench record report venv clean
+.PHONY: test bench record report view speed venv clean
 
 venv: $(STAMP)
 
@@ -21,9 +21,20 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic bench
 
-# One Rerun recording per scenario: recordings/<scenario>.rrd (open with: rerun FILE.rrd)
+# One Rerun recording per scenario: recordings/<scenario>.rrd (open one with: make view FILE=recordings/<scenario>.rrd)
 record: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic bench --rerun recordings --out recordings/results
+
+# Open a recording in the Rerun viewer installed in the venv: make view FILE=recordings/onedof-sine.rrd
+view: $(STAMP)
+	@test -n "$(FILE)" || { echo "error: FILE is not set: make view FILE=recordings/<scenario>.rrd" >&2; exit 2; }
+	@test -f "$(FILE)" || { echo "error: FILE=$(FILE): no such file (make record writes recordings/<scenario>.rrd)" >&2; exit 2; }
+	$(VENV)/bin/rerun "$(FILE)"
+
+# The speed scripts of benchmarks/, one summary table (figure, target, met or not); SPEED_ARGS=--check exits 1 on a miss,
+# SPEED_ARGS="--skip bench_study" leaves out the longest
+speed: $(STAMP)
+	$(PY) benchmarks/run_all.py $(SPEED_ARGS)
 
 # The paper reproduction report: report/REPORT.md with its PNG figures
 report: $(STAMP)

@@ -6,11 +6,14 @@ Reports, for the PUMA 560 polishing scenario:
   friction, physics substeps, logging): the loop of ``fuzzy_foaic.sim.run``;
 * the bare physics of that step: its ``mj_step`` calls alone, on the same scene
   in contact;
-* their ratio (target <= 2x) and the real-time factor;
+* their ratio (target <= 2x) and the real-time factor (target >= 100x);
 * with ``--bench``, the wall time of the whole default bench (``fuzzy-foaic bench``,
-  6 strategies x 3 profiles x 2 plants) on ``--jobs`` workers (target <= 15 s on 2 cores).
+  every scenario of ``scenarios/`` with the six strategies) on ``--jobs`` workers
+  (target <= 15 s on 2 cores).
 
-Not a test: only the ratios are meaningful across machines.
+Each figure is printed beside its target; ``--check`` exits 1 when one is missed
+(see ``benchmarks/targets.py``). Not a test: only the ratios are meaningful across
+machines.
 """
 
 from __future__ import annotations
@@ -23,11 +26,12 @@ import time
 from pathlib import Path
 
 import mujoco
+import targets
 
-from fuzzy_foaic.plants import make_plant
-from fuzzy_foaic.scenario import load_scenario
 from fuzzy_foaic.bench.loop import RunSpec, run
 from fuzzy_foaic.control.strategies import build
+from fuzzy_foaic.plants import make_plant
+from fuzzy_foaic.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -50,15 +54,21 @@ def bare_physics_us(scenario, periods: int) -> float:
     return (time.perf_counter() - start) / periods * 1e6
 
 
-def main() -> None:
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default=str(ROOT / "scenarios/puma560-constant.toml"))
     parser.add_argument("--strategy", default="fuzzy-fo-aic")
     parser.add_argument("--bench", action="store_true", help="also time the whole default bench")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--duration", type=float, default=None, help="simulated time [s] instead of the scenario's")
+    targets.add_arguments(parser, {"ratio": ("<=", 2.0), "rtf": (">=", 100.0), "bench_wall_s": ("<=", 15.0)})
     args = parser.parse_args()
+    checks = targets.Checks("bench_loop", args)
 
-    scenario = load_scenario(args.scenario)
+    overrides = {}
+    if args.duration is not None:
+        overrides = {"timing.duration_s": args.duration, "timing.contact_stage_s": min(1.0, args.duration / 2)}
+    scenario = load_scenario(args.scenario, overrides)
     result = run(RunSpec(args.strategy, args.strategy, scenario))
     steps = len(result.traces["t"])
     full_us = result.metrics["wall_time_s"] / steps * 1e6
@@ -67,8 +77,8 @@ def main() -> None:
     print(f"6-DOF control step ({scenario.name}, {args.strategy}, {scenario.timing.substeps} physics substeps)")
     print(f"  full control step:       {full_us:8.1f} us")
     print(f"  bare physics (mj_step):  {bare_us:8.1f} us")
-    print(f"  ratio full / bare:       {full_us / bare_us:8.2f}x (target <= 2x)")
-    print(f"  real-time factor:        {period_us / full_us:8.1f}x")
+    checks.add("ratio", "6-DOF control step / its bare mj_step substeps", full_us / bare_us, "x")
+    checks.add("rtf", "real-time factor of one 6-DOF run", period_us / full_us, "x")
 
     if args.bench:
         with tempfile.TemporaryDirectory() as out:
@@ -80,8 +90,9 @@ def main() -> None:
             print(proc.stderr, file=sys.stderr)
             raise SystemExit("the bench failed")
         runs = sum(1 for line in proc.stdout.splitlines() if line.startswith("| ") and not line.startswith("| strategy"))
-        print(f"whole bench: {runs} runs on {args.jobs} workers in {wall:.1f} s (target <= 15 s on 2 cores)")
+        checks.add("bench_wall_s", f"whole default bench ({runs} runs, {args.jobs} workers) wall time", wall, "s")
+    return checks.finish()
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -22,7 +22,7 @@ import numpy as np
 from ..assets import scenarios_dir
 from ..bench.loop import RunResult, RunSpec
 from ..bench.metrics import METRIC_NAMES
-from ..bench.results import environment_metadata, write_atomic
+from ..bench.results import environment_metadata, format_value, metrics_table, write_atomic
 from ..bench.runner import run_many
 from ..control.admittance import IOAEffective, MassDamperSpring
 from ..control.fuzzy import FastFuzzyRule
@@ -43,6 +43,18 @@ KP_SWEEP = (0.5, 1.0, 2.0, 4.0)
 SIGMA_SWEEP = (0.25, 0.5, 1.0, 2.0)
 BETA_SWEEP = (0.9, 0.7, 0.5, 0.3)
 BOUND_GRID = [(beta, gamma, t) for t in (0.001, 0.004) for beta in (0.3, 0.5, 0.7, 0.9) for gamma in (1.0, 2.0, 4.0)]
+REPORT_METRICS = tuple(n for n in METRIC_NAMES if n not in ("wall_time_s", "real_time_factor"))
+"""The metrics in the report's tables (wall-clock figures left out: re-running gives the same report)."""
+COINCIDE_N = 1e-9
+"""Two force curves closer than this at every sample [N] are reported as coinciding."""
+OVERLAP_FRACTION = 0.01
+"""Two curves closer than this fraction of a panel's force range (about a line width) at every
+sample cannot be told apart there."""
+OVERLAP_SHARE = 0.8
+"""Curves that cannot be told apart on at least this share of a panel's samples are drawn with
+different line styles and named in the caption."""
+OVERLAY_STYLES = ("--", ":", "-.")
+"""Line styles of curves drawn over an identical earlier one (which keeps its solid line)."""
 IO_COLORS = {"io-ic": "tab:gray", "io-aic": "tab:red", "fuzzy-io-aic": "tab:orange",
              "fo-ic": "tab:purple", "fo-aic": "tab:blue", "fuzzy-fo-aic": "tab:green"}  # fmt: skip
 
@@ -125,24 +137,6 @@ def _rise_time(r: RunResult, fraction: float = 0.9) -> float | None:
     return float(t[hit[0]]) if hit.size else None
 
 
-def _fmt(v, digits: int = 3) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "NO"
-    if isinstance(v, float):
-        return f"{v:.{digits}g}"
-    return str(v)
-
-
-def _metrics_table(results: list[RunResult], names: tuple[str, ...] | None = None) -> str:
-    names = names or tuple(n for n in METRIC_NAMES if n not in ("wall_time_s", "real_time_factor"))
-    lines = ["| strategy | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
-    for r in results:
-        lines.append(f"| {r.spec.label} | " + " | ".join(_fmt(r.metrics[n], 4) for n in names) + " |")
-    return "\n".join(lines) + "\n"
-
-
 # --------------------------------------------------------------------------- plotting helpers
 
 
@@ -155,22 +149,98 @@ def _plt():
     return plt
 
 
-def _force_panels(ax_contact, ax_track, results: list[RunResult], contact_stage_s: float, colors=None, labels=None) -> None:
-    for i, r in enumerate(results):
-        t, f = r.traces["t"], r.traces["f_e"]
-        color = (colors or {}).get(r.spec.label) if colors else None
-        label = labels[i] if labels else r.spec.label
-        c = t <= contact_stage_s
-        ax_contact.plot(t[c], f[c], color=color, lw=1.2, label=label)
-        ax_track.plot(t[~c], f[~c], color=color, lw=1.0, label=label)
+def overlapping(curves: list[np.ndarray], tol: float, share: float = OVERLAP_SHARE) -> list[tuple[int, int, float, float]]:
+    """``(i, j, fraction, max |f_i - f_j|)`` for each curve ``j`` within ``tol`` of an earlier
+    curve ``i`` on at least ``share`` of the samples (the first such ``i``; same length; NaN
+    counts as apart): ``fraction`` is the share of samples within ``tol``."""
+    pairs = []
+    for j, fj in enumerate(curves):
+        for i in range(j):
+            fi = curves[i]
+            if len(fi) == len(fj) and len(fi):
+                d = np.abs(fi - fj)
+                within = float(np.mean(d < tol))  # False for NaN
+                if within >= share:
+                    pairs.append((i, j, within, float(np.max(d))))
+                    break
+    return pairs
+
+
+def _force_panels(
+    ax_contact, ax_track, results: list[RunResult], contact_stage_s: float, colors=None, labels=None, overlap_fraction: float = OVERLAP_FRACTION
+) -> list[tuple]:
+    """Contact and tracking stages of ``f_e`` with ``f_d``.
+
+    In each panel a curve that cannot be told from an earlier one (within
+    ``overlap_fraction`` of the panel's force range on :data:`OVERLAP_SHARE` of its
+    samples; with 0, only identical curves, within :data:`COINCIDE_N`) is drawn
+    over it dashed (then dotted, dash-dotted) with markers, the earlier one wider and
+    paler. Returns those pairs as ``(stage, earlier label, later label, share of the samples
+    within the tolerance, the tolerance [N], max |difference| [N])``.
+    """
+    names = [labels[i] if labels else r.spec.label for i, r in enumerate(results)]
     ref = results[0]
-    for ax, sel in ((ax_contact, ref.traces["t"] <= contact_stage_s), (ax_track, ref.traces["t"] > contact_stage_s)):
+    found = []
+    for ax, stage, in_stage in ((ax_contact, "contact", True), (ax_track, "tracking", False)):
+        masks = [(r.traces["t"] <= contact_stage_s) == in_stage for r in results]
+        curves = [r.traces["f_e"][m] for r, m in zip(results, masks)]
+        finite = [c[np.isfinite(c)] for c in curves if np.isfinite(c).any()]
+        span = float(np.ptp(np.concatenate(finite))) if finite else 0.0
+        tol = max(overlap_fraction * span, COINCIDE_N)
+        pairs = overlapping(curves, tol, OVERLAP_SHARE if overlap_fraction > 0 else 1.0)
+        over = {j: k for k, (_, j, _, _) in enumerate(pairs)}
+        under = {i for i, _, _, _ in pairs}
+        for i, (r, m) in enumerate(zip(results, masks)):
+            color = (colors or {}).get(r.spec.label) if colors else None
+            if i in over:
+                style = {"ls": OVERLAY_STYLES[over[i] % len(OVERLAY_STYLES)], "lw": 1.3, "marker": "o", "ms": 3,
+                         "markevery": max(1, int(m.sum()) // 12)}  # fmt: skip
+            else:
+                style = {"ls": "-", "lw": 2.8 if i in under else (1.2 if in_stage else 1.0), "alpha": 0.5 if i in under else 1.0}
+            ax.plot(r.traces["t"][m], r.traces["f_e"][m], color=color, label=names[i], **style)
+        sel = (ref.traces["t"] <= contact_stage_s) == in_stage
         ax.plot(ref.traces["t"][sel], ref.traces["f_d"][sel], "k--", lw=1.0, label="f_d")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("f_e [N]")
         ax.grid(alpha=0.3)
+        found += [(stage, names[i], names[j], share, tol, d) for i, j, share, d in pairs]
     ax_contact.set_title("contact stage")
     ax_track.set_title("tracking stage")
+    return found
+
+
+def _legend_outside(fig, ax, fontsize: float = 8) -> None:
+    """One legend for the whole figure (the handles of ``ax``), right of the panels, off the data."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 0.95), fontsize=fontsize, frameon=False)
+
+
+def _coincidence_note(found: dict[str, list[tuple]]) -> str:
+    """Caption sentences naming the curves that coincide or overlap (``found``: panel row ->
+    what :func:`_force_panels` returned), or ''."""
+    pairs: dict[tuple[str, str], dict] = {}
+    for row, items in found.items():
+        for stage, a, b, _share, _tol, d in items:
+            entry = pairs.setdefault((a, b), {"where": {}, "max": 0.0})
+            entry["where"].setdefault(stage, []).append(row)
+            entry["max"] = max(entry["max"], d)
+    if not pairs:
+        return ""
+
+    def where(entry) -> str:
+        return "; ".join(f"{stage} stage of {', '.join(rows)}" for stage, rows in entry["where"].items())
+
+    same = [f"{b} on {a} ({where(e)})" for (a, b), e in pairs.items() if e["max"] < COINCIDE_N]
+    near = [f"{b} on {a} ({where(e)}; max |difference| {e['max']:.2g} N)" for (a, b), e in pairs.items() if e["max"] >= COINCIDE_N]
+    text = ""
+    if same:
+        text += f" Identical curves (|difference| < {COINCIDE_N:g} N at every sample): " + ", ".join(same) + "."
+    if near:
+        text += (
+            f" Curves within {100 * OVERLAP_FRACTION:g} % of a panel's force range on at least {100 * OVERLAP_SHARE:g} % "
+            "of its samples: " + ", ".join(near) + "."
+        )
+    return text + " The later curve of each is drawn dashed with markers over the earlier, wider one."
 
 
 # --------------------------------------------------------------------------- the report
@@ -221,6 +291,12 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2) -> Path:
     _fuzzy_section(rep, runs, onedof)
     _tab2_section(rep, runs, base)
     _bound_section(rep, base, reduced)
+    from .uncertainty import uncertainty_section  # the comparative claims over the paper-choices study
+
+    uncertainty_section(rep, reduced, jobs)
+    from .tuning import tuning_section  # every built-in tuned with the same budget, judged on held-out scenarios
+
+    tuning_section(rep, reduced, jobs)
     _write(rep, onedof, puma)
     return out_dir / "REPORT.md"
 
@@ -254,22 +330,23 @@ def _comparisons(rep: Report, runs: Runs, onedof, puma, names) -> None:
         ("puma", puma, "fig13_puma560.png", "Fig. 13: PUMA 560 polishing (section 4.3), six strategies"),
     ):
         fig, axes = plt.subplots(3, 2, figsize=(12, 11))
+        found = {}
         for row, p in enumerate(PROFILES):
             results = [runs[(plant, p, n)] for n in names]
-            _force_panels(axes[row, 0], axes[row, 1], results, scs[p].timing.contact_stage_s, IO_COLORS)
+            found[p] = _force_panels(axes[row, 0], axes[row, 1], results, scs[p].timing.contact_stage_s, IO_COLORS)
             axes[row, 0].set_title(f"{p}: contact stage")
             axes[row, 1].set_title(f"{p}: tracking stage")
-        axes[0, 1].legend(fontsize=8, ncol=2)
+        _legend_outside(fig, axes[0, 1])
         fig.suptitle(title)
-        rep.figure(fig, fig_name, title)
+        rep.figure(fig, fig_name, title + "." + _coincidence_note(found))
         for p in PROFILES:
-            rep.text(f"**{scs[p].name}** — {scs[p].description}\n\n" + _metrics_table([runs[(plant, p, n)] for n in names]))
+            rep.text(f"**{scs[p].name}** — {scs[p].description}\n\n" + metrics_table([(r.spec.label, r.metrics) for r in (runs[(plant, p, n)] for n in names)], REPORT_METRICS))
 
     lines = ["| 1-DOF, constant force | rms error with eq. 43's friction | without its 4 N Coulomb part |", "|---|---:|---:|"]
     for n in ("io-aic", "fuzzy-io-aic", "fo-aic"):
         lines.append(
-            f"| {n} | {_fmt(runs[('onedof', 'constant', n)].metrics['rms_error_pct'])} % | "
-            f"{_fmt(runs[('no-coulomb', n)].metrics['rms_error_pct'])} % |"
+            f"| {n} | {format_value(runs[('onedof', 'constant', n)].metrics['rms_error_pct'], 3)} % | "
+            f"{format_value(runs[('no-coulomb', n)].metrics['rms_error_pct'], 3)} % |"
         )
     rep.text(
         "The tracking-stage oscillation of the integer-order adaptive laws on the 1-DOF is a friction limit "
@@ -362,10 +439,12 @@ def _alpha_section(rep: Report, runs: Runs, onedof) -> None:
     fig, axes = plt.subplots(3, 2, figsize=(12, 11))
     cmap = plt.get_cmap("viridis")
     rows = []
+    found = {}
     for row, p in enumerate(PROFILES):
         results = [runs[("alpha", p, "io-aic")]] + [runs[("alpha", p, a)] for a in ALPHAS]
         colors = {r.spec.label: (cmap(i / len(ALPHAS)) if i else "tab:red") for i, r in enumerate(results)}
-        _force_panels(axes[row, 0], axes[row, 1], results, onedof[p].timing.contact_stage_s, colors)
+        # a sweep's neighbours are close by design: only identical curves are drawn apart
+        found[p] = _force_panels(axes[row, 0], axes[row, 1], results, onedof[p].timing.contact_stage_s, colors, overlap_fraction=0.0)
         axes[row, 0].set_title(f"{p}: contact stage")
         axes[row, 1].set_title(f"{p}: tracking stage")
         ov = [runs[("alpha", p, a)].metrics["overshoot_pct"] for a in ALPHAS]
@@ -387,9 +466,9 @@ def _alpha_section(rep: Report, runs: Runs, onedof) -> None:
             "holds" if spread < 2.0 else "does not hold",
             "holds if the largest rms_error_pct over the sweep is under twice the smallest",
         )
-    axes[0, 1].legend(fontsize=7, ncol=2)
+    _legend_outside(fig, axes[0, 1])
     fig.suptitle("Fig. 10: FO-AIC for alpha = 1.9 .. 1.1 and IO-AIC, 1-DOF")
-    rep.figure(fig, "fig10_alpha_sweep.png", "Fig. 10: FO-AIC alpha sweep against IO-AIC (constant, slope, sine)")
+    rep.figure(fig, "fig10_alpha_sweep.png", "Fig. 10: FO-AIC alpha sweep against IO-AIC (constant, slope, sine)." + _coincidence_note(found))
     lines = ["| profile | " + " | ".join(f"a={a:g}" for a in ALPHAS) + " |", "|---|" + "---:|" * len(ALPHAS)]
     for p, ov, rms in rows:
         lines.append(f"| {p} overshoot % | " + " | ".join(f"{v:.1f}" for v in ov) + " |")
@@ -471,14 +550,16 @@ def _ioa_section(rep: Report, runs: Runs, onedof) -> None:
         "| profile | IOA (eq. 6) vs GL | IOA (eq. 6) vs Oustaloup | GL vs Oustaloup | IOA eq. 9 vs eq. 6 |",
         "|---|---:|---:|---:|---:|",
     ]
+    found = {}
     for row, p in enumerate(("constant", "sine")):
         res = [runs[("operator", p, *k)] for k in keys]
-        _force_panels(axes[row, 0], axes[row, 1], res, onedof[p].timing.contact_stage_s)
+        found[p] = _force_panels(axes[row, 0], axes[row, 1], res, onedof[p].timing.contact_stage_s)
         axes[row, 0].set_title(f"{p}: contact stage")
+        axes[row, 1].set_title(f"{p}: tracking stage")
         f = {k: runs[("operator", p, *k)].traces["f_e"] for k in keys}
         fd = float(np.mean(runs[("operator", p, *keys[0])].traces["f_d"]))
 
-        def rel(a, b):
+        def rel(a, b, f=f, fd=fd):
             return 100.0 * float(np.sqrt(np.mean((f[a] - f[b]) ** 2))) / fd
 
         e_gl = rel(keys[0], keys[2])
@@ -500,9 +581,9 @@ def _ioa_section(rep: Report, runs: Runs, onedof) -> None:
             "holds" if e_form < 1.0 else "does not hold",
             "holds if the two forms' responses differ by under 1 % of f_d rms (eq. 7 inverts a sum as a sum of inverses)",
         )
-    axes[0, 1].legend(fontsize=8)
+    _legend_outside(fig, axes[0, 1])
     fig.suptitle("Fig. 5: FO-AIC through the IOA (both forms), Grunwald-Letnikov and Oustaloup, 1-DOF")
-    rep.figure(fig, "fig5_ioa_operators.png", "Fig. 5: IOA effects of FO-AIC")
+    rep.figure(fig, "fig5_ioa_operators.png", "Fig. 5: IOA effects of FO-AIC." + _coincidence_note(found))
     rep.text("IOA error against the true fractional operators on the same runs (rms of the force difference, % of mean f_d):\n\n" + "\n".join(lines) + "\n")
 
 
@@ -514,7 +595,7 @@ def _fuzzy_section(rep: Report, runs: Runs, onedof) -> None:
     fig = plt.figure(figsize=(12, 5))
     for i, inference in enumerate(("mamdani", "weighted-centre")):
         rule = FastFuzzyRule(inference)
-        z = np.vectorize(lambda a, b: rule(float(a), float(b)))(e, de)
+        z = np.vectorize(lambda a, b, rule=rule: rule(float(a), float(b)))(e, de)
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
         ax.plot_surface(e, de, z, cmap="coolwarm", linewidth=0)
         ax.set_xlabel("e_f (scaled)")
@@ -543,9 +624,9 @@ def _fuzzy_section(rep: Report, runs: Runs, onedof) -> None:
         for n in ("fuzzy-io-aic", "fuzzy-fo-aic"):
             for key, name in (((("onedof", p, n)), "paper"), ((("affine", p, n)), "affine")):
                 m = runs[key].metrics
-                lines.append(f"| {p} {n} {name} | {_fmt(m['overshoot_pct'])} | {_fmt(m['rms_error_pct'])} |")
+                lines.append(f"| {p} {n} {name} | {format_value(m['overshoot_pct'], 3)} | {format_value(m['rms_error_pct'], 3)} |")
         r = runs[("fuzzy-parallel", p)].metrics
-        lines.append(f"| {p} fuzzy-fo-aic paper, IOA eq. 6 instead of eq. 9 | {_fmt(r['overshoot_pct'])} | {_fmt(r['rms_error_pct'])} |")
+        lines.append(f"| {p} fuzzy-fo-aic paper, IOA eq. 6 instead of eq. 9 | {format_value(r['overshoot_pct'], 3)} | {format_value(r['rms_error_pct'], 3)} |")
     rep.text("\n".join(lines) + "\n")
 
 
@@ -572,8 +653,8 @@ def _tab2_section(rep: Report, runs: Runs, base: Scenario) -> None:
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
         lines.append(
-            f"| {title} | {', '.join(f'{v:g}' for v in values)} | {', '.join(_fmt(x) for x in times)} | "
-            f"{', '.join(_fmt(x) for x in ov)} | {', '.join(_fmt(x) for x in err)} |"
+            f"| {title} | {', '.join(f'{v:g}' for v in values)} | {', '.join(format_value(x, 3) for x in times)} | "
+            f"{', '.join(format_value(x, 3) for x in ov)} | {', '.join(format_value(x, 3) for x in err)} |"
         )
         for what, series in (("time", times), ("overshoot", ov), ("error", err)):
             d = _direction(series)
@@ -582,7 +663,7 @@ def _tab2_section(rep: Report, runs: Runs, base: Scenario) -> None:
             rep.claim(
                 "3.4 Tab. 2",
                 f"{title}: {label} {'rises' if want > 0 else 'falls'}",
-                f"{label}: " + ", ".join(_fmt(x) for x in series) + f" -> {({1: 'rises', -1: 'falls', 0: 'no clear trend'})[d]}",
+                f"{label}: " + ", ".join(format_value(x, 3) for x in series) + f" -> {({1: 'rises', -1: 'falls', 0: 'no clear trend'})[d]}",
                 "holds" if d == want else ("partly" if d == 0 else "does not hold"),
                 "trend = sign of last minus first, when every step moves that way or stays (else 'no clear trend': partly)",
             )
@@ -652,7 +733,7 @@ def _bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
         if ratio > 1.0 + 1e-6 and kind == "eq. 9":
             unsafe.append((beta, gamma, t, ratio))
         lines.append(
-            f"| {kind} | {_fmt(beta)} | {gamma:g} | {t * 1e3:g} | {paper:.4g} | {true:.4g} | {ratio:.3f} | {rederived:.4g} | "
+            f"| {kind} | {format_value(beta, 3)} | {gamma:g} | {t * 1e3:g} | {paper:.4g} | {true:.4g} | {ratio:.3f} | {rederived:.4g} | "
             f"{'confirmed' if ok else 'NOT confirmed'} |"
         )
     rep.text("\n".join(lines) + "\n\n`eq. 9*`: outside the issue's grid, added to show eq. 38 where gamma beta (1 - beta) > 1.\n")

@@ -1,0 +1,80 @@
+"""The speed scripts report their targets and, with --check, exit 1 on a miss.
+
+Speed itself is never asserted here: each script runs in a tiny mode and its
+targets are overridden (``--target KEY=LIMIT``) to limits that any measured value
+meets (0 for a speed-up, 1e9 for a ratio) or none can (inf, -inf), so the verdict
+and the exit status are known whatever the machine.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+TINY = {
+    "bench_fuzzy": ["--reference-calls", "2", "--fast-calls", "200"],
+    "bench_loop": ["--duration", "0.3"],
+    "bench_recording": ["--scenarios", "onedof-constant", "--duration", "0.3", "--repeat", "1"],
+}
+ALWAYS_MET = {
+    "bench_fuzzy": ["--target", "speedup=0"],  # agreement keeps its real 1e-9 target
+    "bench_loop": ["--target", "ratio=1e9", "--target", "rtf=0"],
+    "bench_recording": ["--target", "overhead=1e9"],
+}
+NEVER_MET = {
+    "bench_fuzzy": ["--target", "speedup=0", "--target", "agreement=-1"],  # |difference| >= 0 > -1
+    "bench_loop": ["--target", "ratio=1e9", "--target", "rtf=inf"],
+    "bench_recording": ["--target", "overhead=-inf"],
+}
+
+
+def _run(script: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(BENCH / f"{script}.py"), *args], capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
+
+
+def _result(proc: subprocess.CompletedProcess) -> dict:
+    last = proc.stdout.rstrip().splitlines()[-1]
+    assert last.startswith("RESULT "), proc.stdout + proc.stderr
+    return json.loads(last[len("RESULT ") :])
+
+
+@pytest.mark.parametrize("script", sorted(TINY))
+def test_check_exits_0_when_met_and_1_when_missed(script):
+    met = _run(script, *TINY[script], *ALWAYS_MET[script], "--check")
+    assert met.returncode == 0, met.stdout + met.stderr
+    doc = _result(met)
+    assert doc["script"] == script and doc["figures"] and all(f["met"] for f in doc["figures"])
+    for f in doc["figures"]:  # each figure printed beside its target
+        assert f["figure"] in met.stdout and "met" in met.stdout
+        assert f["op"] in ("<=", ">=")
+
+    missed = _run(script, *TINY[script], *NEVER_MET[script], "--check")
+    assert missed.returncode == 1, missed.stdout + missed.stderr
+    doc = _result(missed)
+    assert any(not f["met"] for f in doc["figures"]) and "NOT met" in missed.stdout
+    if script == "bench_fuzzy":  # the agreement is measured, not overridden: only its limit moved
+        agreement = next(f for f in doc["figures"] if f["key"] == "agreement")
+        assert agreement["target"] == -1 and 0.0 <= agreement["value"] <= 1e-9 and not agreement["met"]
+
+
+def test_an_unknown_target_is_one_error_line():
+    proc = _run("bench_fuzzy", *TINY["bench_fuzzy"], "--target", "nosuch=1")
+    assert proc.returncode != 0 and proc.stderr.strip().startswith("error: --target nosuch") and "speedup" in proc.stderr
+
+
+def test_run_all_prints_one_summary_and_honours_check():
+    """Without --check a miss is reported (exit 0); with it, exit 1."""
+    cmd = [sys.executable, str(BENCH / "run_all.py"), "--quiet", "--only", "bench_loop", "--", *TINY["bench_loop"], *NEVER_MET["bench_loop"]]
+    summary = subprocess.run(cmd, capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
+    assert summary.returncode == 0, summary.stdout + summary.stderr
+    lines = summary.stdout.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.startswith("script"))
+    assert lines[header].split() == ["script", "figure", "measured", "target", "verdict"]
+    rows = [line for line in lines[header + 2 :] if line.startswith("bench_loop")]
+    assert len(rows) == 2 and any(r.rstrip().endswith("NOT met") for r in rows) and any(r.rstrip().endswith(" met") and "NOT" not in r for r in rows)
+    assert "1 of 2 targets met" in summary.stdout
+    checked = subprocess.run(cmd[:2] + ["--check"] + cmd[2:], capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
+    assert checked.returncode == 1
