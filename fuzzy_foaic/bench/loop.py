@@ -10,8 +10,12 @@ Per control period ``k`` (``t = k T``):
 :class:`Episode` is that loop a period at a time (:meth:`Episode.observe`,
 then :meth:`Episode.step` with the offset); :func:`run` drives it with a
 strategy, and so does anything else that chooses ``u`` (a learned policy).
-The run stops early when it diverges (non-finite state, or contact force
-beyond ``plant.force_limit_n``) and is reported ``stable = false``.
+The run stops early, reported ``stable = false`` with a ``stop_reason`` that
+starts with what stopped it (:data:`STOP_REASONS`): ``diverged`` (non-finite or
+reset state), ``torque_limit``, ``force_limit`` (contact force beyond
+``plant.force_limit_n``), ``runaway`` (tip farther than ``plant.max_excursion_m``
+from the surface) or ``contact_lost`` (no contact force for longer than
+``plant.contact_lost_tolerance_s`` in the tracking stage).
 """
 
 from __future__ import annotations
@@ -30,8 +34,13 @@ from ..control.interface import Strategy, signals_of
 from ..control.params import build_params
 from ..control.registry import GROUP_NAMES, StrategyError, resolve
 from ..plants import make_plant
+from ..plants.guard import ForceGuard
+from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
 from .metrics import compute_metrics
+
+STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost")
+"""The first word of every ``stop_reason`` (``"runaway: the tip is ..."``)."""
 
 TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
 """Sampled signals of a run, one value per control period: time [s], true and observed
@@ -66,7 +75,8 @@ class RunResult:
     """With ``capture_scene``: ``body_pos`` (n, nbody, 3) and ``body_quat`` (n, nbody, 4, w x y z)
     in the world frame, ``contact_pos`` (n, 3) (NaN without contact), ``normal`` (3,)."""
     stop_reason: str | None = None
-    """Why an unstable run stopped early (``None`` for a stable run)."""
+    """Why an unstable run stopped early (``None`` for a stable run): ``"<kind>: <details>"``, the
+    kind one of :data:`STOP_REASONS`."""
     strategy_name: str = ""
     """The table name of the strategy (its factory's ``name``)."""
     strategy_parameters: dict = field(default_factory=dict)
@@ -163,6 +173,17 @@ class Episode:
         self.scenario = scenario
         self.capture_scene = capture_scene
         self.plant = make_plant(scenario)
+        # issue 15: the sensor stages (bias, quantisation, delay, low-pass, tare); skipped when all off
+        self.sensor = ForceSensorPipeline(scenario.sensor, scenario.timing.period_s)
+        self._sensor = None if self.sensor.identity else self.sensor
+        pp = scenario.plant  # issue 15: the force guard (fuzzy_foaic.plants.guard), None when off
+        self._guard = (
+            ForceGuard(
+                pp.force_guard_n, pp.force_guard_release_fraction, pp.force_guard_retract_m_s, scenario.timing.period_s
+            )
+            if pp.force_guard_n > 0.0
+            else None
+        )
         self.n = scenario.timing.steps + 1
         self.reset()
 
@@ -172,6 +193,9 @@ class Episode:
         if getattr(self, "k", 0) or getattr(self, "_obs", None) is not None:
             self.plant.reset()
         self.rng = np.random.default_rng(sc.seed)
+        self.sensor.reset(self.plant.observed_force())  # issue 15: the tare's reading at rest, t = 0
+        if self._guard is not None:
+            self._guard.reset()
         n = self.n
         self.traces = {name: np.full(n, np.nan) for name in TRACE_NAMES}
         self.signal_names: tuple[str, ...] = ()
@@ -184,6 +208,8 @@ class Episode:
         self.done = False
         self.stable = True
         self.stop_reason: str | None = None
+        self._lost_periods = 0
+        """Consecutive periods of the tracking stage without contact force, up to now."""
         self._obs: Observation | None = None
         self._t0: float | None = None
         self._wall = 0.0
@@ -207,6 +233,8 @@ class Episode:
             noise = sc.sensor.noise_std_n
             if noise:
                 f_obs += noise * float(self.rng.standard_normal())
+            if self._sensor is not None:  # issue 15: the sensor stages (fuzzy_foaic.plants.sensor)
+                f_obs = self._sensor.process(f_obs, t)
             self._obs = Observation(t, f_obs, sc.desired_force(t), plant.contact_force(), plant.tip_normal_position())
         return self._obs
 
@@ -217,6 +245,8 @@ class Episode:
         u = float(u)
         k, tr, plant = self.k, self.traces, self.plant
         x_c = self.x_r + u
+        if self._guard is not None:  # issue 15: the force guard's reflex may override the command
+            x_c = self._guard.command(obs.f_obs, x_c, plant.x_c)
         tr["t"][k] = obs.t
         tr["f_e"][k] = obs.f_e
         tr["f_obs"][k] = obs.f_obs
@@ -238,7 +268,7 @@ class Episode:
         if reason is None and k < self.n - 1:
             plant.command(x_c)
             if not plant.command_is_finite():
-                reason = f"joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {obs.t:.3f} s"
+                reason = f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {obs.t:.3f} s"
             else:
                 plant.advance()
         if reason is not None:
@@ -253,12 +283,39 @@ class Episode:
         return self.done
 
     def _divergence(self, obs: Observation, u: float) -> str | None:
-        f, limit = obs.f_e, self.scenario.plant.force_limit_n
-        if not math.isfinite(f) or not math.isfinite(u) or self.plant.diverged():
-            return f"non-finite or reset state at t = {obs.t:.3f} s"
+        """Why the run must stop at this period (``"<kind>: ..."``, :data:`STOP_REASONS`), or ``None``."""
+        plant, timing = self.scenario.plant, self.scenario.timing
+        f, limit = obs.f_e, plant.force_limit_n
+        if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(obs.x) or self.plant.diverged():
+            return f"diverged: non-finite or reset state at t = {obs.t:.3f} s"
         if abs(f) > limit:
-            return f"contact force {f:.4g} N at t = {obs.t:.3f} s beyond plant.force_limit_n = {limit:g} N"
+            return f"force_limit: contact force {f:.4g} N at t = {obs.t:.3f} s beyond plant.force_limit_n = {limit:g} N"
+        if abs(obs.x) > plant.max_excursion_m:
+            side = "inside" if obs.x > 0 else "away from"
+            return (
+                f"runaway: the tip is {abs(obs.x):.4g} m {side} the surface along the normal at t = {obs.t:.3f} s, "
+                f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
+            )
+        if obs.t >= timing.contact_stage_s and f <= 0.0:  # the tracking stage, as in the metrics
+            self._lost_periods += 1
+            lost = self._lost_periods * timing.period_s
+            if lost > plant.contact_lost_tolerance_s + 1e-12:
+                since = obs.t - (self._lost_periods - 1) * timing.period_s
+                return (
+                    f"contact_lost: no contact force from t = {since:.3f} s to {obs.t:.3f} s in the tracking stage, "
+                    f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
+                )
+        else:
+            self._lost_periods = 0
         return None
+
+    def _polishing_metrics(self, traces: dict[str, np.ndarray]) -> dict:
+        """Issue 15's metrics: the force guard's (``guard_trips``, ``guarded_s``) and the
+        plant's path metrics (``path_error_rms_m``, ``tool_axis_error_rms_deg``; none for the 1-DOF)."""
+        g = self._guard
+        out = {"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0}
+        out.update(self.plant.path_metrics(traces["t"], self.scenario.timing.contact_stage_s))
+        return out
 
     def _record_signals(self, k: int, signals: Mapping[str, float]) -> None:
         for name, value in signals.items():
@@ -285,7 +342,9 @@ class Episode:
             self.stable,
             self._wall,
             float(traces["t"][-1]) if reached else 0.0,
+            period_s=timing.period_s,
         )
+        metrics.update(self._polishing_metrics(traces))  # issue 15
         scene = None
         if self.capture_scene:
             scene = {

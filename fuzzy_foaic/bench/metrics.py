@@ -19,6 +19,11 @@ METRIC_NAMES = (
     "max_abs_error_n",
     "rms_error_pct",
     "max_error_pct",
+    "contact_lost_s",
+    "guard_trips",
+    "guarded_s",
+    "path_error_rms_m",
+    "tool_axis_error_rms_deg",
     "stable",
     "wall_time_s",
     "real_time_factor",
@@ -36,6 +41,7 @@ def compute_metrics(
     stable: bool,
     wall_time_s: float,
     duration_s: float,
+    period_s: float | None = None,
 ) -> dict[str, float | bool | None]:
     """Metrics of one run from its samples (``t`` [s], ``f_e``, ``f_d`` [N]).
 
@@ -45,6 +51,9 @@ def compute_metrics(
     * ``settling_time_s``: first time after which ``|f_e - f_d| <= 2 % f_d`` holds to the end (null if never).
     * ``rms_error_n``, ``max_abs_error_n``: over the tracking stage ``t >= contact_stage_s``;
       ``rms_error_pct`` and ``max_error_pct`` are those over the mean ``f_d`` of that stage, in %.
+    * ``contact_lost_s``: time out of contact in the tracking stage [s]: the periods with
+      ``f_e <= 0`` times the period ``period_s`` (the samples' spacing when not given); 0 when
+      the run never lost contact there, null without a tracking stage.
     * ``stable``: the run reached its end with a finite state and bounded force.
     * ``wall_time_s``, ``real_time_factor`` (simulated / wall time).
 
@@ -73,6 +82,9 @@ def compute_metrics(
         out["max_abs_error_n"] = peak
         out["rms_error_pct"] = 100.0 * rms / mean_fd
         out["max_error_pct"] = 100.0 * peak / mean_fd
+        if period_s is None:
+            period_s = float(t[1] - t[0]) if len(t) > 1 else 0.0
+        out["contact_lost_s"] = float(np.count_nonzero(f_e[tracking] <= 0.0)) * period_s
     out["stable"] = bool(stable)
     out["wall_time_s"] = float(wall_time_s)
     out["real_time_factor"] = float(duration_s / wall_time_s) if wall_time_s > 0 else math.inf

@@ -10,6 +10,7 @@ substeps, rewriting the surface stiffness ``k_e(t)`` before each.
 
 from __future__ import annotations
 
+import copy
 import math
 from abc import ABC, abstractmethod
 from pathlib import Path
@@ -22,7 +23,21 @@ from ..assets import models_dir
 from ..scenario import Scenario, ScenarioError
 from .ik import DampedLeastSquaresIK
 from .robots import scene_file
+from .shapes import Workpiece, make_shape
 from .surface import CompliantSurface
+
+WORKPIECE_FIELDS = (
+    "shape",
+    "radius_m",
+    "cylinder_length_m",
+    "tilt_error_deg",
+    "freeform_heights_m",
+    "freeform_y_range_m",
+    "freeform_z_range_m",
+)
+"""The ``[surface]`` keys that shape the workpiece's geom (with the stroke start and ``location_error_m``)."""
+_WORKPIECE_MODELS: dict[tuple, tuple] = {}
+"""Compiled workpiece scenes of this process, by scenario geometry (a run copies its model)."""
 
 
 def model_path(file_name: str) -> Path:
@@ -68,7 +83,7 @@ class Plant(ABC):
         self.scenario = scenario
         timing, plant = scenario.timing, scenario.plant
         mj_file, pin_file = self.model_files(scenario)
-        self.model = mujoco.MjModel.from_xml_path(str(mj_file))
+        self.model = self._load_model(mj_file)
         self.model.opt.timestep = timing.physics_dt_s
         self.model.dof_frictionloss[:] *= plant.coulomb_friction_scale
         self.data = mujoco.MjData(self.model)
@@ -81,6 +96,7 @@ class Plant(ABC):
         self.substeps = timing.substeps
         self.kp, self.kd = plant.kp, plant.kd
         self.joint_damping = self.model.dof_damping.copy() if plant.compensate_joint_damping else None
+        self.force_feedforward = plant.force_feedforward
         self._force_adr = self.model.sensor_adr[self.model.sensor(self.force_sensor).id]
         self._accel_adr = self.model.sensor_adr[self.model.sensor(self.accel_sensor).id]
         self._site_id = self.model.site(self.sensor_site).id
@@ -95,11 +111,16 @@ class Plant(ABC):
         self._normal_tuple = tuple(self.normal.tolist())
         self.surface_point = np.array(self.surface_point_world(), dtype=float)  # (3,) on the true surface
         self._surface_offset = float(self.normal @ self.surface_point)
+        self._tip_frame = self.pin_model.getFrameId(self.tip_site)
         self._setup()
         self.reset()
 
-    def _setup(self) -> None:
+    def _setup(self) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Per-plant set-up once the model is loaded, before the first :meth:`reset` (default: none)."""
+
+    def _load_model(self, mj_file: Path) -> mujoco.MjModel:
+        """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first, issue 15)."""
+        return mujoco.MjModel.from_xml_path(str(mj_file))
 
     # ----------------------------------------------------------------- per plant
 
@@ -140,6 +161,10 @@ class Plant(ABC):
         self._tip_xpos = d.site_xpos[self._tip_id]
         self._tool_xipos = d.xipos[self._tool_id]
         self._friction_on = False
+        self._periods = 0
+        """Control periods advanced since :meth:`reset` (keys the contact-force cache)."""
+        self._fn_period = -1
+        self._fn = 0.0
         self._q_ref_prev: np.ndarray | None = None
         self._v_ref_prev = np.zeros(m.nv)
         self.x_c = self.reference_position
@@ -151,8 +176,13 @@ class Plant(ABC):
         return px * nx + py * ny + pz * nz - self._surface_offset
 
     def contact_force(self) -> float:
-        """True normal contact force [N] (MuJoCo's contact solution): what the metrics use."""
-        return self.surface.normal_force(self.data)
+        """True normal contact force [N] (MuJoCo's contact solution): what the metrics use.
+
+        Read once per period from MuJoCo's constraint forces (cached until the next :meth:`advance`)."""
+        if self._fn_period != self._periods:
+            self._fn = self.surface.normal_force(self.data)
+            self._fn_period = self._periods
+        return self._fn
 
     def observed_force(self) -> float:
         """Normal force from the wrist sensor [N], tool weight and inertia removed.
@@ -188,7 +218,16 @@ class Plant(ABC):
         tau = pin.rnea(self.pin_model, self.pin_data, q, v, a_cmd)
         if self.joint_damping is not None:
             tau = tau + self.joint_damping * v
+        if self.force_feedforward:
+            tau = tau + self.contact_feedforward()
         d.ctrl[:] = tau
+
+    def contact_feedforward(self) -> np.ndarray:
+        """``J(q)^T n f_s`` (nv,) [N m or N]: the joint torques that balance the sensor's normal force
+        ``f_s`` [N] at the tip (``J`` the tip's translational Jacobian in the world frame, Pinocchio's model)."""
+        fid = self._tip_frame
+        jac = pin.computeFrameJacobian(self.pin_model, self.pin_data, self.data.qpos, fid, pin.LOCAL_WORLD_ALIGNED)
+        return jac[:3].T @ (self.normal * self.observed_force())
 
     MAX_VALUE = 1e10
     """MuJoCo's ``mjMAXVAL``: a larger control is refused as unstable (``mjWARN_BADCTRL``)."""
@@ -198,14 +237,31 @@ class Plant(ABC):
         return max(map(abs, self.data.ctrl.tolist())) < self.MAX_VALUE  # False for nan too
 
     def advance(self) -> None:
-        """Run the physics for one control period, the surface stiffness following ``k_e(t)``."""
+        """Run the physics for one control period (``substeps`` MuJoCo steps).
+
+        Like the joint torque, the surface stiffness is held over the period, at
+        ``k_e`` of the period's midpoint (the mean of per-substep values to second
+        order: ``k_e`` moves by at most ``T max|dk_e/dt|``, 5 N/m, within a period of
+        the paper's surface). The polishing friction is updated every substep from
+        the tip's velocity and normal force (its smoothed Coulomb law is a stiff
+        viscous damper at low sliding speed: held for a whole period it would chatter
+        on a light arm; holding only the normal force moves the Panda's overshoot by
+        0.16 % of ``f_d``). Without friction the substeps
+        run in one ``mj_step`` call. Against the former per-substep updates every
+        default metric moves by less than 0.1 % of ``f_d`` (``tests/test_metric_drift.py``).
+        """
         m, d = self.model, self.data
         surf = self.scenario.surface
-        for _ in range(self.substeps):
-            self.surface.set(surf.stiffness(d.time), surf.damping_n_s_per_m)
-            if self.friction:
-                self._apply_friction()
-            mujoco.mj_step(m, d)
+        midpoint = d.time + 0.5 * (self.substeps - 1) * m.opt.timestep
+        self.surface.set(surf.stiffness(midpoint), surf.damping_n_s_per_m)
+        if self.friction:
+            normal_force = self.surface.normal_force
+            for _ in range(self.substeps):
+                self._apply_friction(normal_force(d))
+                mujoco.mj_step(m, d)
+        else:
+            mujoco.mj_step(m, d, self.substeps)
+        self._periods += 1
         self.time_s += self.period_s
         if d.time < self.time_s - 0.5 * m.opt.timestep:
             # MuJoCo resets the state (and its clock) when it detects an instability
@@ -214,8 +270,9 @@ class Plant(ABC):
     FRICTION_SMOOTHING_M_S = 1e-3
     """Below this tangential speed [m/s] the Coulomb friction is smoothed (``v / sqrt(v^2 + v_eps^2)``)."""
 
-    def _apply_friction(self) -> None:
-        """Tangential Coulomb friction ``-mu f_n v_t / |v_t|`` at the tool tip, as an external force.
+    def _apply_friction(self, f_n: float) -> None:
+        """Tangential Coulomb friction ``-mu f_n v_t / |v_t|`` at the tool tip, as an external force,
+        for the normal force ``f_n`` [N] and the tip's current velocity.
 
         MuJoCo's own friction rows inherit the surface's very soft impedance (the
         price of the N/m normal stiffness) and give almost no friction, so the
@@ -230,7 +287,6 @@ class Plant(ABC):
                 xfrc[:] = 0.0
                 self._friction_on = False
             return
-        f_n = self.surface.normal_force(d)
         if f_n <= 0.0:
             xfrc[:] = 0.0
             return
@@ -251,6 +307,11 @@ class Plant(ABC):
         """MuJoCo detected an instability: it then resets the state and its clock, which
         :meth:`advance` notices. (A non-finite state shows in the forces, checked by the loop.)"""
         return self._mujoco_reset
+
+    def path_metrics(self, t: np.ndarray, contact_stage_s: float) -> dict:
+        """Tangential path metrics over the tracking stage (issue 15): ``path_error_rms_m``
+        and ``tool_axis_error_rms_deg``; none for a plant without a path (the 1-DOF)."""
+        return {"path_error_rms_m": None, "tool_axis_error_rms_deg": None}
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far, by name."""
@@ -290,7 +351,12 @@ class OneDofPlant(Plant):
 class ArmPlant(Plant):
     """An arm polishing a vertical surface (normal world +x): force along x, motion in y and z,
     the tool's axis held along +x (its roll left free: a ball tip is symmetric about it).
-    Joint references by damped-least-squares IK."""
+    Joint references by damped-least-squares IK.
+
+    With ``surface.shape`` other than ``plane`` (or a tilted plane) the workpiece of
+    :mod:`fuzzy_foaic.plants.shapes` replaces the wall (``docs/polishing.md``): the strokes run
+    on its surface, the force and the tool axis follow the controller's local normal, and the
+    tip's normal coordinate is its depth in the true workpiece."""
 
     model_file = "polishing_scene.xml"
     pinocchio_file = "puma560.xml"
@@ -298,18 +364,183 @@ class ArmPlant(Plant):
     #: tool orientation: its z axis along world +x (into the surface)
     tool_rotation = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
 
+    NORMAL_ESTIMATE_MIN_N = 1.0
+    """``normal_estimate = "force"``: below this contact force [N] the estimate is not updated."""
+
     def _setup(self) -> None:
         self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
         self._target_buf = np.zeros(3)
         self._surface_x = float(self.surface_point[0])
+        self._path_log: list[tuple[float, float, float]] = []
+        if self._workpiece is not None:
+            # instance attributes shadow the flat wall's methods: the plane keeps its own code
+            self.joint_reference = self._joint_reference_on_workpiece
+            self.tip_normal_position = self._tip_depth
+            self._rotation_buf = np.zeros((3, 3))
+            self._depth_key: tuple | None = None
+
+    # -- the workpiece (issue 15): the flat wall keeps the MJCF's box; any other shape, or a
+    # tilted wall, replaces the surface geom through MjSpec before compiling.
+
+    def _load_model(self, mj_file: Path) -> mujoco.MjModel:
+        surf = self.scenario.surface
+        self._workpiece: Workpiece | None = None
+        if surf.shape == "plane" and surf.tilt_error_deg == 0.0:
+            return super()._load_model(mj_file)
+        path = self.scenario.path
+        key = (str(mj_file), self.surface_geom, path.start_y_m, path.height_z_m, surf.location_error_m)
+        key += tuple(getattr(surf, f) for f in WORKPIECE_FIELDS)
+        cached = _WORKPIECE_MODELS.get(key)
+        if cached is None:
+            cached = self._build_workpiece_model(mj_file)
+            if len(_WORKPIECE_MODELS) >= 8:
+                _WORKPIECE_MODELS.clear()
+            _WORKPIECE_MODELS[key] = cached
+        model, self._workpiece, self._nominal = cached
+        return copy.copy(model)  # the plant edits its model (time step, friction, solref)
+
+    def _build_workpiece_model(self, mj_file: Path) -> tuple[mujoco.MjModel, Workpiece, Workpiece]:
+        """(compiled model, true workpiece, nominal workpiece) for the scenario's surface."""
+        surf = self.scenario.surface
+        spec = mujoco.MjSpec.from_file(str(mj_file))
+        geom = spec.geom(self.surface_geom)
+        mount = geom.parent
+        if not np.allclose(mount.quat, [1.0, 0.0, 0.0, 0.0]) or not np.allclose(geom.quat, [1.0, 0.0, 0.0, 0.0]):
+            raise ScenarioError("surface.shape: the scene's surface must be an unrotated box facing +x")
+        box_centre = np.array(mount.pos) + np.array(geom.pos)
+        path = self.scenario.path
+        start = np.array([box_centre[0] - geom.size[0], path.start_y_m, path.height_z_m])
+        try:
+            shape = make_shape(surf)
+        except ValueError as exc:
+            raise ScenarioError(f"surface.{exc}") from None
+        true, nominal = Workpiece.true_and_nominal(shape, start, surf)
+        half = math.radians(surf.tilt_error_deg) / 2.0
+        mount.pos = start.tolist()
+        mount.quat = [math.cos(half), 0.0, 0.0, math.sin(half)]
+        if surf.shape == "plane":  # the same box, turned about the start point
+            geom.pos = (box_centre - start).tolist()
+        elif surf.shape == "cylinder":
+            geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+            geom.size = [surf.radius_m, surf.cylinder_length_m / 2.0, 0.0]
+            geom.pos = [surf.radius_m, 0.0, 0.0]
+        elif surf.shape == "sphere":
+            geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            geom.size = [surf.radius_m, 0.0, 0.0]
+            geom.pos = [surf.radius_m, 0.0, 0.0]
+        else:
+            verts, faces = shape.mesh()
+            spec.add_mesh(name="workpiece", uservert=verts.ravel().tolist(), userface=faces.ravel().tolist())
+            geom.type = mujoco.mjtGeom.mjGEOM_MESH
+            geom.meshname = "workpiece"
+            geom.pos = [0.0, 0.0, 0.0]
+        return spec.compile(), true, nominal
 
     def normal_world(self) -> np.ndarray:
+        if self._workpiece is not None:
+            return self._nominal.normal(0.0, 0.0)
         return np.array([1.0, 0.0, 0.0])
 
     def surface_point_world(self) -> np.ndarray:
+        if self._workpiece is not None:
+            return self._workpiece.origin.copy()
         g = self.model.geom(self.surface_geom)
         centre = self.model.body(g.bodyid[0]).pos + g.pos
         return np.array([centre[0] - g.size[0], centre[1], centre[2]])
+
+    def _path_coordinates(self, t: float) -> tuple[float, float]:
+        """Surface coordinates ``(s, v)`` [m] of the stroke at time ``t``: ``s`` along the strokes
+        from their start (the triangle wave of :class:`~fuzzy_foaic.scenario.schema.PathParams`)."""
+        path = self.scenario.path
+        return path.y(t, self.scenario.timing.contact_stage_s) - path.start_y_m, 0.0
+
+    def controller_normal(self, s: float, v: float) -> np.ndarray:
+        """The normal (3,) the controller uses at ``(s, v)``: its nominal model's, or with
+        ``normal_estimate = "force"`` the smoothed direction of the measured contact force."""
+        if self.scenario.surface.normal_estimate == "force":
+            return self._normal_estimate
+        return self._nominal.normal(s, v)
+
+    def measured_contact_force(self) -> np.ndarray:
+        """Contact force on the tool (3,) [N] in the world from the wrist sensor and the tool's
+        accelerometer: ``m_tool (a - g) - F_sensor`` (both rotated into the world)."""
+        d = self.data
+        sd = d.sensordata
+        fa, aa = self._force_adr, self._accel_adr
+        f_w = d.site_xmat[self._site_id].reshape(3, 3) @ sd[fa : fa + 3]
+        a_w = d.site_xmat[self._accel_site_id].reshape(3, 3) @ sd[aa : aa + 3]
+        return self._tool_mass * a_w - f_w
+
+    def _update_normal_estimate(self) -> None:
+        f = self.measured_contact_force()
+        mag = float(np.linalg.norm(f))
+        if mag < self.NORMAL_ESTIMATE_MIN_N:
+            return
+        a = self.scenario.surface.normal_filter_coefficient
+        n = (1.0 - a) * self._normal_estimate - a * f / mag  # the contact pushes out of the surface
+        self._normal_estimate = n / np.linalg.norm(n)
+
+    def _tip_depth(self) -> float:
+        """Depth of the tip inside the TRUE workpiece along its local normal [m] (> 0: penetrating)."""
+        return self._true_depth()[0]
+
+    def _true_depth(self) -> tuple[float, np.ndarray]:
+        """``(depth, inward normal)`` of the tip on the true workpiece, kept for an unchanged tip
+        position (the observation and the next command see the same state)."""
+        key = tuple(self._tip_xpos.tolist())
+        if key != self._depth_key:
+            self._depth_key = key
+            self._depth = self._workpiece.depth(self._tip_xpos)
+        return self._depth
+
+    def _path_point_and_normal(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The path's point (3,) [m] on the nominal surface at ``t`` and the controller's normal there."""
+        s, v = self._path_coordinates(t)
+        return self._nominal.point(s, v), self.controller_normal(s, v)
+
+    def _target_on_workpiece(self, x_c: float, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Tip position (3,) [m] and tool axis (3,) for the normal coordinate ``x_c`` at ``t``: the
+        nominal surface point of the path plus ``x_c - x_r`` along the controller's normal."""
+        p_path, n = self._path_point_and_normal(t)
+        return p_path + (x_c - self.reference_position) * n, n
+
+    def _joint_reference_on_workpiece(self, x_c: float, t: float) -> np.ndarray:
+        if self.scenario.surface.normal_estimate == "force":
+            self._update_normal_estimate()
+        p_path, n = self._path_point_and_normal(t)
+        tgt = p_path + (x_c - self.reference_position) * n
+        self.normal[:] = n
+        self._normal_tuple = tuple(n.tolist())  # the observed force is taken along it
+        self._log_path(t, p_path, self._true_depth()[1])
+        rot = self._rotation_buf
+        rot[:, 2] = n
+        self._q_ik = self._ik.solve(tgt, rot, self._q_ik, clip=False)
+        return self._q_ik
+
+    def _log_path(self, t: float, p_path, n_true) -> None:
+        """Record the tangential error of the tip from the path point ``p_path`` and the tool axis'
+        cosine to the true inward normal ``n_true`` at the tip (plain floats: every period)."""
+        px, py, pz = self._tip_xpos.tolist()
+        ex, ey, ez = px - p_path[0], py - p_path[1], pz - p_path[2]
+        nx, ny, nz = n_true
+        en = ex * nx + ey * ny + ez * nz
+        r = self.data.site_xmat[self._tip_id]
+        cos_axis = float(r[2]) * nx + float(r[5]) * ny + float(r[8]) * nz
+        self._path_log.append((t, ex * ex + ey * ey + ez * ez - en * en, cos_axis))
+
+    def path_metrics(self, t: np.ndarray, contact_stage_s: float) -> dict:
+        """``path_error_rms_m``: rms over the tracking stage of the tip's distance from the path
+        point on the nominal surface, in the true surface's tangent plane; ``tool_axis_error_rms_deg``:
+        rms angle between the tool axis and the true inward normal at the tip."""
+        rows = [r for r in self._path_log if r[0] >= contact_stage_s]
+        if not rows:
+            return super().path_metrics(t, contact_stage_s)
+        arr = np.array(rows)
+        angles = np.degrees(np.arccos(np.clip(arr[:, 2], -1.0, 1.0)))
+        return {
+            "path_error_rms_m": float(np.sqrt(np.mean(np.maximum(arr[:, 1], 0.0)))),
+            "tool_axis_error_rms_deg": float(np.sqrt(np.mean(angles * angles))),
+        }
 
     def _target(self, x_c: float, t: float) -> np.ndarray:
         """Tip position (3,) [m] in the world for the normal coordinate ``x_c`` at time ``t``."""
@@ -323,7 +554,17 @@ class ArmPlant(Plant):
     def initial_qpos(self, x_start: float) -> np.ndarray:
         self._ik.iterations = 200
         seed = self.model.key(self.home_key).qpos.copy()
-        q = self._ik.solve(self._target(x_start, 0.0), self.tool_rotation, seed)
+        self._path_log = []
+        if self._workpiece is not None:
+            self._normal_estimate = self._nominal.normal(0.0, 0.0)
+            tgt, n = self._target_on_workpiece(x_start, 0.0)
+            self.normal[:] = n
+            self._normal_tuple = tuple(n.tolist())
+            rot = self._rotation_buf
+            rot[:, 2] = n
+            q = self._ik.solve(tgt, rot, seed)
+        else:
+            q = self._ik.solve(self._target(x_start, 0.0), self.tool_rotation, seed)
         if self._ik.last_error > 1e-8:
             raise ScenarioError(f"path: the start pose is out of the arm's reach (IK error {self._ik.last_error:.2g})")
         # In the loop: one damped Newton step per period from the previous reference.
@@ -335,13 +576,21 @@ class ArmPlant(Plant):
 
     def joint_reference(self, x_c: float, t: float) -> np.ndarray:
         # no clipping in the loop: a reference past a limit meets MuJoCo's joint limit
-        self._q_ik = self._ik.solve(self._target(x_c, t), self.tool_rotation, self._q_ik, clip=False)
+        tgt = self._target(x_c, t)
+        self._log_path_plane(t, tgt)
+        self._q_ik = self._ik.solve(tgt, self.tool_rotation, self._q_ik, clip=False)
         return self._q_ik
+
+    def _log_path_plane(self, t: float, tgt: np.ndarray) -> None:
+        """:meth:`_log_path` on the flat wall (normal +x): the error in y and z, the axis' x part."""
+        _, py, pz = self._tip_xpos.tolist()
+        ey, ez = py - float(tgt[1]), pz - float(tgt[2])
+        self._path_log.append((t, ey * ey + ez * ez, float(self.data.site_xmat[self._tip_id, 2])))
 
 
 class ExampleRobotArmPlant(ArmPlant):
     """An example-robot-data arm (UR5, Panda) in the same polishing task, its scene built from
-    the package's URDF (:mod:`fuzzy_foaic.robots`) for MuJoCo and Pinocchio alike."""
+    the package's URDF (:mod:`fuzzy_foaic.plants.robots`) for MuJoCo and Pinocchio alike."""
 
     arm = ""
 

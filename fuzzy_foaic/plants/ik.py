@@ -10,8 +10,11 @@ one iteration per 4 ms period suffices, as the target moves little.
 
 With ``axis_only`` the orientation task is the tool AXIS only (the frame's z,
 e.g. a ball-tipped polishing tool, symmetric about it): the rotation error is
-``z x z_d`` and the angular rows of ``J`` are projected off the axis, so the
-roll about the tool axis is left free (a 5-D task).
+``z x z_d`` and the roll about the tool axis is left free, a 5-D task written
+in the tool frame (``LOCAL``): the position rows and the angular x, y rows of
+the local Jacobian, with ``e = [R^T (p_d - p); (e_z x R^T z_d)_xy]``. Damped
+least squares is invariant under a rotation of the task space, so this is the
+world-frame task with the angular rows projected off the axis, in 5 rows.
 Kinematics do not depend on masses, so the (mass-scaled) controller model
 gives the same answer as the true one.
 """
@@ -55,13 +58,17 @@ class DampedLeastSquaresIK:
         self.lower = model.lowerPositionLimit.copy()
         self.upper = model.upperPositionLimit.copy()
         self._damping_eye = self.lambda2 * np.eye(6)
+        self._damping_eye5 = self.lambda2 * np.eye(5)
         self._err = np.zeros(6)
+        self._err5 = np.zeros(5)
         self.last_error = np.inf
 
     def solve(self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray, clip: bool = True) -> np.ndarray:
         """Joint positions putting the frame at ``position`` (3,) [m] with ``rotation`` (3, 3),
         both in the world frame, starting from ``q0``; ``clip`` every step to the joint limits."""
         q = np.array(q0, dtype=float)
+        if self.axis_only:
+            return self._solve_axis(position, rotation[:, 2], q, clip)
         model, data, fid = self.model, self.data, self.frame_id
         err = self._err
         for _ in range(self.iterations):
@@ -69,22 +76,33 @@ class DampedLeastSquaresIK:
             current = pin.updateFramePlacement(model, data, fid)
             np.subtract(position, current.translation, out=err[:3])
             jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            if self.axis_only:
-                z = current.rotation[:, 2]
-                zx, zy, zz = z.tolist()
-                dx, dy, dz = rotation[:, 2].tolist()
-                err[3] = zy * dz - zz * dy  # z x z_d (np.cross costs ~20x more at this size)
-                err[4] = zz * dx - zx * dz
-                err[5] = zx * dy - zy * dx
-                ang = jac[3:]
-                ang -= z[:, None] * (z @ ang)[None, :]  # no task about the tool axis
-            else:
-                err[3:] = pin.log3(rotation @ current.rotation.T)
+            err[3:] = pin.log3(rotation @ current.rotation.T)
             self.last_error = float(np.sqrt(err @ err))
             if self.last_error < self.tolerance:
                 break
             # Eigen's LLT: numpy.linalg.solve costs several times more on a 6 x 6
             q += jac.T @ eigenpy.LLT(jac @ jac.T + self._damping_eye).solve(err)
             if clip:  # projected steps: a redundant arm stays inside its limits
+                np.clip(q, self.lower, self.upper, out=q)
+        return q
+
+    def _solve_axis(self, position: np.ndarray, axis: np.ndarray, q: np.ndarray, clip: bool) -> np.ndarray:
+        """The 5-D task (position and tool axis ``axis`` (3,), world frame) in the tool frame."""
+        model, data, fid = self.model, self.data, self.frame_id
+        err = self._err5
+        for _ in range(self.iterations):
+            pin.computeJointJacobians(model, data, q)  # also the forward kinematics
+            current = pin.updateFramePlacement(model, data, fid)
+            rot_t = current.rotation.T
+            err[:3] = rot_t @ (position - current.translation)
+            dx, dy, _ = (rot_t @ axis).tolist()
+            err[3] = -dy  # e_z x d = (-d_y, d_x, 0)
+            err[4] = dx
+            self.last_error = float(np.sqrt(err @ err))
+            if self.last_error < self.tolerance:
+                break
+            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:5]
+            q += jac.T @ eigenpy.LLT(jac @ jac.T + self._damping_eye5).solve(err)
+            if clip:
                 np.clip(q, self.lower, self.upper, out=q)
         return q

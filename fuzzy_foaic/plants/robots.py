@@ -128,6 +128,18 @@ def urdf_for_mujoco(arm: ArmDescription) -> str:
     return resolve_package_uris(ET.tostring(root, encoding="unicode"), share_dir())
 
 
+_PREFIX = "puma560_tool/"
+"""Names of the attached tool's elements while attaching (then stripped, as the plant looks them up)."""
+
+
+def tool_spec() -> mujoco.MjSpec:
+    """``models/puma560.xml``, whose ``tool`` body (wrist F/T site, accelerometer site at the tool's
+    centre of mass, shank and ball tip) every arm carries."""
+    from .base import model_path
+
+    return mujoco.MjSpec.from_file(str(model_path("puma560.xml")))
+
+
 def build_spec(arm: ArmDescription) -> mujoco.MjSpec:
     """The polishing scene of ``arm`` as an MjSpec (see the module docstring)."""
     spec = mujoco.MjSpec.from_string(urdf_for_mujoco(arm))
@@ -145,27 +157,18 @@ def build_spec(arm: ArmDescription) -> mujoco.MjSpec:
     # The tool goes on the nearest MOVING body, at the flange's pose composed with the tool's:
     # Pinocchio's MJCF parser misplaces sites under nested fixed bodies.
     carrier, pos, quat = _moving_ancestor_pose(spec, arm.flange, arm.tool_quat)
-    tool = spec.body(carrier).add_body(name="tool", pos=list(pos), quat=list(quat))
-    tool.mass = 0.3
-    tool.ipos = [0.0, 0.0, 0.05]
-    tool.inertia = [3e-4, 3e-4, 6e-5]
-    tool.explicitinertial = True
-    tool.add_site(name="ft_sensor", size=[0.01, 0.01, 0.01])
-    tool.add_site(name="tool_com", pos=[0.0, 0.0, 0.05], size=[0.005, 0.005, 0.005])
-    tool.add_site(name="tool_tip", pos=[0.0, 0.0, 0.12], size=[0.003, 0.003, 0.003])
-    tool.add_geom(
-        name="tool_shank", type=mujoco.mjtGeom.mjGEOM_CYLINDER, fromto=[0, 0, 0, 0, 0, 0.1], size=[0.015, 0, 0],
-        contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1],
-    )  # fmt: skip
-    tool.add_geom(
-        name="tool_tip", type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[0, 0, 0.11], size=[0.01, 0, 0],
-        contype=1, conaffinity=0, condim=1, group=3, rgba=[0.9, 0.6, 0.2, 1],
-    )  # fmt: skip
+    # the same polishing tool as the PUMA's, with its wrist sensors, taken from models/puma560.xml
+    # (its one description)
+    spec.body(carrier).add_frame().attach_body(tool_spec().body("tool"), _PREFIX, "")
+    tool = spec.body(_PREFIX + "tool")
+    tool.pos, tool.quat = list(pos), list(quat)  # at the flange (the PUMA's 56 mm mount is its own)
+    for element in (*spec.bodies, *spec.sites, *spec.geoms, *spec.sensors):
+        if element.name.startswith(_PREFIX):  # an empty prefix would make attach() warn
+            element.name = element.name.removeprefix(_PREFIX)
+    for sensor in spec.sensors:
+        sensor.objname = sensor.objname.removeprefix(_PREFIX)
     for joint in spec.joints:
         spec.add_actuator(name=joint.name, target=joint.name, trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0])
-    spec.add_sensor(name="ft_force", type=mujoco.mjtSensor.mjSENS_FORCE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="ft_sensor")
-    spec.add_sensor(name="ft_torque", type=mujoco.mjtSensor.mjSENS_TORQUE, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="ft_sensor")
-    spec.add_sensor(name="ft_accel", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER, objtype=mujoco.mjtObj.mjOBJ_SITE, objname="tool_com")
     y, z = arm.surface_centre
     mount = spec.worldbody.add_body(name="surface_mount", pos=[arm.surface_x_m + 0.02, y, z])
     mount.add_geom(
@@ -204,7 +207,7 @@ def scene_file(name: str) -> Path:
     arm = get_arm(name)
     spec = build_spec(arm)
     spec.compile()
-    xml = spec.to_xml()
+    xml = _without_frames(spec.to_xml())
     digest = hashlib.sha256(xml.encode()).hexdigest()[:12]
     folder = Path(tempfile.gettempdir()) / "fuzzy_foaic-scenes"
     folder.mkdir(parents=True, exist_ok=True)
@@ -214,6 +217,28 @@ def scene_file(name: str) -> Path:
         tmp.write_text(xml)
         tmp.replace(path)
     return path
+
+
+def _without_frames(xml: str) -> str:
+    """The MJCF with every identity ``<frame>`` replaced by its children (Pinocchio's parser skips
+    frames; ``attach`` leaves the tool in one)."""
+    root = ET.fromstring(xml)
+    for parent in root.iter():
+        for i, child in enumerate(list(parent)):
+            if child.tag != "frame":
+                continue
+            if any(k not in ("pos", "quat") for k in child.attrib) or not _identity(child):
+                raise ValueError("an attached <frame> with a pose: expected identity frames only")
+            parent.remove(child)
+            for j, grandchild in enumerate(list(child)):
+                parent.insert(i + j, grandchild)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _identity(frame: ET.Element) -> bool:
+    pos = [float(v) for v in frame.get("pos", "0 0 0").split()]
+    quat = [float(v) for v in frame.get("quat", "1 0 0 0").split()]
+    return pos == [0.0, 0.0, 0.0] and quat == [1.0, 0.0, 0.0, 0.0]
 
 
 def get_arm(name: str) -> ArmDescription:

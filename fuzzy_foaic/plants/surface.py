@@ -5,7 +5,7 @@ the constraint force is ``K pen / ((1 - d) A)``, with ``d`` the (constant)
 solimp impedance and ``A`` the contact row's ``efc_diagA``, which MuJoCo takes
 from ``body_invweight0`` of the two bodies (a model constant, not the
 configuration's true inverse inertia). Scaling ``K`` and ``B`` by ``(1 - d) A``
-gives ``f = K pen + B pen'`` (``shared/docs/platform-notes.md``); a test
+gives ``f = K pen + B pen'`` (``docs/open-points.md``); a test
 measures the effective stiffness. The contact is frictionless (``condim = 1``):
 with this very soft impedance MuJoCo's friction rows would give almost no
 friction, so the plant applies the polishing friction explicitly.
@@ -43,6 +43,9 @@ class CompliantSurface:
         self.diag_a = float(model.body_invweight0[tool_id, 0] + model.body_invweight0[surface_body, 0])
         self._scale = (1.0 - IMPEDANCE) * self.diag_a
         self._solref = model.geom_solref[self.geom_id]  # view into the model
+        self.only_contact = _only_pairs_with(model, self.geom_id)
+        """Every geom pair that can collide includes the surface: then every contact is one of its
+        frictionless (one-row) contacts, and MuJoCo puts contact rows last in the constraint arrays."""
 
     def set(self, stiffness_n_per_m: float, damping_n_s_per_m: float = 0.0) -> None:
         """Make the contact a spring ``k_e`` [N/m] with damper ``b_e`` [N s/m] from the next step on."""
@@ -56,8 +59,12 @@ class CompliantSurface:
         The surface's contacts are frictionless (``condim = 1``): each has one
         constraint row, whose force is the normal force.
         """
-        if data.ncon == 0:
+        ncon = data.ncon
+        if ncon == 0:
             return 0.0
+        if self.only_contact:  # the last ncon constraint rows, one per contact (no per-contact look-up)
+            efc = data.efc_force
+            return float(efc[-1]) if ncon == 1 else float(efc[-ncon:].sum())
         con = data.contact
         g = self.geom_id
         efc = data.efc_force
@@ -67,3 +74,17 @@ class CompliantSurface:
             if g1 == g or g2 == g:
                 total += efc[adr]
         return float(total)
+
+
+def _only_pairs_with(model: mujoco.MjModel, geom_id: int) -> bool:
+    """No geom pair without ``geom_id`` can collide (contype/conaffinity filter, no explicit ``<pair>``),
+    and every geom that can touch it makes a one-row (``condim = 1``) contact with it."""
+    if model.npair:
+        return False
+    contype, conaff = model.geom_contype, model.geom_conaffinity
+    others = [g for g in range(model.ngeom) if g != geom_id and (contype[g] or conaff[g])]
+    for i, a in enumerate(others):
+        for b in others[i + 1 :]:
+            if (contype[a] & conaff[b]) or (contype[b] & conaff[a]):
+                return False
+    return True

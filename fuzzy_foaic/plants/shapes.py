@@ -1,0 +1,261 @@
+"""Workpiece shapes: a plane, a convex cylinder, a sphere, a freeform (bicubic) patch.
+
+Each shape lives in its own LOCAL frame: the origin is on the surface at the start of
+the strokes, local ``x`` points into the surface there (the arms' pressing direction,
+world +x before any tilt), local ``y`` along the strokes (world +y), local ``z`` across
+them. A surface point has surface coordinates ``(s, v)`` [m]:
+
+* ``plane``: ``x = 0``; ``(s, v) = (y, z)``.
+* ``cylinder`` (radius ``R``, axis along local ``z`` through ``(R, 0, 0)``, convex towards
+  the tool): ``s`` the arc length around the axis, ``v`` along it;
+  ``p = (R (1 - cos(s/R)), R sin(s/R), v)``, inward normal ``(cos(s/R), -sin(s/R), 0)``.
+* ``sphere`` (radius ``R``, centre ``(R, 0, 0)``): ``s`` and ``v`` arc lengths of longitude
+  ``phi = s/R`` and latitude ``theta = v/R``: ``p = c + R (-cos theta cos phi, cos theta sin phi,
+  sin theta)``, inward normal ``(c - p) / R``.
+* ``freeform``: a height field ``x = h(y, z)`` (depth into the surface), the interpolating
+  bicubic spline (``scipy.interpolate.RectBivariateSpline``, ``s = 0``) of a small grid of
+  heights, shifted so that ``h(0, 0) = 0``; ``(s, v) = (y, z)`` (the strokes are straight
+  in the parameter plane); inward normal ``(1, -h_y, -h_z) / |.|``. The solid is
+  ``x >= h``; MuJoCo collides a mesh by its convex hull, so ``h`` must be convex (the
+  patch bulges towards the tool), which :class:`FreeformShape` checks.
+
+:class:`Workpiece` places a shape in the world (origin ``o``, rotation ``R``: world =
+``o + R local``). The TRUE workpiece (the MuJoCo geom) and the controller's NOMINAL one
+differ by the pose error: the true one is tilted by ``tilt_error_deg`` about the local
+``z`` axis through the start point and lies ``-location_error_m`` deeper along the
+start normal.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+SHAPES = ("plane", "cylinder", "sphere", "freeform")
+
+
+class Shape(ABC):
+    """A surface in its local frame (module docstring); all lengths in m."""
+
+    name = ""
+
+    @abstractmethod
+    def point(self, s: float, v: float) -> np.ndarray:
+        """Surface point (3,) at surface coordinates ``(s, v)``."""
+
+    @abstractmethod
+    def normal(self, s: float, v: float) -> np.ndarray:
+        """Unit normal (3,) at ``(s, v)``, pointing into the surface."""
+
+    @abstractmethod
+    def depth(self, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """``(d, n)``: how deep ``p`` is inside the surface (< 0 outside) along the inward
+        normal ``n`` (3,) at the surface point nearest to ``p``."""
+
+
+class PlaneShape(Shape):
+    name = "plane"
+
+    def point(self, s, v):
+        return np.array([0.0, s, v])
+
+    def normal(self, s, v):
+        return np.array([1.0, 0.0, 0.0])
+
+    def depth(self, p):
+        return float(p[0]), np.array([1.0, 0.0, 0.0])
+
+
+class CylinderShape(Shape):
+    name = "cylinder"
+
+    def __init__(self, radius_m: float, length_m: float) -> None:
+        self.radius = float(radius_m)
+        self.length = float(length_m)
+        self.centre = np.array([self.radius, 0.0, 0.0])
+
+    def point(self, s, v):
+        r, phi = self.radius, s / self.radius
+        return np.array([r * (1.0 - math.cos(phi)), r * math.sin(phi), v])
+
+    def normal(self, s, v):
+        phi = s / self.radius
+        return np.array([math.cos(phi), -math.sin(phi), 0.0])
+
+    def depth(self, p):
+        dx, dy = self.radius - float(p[0]), -float(p[1])
+        rho = math.hypot(dx, dy)
+        return self.radius - rho, np.array([dx / rho, dy / rho, 0.0])
+
+
+class SphereShape(Shape):
+    name = "sphere"
+
+    def __init__(self, radius_m: float) -> None:
+        self.radius = float(radius_m)
+        self.centre = np.array([self.radius, 0.0, 0.0])
+
+    def point(self, s, v):
+        return self.centre - self.radius * self.normal(s, v)
+
+    def normal(self, s, v):
+        phi, theta = s / self.radius, v / self.radius
+        return np.array([math.cos(theta) * math.cos(phi), -math.cos(theta) * math.sin(phi), -math.sin(theta)])
+
+    def depth(self, p):
+        d = self.centre - np.asarray(p, dtype=float)
+        rho = float(np.linalg.norm(d))
+        return self.radius - rho, d / rho
+
+
+class FreeformShape(Shape):
+    """The bicubic interpolating spline of ``heights`` (rows along ``y``, columns along ``z``)
+    on a regular grid over ``y_range`` x ``z_range`` [m], shifted to pass through the origin.
+
+    Raises ``ValueError`` when the spline is not convex (its Hessian not positive
+    semi-definite on a fine grid): MuJoCo would collide its convex hull, not the patch.
+    """
+
+    name = "freeform"
+
+    CONVEXITY_TOLERANCE = 1e-6
+    """Smallest Hessian eigenvalue allowed [1/m] (a flat patch has 0)."""
+
+    def __init__(self, heights, y_range: tuple[float, float], z_range: tuple[float, float]) -> None:
+        from scipy.interpolate import RectBivariateSpline
+
+        h = np.asarray(heights, dtype=float)
+        self.y_nodes = np.linspace(y_range[0], y_range[1], h.shape[0])
+        self.z_nodes = np.linspace(z_range[0], z_range[1], h.shape[1])
+        self.y_range, self.z_range = tuple(y_range), tuple(z_range)
+        self._spline = RectBivariateSpline(self.y_nodes, self.z_nodes, h, kx=3, ky=3, s=0)
+        self._h0 = float(self._spline(0.0, 0.0, grid=False))
+        self._check_convex()
+
+    def _check_convex(self) -> None:
+        ys = np.linspace(*self.y_range, 61)
+        zs = np.linspace(*self.z_range, 61)
+        hyy = self._spline(ys, zs, dx=2)
+        hzz = self._spline(ys, zs, dy=2)
+        hyz = self._spline(ys, zs, dx=1, dy=1)
+        # smallest eigenvalue of [[hyy, hyz], [hyz, hzz]]
+        lam = 0.5 * (hyy + hzz) - np.sqrt(0.25 * (hyy - hzz) ** 2 + hyz**2)
+        worst = float(lam.min())
+        if worst < -self.CONVEXITY_TOLERANCE:
+            raise ValueError(
+                f"freeform_heights_m: the patch is not convex (smallest curvature {worst:.3g} 1/m); allowed: a "
+                "patch bulging towards the tool everywhere (MuJoCo collides a mesh by its convex hull)"
+            )
+
+    def evaluate(self, y: float, z: float) -> tuple[float, float, float]:
+        """``(h, h_y, h_z)`` at ``(y, z)`` (scipy's spline and its first derivatives; outside the
+        patch its end polynomials extend it)."""
+        spl = self._spline
+        return (
+            float(spl(y, z, grid=False)) - self._h0,
+            float(spl(y, z, dx=1, grid=False)),
+            float(spl(y, z, dy=1, grid=False)),
+        )
+
+    def height(self, y: float, z: float) -> float:
+        """``h(y, z)`` [m]: the local x of the surface."""
+        return float(self._spline(y, z, grid=False)) - self._h0
+
+    def gradient(self, y: float, z: float) -> tuple[float, float]:
+        """``(h_y, h_z)``."""
+        return float(self._spline(y, z, dx=1, grid=False)), float(self._spline(y, z, dy=1, grid=False))
+
+    def point(self, s, v):
+        return np.array([self.height(s, v), s, v])
+
+    def normal(self, s, v):
+        hy, hz = self.gradient(s, v)
+        k = 1.0 / math.sqrt(1.0 + hy * hy + hz * hz)
+        return np.array([k, -hy * k, -hz * k])
+
+    CLOSEST_POINT_ITERATIONS = 3
+    """Gauss-Newton iterations for the surface point nearest to a point (from straight above it)."""
+
+    def depth(self, p):
+        px, py, pz = (float(c) for c in p)
+        y, z = py, pz
+        for _ in range(self.CLOSEST_POINT_ITERATIONS):
+            # minimise |p - S(y, z)|^2, S = (h, y, z): S_y = (h_y, 1, 0), S_z = (h_z, 0, 1)
+            h, hy, hz = self.evaluate(y, z)
+            rx, ry, rz = px - h, py - y, pz - z
+            a11, a12, a22 = hy * hy + 1.0, hy * hz, hz * hz + 1.0
+            g1, g2 = hy * rx + ry, hz * rx + rz
+            det = a11 * a22 - a12 * a12
+            y += (a22 * g1 - a12 * g2) / det
+            z += (a11 * g2 - a12 * g1) / det
+        h, hy, hz = self.evaluate(y, z)
+        k = 1.0 / math.sqrt(1.0 + hy * hy + hz * hz)
+        n = np.array([k, -hy * k, -hz * k])
+        return ((px - h) - hy * (py - y) - hz * (pz - z)) * k, n
+
+    def mesh(self, ny: int = 81, nz: int = 81, thickness_m: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
+        """``(vertices (N, 3), faces (M, 3))``: the patch sampled on ``ny`` x ``nz`` points,
+        closed into a solid by a flat back face ``thickness_m`` behind its deepest point."""
+        ys = np.linspace(*self.y_range, ny)
+        zs = np.linspace(*self.z_range, nz)
+        hs = self._spline(ys, zs) - self._h0
+        yy, zz = np.meshgrid(ys, zs, indexing="ij")
+        top = np.column_stack([hs.ravel(), yy.ravel(), zz.ravel()])
+        back_x = float(hs.max()) + thickness_m
+        corners = [(back_x, ys[0], zs[0]), (back_x, ys[-1], zs[0]), (back_x, ys[-1], zs[-1]), (back_x, ys[0], zs[-1])]
+        verts = np.vstack([top, np.array(corners)])
+        faces = []
+        idx = np.arange(ny * nz).reshape(ny, nz)
+        for i in range(ny - 1):
+            for j in range(nz - 1):
+                a, b, c, d = idx[i, j], idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]
+                faces += [(a, c, b), (a, d, c)]
+        return verts, np.array(faces, dtype=int)
+
+
+def rotation_z(angle_rad: float) -> np.ndarray:
+    """Rotation (3, 3) by ``angle_rad`` about z."""
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def make_shape(surface, path=None) -> Shape:
+    """The shape of a scenario's ``[surface]`` table."""
+    if surface.shape == "cylinder":
+        return CylinderShape(surface.radius_m, surface.cylinder_length_m)
+    if surface.shape == "sphere":
+        return SphereShape(surface.radius_m)
+    if surface.shape == "freeform":
+        return FreeformShape(surface.freeform_heights_m, surface.freeform_y_range_m, surface.freeform_z_range_m)
+    return PlaneShape()
+
+
+class Workpiece:
+    """A shape placed in the world: ``world = origin + rotation @ local``."""
+
+    def __init__(self, shape: Shape, origin: np.ndarray, rotation: np.ndarray) -> None:
+        self.shape = shape
+        self.origin = np.asarray(origin, dtype=float)
+        self.rotation = np.asarray(rotation, dtype=float)
+
+    def point(self, s: float, v: float) -> np.ndarray:
+        return self.origin + self.rotation @ self.shape.point(s, v)
+
+    def normal(self, s: float, v: float) -> np.ndarray:
+        return self.rotation @ self.shape.normal(s, v)
+
+    def depth(self, p: np.ndarray) -> tuple[float, np.ndarray]:
+        d, n = self.shape.depth(self.rotation.T @ (np.asarray(p, dtype=float) - self.origin))
+        return d, self.rotation @ n
+
+    @classmethod
+    def true_and_nominal(cls, shape: Shape, start: np.ndarray, surface) -> tuple[Workpiece, Workpiece]:
+        """The true workpiece (start point ``start`` (3,) [m] on it, tilted by ``tilt_error_deg``
+        about world z through it) and the nominal one the controller believes in (untilted,
+        ``location_error_m`` along world +x: ``<= 0``, in front of the true one)."""
+        start = np.asarray(start, dtype=float)
+        true = cls(shape, start, rotation_z(math.radians(surface.tilt_error_deg)))
+        nominal = cls(shape, start + np.array([surface.location_error_m, 0.0, 0.0]), np.eye(3))
+        return true, nominal
