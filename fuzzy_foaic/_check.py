@@ -25,7 +25,10 @@ def check_range(
     allowed = f"{left}{_fmt(lo)}, {_fmt(hi)}{right}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{name} = {value!r} must be a number in {allowed}")
-    ok = math.isfinite(value)
+    try:
+        ok = math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        ok = False
     ok = ok and (value > lo if lo_open else value >= lo)
     ok = ok and (value < hi if hi_open else value <= hi)
     if not ok:

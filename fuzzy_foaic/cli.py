@@ -6,29 +6,49 @@
                       [--rerun DIR|spawn]
     fuzzy-foaic report [--out DIR] [--reduced] [--jobs N]
 
-Bad input (a malformed scenario, an unknown strategy, an unwritable --out)
-prints one line ``error: ...`` and exits with status 2, before any run starts.
+Bad input (a malformed scenario, an unknown strategy, a bad option, an unwritable
+--out, a folder another bench is writing) prints one line ``error: ...`` and exits
+with status 2, before any run starts. A run that fails (diverges, runs away, loses
+contact) is kept in the result files; the command then ends with one ``error:`` line
+and status 1. SIGINT / SIGTERM stop the command at once, keep the finished runs
+(``complete: false``) and exit with 130 / 143. An internal bug is a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import os
+import signal
 import sys
 from pathlib import Path
 
 from . import __version__
-from .assets import scenarios_dir
-from .bench.results import OutputError, ensure_writable, markdown_tables
-from .bench.runner import default_jobs, default_scenarios, plan, resolve_scenario, run_bench
+from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables
+from .bench.runner import (
+    BenchError,
+    Interrupted,
+    default_jobs,
+    max_jobs,
+    plan,
+    resolve_scenario,
+    run_bench,
+    scenario_names,
+    stop_on_signals,
+)
 from .control.registry import StrategyError, available, resolve
 from .scenario import ScenarioError, load_scenario, parse_override
 from .viz.recording import (
     check_rrd_dir,
     check_rrd_path,
+    open_hint,
     spawn_viewer,
     viewer_available,
     write_recording,
 )
+
+RUN_OUT = "results/run-{scenario}"
+"""``run``'s default ``--out``: a folder of its own per scenario (never the bench's ``results``)."""
 
 
 def _list(args: argparse.Namespace) -> int:
@@ -39,19 +59,31 @@ def _list(args: argparse.Namespace) -> int:
         where = getattr(r.factory, "reference", "") if r.source == "builtin" else r.source
         print(f"  {r.name:<14} {title:<14} {where}")
     print("scenarios:")
-    folder = scenarios_dir()
-    files = default_scenarios() + sorted((folder / "sweeps").glob("*.toml"))
-    for path in files:
-        sc = load_scenario(path)
-        rel = path.relative_to(folder)
-        print(f"  {str(rel):<28} {sc.description}")
+    for rel in scenario_names():
+        sc = load_scenario(resolve_scenario(rel))
+        print(f"  {rel:<28} {sc.description}")
+    from .study.cli import list_studies  # the shipped studies (fuzzy-foaic study FILE)
+
+    list_studies()
+    from .tune.cli import list_tuning_sets  # the shipped tuning sets (fuzzy-foaic tune --train/--test)
+
+    list_tuning_sets()
     return 0
 
 
 def _load(names: list[str], sets: list[str]):
     overrides = dict(parse_override(s) for s in sets)
-    paths = [resolve_scenario(n) for n in names] if names else default_scenarios()
-    return [load_scenario(p, overrides) for p in paths]
+    paths = [resolve_scenario(n) for n in names] if names else [resolve_scenario(n) for n in scenario_names() if "/" not in n]
+    scenarios = [load_scenario(p, overrides) for p in paths]
+    seen: dict[str, str] = {}
+    for sc in scenarios:
+        if sc.name in seen:
+            raise ScenarioError(
+                f"scenario.name = {sc.name!r} in both {seen[sc.name]} and {sc.source}: the tables and recordings "
+                "need one name per scenario"
+            )
+        seen[sc.name] = sc.source
+    return scenarios
 
 
 def _strategies(names: list[str] | None) -> list[str] | None:
@@ -69,8 +101,8 @@ def _recording_target(value: str | None, single_file: bool):
     if value == "spawn":
         if not viewer_available():
             raise OutputError(
-                "--rerun spawn: no Rerun viewer can open here (no display, or no `rerun` binary); "
-                "use --rerun FILE.rrd and open it with `rerun FILE.rrd`"
+                "--rerun spawn: no Rerun viewer can open here (no display, or no viewer installed with the package); "
+                f"use --rerun FILE.rrd and open it with: {open_hint('FILE.rrd')}"
             )
         return "spawn"
     path = Path(value)
@@ -81,25 +113,54 @@ def _recording_target(value: str | None, single_file: bool):
     return check_rrd_dir(path)
 
 
-def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int, single_file: bool) -> int:
-    scenarios = _load(scenario_names, args.set or [])
+class _Recordings:
+    """Writes each scenario's recording as soon as its last run finishes, then lets the runs go
+    (memory holds at most the scenarios in progress, not the bench)."""
+
+    def __init__(self, target, specs, single_file: bool) -> None:
+        self.target, self.single_file = target, single_file
+        self.expected = collections.Counter(spec.scenario.name for spec in specs)
+        self.pending: dict[str, dict[int, object]] = collections.defaultdict(dict)
+
+    def __call__(self, i: int, result) -> None:
+        name = result.spec.scenario.name
+        runs = self.pending[name]
+        runs[i] = result
+        if len(runs) < self.expected[name]:
+            return
+        ordered = [runs[k] for k in sorted(runs)]
+        del self.pending[name]
+        if self.target == "spawn":
+            spawn_viewer(ordered)
+            return
+        path = self.target if self.single_file else self.target / f"{name}.rrd"
+        if not self.single_file and path.resolve().parent != self.target.resolve():
+            raise OutputError(f"--rerun {self.target}: the recording {path} would fall outside the folder")
+        try:
+            write_recording(path, ordered)
+        except OSError as exc:
+            raise OutputError(f"--rerun {path}: cannot write the recording ({exc.strerror or exc})") from None
+        print(f"wrote {path} (open it with: {open_hint(path)})", flush=True)
+
+
+def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, single_file: bool) -> int:
+    scenarios = _load(scenario_names_, args.set or [])
     strategies = _strategies(args.strategy)
     specs = plan(scenarios, strategies)
     if not specs:
         raise ScenarioError("--strategy: no run matches the scenarios' strategies")
     target = _recording_target(args.rerun, single_file)
-    out_dir = ensure_writable(Path(args.out))
-    results: dict[int, object] = {}
-    records = run_bench(
-        specs,
-        out_dir,
-        jobs,
-        progress=sys.stderr.isatty(),
-        command=sys.argv,
-        on_result=(lambda i, r: results.__setitem__(i, r)) if target is not None else None,
-    )
-    if target is not None:
-        _write_recordings(target, [results[i] for i in sorted(results)], single_file)
+    out = args.out if args.out is not None else RUN_OUT.format(scenario=scenarios[0].name)
+    out_dir = ensure_writable(Path(out))
+    with lock_output(out_dir):
+        records = run_bench(
+            specs,
+            out_dir,
+            jobs,
+            progress=sys.stderr.isatty(),
+            command=sys.argv,
+            on_result=_Recordings(target, specs, single_file) if target is not None else None,
+        )
     print(markdown_tables(records))
     print(f"wrote {out_dir / 'results.json'}, {out_dir / 'results.csv'}, {out_dir / 'table.md'}")
     unstable = [r for r in records if not r["metrics"]["stable"]]
@@ -107,25 +168,12 @@ def _execute(args: argparse.Namespace, scenario_names: list[str], jobs: int, sin
         first = unstable[0]
         more = f" (and {len(unstable) - 1} more, see results.json)" if len(unstable) > 1 else ""
         print(
-            f"error: {len(unstable)} of {len(records)} runs diverged and stopped early (the result files keep "
+            f"error: {len(unstable)} of {len(records)} runs failed and stopped early (the result files keep "
             f"them): {first['scenario']}/{first['label']}: {first['stop_reason']}{more}",
             file=sys.stderr,
         )
         return 1
     return 0
-
-
-def _write_recordings(target, results: list, single_file: bool) -> None:
-    by_scenario: dict[str, list] = {}
-    for r in results:
-        by_scenario.setdefault(r.spec.scenario.name, []).append(r)
-    for name, runs in by_scenario.items():
-        if target == "spawn":
-            spawn_viewer(runs)
-            continue
-        path = target if single_file else target / f"{name}.rrd"
-        write_recording(path, runs)
-        print(f"wrote {path} (open it with: rerun {path})")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -136,18 +184,30 @@ def _bench(args: argparse.Namespace) -> int:
     return _execute(args, args.scenarios, jobs=args.jobs, single_file=False)
 
 
-def _positive_int(text: str) -> int:
+def _jobs(text: str) -> int:
+    """``--jobs``: a whole number from 1 to :func:`~fuzzy_foaic.bench.runner.max_jobs`."""
+    hi = max_jobs()
     try:
         value = int(text)
     except ValueError:
         value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"--jobs = {text!r}: expected a whole number >= 1")
+    if not 1 <= value <= hi:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is out of range: allowed whole numbers in [1, {hi}] (at most 4 worker processes per core)"
+        )
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as the one line ``error: ...`` every other bad input gives (exit status 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        text = " ".join(message.split())
+        self.exit(2, f"error: {text} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fuzzy-foaic", description="Benchmark of robotic contact-force controllers (Fuzzy-FO-AIC and five others)."
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -156,25 +216,49 @@ def build_parser() -> argparse.ArgumentParser:
     p_list = sub.add_parser("list", help="list the registered strategies and the scenarios")
     p_list.set_defaults(func=_list)
 
-    def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--strategy", action="append", metavar="NAME", help="run only this strategy (repeatable)")
-        p.add_argument("--out", default="results", metavar="DIR", help="folder of the result files (default: results)")
+    from .tune.cli import add_params_option, add_tune_parser  # --params FILE; fuzzy-foaic tune (equal budget)
+
+    def common(p: argparse.ArgumentParser, out_default: str | None, out_help: str) -> None:
+        p.add_argument(
+            "--strategy",
+            action="append",
+            metavar="NAME",
+            help="run only this strategy (repeatable); without it, every strategy of the scenario runs "
+            "(the six built-ins, or a sweep's strategies)",
+        )
+        p.add_argument("--out", default=out_default, metavar="DIR", help=out_help)
         p.add_argument(
             "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
         )
+        add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
 
-    p_run = sub.add_parser("run", help="run one scenario")
-    p_run.add_argument("scenario", help="scenario file, or a name in scenarios/")
-    common(p_run)
+    p_run = sub.add_parser(
+        "run",
+        help="run one scenario (every strategy unless --strategy is given)",
+        description="Run one scenario: every strategy of it (the six built-ins, or a sweep's runs) unless "
+        "--strategy names some.",
+    )
+    p_run.add_argument(
+        "scenario",
+        help="scenario file, or a name from `fuzzy-foaic list` (onedof-sine, onedof-sine.toml, sweeps/onedof-alpha)",
+    )
+    common(p_run, None, "folder of the result files (default: results/run-<scenario name>, apart from the bench's)")
     p_run.add_argument(
         "--rerun", metavar="FILE.rrd|spawn", help="save a Rerun recording of the runs, or open a live viewer"
     )
     p_run.set_defaults(func=_run)
 
-    p_bench = sub.add_parser("bench", help="run scenarios x strategies and print the comparison tables")
+    p_bench = sub.add_parser(
+        "bench",
+        help="run scenarios x strategies and print the comparison tables",
+        description="Run scenarios x strategies (every strategy unless --strategy is given) and print one table "
+        "per scenario.",
+    )
     p_bench.add_argument("scenarios", nargs="*", help="scenario files or names (default: all in scenarios/)")
-    common(p_bench)
-    p_bench.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
+    common(p_bench, "results", "folder of the result files (default: results); locked while the bench writes it")
+    p_bench.add_argument(
+        "--jobs", type=_jobs, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
+    )
     p_bench.add_argument(
         "--rerun", metavar="DIR|spawn", help="write one Rerun recording per scenario into DIR, or open a live viewer"
     )
@@ -183,8 +267,15 @@ def build_parser() -> argparse.ArgumentParser:
     p_report = sub.add_parser("report", help="write the paper reproduction report (report/REPORT.md and figures)")
     p_report.add_argument("--out", default="report", metavar="DIR", help="output folder (default: report)")
     p_report.add_argument("--reduced", action="store_true", help="short runs: a quick smoke test of the pipeline")
-    p_report.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
+    p_report.add_argument(
+        "--jobs", type=_jobs, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
+    )
     p_report.set_defaults(func=_report)
+
+    from .study.cli import add_study_parser  # fuzzy-foaic study FILE ... (Monte Carlo / Sobol studies)
+
+    add_study_parser(sub)
+    add_tune_parser(sub)
     return parser
 
 
@@ -192,12 +283,19 @@ def _report(args: argparse.Namespace) -> int:
     from .report import build_report
 
     out = ensure_writable(Path(args.out))
-    path = build_report(out, reduced=args.reduced, jobs=args.jobs)
+    with lock_output(out):
+        try:
+            path = build_report(out, reduced=args.reduced, jobs=args.jobs)
+        except OSError as exc:
+            name = exc.filename
+            if name is None or not Path(name).resolve().is_relative_to(out.resolve()):
+                raise  # not the report's own output: a bug, shown as one
+            raise OutputError(f"--out {out}: cannot write {name} ({exc.strerror or exc})") from None
     print(f"wrote {path}")
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+def _dispatch(argv: list[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -208,9 +306,38 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, StrategyError, OutputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted: the result files hold the runs that finished", file=sys.stderr)
-        return 130
+    except BenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.status
+
+
+def _kept(exc: BaseException) -> str:
+    kept = getattr(exc, "kept", None)
+    if kept is None or kept[0] is None:
+        return "stopped before any run finished; no result file written"
+    out_dir, finished, planned = kept
+    return f"{out_dir / 'results.json'} keeps the {finished} of {planned} runs that finished (complete: false)"
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        with stop_on_signals() as caught:
+            try:
+                code = _dispatch(argv)
+            except KeyboardInterrupt as exc:
+                signum = exc.signum if isinstance(exc, Interrupted) else 2
+                print(f"interrupted ({signal.Signals(signum).name}): {_kept(exc)}", file=sys.stderr)
+                return 128 + signum
+            sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+            if caught.fired:
+                return 128 + caught.fired[0]
+            return code
+    except BrokenPipeError:
+        # the reader went away (`fuzzy-foaic list | head -1`): stop quietly, as Unix tools do
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+        return 141
 
 
 if __name__ == "__main__":

@@ -5,10 +5,10 @@ from pathlib import Path
 
 import pytest
 
+from fuzzy_foaic.bench.loop import build_strategy, expand_runs
 from fuzzy_foaic.bench.runner import default_scenarios
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
-from fuzzy_foaic.bench.loop import build_strategy, expand_runs
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = (ROOT / "scenarios" / "onedof-constant.toml").read_text()

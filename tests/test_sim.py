@@ -5,12 +5,12 @@ import json
 import numpy as np
 import pytest
 
-from fuzzy_foaic.bench.runner import plan, run_bench
+from fuzzy_foaic.bench.loop import RunSpec, run
 from fuzzy_foaic.bench.metrics import compute_metrics
 from fuzzy_foaic.bench.results import write_atomic
-from fuzzy_foaic.scenario import load_scenario
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.runner import plan, run_bench
 from fuzzy_foaic.control.registry import builtin_names
+from fuzzy_foaic.scenario import load_scenario
 
 SHORT = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
 
@@ -75,7 +75,8 @@ def test_divergence_stops_the_run_and_the_bench_goes_on(tmp_path):
     assert recs[1]["metrics"]["stable"] is True
     r = run(specs[0])
     assert len(r.traces["t"]) < good.timing.steps + 1
-    assert "torque" in r.stop_reason or "state" in r.stop_reason
+    # the oscillation grows until the tip leaves the workspace bound (or the torque or state blows up)
+    assert r.stop_reason.split(":")[0] in ("runaway", "torque_limit", "diverged"), r.stop_reason
     assert json.loads((tmp_path / "results.json").read_text())["runs"][0]["metrics"]["stable"] is False
 
 
@@ -136,17 +137,19 @@ def test_cli_reports_divergence_in_one_line_and_keeps_the_files(tmp_path, capsys
     code = main(args + sets + ["--set", "plant.kp=2e5", "--set", "plant.kd=900.0"])
     err = capsys.readouterr().err.strip()
     assert code == 1
-    assert err.startswith("error: 2 of 2 runs diverged") and "\n" not in err
+    assert err.startswith("error: 2 of 2 runs failed") and "\n" not in err
     doc = json.loads((out / "results.json").read_text())
     assert [r["metrics"]["stable"] for r in doc["runs"]] == [False, False]
     assert doc["runs"][0]["stop_reason"]
 
 
 def test_force_limit_stops_the_run_naming_the_key():
-    sc = load_scenario("scenarios/onedof-constant.toml", {**SHORT, "plant.force_limit_n": 5.0})
+    # f_d = 10 N is below the limit, the contact-stage overshoot (about 14 %, 11.4 N) is not
+    sc = load_scenario("scenarios/onedof-constant.toml", {**SHORT, "plant.force_limit_n": 10.5})
     r = run(RunSpec("io-aic", "io-aic", sc))
     assert not r.metrics["stable"]
-    assert "plant.force_limit_n = 5 N" in r.stop_reason
+    assert r.stop_reason.startswith("force_limit: ") and "plant.force_limit_n = 10.5 N" in r.stop_reason
+    assert abs(r.traces["f_e"][-1]) > 10.5
 
 
 def test_python_dash_m_is_the_cli():

@@ -6,6 +6,7 @@ over the old one, so a reader (or an interrupted bench) never sees half a file.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
@@ -16,8 +17,14 @@ import platform
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from importlib import metadata, resources
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no output lock
+    fcntl = None
 
 from .metrics import METRIC_NAMES
 
@@ -26,8 +33,13 @@ LOCK_NAME = "requirements.lock"
 """The lock of the tested versions, shipped with the package (a link to the repository's in a checkout)."""
 
 
+RESULT_FILES = ("results.json", "results.csv", "table.md")
+LOCK_FILE = ".fuzzy-foaic.lock"
+"""The lock file a command holds in its output folder while it writes there."""
+
+
 class OutputError(OSError):
-    """The output folder cannot be written."""
+    """The output folder cannot be written (or another command is writing it)."""
 
 
 def probe_writable(folder: Path, option: str, create: bool = True) -> Path:
@@ -47,8 +59,42 @@ def probe_writable(folder: Path, option: str, create: bool = True) -> Path:
 
 
 def ensure_writable(out_dir: Path) -> Path:
-    """Create ``out_dir`` and prove a file can be written there, before any run starts."""
-    return probe_writable(out_dir, f"--out {out_dir}")
+    """Create ``out_dir`` and prove the result files can be written there, before any run starts."""
+    probe_writable(out_dir, f"--out {out_dir}")
+    for name in RESULT_FILES:
+        if (out_dir / name).is_dir():
+            raise OutputError(f"--out {out_dir}: {out_dir / name} is a folder, where a result file is to be written")
+    return out_dir
+
+
+@contextlib.contextmanager
+def lock_output(folder: Path, option: str = "--out") -> Iterator[Path]:
+    """Hold ``folder``'s lock (:data:`LOCK_FILE`, ``flock``) while the block writes there; a second
+    command on the same folder is refused at once with an :class:`OutputError` naming it. The
+    lock goes with the process (exit, crash or kill); the file stays, empty of meaning."""
+    if fcntl is None:
+        yield folder
+        return
+    path = folder / LOCK_FILE
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
+    except OSError as exc:
+        raise OutputError(f"{option} {folder}: cannot create the lock file {path} ({exc.strerror or exc})") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            other = os.pread(fd, 64, 0).decode("ascii", "replace").strip()
+            who = f" (pid {other})" if other.isdigit() else ""
+            raise OutputError(
+                f"{option} {folder}: another fuzzy-foaic command{who} is writing this folder; "
+                f"wait for it to end or choose another {option}"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield folder
+    finally:
+        os.close(fd)
 
 
 def _umask_mode() -> int:
@@ -160,11 +206,52 @@ def markdown_tables(records: list[dict]) -> str:
         for scenario in dict.fromkeys(r["scenario"] for r in in_plant):
             rows = [r for r in in_plant if r["scenario"] == scenario]
             out.append(f"### {scenario}\n")
-            desc = rows[0].get("description")
+            desc = table_caption(rows[0])
             if desc:
                 out.append(f"{desc}\n")
             out.append(metrics_table([(r["label"], r["metrics"]) for r in rows]))
     return "\n".join(out)
+
+
+def table_caption(record: dict) -> str:
+    """The line under a scenario's heading: the file's description. After ``--set`` overrides of
+    what a description speaks of (force, surface, plant, strategy), the overrides and the desired
+    force they give instead, since the file's description may no longer hold; after others
+    (timing, sensor, seed), the description followed by the overrides."""
+    overrides = record.get("overrides") or {}
+    desc = record.get("description") or ""
+    if not overrides:
+        return desc
+    changed = "with --set " + ", ".join(f"{k}={_toml_value(v)}" for k, v in overrides.items())
+    if desc and all(k.split(".")[0] in _UNDESCRIBED for k in overrides):
+        return f"{desc} ({changed})"
+    params = record.get("scenario_parameters") or {}
+    force, timing = params.get("force"), params.get("timing")
+    what = f": {desired_force_text(force, timing['contact_stage_s'])}" if force and timing else ""
+    return f"{changed}{what}"
+
+
+_UNDESCRIBED = ("timing", "sensor", "scenario", "path")
+"""Tables a scenario's description does not speak of."""
+
+
+def desired_force_text(force: dict, contact_stage_s: float) -> str:
+    """``f_d(t)`` in words, from the ``[force]`` table's values (e.g. ``f_d = 10 N, then 10 + 3 sin(2 pi 0.5 (t - 1)) N``)."""
+    m, tc = force["magnitude_n"], contact_stage_s
+    head = f"f_d = {m:g} N"
+    if force["profile"] == "slope":
+        return f"{head}, then {m:g} + {force['slope_n_per_s']:g} (t - {tc:g}) N"
+    if force["profile"] == "sine":
+        return f"{head}, then {m:g} + {force['sine_amplitude_n']:g} sin(2 pi {force['sine_frequency_hz']:g} (t - {tc:g})) N"
+    return head
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return v
+    return format_value(v, 6) if isinstance(v, float) else str(v)
 
 
 def csv_text(records: list[dict]) -> str:

@@ -17,6 +17,7 @@ are allowed; their parameters are named with dots (``impedance.mass``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Mapping
@@ -26,6 +27,12 @@ from typing import Any
 from .._check import check_choice, check_int, check_range
 
 _META = "fuzzy_foaic"
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints`` of a parameter class, once per class (it is slow and called per instance)."""
+    return typing.get_type_hints(cls)
 
 
 @dataclass(frozen=True)
@@ -85,7 +92,7 @@ class Validated:
     """Mixin for frozen parameter dataclasses: checks every :func:`param` field's declared range."""
 
     def __post_init__(self) -> None:
-        hints = typing.get_type_hints(type(self))
+        hints = _hints(type(self))
         for f in dataclasses.fields(self):
             meta: ParamInfo | None = f.metadata.get(_META)
             if meta is None:
@@ -117,7 +124,7 @@ def build_params(cls: type, table: Mapping[str, Any], path: str) -> Any:
     """
     if not isinstance(table, Mapping):
         raise ValueError(f"{path}: expected a table, got {type(table).__name__}")
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     fields = [f.name for f in dataclasses.fields(cls) if f.init]
     kwargs: dict[str, Any] = {}
     for key, value in table.items():
@@ -172,7 +179,7 @@ def search_space(cls: type, groups: tuple[str, ...] | None = None, prefix: str =
     ``groups`` restricts nested groups to those named (a strategy declares which
     of a shared parameter family it uses).
     """
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     out: dict[str, tuple[float, float, str, type]] = {}
     for f in dataclasses.fields(cls):
         kind = hints[f.name]
@@ -189,7 +196,7 @@ def search_space(cls: type, groups: tuple[str, ...] | None = None, prefix: str =
 
 def describe(cls: type, prefix: str = "") -> list[tuple[str, str, str, str, Any]]:
     """Rows ``(name, type, unit, allowed, default)`` of every declared parameter (for docs and ``list``)."""
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     rows = []
     for f in dataclasses.fields(cls):
         kind = hints[f.name]

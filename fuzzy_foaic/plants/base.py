@@ -109,6 +109,8 @@ class Plant(ABC):
         self._vel6 = np.zeros(6)
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
         self._normal_tuple = tuple(self.normal.tolist())
+        self._friction_normal = self._normal_tuple
+        """The TRUE surface normal at the tip (the friction acts in its tangent plane); the plane's is fixed."""
         self.surface_point = np.array(self.surface_point_world(), dtype=float)  # (3,) on the true surface
         self._surface_offset = float(self.normal @ self.surface_point)
         self._tip_frame = self.pin_model.getFrameId(self.tip_site)
@@ -292,7 +294,7 @@ class Plant(ABC):
             return
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, self._vel6, 0)
         _, _, _, vx, vy, vz = self._vel6.tolist()
-        nx, ny, nz = self._normal_tuple
+        nx, ny, nz = self._friction_normal
         vn = vx * nx + vy * ny + vz * nz
         tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
         gain = -self.friction * f_n / math.sqrt(tx * tx + ty * ty + tz * tz + self.FRICTION_SMOOTHING_M_S**2)
@@ -511,7 +513,9 @@ class ArmPlant(Plant):
         tgt = p_path + (x_c - self.reference_position) * n
         self.normal[:] = n
         self._normal_tuple = tuple(n.tolist())  # the observed force is taken along it
-        self._log_path(t, p_path, self._true_depth()[1])
+        n_true = self._true_depth()[1]
+        self._friction_normal = tuple(n_true.tolist())  # physics: the true local normal, not the controller's
+        self._log_path(t, p_path, n_true)
         rot = self._rotation_buf
         rot[:, 2] = n
         self._q_ik = self._ik.solve(tgt, rot, self._q_ik, clip=False)
