@@ -73,7 +73,8 @@ class RunResult:
     warnings: dict[str, int] = field(default_factory=dict)
     scene: dict[str, np.ndarray] | None = None
     """With ``capture_scene``: ``body_pos`` (n, nbody, 3) and ``body_quat`` (n, nbody, 4, w x y z)
-    in the world frame, ``contact_pos`` (n, 3) (NaN without contact), ``normal`` (3,)."""
+    in the world frame, ``contact_pos`` (n, 3) and ``contact_normal`` (n, 3), MuJoCo's contact normal
+    pointing into the surface (NaN without contact), ``normal`` (3,) the controller's last normal."""
     stop_reason: str | None = None
     """Why an unstable run stopped early (``None`` for a stable run): ``"<kind>: <details>"``, the
     kind one of :data:`STOP_REASONS`."""
@@ -204,6 +205,7 @@ class Episode:
             self._body_pos = np.full((n, nbody, 3), np.nan)
             self._body_quat = np.full((n, nbody, 4), np.nan)
             self._contact_pos = np.full((n, 3), np.nan)
+            self._contact_normal = np.full((n, 3), np.nan)
         self.k = 0
         self.done = False
         self.stable = True
@@ -262,7 +264,9 @@ class Episode:
             self._body_pos[k] = data.xpos
             self._body_quat[k] = data.xquat
             if data.ncon:
-                self._contact_pos[k] = data.contact.pos[0]
+                contact = data.contact
+                self._contact_pos[k] = contact.pos[0]
+                self._contact_normal[k] = contact.frame[0, :3]
         self._obs = None
         reason = self._divergence(obs, u)
         if reason is None and k < self.n - 1:
@@ -351,6 +355,7 @@ class Episode:
                 "body_pos": self._body_pos[:reached],
                 "body_quat": self._body_quat[:reached],
                 "contact_pos": self._contact_pos[:reached],
+                "contact_normal": _inward(self._contact_normal[:reached], self.plant.normal),
                 "normal": self.plant.normal.copy(),
             }
         return RunResult(
@@ -364,6 +369,13 @@ class Episode:
             parameters or {},
             self.signal_names,
         )
+
+
+def _inward(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``normals`` (n, 3) flipped where they point away from ``reference`` (MuJoCo's contact frame
+    points from its first geom to its second, whichever the surface is)."""
+    sign = np.where(normals @ reference < 0.0, -1.0, 1.0)
+    return normals * sign[:, None]
 
 
 def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:

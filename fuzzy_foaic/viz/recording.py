@@ -336,11 +336,31 @@ def _log_all(rec, results: list[RunResult]) -> None:
     scenario = results[0].spec.scenario
     model_file = mujoco_model_file(scenario)
     geometry = scene_geometry(scenario.plant.model, str(model_file))
-    pos, arch = geometry.surface
-    rec.log("/scene/surface", rr.Transform3D(translation=pos), arch, static=True)
+    if scenario.surface.shape == "plane":
+        pos, arch = geometry.surface
+        rec.log("/scene/surface", rr.Transform3D(translation=pos), arch, static=True)
+    else:  # a curved workpiece lives in the plant's model only (built from the scenario)
+        rec.log("/scene/surface", *_workpiece(scenario), static=True)
     model = _pose_model(str(model_file)) if any(r.scene is not None for r in results) else None
     for result in results:
         _log_run(rec, model, geometry, result)
+
+
+def _workpiece(scenario) -> tuple:
+    """The pose and geometry of the scenario's (curved) surface geom, from the plant's own model."""
+    import rerun as rr
+
+    from ..plants import make_plant
+
+    model = make_plant(scenario).model
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    g = model.geom("surface").id
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, data.geom_xmat[g])
+    transform = rr.Transform3D(translation=data.geom_xpos[g].copy(), quaternion=_xyzw(quat))
+    arch = _geom_archetype(model, g)
+    return (transform, arch) if arch is not None else (transform,)
 
 
 @functools.lru_cache(maxsize=16)
@@ -372,7 +392,10 @@ def _log_run(rec, model: mujoco.MjModel | None, geometry: SceneGeometry, result:
             for geom, g_pos, g_quat, arch in geometry.bodies.get(name, ()):
                 rec.log(f"{path}/{geom}", rr.Transform3D(translation=g_pos, quaternion=g_quat), arch, static=True)
         contact = scene["contact_pos"]
-        vectors = (FORCE_ARROW_M_PER_N * np.nan_to_num(tr["f_e"]))[:, None] * scene["normal"][None, :]
+        normals = scene.get("contact_normal")
+        if normals is None:
+            normals = np.broadcast_to(scene["normal"], contact.shape)
+        vectors = (FORCE_ARROW_M_PER_N * np.nan_to_num(tr["f_e"]))[:, None] * np.nan_to_num(normals)
         rec.send_columns(f"/scene/{label}/contact", indexes=index, columns=rr.Points3D.columns(positions=contact))
         rec.send_columns(f"/scene/{label}/contact_force", indexes=index, columns=rr.Arrows3D.columns(origins=contact, vectors=vectors))
     signals = {name: tr[name] for name in SIGNALS if name in tr}
