@@ -1,0 +1,90 @@
+"""The report's "tuned with equal budget" section: the six built-ins, each tuned with the same
+reduced Optuna budget on ``scenarios/tuning/train`` and judged against its defaults on the held-out
+``scenarios/tuning/test`` (:mod:`fuzzy_foaic.tune`).
+
+``make report`` uses :data:`REPORT_BUDGET` trials per strategy (a few minutes on 2 cores); the
+full budget is a command of its own (``fuzzy-foaic tune ... --budget 200``, on Ray for a cluster).
+The tuning's own files (``tuning.json``, ``comparison.md``, the fragments and figures) are kept
+in ``<report>/tuning/``; the folder is emptied first, so the section never reuses stale trials.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from ..control.strategies import BUILTINS
+from ..tune.objective import DEFAULT_OBJECTIVE, PENALTY, parse_objective
+from ..tune.pipeline import run_tuning
+from ..tune.tuner import Settings
+
+TRAIN = "tuning/train"
+TEST = "tuning/test"
+REPORT_BUDGET = 16
+"""Trials per strategy in ``make report`` (batches of 4; 8 random start-up trials, then TPE)."""
+REDUCED_BUDGET = 4
+"""... and in ``fuzzy-foaic report --reduced`` (a smoke test, with short runs)."""
+FULL_BUDGET = 200
+
+
+def tuning_section(rep, reduced: bool, jobs: int) -> None:
+    """Tune the six built-ins with an equal budget and add the section to ``rep``."""
+    budget = REDUCED_BUDGET if reduced else REPORT_BUDGET
+    overrides = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5} if reduced else None
+    out = Path(rep.out_dir) / "tuning"
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    names = [b.name for b in BUILTINS]
+    settings = Settings(parse_objective(DEFAULT_OBJECTIVE), budget, seed=0, batch_size=4,
+                        startup_trials=min(8, budget))
+    outcome = run_tuning(names, [TRAIN], [TEST], settings, out, jobs=jobs, overrides=overrides)
+    doc = outcome.doc
+    stats = doc["test"]["stats"]
+    rk = stats["ranking"]
+
+    def cell(v: float) -> str:
+        return "penalty" if v >= PENALTY else f"{v:.3g}"
+
+    lines = [
+        "## Tuned with equal budget, judged on held-out scenarios\n",
+        f"Defaults against tuned settings can flip a ranking, so every strategy here gets the same automated "
+        f"tuning: {budget} Optuna trials each (TPE, seed 0, trial 0 = its defaults, so the tuned result is "
+        f"never worse than the default on the training objective) over the search ranges its parameters "
+        f"declare, minimizing `{DEFAULT_OBJECTIVE}` averaged over the training scenarios "
+        f"(`scenarios/{TRAIN}`: " + ", ".join(f"`{c['label']}`" for c in doc["settings"]["train"]) + "); "
+        f"a trial with an unstable run or lost contact scores {PENALTY:g}. Then default and tuned are run on "
+        f"the held-out `scenarios/{TEST}` (" + ", ".join(f"`{s}`" for s in doc["test"]["scenarios"]) + "). "
+        f"This is a reduced budget; the full one is `fuzzy-foaic tune --strategy io-ic ... --train {TRAIN} "
+        f"--test {TEST} --budget {FULL_BUDGET}` (add `--executor ray --address auto` on a cluster). "
+        f"Every statistic, per-scenario value and the tuned values are in [`tuning/comparison.md`]"
+        f"(tuning/comparison.md); the tuned parameters in `tuning/<strategy>.toml` (`bench --params FILE`).\n",
+        "| strategy | train: default | train: tuned | test: default (rank) | test: tuned (rank) "
+        "| tuned beats default on test | test failures default / tuned |",
+        "|---|---:|---:|---:|---:|---|---|",
+    ]
+    for n in sorted(names, key=lambda n: rk["tuned"][n]["rank"]):
+        s = doc["strategies"][n]
+        default = next(t["objective"] for t in s["trials"] if t["number"] == 0)
+        e = stats["strategies"][n]
+        w = e["metrics"]["objective"]["tuned_beats_default"]
+        fd, ft = e["failures"]["default"], e["failures"]["tuned"]
+        lines.append(
+            f"| {n} | {cell(default)} | {cell(s['best']['objective'])} "
+            f"| {cell(rk['default'][n]['mean_objective'])} ({rk['default'][n]['rank']}) "
+            f"| {cell(rk['tuned'][n]['mean_objective'])} ({rk['tuned'][n]['rank']}) "
+            f"| {w['rate']:.2f} [{w['ci'][0]:.2f}, {w['ci'][1]:.2f}] | {fd['failed']}/{fd['n']} / {ft['failed']}/{ft['n']} |"
+        )
+    before = sorted(names, key=lambda n: rk["default"][n]["rank"])
+    after = sorted(names, key=lambda n: rk["tuned"][n]["rank"])
+    lines.append(
+        "\nTest objective: the mean over the test scenarios (a failed run counts the penalty); "
+        "`tuned beats default`: the fraction of test scenarios where tuned is lower (95 % Wilson). "
+        f"Ranking before tuning: {' > '.join(before)}; after: {' > '.join(after)}"
+        + (" (unchanged)." if before == after else " (changed).") + "\n"
+    )
+    lines.append("![Best training objective against trial](tuning/convergence.png)\n\n"
+                 "*Best training objective against trial (equal budget; dots: each trial).*\n")
+    lines.append("![Test objective per scenario, default and tuned](tuning/test_paired.png)\n\n"
+                 "*Test objective per held-out scenario, default against tuned.*\n")
+    rep.text("\n".join(lines))

@@ -1,0 +1,314 @@
+"""The report's "claims under uncertainty": the paper's comparative claims over the study of what
+the paper leaves open (``scenarios/studies/onedof-paper-choices.toml``).
+
+For each claim that compares strategies (section 4.2, the 1-DOF case with constant force): the
+fraction of the study's samples in which it holds, with a 95 % Wilson interval, and the varied
+key with the largest total Sobol index, both of the claim's 0/1 outcome (what decides whether
+it holds) and of its deciding metric. The headline question, "does Fuzzy-FO-AIC suppress the
+contact overshoot best?", gets the fraction and the readings of the paper (values of the
+varied keys) under which it holds.
+
+``make report`` runs the study with a reduced base sample (:data:`REPORT_SAMPLES`, minutes on 2
+cores); the full study is ``fuzzy-foaic study scenarios/studies/onedof-paper-choices.toml``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..assets import scenarios_dir
+from ..study import load_study, run_study, write_summary
+from ..study.sampler import independent_rows
+from ..study.sensitivity import sobol_indices
+from ..study.stats import wilson_interval
+
+STUDY_FILE = "studies/onedof-paper-choices.toml"
+REPORT_SAMPLES = 32
+"""Base sample of the Saltelli design in ``make report``: 32 x 13 = 416 samples x 6 strategies
+(64 of them independent: the A and B rows)."""
+REDUCED_SAMPLES = 2
+"""... and in ``fuzzy-foaic report --reduced`` (a smoke test: 26 samples of short runs)."""
+ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fo-aic", "fuzzy-fo-aic")
+TWINS = (("io-ic", "fo-ic"), ("io-aic", "fo-aic"), ("fuzzy-io-aic", "fuzzy-fo-aic"))
+
+Costs = dict[str, dict[str, float]]
+"""One sample: metric -> strategy -> value (a missing value is +inf: the worst)."""
+
+
+def _smallest(c: dict[str, float], k: int) -> set[str]:
+    return set(sorted(c, key=lambda s: c[s])[:k])
+
+
+def _largest(c: dict[str, float], k: int) -> set[str]:
+    return set(sorted(c, key=lambda s: -c[s])[:k])
+
+
+@dataclass(frozen=True)
+class ComparativeClaim:
+    ref: str
+    text: str
+    metric: str
+    """The deciding metric."""
+    strategy: str
+    """The strategy the claim is about (whose deciding metric's Sobol indices are shown)."""
+    holds: Callable[[Costs], bool]
+    rule: str
+
+
+CLAIMS = (
+    ComparativeClaim(
+        "4.2", "IO-AIC shows the strongest force overshoot at contact", "overshoot_pct", "io-aic",
+        lambda c: _largest(c["overshoot_pct"], 1) == {"io-aic"}, "io-aic has the largest overshoot_pct of the six",
+    ),
+    ComparativeClaim(
+        "4.2", "FO-IC and Fuzzy-FO-AIC suppress the overshoot best", "overshoot_pct", "fuzzy-fo-aic",
+        lambda c: _smallest(c["overshoot_pct"], 2) == {"fo-ic", "fuzzy-fo-aic"},
+        "the two smallest overshoot_pct are fo-ic and fuzzy-fo-aic",
+    ),
+    ComparativeClaim(
+        "4.2", "IO-IC and FO-IC track worst", "rms_error_pct", "io-ic",
+        lambda c: _largest(c["rms_error_pct"], 2) == {"io-ic", "fo-ic"},
+        "the two largest rms_error_pct are io-ic and fo-ic",
+    ),
+    ComparativeClaim(
+        "4.2", "the adaptive strategies track best", "rms_error_pct", "fuzzy-fo-aic",
+        lambda c: max(c["rms_error_pct"][a] for a in ADAPTIVE) < min(c["rms_error_pct"][s] for s in ("io-ic", "fo-ic")),
+        "every adaptive rms_error_pct is below both impedance controllers'",
+    ),
+    ComparativeClaim(
+        "4.2", "FO tools suppress vibration better than IO (each FO law against its IO twin)", "overshoot_pct", "fo-aic",
+        lambda c: all(c["overshoot_pct"][f] < c["overshoot_pct"][i] for i, f in TWINS),
+        "each FO law overshoots less than its IO twin",
+    ),
+    ComparativeClaim(
+        "4.2", "Fuzzy-FO-AIC has the best overshoot suppression of the adaptive laws", "overshoot_pct", "fuzzy-fo-aic",
+        lambda c: _smallest({a: c["overshoot_pct"][a] for a in ADAPTIVE}, 1) == {"fuzzy-fo-aic"},
+        "fuzzy-fo-aic has the smallest overshoot_pct of the four adaptive laws",
+    ),
+)
+HEADLINE = ComparativeClaim(
+    "headline", "Fuzzy-FO-AIC suppresses the contact overshoot best (of all six)", "overshoot_pct", "fuzzy-fo-aic",
+    lambda c: _smallest(c["overshoot_pct"], 1) == {"fuzzy-fo-aic"}, "fuzzy-fo-aic has the smallest overshoot_pct of the six",
+)  # fmt: skip
+
+
+def sample_costs(rows: list[dict], strategies: list[str], metrics: tuple[str, ...]) -> list[Costs]:
+    """Per sample (in sample order): metric -> strategy -> value, missing values as +inf."""
+    by = {(r["sample"], r["strategy"]): r for r in rows}
+    n = 1 + max(r["sample"] for r in rows)
+    out = []
+    for i in range(n):
+        out.append(
+            {m: {s: math.inf if by[(i, s)][m] is None else float(by[(i, s)][m]) for s in strategies} for m in metrics}
+        )
+    return out
+
+
+def outcomes(claim: ComparativeClaim, costs: list[Costs]) -> np.ndarray:
+    """The claim's 0/1 outcome in each sample."""
+    return np.array([1.0 if claim.holds(c) else 0.0 for c in costs])
+
+
+def _top_key(indices: dict | None) -> str:
+    if not indices:
+        return "n/a"
+    key = max(indices, key=lambda k: indices[k]["ST"])
+    return f"`{key}` (ST {indices[key]['ST']:.2f} +- {indices[key]['ST_conf']:.2f})"
+
+
+def readings(study, samples_values: list[dict], held: np.ndarray) -> list[tuple[str, str, float, tuple, int]]:
+    """The claim's hold fraction in each "reading": each choice of a choice key, and the lower and
+    upper half of a numeric key's range. Rows ``(key, reading, fraction, Wilson interval, n)``."""
+    out = []
+    for d in study.vary:
+        vals = [v[d.key] for v in samples_values]
+        if d.kind == "choice":
+            groups = [(f"= {_fmt(opt)}", [x == opt for x in vals]) for opt in d.args]
+        else:
+            mid = d.value(0.5)
+            groups = [(f"<= {mid:.4g} (lower half)", [x <= mid for x in vals]), (f"> {mid:.4g} (upper half)", [x > mid for x in vals])]
+        for label, mask in groups:
+            m = np.array(mask, dtype=bool)
+            n = int(m.sum())
+            k = float(held[m].sum()) if n else 0.0
+            out.append((d.key, label, k / n if n else math.nan, wilson_interval(k, n), n))
+    return out
+
+
+def best_pair(study, samples_values: list[dict], held: np.ndarray, min_samples: int = 8):
+    """The two readings of two different keys under which the claim holds most often (at least
+    ``min_samples`` samples): ``(key1, reading1, key2, reading2, fraction, Wilson interval, n)``."""
+    groups = []
+    for d in study.vary:
+        vals = [v[d.key] for v in samples_values]
+        if d.kind == "choice":
+            groups += [(d.key, f"= {_fmt(o)}", np.array([x == o for x in vals])) for o in d.args]
+        else:
+            mid = d.value(0.5)
+            groups += [(d.key, f"<= {mid:.4g}", np.array([x <= mid for x in vals])),
+                       (d.key, f"> {mid:.4g}", np.array([x > mid for x in vals]))]  # fmt: skip
+    best = None
+    for i, (k1, l1, m1) in enumerate(groups):
+        for k2, l2, m2 in groups[i + 1 :]:
+            if k1 == k2:
+                continue
+            m = m1 & m2
+            cnt = int(m.sum())
+            if cnt < min_samples:
+                continue
+            frac = float(held[m].mean())
+            if best is None or frac > best[4]:
+                best = (k1, l1, k2, l2, frac, wilson_interval(float(held[m].sum()), cnt), cnt)
+    return best
+
+
+def affected(key: str) -> tuple[str, ...]:
+    """The built-in strategies a varied key acts on (the plant, surface and sensor: all six)."""
+    if key.startswith("strategy.impedance.stiffness"):
+        return ("io-ic", "fo-ic")  # k_d: the adaptive laws have none
+    if key.startswith("strategy.fuzzy."):
+        return ("fuzzy-io-aic", "fuzzy-fo-aic")
+    if key.startswith("strategy.fractional."):
+        return ("fo-ic", "fo-aic", "fuzzy-fo-aic")
+    if key.startswith("strategy.adaptive."):
+        return ADAPTIVE
+    return ("io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic")
+
+
+def _decider_sentence(indices: dict | None) -> str:
+    if not indices:
+        return ""
+    key = max(indices, key=lambda k: indices[k]["ST"])
+    users = affected(key)
+    if "fuzzy-fo-aic" not in users:
+        return (
+            f"The key with the largest total index of the outcome, `{key}`, acts only on {', '.join(users)}: "
+            "whether the claim holds hangs on how a competitor is tuned, not on Fuzzy-FO-AIC."
+        )
+    return f"The key with the largest total index of the outcome is `{key}`, which acts on Fuzzy-FO-AIC itself."
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return f'"{v}"' if isinstance(v, str) else f"{v:g}"
+
+
+def uncertainty_section(rep, reduced: bool, jobs: int) -> None:
+    """Run the paper-choices study (reduced size) and add the section and its figure to ``rep``."""
+    samples = REDUCED_SAMPLES if reduced else REPORT_SAMPLES
+    overrides = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5} if reduced else None
+    path = scenarios_dir() / STUDY_FILE
+    study = load_study(path, samples=samples, overrides=overrides)
+    full = load_study(path)
+    out = Path(rep.out_dir) / "study-onedof-paper-choices"
+    out.mkdir(parents=True, exist_ok=True)
+    plan, table = run_study(study, out, jobs=jobs)
+    summary = write_summary(out, plan, table)
+    rows = table.to_pylist()
+    names = list(plan.strategies)
+    metrics = tuple(sorted({c.metric for c in (*CLAIMS, HEADLINE)}))
+    costs = sample_costs(rows, names, metrics)
+    base = independent_rows(study.params.sampler, len(costs), len(study.vary))
+    n = len(base)
+    values = [plan.samples[i].values for i in base]
+
+    lines = [
+        "## Claims under uncertainty\n",
+        f"The comparative claims of section 4.2 (1-DOF, constant force) over samples of what the paper "
+        f"does not state (`scenarios/{STUDY_FILE}`: a Saltelli design, base sample {samples}, "
+        f"{len(study.vary)} varied keys, {len(costs)} samples, every strategy on the same samples and seeds). "
+        f"For each claim: the fraction of the design's {n} independent samples (its A and B rows) in which it "
+        "holds (95 % Wilson interval), the varied key with the largest "
+        "total Sobol index of its 0/1 outcome (what decides whether it holds) and of its deciding metric. "
+        f"Full study: `fuzzy-foaic study scenarios/{STUDY_FILE}` (base sample {full.params.samples}, "
+        f"{full.params.samples * (len(full.vary) + 2) * len(names)} runs, several minutes on 2 cores); "
+        "its `summary.md` has every statistic. "
+        f"The study's own summary is in [`{out.name}/summary.md`]({out.name}/summary.md). "
+        "The total indices (ST, with their bootstrap 95 % half-widths) come from a small base sample and "
+        "carry wide intervals; the full study narrows them."
+        + (" **Reduced report**: a few samples of short runs, a smoke test; these fractions are not the "
+           "study's." if reduced else "")
+        + "\n",
+        "| section | claim | holds in | 95 % Wilson | decides the outcome (ST) | decides the metric (ST) | rule |",
+        "|---|---|---:|---|---|---|---|",
+    ]
+    fractions = []
+    headline_idx = None
+    for claim in (*CLAIMS, HEADLINE):
+        every = outcomes(claim, costs)
+        held = every[base]
+        lo, hi = wilson_interval(float(held.sum()), n)
+        fractions.append((claim, float(held.mean()), lo, hi))
+        outcome_idx = sobol_indices(study.keys, every.tolist(), seed=study.params.seed)
+        if claim is HEADLINE:
+            headline_idx = outcome_idx
+        metric_idx = (summary.get("sobol") or {}).get(claim.metric, {}).get(claim.strategy)
+        decides = _top_key(outcome_idx) if outcome_idx else ("n/a (never holds)" if every.sum() == 0 else "n/a (always holds)")
+        lines.append(
+            f"| {claim.ref} | {claim.text} | {held.mean():.0%} | [{lo:.0%}, {hi:.0%}] | {decides} "
+            f"| {claim.metric} of {claim.strategy}: {_top_key(metric_idx)} | {claim.rule} |"
+        )
+    headline = outcomes(HEADLINE, costs)[base]
+    fr, lo, hi = fractions[-1][1:]
+    lines.append("")
+    lines.append(
+        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best?** It has the smallest overshoot of the six in "
+        f"{fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}); P(first) per strategy and the pairwise "
+        "win rates are in the study's summary. By reading of the paper (the hold fraction within each value, or "
+        "half of the range, of each varied key):\n"
+    )
+    table_rows = readings(study, values, headline)
+    lines.append("| varied key | reading | holds in | 95 % Wilson | samples |\n|---|---|---:|---|---:|")
+    for key, label, frac, (wlo, whi), cnt in table_rows:
+        cell = "-" if math.isnan(frac) else f"{frac:.0%}"
+        ci = "-" if math.isnan(wlo) else f"[{wlo:.0%}, {whi:.0%}]"
+        lines.append(f"| `{key}` | {label} | {cell} | {ci} | {cnt} |")
+    ranked = sorted((r for r in table_rows if not math.isnan(r[2])), key=lambda r: -r[2])
+    best = ", ".join(f"`{k}` {lab}: {frac:.0%} [{wlo:.0%}, {whi:.0%}]" for k, lab, frac, (wlo, whi), _ in ranked[:3])
+    never = [f"`{k}` {lab} ({frac:.0%})" for k, lab, frac, (_, whi), _ in ranked if whi < 0.1]
+    pair = best_pair(study, values, headline)
+    lines.append("")
+    lines.append(
+        f"Readings under which it holds most often, one key at a time: {best}. "
+        + (f"Both `{pair[0]}` {pair[1]} and `{pair[2]}` {pair[3]}: it holds in {pair[4]:.0%} of those {pair[6]} "
+           f"samples [{pair[5][0]:.0%}, {pair[5][1]:.0%}]. " if pair else "")
+        + "It (almost) never holds (Wilson upper bound below 10 %) with "
+        + (", ".join(never) if never else "no single reading")
+        + ". "
+        + _decider_sentence(headline_idx)
+        + "\n"
+    )
+    failures = summary["failures"]
+    lines.append(
+        "Failed runs (unstable, no contact, or contact lost in tracking) rank last on every metric: "
+        + ", ".join(f"{s} {failures[s]['failed']}/{failures[s]['n']}" for s in names)
+        + ".\n"
+    )
+    rep.text("\n".join(lines))
+    rep.figure(_figure(fractions, n), "fig_claims_uncertainty.png",
+               f"Fraction of the {n} paper-choices samples in which each comparative claim holds (95 % Wilson)")  # fmt: skip
+
+
+def _figure(fractions, n: int):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8.0, 0.45 * len(fractions) + 1.2))
+    y = np.arange(len(fractions))[::-1]
+    vals = [f for _, f, _, _ in fractions]
+    err = np.array([[f - lo, hi - f] for _, f, lo, hi in fractions]).T
+    ax.barh(y, vals, xerr=err, capsize=3, color=["tab:green" if c.ref == "headline" else "tab:blue" for c, *_ in fractions])
+    ax.set_yticks(y, [c.text if len(c.text) < 60 else c.text[:57] + "..." for c, *_ in fractions], fontsize=7)
+    ax.set_xlim(0, 1)
+    ax.axvline(0.5, color="k", lw=0.5, ls=":")
+    ax.set_xlabel(f"fraction of the {n} samples in which the claim holds")
+    ax.grid(alpha=0.3, axis="x")
+    return fig

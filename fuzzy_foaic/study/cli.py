@@ -1,0 +1,115 @@
+"""``fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N]
+[--out DIR] [--resume] [--samples N] [--set KEY=VALUE ...]``."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from ..assets import scenarios_dir
+from ..bench.results import ensure_writable
+from ..bench.runner import default_jobs
+from ..scenario import ScenarioError, parse_override
+from .execute import TABLE_NAME, StudyRunError, run_study
+from .spec import load_study
+from .summary import write_summary
+
+
+def study_path(name: str) -> Path:
+    """A path, or a shipped study by name (``onedof-paper-choices``, ``studies/onedof-paper-choices.toml``)."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    stem = p.name[:-5] if p.name.endswith(".toml") else p.name
+    shipped = scenarios_dir() / "studies" / f"{stem}.toml"
+    return shipped if shipped.is_file() else p  # load_study reports a missing file
+
+
+def list_studies() -> None:
+    """Print the shipped studies (``scenarios/studies/*.toml``) for ``fuzzy-foaic list``."""
+    folder = scenarios_dir()
+    paths = sorted((folder / "studies").glob("*.toml"))
+    if not paths:
+        return
+    print("studies (fuzzy-foaic study FILE):")
+    for path in paths:
+        study = load_study(path)
+        print(f"  {path.relative_to(folder).as_posix():<36} {study.scenario.description}")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
+    return value
+
+
+def add_study_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``study`` command to the CLI's subparsers."""
+    p = subparsers.add_parser(
+        "study",
+        help="Monte Carlo robustness / sensitivity study: every strategy on the same N sampled scenarios",
+    )
+    p.add_argument("file", help="study file (a scenario with [study] and [study.vary]), or a shipped study's name")
+    p.add_argument("--strategy", action="append", metavar="NAME", help="compare only these strategies (repeatable)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
+    p.add_argument(
+        "--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001, HOST:6379)"
+    )
+    p.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: results/<study name>)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted study in --out: run only missing rows")
+    p.add_argument("--samples", type=_positive_int, metavar="N", help="override study.samples")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the base scenario")
+    p.set_defaults(func=study_command)
+    return p
+
+
+def study_command(args: argparse.Namespace) -> int:
+    """Run the study; exit 0 when every row ran (failed runs are data, not errors)."""
+    if args.address and args.executor != "ray":
+        raise ScenarioError("--address: only with --executor ray")
+    overrides = dict(parse_override(s) for s in args.set or [])
+    study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides)
+    out_dir = ensure_writable(Path(args.out) if args.out else Path("results") / study.name)
+    try:
+        plan, table = run_study(
+            study,
+            out_dir,
+            executor=args.executor,
+            jobs=args.jobs,
+            address=args.address,
+            resume=args.resume,
+            progress=sys.stderr.isatty(),
+        )
+    except StudyRunError as exc:
+        print(f"error: {exc} (the finished rows are in {out_dir / TABLE_NAME}; --resume continues)", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:  # Ctrl-C, or a signal the CLI turns into one (it carries .signum)
+        signum = getattr(exc, "signum", signal.SIGINT)
+        path, done, total = getattr(exc, "study_rows", (out_dir / TABLE_NAME, 0, 0))
+        print(
+            f"interrupted ({signal.Signals(signum).name}): {path} keeps the {done} of {total} runs that finished; "
+            "the same command with --resume runs the others",
+            file=sys.stderr,
+        )
+        return 128 + signum
+    summary = write_summary(out_dir, plan, table)
+    _print_digest(summary)
+    print(f"wrote {out_dir / TABLE_NAME} ({table.num_rows} rows), {out_dir / 'summary.md'}, {out_dir / 'summary.json'}")
+    return 0
+
+
+def _print_digest(summary: dict) -> None:
+    names = summary["strategies"]
+    print(f"study {summary['study']}: {summary['samples']} samples x {len(names)} strategies")
+    print(f"  {'strategy':<14} {'failed':>7} " + " ".join(f"{'P1 ' + m[:12]:>16}" for m in summary["ranking"]))
+    for s in names:
+        f = summary["failures"][s]
+        cells = " ".join(f"{summary['ranking'][m]['first'][s]['p']:>16.3f}" for m in summary["ranking"])
+        print(f"  {s:<14} {f['failed']:>7} {cells}")

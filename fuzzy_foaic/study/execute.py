@@ -1,0 +1,398 @@
+"""Running a study: every (sample, strategy) row, in batches, on the local process pool or on Ray.
+
+A batch is a list of rows run one after the other by one worker (a Ray task or a
+pool job), so that the per-task overhead (~1 ms on Ray) stays small against the
+runs (~0.1 s on the 1-DOF). Each row depends only on its scenario (its seed
+included), so the results are the same on one core, many, or a Ray cluster.
+
+``DIR/study.parquet`` is rewritten atomically (a temporary file and a rename) as
+batches finish; ``resume`` reads it back and runs only the missing rows. The
+rows are always written in plan order (sample, then strategy), so an
+interrupted and resumed study ends with the same file as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..bench.loop import RunSpec, run
+from ..bench.metrics import METRIC_NAMES
+from ..bench.results import OutputError, temporary_beside
+from ..control.registry import resolve
+from ..scenario import Scenario, ScenarioError
+from .sampler import Sample, make_samples
+from .spec import Study
+
+TABLE_NAME = "study.parquet"
+WALL_CLOCK = ("wall_time_s", "real_time_factor")
+"""Metrics left out of the table: they measure the machine, not the controller (and would make
+two runs of the same study differ)."""
+OWN_COLUMNS = ("stable", "contact_lost", "failed", "stop_reason")
+RESULT_METRICS = tuple(m for m in METRIC_NAMES if m not in WALL_CLOCK and m not in OWN_COLUMNS)
+"""Numeric metrics kept per row (as float64; ``stable`` is a column of its own)."""
+RESULT_COLUMNS = (*RESULT_METRICS, *OWN_COLUMNS)
+META_KEY = b"fuzzy_foaic.study"
+
+
+class StudyRunError(RuntimeError):
+    """The executor failed (a Ray cluster cannot be reached, a worker died)."""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One run of the study: sample ``sample`` with strategy ``strategy`` (its table name)."""
+
+    sample: int
+    strategy: str
+    spec: str
+    """What names the strategy for :func:`fuzzy_foaic.bench.loop.run`."""
+    scenario: Scenario
+
+
+def run_row(row: Row) -> dict:
+    """Simulate one row: its metrics (wall-clock ones left out), ``stable``, ``contact_lost``
+    (``f_e <= 0`` at some period of the tracking stage), ``failed`` (unstable, never in contact,
+    or contact lost) and ``stop_reason``."""
+    result = run(RunSpec(row.strategy, row.spec, row.scenario))
+    m = result.metrics
+    t, f_e = result.traces["t"], result.traces["f_e"]
+    tracking = t >= row.scenario.timing.contact_stage_s
+    contact_lost = bool(np.any(f_e[tracking] <= 0.0)) if tracking.any() else False
+    out: dict[str, Any] = {"sample": row.sample, "strategy": row.strategy}
+    for name in RESULT_METRICS:
+        value = m.get(name)
+        out[name] = None if value is None else float(value)
+    out["stable"] = bool(m["stable"])
+    out["contact_lost"] = contact_lost
+    out["failed"] = (not out["stable"]) or m.get("contact_time_s") is None or contact_lost
+    out["stop_reason"] = result.stop_reason
+    return out
+
+
+def run_batch(rows: list[Row]) -> list[dict]:
+    """Run a batch of rows in order (one pool job or one Ray task)."""
+    return [run_row(r) for r in rows]
+
+
+# ----------------------------------------------------------------------------- plan
+
+
+@dataclass
+class Plan:
+    study: Study
+    samples: list[Sample]
+    strategies: tuple[str, ...]
+    """Table names of the strategies, in the study's order."""
+    specs: tuple[str, ...]
+    fingerprint: str
+    ran: int = 0
+    """Rows run by the last :func:`run_study` (the others were read back with ``resume``)."""
+
+    def rows(self) -> list[Row]:
+        return [
+            Row(s.index, name, spec, s.scenario)
+            for s in self.samples
+            for name, spec in zip(self.strategies, self.specs)
+        ]
+
+    def order(self) -> dict[tuple[int, str], int]:
+        return {(r.sample, r.strategy): i for i, r in enumerate(self.rows())}
+
+
+def make_plan(study: Study) -> Plan:
+    """Samples, rows and the study's fingerprint (what a resumed table must match)."""
+    samples = make_samples(study)
+    specs = tuple(study.strategies)
+    names = tuple(resolve(s).name for s in specs)
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"--strategy: two of {list(specs)} are the same strategy")
+    doc = {
+        "scenario": study.scenario.raw,
+        "study": {
+            "samples": study.params.samples,
+            "seed": study.params.seed,
+            "sampler": study.params.sampler,
+            "vary": [[d.key, d.kind, list(d.args), list(d.bounds or ())] for d in study.vary],
+        },
+        "strategies": list(specs),
+        "columns": list(RESULT_COLUMNS),  # a table written by a version with other metrics is not resumed
+    }
+    fingerprint = hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
+    return Plan(study, samples, names, specs, fingerprint)
+
+
+def batches(rows: list[Row], workers: int, max_size: int = 16) -> list[list[Row]]:
+    """Consecutive rows in batches: about four batches per worker, at most ``max_size`` rows each."""
+    if not rows:
+        return []
+    size = max(1, min(max_size, math.ceil(len(rows) / (4 * max(1, workers)))))
+    return [rows[i : i + size] for i in range(0, len(rows), size)]
+
+
+# ----------------------------------------------------------------------------- the table
+
+
+def _column_type(values: list):
+    import pyarrow as pa
+
+    if all(isinstance(v, bool) for v in values):
+        return pa.bool_()
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return pa.int64()
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return pa.float64()
+    return pa.string()
+
+
+def _cell(value, kind):
+    import pyarrow as pa
+
+    if kind == pa.float64():
+        return float(value)
+    if kind == pa.string():
+        return value if isinstance(value, str) else json.dumps(value)
+    return value
+
+
+def build_table(plan: Plan, done: dict[tuple[int, str], dict]):
+    """The pyarrow table of the finished rows, in plan order: ``sample``, ``strategy``, ``seed``,
+    the varied keys (named by their dotted key), the metrics, ``stable``, ``contact_lost``,
+    ``failed``, ``stop_reason``."""
+    import pyarrow as pa
+
+    keys = plan.study.keys
+    key_types = {k: _column_type([s.values[k] for s in plan.samples]) for k in keys}
+    by_index = {s.index: s for s in plan.samples}
+    cols: dict[str, list] = {name: [] for name in ("sample", "strategy", "seed", *keys, *RESULT_COLUMNS)}
+    for row in plan.rows():
+        rec = done.get((row.sample, row.strategy))
+        if rec is None:
+            continue
+        s = by_index[row.sample]
+        cols["sample"].append(row.sample)
+        cols["strategy"].append(row.strategy)
+        cols["seed"].append(s.seed)
+        for k in keys:
+            cols[k].append(_cell(s.values[k], key_types[k]))
+        for name in RESULT_COLUMNS:
+            cols[name].append(rec[name])
+    fields = [pa.field("sample", pa.int64()), pa.field("strategy", pa.string()), pa.field("seed", pa.int64())]
+    fields += [pa.field(k, key_types[k]) for k in keys]
+    fields += [pa.field(m, pa.float64()) for m in RESULT_METRICS]
+    fields += [pa.field(c, pa.bool_()) for c in ("stable", "contact_lost", "failed")]
+    fields += [pa.field("stop_reason", pa.string())]
+    meta = {
+        META_KEY: json.dumps(
+            {
+                "fingerprint": plan.fingerprint,
+                "study": plan.study.name,
+                "source": plan.study.source,
+                "planned_rows": len(plan.samples) * len(plan.strategies),
+                "strategies": list(plan.strategies),
+                "varied": list(keys),
+            },
+            sort_keys=True,
+        ).encode()
+    }
+    schema = pa.schema(fields, metadata=meta)
+    return pa.table({f.name: pa.array(cols[f.name], type=f.type) for f in fields}, schema=schema)
+
+
+def write_table(path: Path, table) -> None:
+    """Write the parquet file atomically (temporary file beside it, then a rename)."""
+    import pyarrow.parquet as pq
+
+    try:
+        fd, tmp = temporary_beside(path)
+    except OSError as exc:
+        raise OutputError(f"--out {path.parent}: cannot write there ({exc.strerror or exc})") from None
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:
+    """The finished rows of an earlier (interrupted) run of the same study, for ``--resume``."""
+    import pyarrow.parquet as pq
+
+    if not path.is_file():
+        return {}
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:  # pyarrow raises its own error types for a damaged file
+        raise OutputError(f"--resume: {path} is not a readable study table ({exc})") from None
+    meta = (table.schema.metadata or {}).get(META_KEY)
+    info = json.loads(meta) if meta else {}
+    if info.get("fingerprint") != plan.fingerprint:
+        raise OutputError(
+            f"--resume: {path} holds another study (or other samples, strategies or scenario): "
+            "choose another --out, or drop --resume to start again"
+        )
+    rows = table.to_pylist()
+    order = plan.order()
+    return {(r["sample"], r["strategy"]): r for r in rows if (r["sample"], r["strategy"]) in order}
+
+
+# ----------------------------------------------------------------------------- executors
+
+
+def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None]) -> None:
+    """Run the rows in this process (``jobs == 1``) or in batches in the bench's process pool."""
+    work = batches(rows, jobs)
+    if jobs <= 1 or len(work) <= 1:
+        for b in work:
+            on_batch(run_batch(b))
+        return
+    from ..bench.runner import _pool
+
+    with _pool(jobs) as pool:
+        pending = {pool.submit(run_batch, b) for b in work}
+        try:
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    on_batch(fut.result())
+        except BaseException:
+            for fut in pending:
+                fut.cancel()
+            raise
+
+
+def run_ray(rows: list[Row], jobs: int, address: str | None, on_batch: Callable[[list[dict]], None]) -> None:
+    """Run the rows as Ray tasks (batches, about four per CPU of the cluster). With ``address`` (``auto``, ``ray://host:10001``, ``host:6379``)
+    join that cluster; without, use the Ray instance this process already has, or start a local one
+    with ``jobs`` CPUs (shut down at the end)."""
+    try:
+        import ray
+    except ImportError:
+        raise StudyRunError("--executor ray: Ray is not installed (pip install 'fuzzy_foaic[ray]')") from None
+    started = False
+    if not ray.is_initialized():
+        try:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+        except Exception as exc:  # ConnectionError, RuntimeError, ValueError from Ray
+            where = f"--address {address}" if address else "a local Ray instance"
+            raise StudyRunError(f"--executor ray: cannot start or join {where} ({_first_line(exc)})") from None
+        started = True
+    remote = ray.remote(max_retries=0)(run_batch)
+    refs: list = []
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", jobs))
+        refs = [remote.remote(b) for b in batches(rows, cpus)]
+        pending = list(refs)
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
+                try:
+                    out = ray.get(ref)
+                except ray.exceptions.RayError as exc:
+                    raise StudyRunError(f"--executor ray: a task failed ({_first_line(exc)})") from None
+                on_batch(out)
+    except BaseException:
+        for ref in refs:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # already finished
+                pass
+        raise
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[-1] if text else type(exc).__name__
+
+
+# ----------------------------------------------------------------------------- the study
+
+
+def run_study(
+    study: Study,
+    out_dir: Path,
+    executor: str = "local",
+    jobs: int = 1,
+    address: str | None = None,
+    resume: bool = False,
+    progress: bool = False,
+    write_every_s: float = 0.0,
+    on_rows: Callable[[int, int], None] | None = None,
+) -> tuple[Plan, Any]:
+    """Run every missing row of ``study``; keep ``out_dir/study.parquet`` up to date; return
+    the plan and the final table. The table is rewritten after each finished batch (at most every
+    ``write_every_s`` seconds) and at the end, interrupted or not. ``on_rows(done, total)`` is
+    called after each batch."""
+    if executor not in ("local", "ray"):
+        raise ScenarioError(f"--executor {executor!r} is not allowed: choose local or ray")
+    if address and executor != "ray":
+        raise ScenarioError("--address: only with --executor ray")
+    plan = make_plan(study)
+    path = out_dir / TABLE_NAME
+    done = read_done(path, plan) if resume else {}
+    rows = [r for r in plan.rows() if (r.sample, r.strategy) not in done]
+    plan.ran = len(rows)
+    total = len(plan.samples) * len(plan.strategies)
+    bar = _progress_bar(total, len(done), progress)
+    last = [time.monotonic()]
+
+    def flush() -> None:
+        write_table(path, build_table(plan, done))
+        last[0] = time.monotonic()
+
+    def on_batch(records: Iterable[dict]) -> None:
+        n = 0
+        for rec in records:
+            done[(rec["sample"], rec["strategy"])] = rec
+            n += 1
+        if time.monotonic() - last[0] >= write_every_s:
+            flush()
+        if bar is not None:
+            bar.update(n)
+        if on_rows is not None:
+            on_rows(len(done), total)
+
+    flush()  # the (possibly empty) table exists from the start: the folder is writable
+    try:
+        if not rows:
+            pass
+        elif executor == "local":
+            run_local(rows, jobs, on_batch)
+        else:
+            run_ray(rows, jobs, address, on_batch)
+    except BaseException as exc:
+        exc.study_rows = (path, len(done), total)  # what the table keeps, for the interrupt message
+        raise
+    finally:
+        flush()
+        if bar is not None:
+            bar.close()
+    return plan, build_table(plan, done)
+
+
+def _progress_bar(total: int, initial: int, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, dynamic_ncols=True)

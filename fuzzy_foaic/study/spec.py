@@ -1,0 +1,323 @@
+"""Study files: a scenario (it ``extends`` one) plus ``[study]`` and ``[study.vary]``.
+
+.. code-block:: toml
+
+    [scenario]
+    extends = "../onedof-constant.toml"
+    name = "onedof-robustness"
+
+    [study]
+    samples = 256          # N (with "saltelli": the base sample, N (D + 2) rows in all)
+    seed = 0
+    sampler = "sobol"      # sobol | lhs | random (scipy.stats.qmc) | saltelli (Sobol indices) | morris
+    strategies = ["io-aic", "fuzzy-fo-aic"]   # optional (default: the six built-ins)
+
+    [study.vary]
+    "surface.location_error_m" = { uniform = [-0.005, -0.0005] }
+    "surface.stiffness_n_per_m" = { loguniform = [1000.0, 20000.0] }
+    "plant.model_mass_scale" = { normal = [0.9, 0.05], bounds = [0.5, 1.3] }
+    "force.profile" = { choice = ["constant", "sine"] }
+
+Any scalar scenario key can vary; each is validated like ``--set`` (the ends of
+its range, or every choice, applied to the scenario) when the file is read, and
+every sampled scenario is validated again before any run starts. Errors are one
+:class:`~fuzzy_foaic.scenario.ScenarioError` line naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from scipy.special import ndtr, ndtri
+
+from .._check import check_choice, check_int
+from ..control.registry import builtin_names, resolve
+from ..scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict, with_override
+
+SAMPLERS = ("sobol", "lhs", "random", "saltelli", "morris")
+KINDS = ("uniform", "loguniform", "normal", "choice")
+MAX_SAMPLES = 1 << 20
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """How one scenario key varies: a map from a unit sample ``u`` in [0, 1) to a value."""
+
+    key: str
+    """The dotted scenario key (e.g. ``surface.location_error_m``)."""
+    kind: str
+    """``uniform`` [a, b], ``loguniform`` [a, b] (0 < a), ``normal`` [mean, std] (optionally
+    truncated to ``bounds``), or ``choice`` [v1, v2, ...] (equal probabilities)."""
+    args: tuple
+    bounds: tuple[float, float] | None = None
+    """Truncation of a normal distribution [lo, hi] (same unit as the key)."""
+
+    def value(self, u: float) -> Any:
+        """The value for the unit sample ``u`` (inverse CDF)."""
+        u = min(max(float(u), 0.0), 1.0)
+        if self.kind == "uniform":
+            a, b = self.args
+            return a + u * (b - a)
+        if self.kind == "loguniform":
+            a, b = self.args
+            return math.exp(math.log(a) + u * (math.log(b) - math.log(a)))
+        if self.kind == "normal":
+            mean, std = self.args
+            lo_p, hi_p = 0.0, 1.0
+            if self.bounds is not None:
+                lo_p, hi_p = float(ndtr((self.bounds[0] - mean) / std)), float(ndtr((self.bounds[1] - mean) / std))
+            p = lo_p + u * (hi_p - lo_p)
+            p = min(max(p, 1e-12), 1.0 - 1e-12)
+            x = mean + std * float(ndtri(p))
+            if self.bounds is not None:
+                x = min(max(x, self.bounds[0]), self.bounds[1])
+            return x
+        options = self.args
+        return options[min(int(u * len(options)), len(options) - 1)]
+
+    def probes(self) -> list:
+        """Values that must all be valid for the key (checked when the study is read)."""
+        if self.kind in ("uniform", "loguniform"):
+            return [self.args[0], self.args[1]]
+        if self.kind == "normal":
+            return [self.args[0], *(self.bounds or ())]
+        return list(self.args)
+
+    def describe(self) -> str:
+        if self.kind == "normal" and self.bounds is not None:
+            return f"normal(mean {self.args[0]:g}, std {self.args[1]:g}) in [{self.bounds[0]:g}, {self.bounds[1]:g}]"
+        if self.kind == "choice":
+            return "choice of " + ", ".join(_toml_repr(v) for v in self.args)
+        return f"{self.kind}({self.args[0]:g}, {self.args[1]:g})"
+
+
+@dataclass(frozen=True)
+class StudyParams:
+    """The ``[study]`` table."""
+
+    samples: int
+    """``N``: samples of the varied keys; every strategy runs on the same ``N`` (paired)."""
+    seed: int = 0
+    """Seed of the sampler and of every run's seed (derived from it and the sample index)."""
+    sampler: str = "sobol"
+    """``sobol`` (scrambled), ``lhs``, ``random`` (scipy.stats.qmc), ``saltelli`` (SALib's
+    Sobol-index design: ``N (D + 2)`` rows for ``D`` varied keys) or ``morris`` (``N`` Morris
+    trajectories, ``N (D + 1)`` rows: elementary effects, a cheap screening)."""
+    strategies: tuple[str, ...] = ()
+    """Strategies compared (default: the six built-ins)."""
+
+    def __post_init__(self) -> None:
+        check_int("samples", self.samples, 2, MAX_SAMPLES)
+        check_int("seed", self.seed, 0, 2**32 - 1)
+        check_choice("sampler", self.sampler, SAMPLERS)
+        if self.sampler in ("sobol", "saltelli") and self.samples & (self.samples - 1):
+            raise ValueError(
+                f"samples = {self.samples} is not allowed with sampler = {self.sampler!r}: "
+                "a Sobol sequence needs a power of 2 (e.g. 64, 128, 256)"
+            )
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study: the base scenario, the ``[study]`` table and the varied keys."""
+
+    name: str
+    scenario: Scenario
+    params: StudyParams
+    vary: tuple[Distribution, ...]
+    source: str = ""
+    raw_study: dict | None = None
+    """The ``[study]`` table as read (for the results' metadata)."""
+
+    @property
+    def strategies(self) -> tuple[str, ...]:
+        return self.params.strategies or tuple(builtin_names())
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(d.key for d in self.vary)
+
+
+def load_study(
+    path: str | Path,
+    samples: int | None = None,
+    strategies: list[str] | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Study:
+    """Read and validate a study file; ``samples`` and ``strategies`` override ``[study]``,
+    ``overrides`` (dotted key -> value, as ``--set``) the base scenario."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: study file not found")
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc.strerror})") from None
+    if "study" not in data:
+        raise ScenarioError(f"{path}: no [study] table (a study file is a scenario plus [study] and [study.vary])")
+    table = data.pop("study")
+    if not isinstance(table, dict):
+        raise ScenarioError("study: expected a table")
+    if "sweep" in data:
+        raise ScenarioError("sweep: not allowed in a study file (vary the key in [study.vary] instead)")
+    raw = _merged_with_parent(path, data)
+    for key, value in (overrides or {}).items():
+        _set_dotted(raw, key, value)
+    scenario = scenario_from_dict(raw, source=str(path))
+    params = _study_params(table, samples, strategies)
+    vary = _distributions(table.get("vary"), scenario)
+    return Study(scenario.name, scenario, params, vary, str(path), {k: v for k, v in table.items()})
+
+
+def _merged_with_parent(path: Path, data: dict) -> dict:
+    """The study file's scenario tables over those of the scenario it ``extends``."""
+    head = data.get("scenario", {})
+    parent = head.get("extends") if isinstance(head, dict) else None
+    if parent is None:
+        return data
+    if not isinstance(parent, str):
+        raise ScenarioError(f"{path}: scenario.extends must be a file name (string)")
+    base = _copy(load_scenario(path.parent / parent).raw)
+    base.get("scenario", {}).pop("name", None)
+    base.get("scenario", {}).pop("description", None)
+    base.pop("sweep", None)
+    merged = _merge(base, data)
+    merged["scenario"].pop("extends", None)
+    return merged
+
+
+def _study_params(table: dict, samples: int | None, strategies: list[str] | None) -> StudyParams:
+    allowed = ("samples", "seed", "sampler", "strategies", "vary")
+    for key in table:
+        if key not in allowed:
+            raise ScenarioError(f"study.{key}: unknown key; allowed: {', '.join(allowed)}")
+    n = samples if samples is not None else table.get("samples")
+    if n is None:
+        raise ScenarioError("study.samples: required (the number of samples N)")
+    names = table.get("strategies", [])
+    if not isinstance(names, list) or not all(isinstance(s, str) for s in names):
+        raise ScenarioError("study.strategies: expected a list of strategy names")
+    if strategies:
+        names = list(strategies)
+    for s in names:
+        try:
+            resolve(s)
+        except Exception as exc:  # StrategyError with the known names
+            raise ScenarioError(f"study.strategies: {exc}") from None
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"study.strategies: a strategy is named twice in {names}")
+    try:
+        return StudyParams(n, table.get("seed", 0), table.get("sampler", "sobol"), tuple(names))
+    except ValueError as exc:
+        raise ScenarioError(f"study.{exc}") from None
+
+
+def _distributions(vary: Any, scenario: Scenario) -> tuple[Distribution, ...]:
+    if not isinstance(vary, dict) or not vary:
+        raise ScenarioError('study.vary: required, a table of dotted keys, e.g. "sensor.noise_std_n" = { uniform = [0.0, 0.3] }')
+    out = []
+    for key, spec in vary.items():
+        where = f'study.vary."{key}"'
+        parts = key.split(".")
+        if len(parts) < 2 or not all(parts):
+            raise ScenarioError(f"{where}: expected a dotted scenario key such as surface.location_error_m")
+        if parts[0] in ("scenario", "study", "sweep"):
+            raise ScenarioError(f"{where}: {parts[0]}.* cannot vary (each run's seed derives from study.seed)")
+        dist = _distribution(key, spec, where)
+        for value in dist.probes():
+            try:
+                with_override(scenario, key, value)
+            except ScenarioError as exc:
+                raise ScenarioError(f"{where}: {exc}") from None
+        out.append(dist)
+    return tuple(out)
+
+
+def _distribution(key: str, spec: Any, where: str) -> Distribution:
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"{where}: expected a table such as {{ uniform = [lo, hi] }}")
+    kinds = [k for k in spec if k in KINDS]
+    extra = [k for k in spec if k not in (*KINDS, "bounds")]
+    if len(kinds) != 1 or extra:
+        raise ScenarioError(f"{where}: expected exactly one of {', '.join(KINDS)} (and bounds for normal), got {sorted(spec)}")
+    kind = kinds[0]
+    args = spec[kind]
+    if "bounds" in spec and kind != "normal":
+        raise ScenarioError(f"{where}: bounds only truncates a normal distribution")
+    if not isinstance(args, list):
+        raise ScenarioError(f"{where}.{kind}: expected a list")
+    if kind == "choice":
+        if len(args) < 2 or not all(isinstance(v, (bool, int, float, str)) for v in args):
+            raise ScenarioError(f"{where}.choice: expected a list of two or more numbers, strings or booleans")
+        if len({(type(v), v) for v in args}) != len(args):
+            raise ScenarioError(f"{where}.choice: a value is listed twice")
+        return Distribution(key, kind, tuple(args))
+    if len(args) != 2 or not all(_is_number(v) for v in args):
+        names = {"normal": "[mean, std]"}.get(kind, "[lo, hi]")
+        raise ScenarioError(f"{where}.{kind}: expected two numbers {names}")
+    a, b = float(args[0]), float(args[1])
+    if kind in ("uniform", "loguniform") and not a < b:
+        raise ScenarioError(f"{where}.{kind} = {args}: expected lo < hi")
+    if kind == "loguniform" and not a > 0.0:
+        raise ScenarioError(f"{where}.loguniform = {args}: expected 0 < lo < hi")
+    bounds = None
+    if kind == "normal":
+        if not b > 0.0:
+            raise ScenarioError(f"{where}.normal = {args}: expected std > 0")
+        if "bounds" in spec:
+            bnd = spec["bounds"]
+            if not isinstance(bnd, list) or len(bnd) != 2 or not all(_is_number(v) for v in bnd) or not bnd[0] < bnd[1]:
+                raise ScenarioError(f"{where}.bounds: expected two numbers [lo, hi] with lo < hi")
+            bounds = (float(bnd[0]), float(bnd[1]))
+            if not bounds[0] <= a <= bounds[1]:
+                raise ScenarioError(f"{where}.bounds = {bnd}: the mean {a:g} must lie inside")
+    return Distribution(key, kind, (a, b), bounds)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _toml_repr(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    return f"{v:g}"
+
+
+def _merge(base: dict, top: dict) -> dict:
+    out = _copy(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = _copy(value)
+    return out
+
+
+def _copy(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _copy(v) for k, v in d.items()}
+    if isinstance(d, list):
+        return [_copy(v) for v in d]
+    return d
+
+
+def _set_dotted(raw: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    if len(parts) < 2 or not all(parts):
+        raise ScenarioError(f"{key}: expected a dotted key such as force.profile or strategy.fractional.alpha")
+    node = raw
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ScenarioError(f"{key}: {part} is not a table")
+    node[parts[-1]] = value

@@ -1,0 +1,118 @@
+"""``fuzzy-foaic tune --strategy NAME [--strategy ...] --train SET ... --test SET ... --budget N
+[--objective EXPR] [--seed S] [--batch B] [--startup-trials K] [--executor local|ray] [--address ADDR]
+[--jobs N] [--out DIR] [--set KEY=VALUE ...]``.
+
+Rerunning the same command on the same ``--out`` resumes an interrupted tuning (a larger
+``--budget`` tops every strategy up to it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..bench.results import ensure_writable
+from ..bench.runner import default_jobs
+from ..control.registry import resolve
+from .fragment import add_params_option
+
+__all__ = ["add_params_option", "add_tune_parser", "list_tuning_sets", "tune_command"]
+
+DEFAULT_OUT = "results/tuning"
+
+
+def _whole(minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = minimum - 1
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= {minimum}")
+        return value
+
+    return parse
+
+
+def list_tuning_sets() -> None:
+    """Print the shipped tuning sets (``scenarios/tuning/<set>/*.toml``) for ``fuzzy-foaic list``."""
+    from ..assets import scenarios_dir
+    from ..scenario import load_scenario
+
+    folder = scenarios_dir()
+    paths = sorted((folder / "tuning").glob("*/*.toml"))
+    if not paths:
+        return
+    print("tuning sets (fuzzy-foaic tune --train tuning/train --test tuning/test):")
+    for path in paths:
+        print(f"  {path.relative_to(folder).as_posix():<36} {load_scenario(path).description}")
+
+
+def add_tune_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``tune`` command to the CLI's subparsers."""
+    from .objective import DEFAULT_OBJECTIVE, PENALTY
+
+    p = subparsers.add_parser(
+        "tune",
+        help="tune every strategy with the same Optuna budget on training scenarios; compare on held-out ones",
+        description="Equal-budget tuning (docs/tuning.md). SET: a scenario or study file, a folder of them, "
+        "or a name in scenarios/ (e.g. tuning/train).",
+    )
+    p.add_argument("--strategy", action="append", required=True, metavar="NAME",
+                   help="a strategy to tune (repeatable): a built-in, an entry point or module:attr")
+    p.add_argument("--train", nargs="+", action="extend", required=True, metavar="SET", help="the training set")
+    p.add_argument("--test", nargs="+", action="extend", required=True, metavar="SET", help="the held-out test set")
+    p.add_argument("--budget", type=_whole(1), required=True, metavar="N", help="trials per strategy (the same for all)")
+    p.add_argument("--objective", default=DEFAULT_OBJECTIVE, metavar="EXPR",
+                   help=f"metric expression to minimize (default: {DEFAULT_OBJECTIVE!r}; failed runs: {PENALTY:g})")
+    p.add_argument("--seed", type=_whole(0), default=0, help="sampler seed (default 0)")
+    p.add_argument("--batch", type=_whole(1), default=4, metavar="B",
+                   help="trials per ask/tell batch, run in parallel (default 4; part of the result)")
+    p.add_argument("--startup-trials", type=_whole(1), default=10, metavar="K",
+                   help="random trials before TPE models the results (default 10)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
+    p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")
+    p.add_argument("--jobs", type=_whole(1), default=default_jobs(), help="worker processes (default: cores)")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default: {DEFAULT_OUT})")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key of every training and test scenario, e.g. timing.duration_s=2")
+    p.set_defaults(func=tune_command)
+    return p
+
+
+def tune_command(args: argparse.Namespace) -> int:
+    """Run the tuning and the comparison; exit 0 when both finished."""
+    from ..scenario import ScenarioError, parse_override
+    from ..study.execute import StudyRunError
+    from .objective import parse_objective
+    from .pipeline import run_tuning
+    from .tuner import STORAGE_NAME, Settings
+
+    if args.address and args.executor != "ray":
+        raise ScenarioError("--address: only with --executor ray")
+    for s in args.strategy:
+        resolve(s)
+    settings = Settings(parse_objective(args.objective), args.budget, args.seed, args.batch, args.startup_trials)
+    out_dir = ensure_writable(Path(args.out))
+    try:
+        outcome = run_tuning(
+            args.strategy, args.train, args.test, settings, out_dir, args.executor, args.jobs, args.address,
+            meta={"command": sys.argv}, overrides=dict(parse_override(x) for x in args.set or []),
+        )
+    except StudyRunError as exc:
+        print(f"error: {exc} (the finished trials are in {out_dir / STORAGE_NAME}; rerun to resume)", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"interrupted: {out_dir / STORAGE_NAME} keeps the finished trials; rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    ranking = outcome.doc["test"]["stats"]["ranking"]
+    print(f"{'strategy':<16} {'train default':>14} {'train best':>11} {'test default':>13} {'test tuned':>11}")
+    for name, s in outcome.doc["strategies"].items():
+        default = next(t["objective"] for t in s["trials"] if t["number"] == 0)
+        print(f"{name:<16} {default:>14.4g} {s['best']['objective']:>11.4g} "
+              f"{ranking['default'][name]['mean_objective']:>13.4g} {ranking['tuned'][name]['mean_objective']:>11.4g}")
+    files = ", ".join(str(p) for p in outcome.fragments.values())
+    print(f"wrote {out_dir / 'tuning.json'}, {outcome.comparison}, {files}")
+    return 0

@@ -1,0 +1,112 @@
+"""The tuning objective: a small arithmetic expression over run metrics, and the failure penalty.
+
+An objective is an expression such as ``rms_error_pct + 0.5 * overshoot_pct`` made only of
+metric names (:data:`METRICS`), numbers, ``+ - * /`` and parentheses; it is parsed with
+:mod:`ast` and evaluated without ``eval``. Lower is better.
+
+Over a set of runs (a trial's training scenarios) each metric the expression names is
+averaged first, then the expression is evaluated on the averages. A set in which any run
+*failed* (unstable, never in contact, or contact lost in the tracking stage: the study's
+``failed``) gets :data:`PENALTY` instead, and so does a set where a named metric is missing
+(e.g. ``settling_time_s`` of a run that never settles) or the expression is not finite
+(a division by zero).
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from ..scenario import ScenarioError
+from ..study.execute import RESULT_METRICS
+
+METRICS = RESULT_METRICS
+"""The names an objective may use (the study's per-run metrics, wall-clock ones left out)."""
+
+DEFAULT_OBJECTIVE = "rms_error_pct + 0.5 * overshoot_pct"
+
+PENALTY = 1.0e6
+"""Objective of a failed trial. Far above what a run that stays in contact with a bounded force
+reaches with the default expression: the force stays below ``plant.force_limit_n`` (1000 N in the
+shipped scenarios), so with ``f_d`` = 10 N each percentage metric stays below 10^4 %."""
+
+_OPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
+        ast.Div: lambda a, b: a / b}
+
+
+@dataclass(frozen=True)
+class Objective:
+    """A parsed objective expression."""
+
+    text: str
+    tree: ast.Expression
+    names: tuple[str, ...]
+    """The metric names it uses, in order of first appearance."""
+
+    def evaluate(self, values: Mapping[str, float]) -> float:
+        """The expression on ``values`` (metric name -> number); ``nan`` on a division by zero."""
+        try:
+            return float(_eval(self.tree.body, values))
+        except ZeroDivisionError:
+            return math.nan
+
+    def of_runs(self, records: Sequence[Mapping]) -> tuple[float, dict[str, float | None]]:
+        """``(objective, averaged metrics)`` of a set of run records (as from
+        :func:`fuzzy_foaic.study.execute.run_row`): :data:`PENALTY` when a run failed, a used
+        metric is missing, or the value is not finite."""
+        means: dict[str, float | None] = {}
+        for m in METRICS:
+            vals = [r.get(m) for r in records]
+            means[m] = None if not vals or any(v is None for v in vals) else sum(vals) / len(vals)
+        if not records or any(r.get("failed") for r in records) or any(means[n] is None for n in self.names):
+            return PENALTY, means
+        value = self.evaluate({n: means[n] for n in self.names})
+        return (value if math.isfinite(value) else PENALTY), means
+
+
+def parse_objective(text: str) -> Objective:
+    """Parse ``text``; a :class:`ScenarioError` (one line naming ``--objective``) when it is not
+    an expression of metric names, numbers, ``+ - * /`` and parentheses."""
+    allowed = f"metric names ({', '.join(METRICS)}), numbers, + - * / and parentheses"
+    if not isinstance(text, str) or not text.strip():
+        raise ScenarioError(f"--objective {text!r}: expected an expression of {allowed}")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError:
+        raise ScenarioError(f"--objective {text!r}: not a valid expression; use {allowed}") from None
+    names: list[str] = []
+    for node in sorted(ast.walk(tree.body), key=lambda n: (getattr(n, "col_offset", 0), type(n).__name__)):
+        if isinstance(node, ast.Name):
+            if node.id not in METRICS:
+                raise ScenarioError(f"--objective {text!r}: unknown name {node.id!r}; allowed: {allowed}")
+            if node.id not in names:
+                names.append(node.id)
+        elif isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+                raise ScenarioError(f"--objective {text!r}: {node.value!r} is not a number; allowed: {allowed}")
+        elif isinstance(node, ast.BinOp):
+            if type(node.op) not in _OPS:
+                raise ScenarioError(f"--objective {text!r}: operator not allowed; allowed: {allowed}")
+        elif isinstance(node, ast.UnaryOp):
+            if not isinstance(node.op, (ast.UAdd, ast.USub)):
+                raise ScenarioError(f"--objective {text!r}: operator not allowed; allowed: {allowed}")
+        elif not isinstance(node, (ast.Load, ast.operator, ast.unaryop)):
+            raise ScenarioError(f"--objective {text!r}: {type(node).__name__} not allowed; allowed: {allowed}")
+    if not names:
+        raise ScenarioError(f"--objective {text!r}: names no metric; allowed: {allowed}")
+    return Objective(text.strip(), tree, tuple(names))
+
+
+def _eval(node: ast.AST, values: Mapping[str, float]) -> float:
+    if isinstance(node, ast.Constant):
+        return float(node.value)
+    if isinstance(node, ast.Name):
+        return float(values[node.id])
+    if isinstance(node, ast.UnaryOp):
+        v = _eval(node.operand, values)
+        return -v if isinstance(node.op, ast.USub) else v
+    if isinstance(node, ast.BinOp):
+        return _OPS[type(node.op)](_eval(node.left, values), _eval(node.right, values))
+    raise TypeError(type(node).__name__)  # parse_objective admits nothing else
