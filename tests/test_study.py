@@ -423,3 +423,17 @@ def test_morris_effects_of_a_linear_function_are_its_slopes():
     idx = morris_indices(("x0", "x1", "x2"), u, y.tolist(), seed=0)
     assert [idx[k]["mu_star"] for k in ("x0", "x1", "x2")] == pytest.approx([3.0, 2.0, 0.0], abs=1e-9)
     assert [idx[k]["sigma"] for k in ("x0", "x1", "x2")] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+
+
+def test_puma_claims_rules_by_hand():
+    from fuzzy_foaic.report.uncertainty import PUMA_CLAIMS, PUMA_HEADLINE, outcomes, sample_costs
+
+    names = ["io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"]
+    ov = [{"io-ic": 10.0, "io-aic": 34.0, "fuzzy-io-aic": 20.0, "fo-ic": 6.0, "fo-aic": 30.0, "fuzzy-fo-aic": 4.0},
+          {"io-ic": 10.0, "io-aic": 19.0, "fuzzy-io-aic": 20.0, "fo-ic": 1.0, "fo-aic": 30.0, "fuzzy-fo-aic": 4.0}]  # fmt: skip
+    rms = [{"io-ic": 10.5, "io-aic": 7.0, "fuzzy-io-aic": 7.2, "fo-ic": 9.0, "fo-aic": 6.0, "fuzzy-fo-aic": 6.9},
+           {"io-ic": 10.5, "io-aic": 7.0, "fuzzy-io-aic": 11.0, "fo-ic": 9.0, "fo-aic": 6.0, "fuzzy-fo-aic": 6.9}]  # fmt: skip
+    rows = [{"sample": i, "strategy": s, "overshoot_pct": ov[i][s], "rms_error_pct": rms[i][s]} for i in (0, 1) for s in names]
+    costs = sample_costs(rows, names, ("overshoot_pct", "rms_error_pct"))
+    got = [outcomes(c, costs).tolist() for c in (*PUMA_CLAIMS, PUMA_HEADLINE)]
+    assert got == [[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]]  # io-aic 19 % is not "strongly"; fo-ic's 1 % wins

@@ -44,7 +44,7 @@ class Admittance(ABC):
     @property
     def gains(self) -> tuple[float, float]:
         """The target ``(m_d [N s^2/m], b_d [N s/m])`` in the constructor's terms (before any IOA transform)."""
-        raise NotImplementedError(f"{type(self).__name__} has no settable gains")
+        return self.mass, self.damping
 
     def set_gains(self, mass: float, damping: float) -> None:
         """Replace ``m_d`` [N s^2/m] and ``b_d`` [N s/m] (same meaning as the constructor's) for the next steps.
@@ -53,6 +53,12 @@ class Admittance(ABC):
         change mid-run continues from the current state: a variable impedance whose
         gains are held over each period. ``rho_gain`` follows the new damping.
         """
+        check_range("mass", mass, 0.0, lo_open=False)
+        check_range("damping", damping, 0.0)
+        self._apply_gains(mass, damping)
+
+    def _apply_gains(self, mass: float, damping: float) -> None:
+        """Recompute the law's coefficients for checked gains."""
         raise NotImplementedError(f"{type(self).__name__} has no settable gains")
 
 
@@ -85,15 +91,6 @@ class MassDamperSpring(Admittance):
         self._c1 = 2.0 * mass / t**2 + damping / t  # coefficient of u_{k-1}
         self._c2 = -mass / t**2  # coefficient of u_{k-2}
         self._inv = 1.0 / (mass / t**2 + damping / t + self.stiffness)
-
-    @property
-    def gains(self) -> tuple[float, float]:
-        return self.mass, self.damping
-
-    def set_gains(self, mass: float, damping: float) -> None:
-        check_range("mass", mass, 0.0, lo_open=False)
-        check_range("damping", damping, 0.0)
-        self._apply_gains(mass, damping)
 
     def step(self, w: float) -> float:
         u = (w + self._c1 * self._u1 + self._c2 * self._u2) * self._inv
@@ -130,15 +127,6 @@ class FractionalMassDamperSpring(Admittance):
         self.rho_gain = damping
         self._b_t = damping / self.operator.period_s
         self._inv = 1.0 / (mass * self.operator.feedthrough + self._b_t + self.stiffness)
-
-    @property
-    def gains(self) -> tuple[float, float]:
-        return self.mass, self.damping
-
-    def set_gains(self, mass: float, damping: float) -> None:
-        check_range("mass", mass, 0.0, lo_open=False)
-        check_range("damping", damping, 0.0)
-        self._apply_gains(mass, damping)
 
     def step(self, w: float) -> float:
         u = (w - self.mass * self.operator.free_response() + self._b_t * self._u1) * self._inv
@@ -217,4 +205,4 @@ class IOAEffective(MassDamperSpring):
         check_range("mass", mass, 0.0, lo_open=False)
         check_range("damping", damping, 0.0)
         self._nominal = (mass, damping)
-        self._apply_gains(mass / self.beta, damping * (1.0 / (self.beta * (1.0 - self.beta))))
+        super()._apply_gains(mass / self.beta, damping * (1.0 / (self.beta * (1.0 - self.beta))))

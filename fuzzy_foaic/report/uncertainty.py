@@ -1,15 +1,17 @@
-"""The report's "claims under uncertainty": the paper's comparative claims over the study of what
-the paper leaves open (``scenarios/studies/onedof-paper-choices.toml``).
+"""The report's "claims under uncertainty": the paper's comparative claims over the studies of what
+the paper leaves open (``scenarios/studies/onedof-paper-choices.toml`` and
+``puma560-paper-choices.toml``).
 
-For each claim that compares strategies (section 4.2, the 1-DOF case with constant force): the
+For each claim that compares strategies (sections 4.2 and 4.3, constant force): the
 fraction of the study's samples in which it holds, with a 95 % Wilson interval, and the varied
 key with the largest total Sobol index, both of the claim's 0/1 outcome (what decides whether
 it holds) and of its deciding metric. The headline question, "does Fuzzy-FO-AIC suppress the
 contact overshoot best?", gets the fraction and the readings of the paper (values of the
 varied keys) under which it holds.
 
-``make report`` runs the study with a reduced base sample (:data:`REPORT_SAMPLES`, minutes on 2
-cores); the full study is ``fuzzy-foaic study scenarios/studies/onedof-paper-choices.toml``.
+``make report`` runs the studies with reduced base samples (:data:`REPORT_SAMPLES`,
+:data:`PUMA_REPORT_SAMPLES`: minutes on 2 cores); the full ones are ``fuzzy-foaic study
+onedof-paper-choices`` and ``fuzzy-foaic study puma560-paper-choices``.
 """
 
 from __future__ import annotations
@@ -97,6 +99,30 @@ HEADLINE = ComparativeClaim(
 )  # fmt: skip
 
 
+PUMA_STUDY_FILE = "studies/puma560-paper-choices.toml"
+PUMA_REPORT_SAMPLES = 16
+"""Base sample of the PUMA study in ``make report``: 16 x 12 = 192 samples x 6 strategies."""
+PUMA_ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fuzzy-fo-aic")
+PUMA_CLAIMS = (
+    ComparativeClaim(
+        "4.3", "IO-AIC overshoots strongly; Fuzzy-FO-AIC almost not at all (PUMA)", "overshoot_pct", "fuzzy-fo-aic",
+        lambda c: c["overshoot_pct"]["io-aic"] > 20.0 and c["overshoot_pct"]["fuzzy-fo-aic"] < 5.0,
+        "io-aic > 20 % and fuzzy-fo-aic < 5 % overshoot_pct",
+    ),
+    ComparativeClaim(
+        "4.3", "IO-IC tracks worse than IO-AIC, Fuzzy-IO-AIC and Fuzzy-FO-AIC (PUMA, ~10.5 % against ~7 %)",
+        "rms_error_pct", "io-ic",
+        lambda c: all(c["rms_error_pct"][a] < c["rms_error_pct"]["io-ic"] for a in PUMA_ADAPTIVE),
+        "the order: each of the three adaptive rms_error_pct below io-ic's",
+    ),
+)
+PUMA_HEADLINE = ComparativeClaim(
+    "headline", "Fuzzy-FO-AIC suppresses the contact overshoot best (of all six, PUMA)", "overshoot_pct",
+    "fuzzy-fo-aic", lambda c: _smallest(c["overshoot_pct"], 1) == {"fuzzy-fo-aic"},
+    "fuzzy-fo-aic has the smallest overshoot_pct of the six",
+)  # fmt: skip
+
+
 def sample_costs(rows: list[dict], strategies: list[str], metrics: tuple[str, ...]) -> list[Costs]:
     """Per sample (in sample order): metric -> strategy -> value, missing values as +inf."""
     by = {(r["sample"], r["strategy"]): r for r in rows}
@@ -115,9 +141,10 @@ def outcomes(claim: ComparativeClaim, costs: list[Costs]) -> np.ndarray:
 
 
 def _top_key(indices: dict | None) -> str:
-    if not indices:
+    finite = {k: v for k, v in (indices or {}).items() if math.isfinite(v["ST"])}
+    if not finite:
         return "n/a"
-    key = max(indices, key=lambda k: indices[k]["ST"])
+    key = max(finite, key=lambda k: finite[k]["ST"])
     return f"`{key}` (ST {indices[key]['ST']:.2f} +- {indices[key]['ST_conf']:.2f})"
 
 
@@ -181,9 +208,10 @@ def affected(key: str) -> tuple[str, ...]:
 
 
 def _decider_sentence(indices: dict | None) -> str:
-    if not indices:
+    finite = {k: v for k, v in (indices or {}).items() if math.isfinite(v["ST"])}
+    if not finite:
         return ""
-    key = max(indices, key=lambda k: indices[k]["ST"])
+    key = max(finite, key=lambda k: finite[k]["ST"])
     users = affected(key)
     if "fuzzy-fo-aic" not in users:
         return (
@@ -199,69 +227,104 @@ def _fmt(v) -> str:
     return f'"{v}"' if isinstance(v, str) else f"{v:g}"
 
 
+@dataclass(frozen=True)
+class StudyClaims:
+    """One study of the section and the claims checked on it."""
+
+    file: str
+    """The study file, in ``scenarios/``."""
+    plant: str
+    samples: int
+    """Base sample in ``make report``."""
+    claims: tuple[ComparativeClaim, ...]
+    headline: ComparativeClaim
+
+
+STUDIES = (
+    StudyClaims(STUDY_FILE, "1-DOF, section 4.2, constant force", REPORT_SAMPLES, CLAIMS, HEADLINE),
+    StudyClaims(PUMA_STUDY_FILE, "PUMA 560, section 4.3, constant force", PUMA_REPORT_SAMPLES, PUMA_CLAIMS, PUMA_HEADLINE),
+)
+
+
 def uncertainty_section(rep, reduced: bool, jobs: int) -> None:
-    """Run the paper-choices study (reduced size) and add the section and its figure to ``rep``."""
-    samples = REDUCED_SAMPLES if reduced else REPORT_SAMPLES
+    """Run the paper-choices studies (reduced size) and add the section and its figure to ``rep``."""
+    rep.text(
+        "## Claims under uncertainty\n\n"
+        "The paper's comparative claims over samples of what it does not state: the studies "
+        + " and ".join(f"`scenarios/{sc.file}`" for sc in STUDIES)
+        + " (Saltelli designs, every strategy on the same samples and seeds). For each claim: the fraction of the "
+        "design's independent samples (its A and B rows) in which it holds (95 % Wilson interval), and the varied "
+        "key with the largest total Sobol index (ST, with its bootstrap 95 % half-width) of the claim's 0/1 outcome "
+        "(what decides whether it holds) and of its deciding metric's ranks. `make report` runs reduced base "
+        "samples, so the indices carry wide intervals (an ST above 1 is noise; the ordering of the keys is what "
+        "they tell); the full studies narrow them."
+        + (" **Reduced report**: a few samples of short runs, a smoke test; these fractions are not the "
+           "studies'." if reduced else "")
+        + "\n"
+    )
+    fractions = []
+    for sc in STUDIES:
+        fractions += _study_block(rep, sc, reduced, jobs)
+    n = sorted({f[4] for f in fractions})
+    rep.figure(_figure(fractions), "fig_claims_uncertainty.png",
+               "Fraction of the paper-choices samples in which each comparative claim holds (95 % Wilson; "
+               f"{' / '.join(str(k) for k in n)} independent samples)")  # fmt: skip
+
+
+def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
+    samples = REDUCED_SAMPLES if reduced else sc.samples
     overrides = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5} if reduced else None
-    path = scenarios_dir() / STUDY_FILE
+    path = scenarios_dir() / sc.file
     study = load_study(path, samples=samples, overrides=overrides)
     full = load_study(path)
-    out = Path(rep.out_dir) / "study-onedof-paper-choices"
+    out = Path(rep.out_dir) / f"study-{study.name}"
     out.mkdir(parents=True, exist_ok=True)
     plan, table = run_study(study, out, jobs=jobs)
     summary = write_summary(out, plan, table)
     rows = table.to_pylist()
     names = list(plan.strategies)
-    metrics = tuple(sorted({c.metric for c in (*CLAIMS, HEADLINE)}))
+    metrics = tuple(sorted({c.metric for c in (*sc.claims, sc.headline)}))
     costs = sample_costs(rows, names, metrics)
     base = independent_rows(study.params.sampler, len(costs), len(study.vary))
     n = len(base)
     values = [plan.samples[i].values for i in base]
+    full_runs = full.params.samples * (len(full.vary) + 2) * len(names)
 
     lines = [
-        "## Claims under uncertainty\n",
-        f"The comparative claims of section 4.2 (1-DOF, constant force) over samples of what the paper "
-        f"does not state (`scenarios/{STUDY_FILE}`: a Saltelli design, base sample {samples}, "
-        f"{len(study.vary)} varied keys, {len(costs)} samples, every strategy on the same samples and seeds). "
-        f"For each claim: the fraction of the design's {n} independent samples (its A and B rows) in which it "
-        "holds (95 % Wilson interval), the varied key with the largest "
-        "total Sobol index of its 0/1 outcome (what decides whether it holds) and of its deciding metric. "
-        f"Full study: `fuzzy-foaic study scenarios/{STUDY_FILE}` (base sample {full.params.samples}, "
-        f"{full.params.samples * (len(full.vary) + 2) * len(names)} runs, several minutes on 2 cores); "
-        "its `summary.md` has every statistic. "
-        f"The study's own summary is in [`{out.name}/summary.md`]({out.name}/summary.md). "
-        "The total indices (ST, with their bootstrap 95 % half-widths) come from a small base sample and "
-        "carry wide intervals; the full study narrows them."
-        + (" **Reduced report**: a few samples of short runs, a smoke test; these fractions are not the "
-           "study's." if reduced else "")
-        + "\n",
+        f"### {sc.plant}: `scenarios/{sc.file}`\n",
+        f"Base sample {samples}, {len(study.vary)} varied keys, {len(costs)} samples, {n} of them independent. "
+        f"Full study: `fuzzy-foaic study {study.name}` (base sample {full.params.samples}, {full_runs} runs). "
+        f"This study's summary (every statistic, P(first), win rates, profiles, Sobol bar charts): "
+        f"[`{out.name}/summary.md`]({out.name}/summary.md).\n",
         "| section | claim | holds in | 95 % Wilson | decides the outcome (ST) | decides the metric (ST) | rule |",
         "|---|---|---:|---|---|---|---|",
     ]
     fractions = []
     headline_idx = None
-    for claim in (*CLAIMS, HEADLINE):
+    for claim in (*sc.claims, sc.headline):
         every = outcomes(claim, costs)
         held = every[base]
         lo, hi = wilson_interval(float(held.sum()), n)
-        fractions.append((claim, float(held.mean()), lo, hi))
+        fractions.append((claim, float(held.mean()), lo, hi, n))
         outcome_idx = sobol_indices(study.keys, every.tolist(), seed=study.params.seed)
-        if claim is HEADLINE:
+        if claim is sc.headline:
             headline_idx = outcome_idx
         metric_idx = (summary.get("sobol") or {}).get(claim.metric, {}).get(claim.strategy)
-        decides = _top_key(outcome_idx) if outcome_idx else ("n/a (never holds)" if every.sum() == 0 else "n/a (always holds)")
+        if outcome_idx:
+            decides = _top_key(outcome_idx)
+        else:
+            decides = "n/a (never holds)" if every.sum() == 0 else ("n/a (always holds)" if every.all() else "n/a")
         lines.append(
             f"| {claim.ref} | {claim.text} | {held.mean():.0%} | [{lo:.0%}, {hi:.0%}] | {decides} "
             f"| {claim.metric} of {claim.strategy}: {_top_key(metric_idx)} | {claim.rule} |"
         )
-    headline = outcomes(HEADLINE, costs)[base]
-    fr, lo, hi = fractions[-1][1:]
+    headline = outcomes(sc.headline, costs)[base]
+    fr, lo, hi = fractions[-1][1:4]
     lines.append("")
     lines.append(
-        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best?** It has the smallest overshoot of the six in "
-        f"{fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}); P(first) per strategy and the pairwise "
-        "win rates are in the study's summary. By reading of the paper (the hold fraction within each value, or "
-        "half of the range, of each varied key):\n"
+        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best ({sc.plant.split(',')[0]})?** It has the smallest "
+        f"overshoot of the six in {fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}). By reading "
+        "of the paper (the hold fraction within each value, or half of the range, of each varied key):\n"
     )
     table_rows = readings(study, values, headline)
     lines.append("| varied key | reading | holds in | 95 % Wilson | samples |\n|---|---|---:|---|---:|")
@@ -291,11 +354,10 @@ def uncertainty_section(rep, reduced: bool, jobs: int) -> None:
         + ".\n"
     )
     rep.text("\n".join(lines))
-    rep.figure(_figure(fractions, n), "fig_claims_uncertainty.png",
-               f"Fraction of the {n} paper-choices samples in which each comparative claim holds (95 % Wilson)")  # fmt: skip
+    return fractions
 
 
-def _figure(fractions, n: int):
+def _figure(fractions):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -303,12 +365,13 @@ def _figure(fractions, n: int):
 
     fig, ax = plt.subplots(figsize=(8.0, 0.45 * len(fractions) + 1.2))
     y = np.arange(len(fractions))[::-1]
-    vals = [f for _, f, _, _ in fractions]
-    err = np.array([[f - lo, hi - f] for _, f, lo, hi in fractions]).T
-    ax.barh(y, vals, xerr=err, capsize=3, color=["tab:green" if c.ref == "headline" else "tab:blue" for c, *_ in fractions])
+    vals = [f for _, f, *_ in fractions]
+    err = np.array([[f - lo, hi - f] for _, f, lo, hi, _ in fractions]).T
+    colors = ["tab:green" if c.ref == "headline" else ("tab:orange" if c.ref.startswith("4.3") else "tab:blue") for c, *_ in fractions]
+    ax.barh(y, vals, xerr=err, capsize=3, color=colors)
     ax.set_yticks(y, [c.text if len(c.text) < 60 else c.text[:57] + "..." for c, *_ in fractions], fontsize=7)
     ax.set_xlim(0, 1)
     ax.axvline(0.5, color="k", lw=0.5, ls=":")
-    ax.set_xlabel(f"fraction of the {n} samples in which the claim holds")
+    ax.set_xlabel("fraction of the independent samples in which the claim holds (blue: 1-DOF, orange: PUMA 560)")
     ax.grid(alpha=0.3, axis="x")
     return fig

@@ -20,7 +20,7 @@ from .sampler import unit_problem
 def sobol_indices(names: tuple[str, ...], y, seed: int = 0, num_resamples: int = 200) -> dict | None:
     """First-order and total indices of ``y`` (in the order of SALib's Saltelli design for
     ``len(names)`` variables, without second-order terms); ``None`` if ``y`` has a missing or
-    non-finite value or no variance (the indices are then undefined)."""
+    non-finite value or no variance over the base rows A and B (the indices are then undefined)."""
     from SALib.analyze import sobol as salib_sobol
 
     y = np.asarray([math.nan if v is None else float(v) for v in y], dtype=float)
@@ -29,6 +29,9 @@ def sobol_indices(names: tuple[str, ...], y, seed: int = 0, num_resamples: int =
     d = len(names)
     if y.size % (d + 2):
         raise ValueError(f"{y.size} values do not form a Saltelli design for {d} variables (N (D + 2))")
+    blocks = y.reshape(-1, d + 2)
+    if np.ptp(np.r_[blocks[:, 0], blocks[:, -1]]) == 0.0:
+        return None  # the estimators divide by the variance over the A and B rows
     with warnings.catch_warnings():  # SALib warns when a bootstrap resample is constant (a 0/1 outcome)
         warnings.simplefilter("ignore", UserWarning)
         res = salib_sobol.analyze(
