@@ -392,6 +392,10 @@ def test_claims_under_uncertainty_rules_by_hand():
     assert got["FO tools suppress vibration better than IO (each FO law against its IO twin)"] == [1.0, 0.0]
     assert got["Fuzzy-FO-AIC has the best overshoot suppression of the adaptive laws"] == [1.0, 0.0]
     assert got[HEADLINE.text] == [0.0, 0.0]  # fo-ic's 0 % beats fuzzy-fo-aic's 2 %
+    # a tie for the smallest counts for the claim (as P(first) shares it)
+    tie = [{"sample": 0, "strategy": s, "overshoot_pct": 0.0 if s in ("fo-ic", "fuzzy-fo-aic") else 50.0,
+            "rms_error_pct": 1.0} for s in names]  # fmt: skip
+    assert outcomes(HEADLINE, sample_costs(tie, names, ("overshoot_pct", "rms_error_pct"))).tolist() == [1.0]
 
 
 def test_cli_usage_errors_are_one_line(tmp_path, capsys):

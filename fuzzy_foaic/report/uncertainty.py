@@ -42,12 +42,16 @@ Costs = dict[str, dict[str, float]]
 """One sample: metric -> strategy -> value (a missing value is +inf: the worst)."""
 
 
-def _smallest(c: dict[str, float], k: int) -> set[str]:
-    return set(sorted(c, key=lambda s: c[s])[:k])
+def _lowest(c: dict[str, float], group: tuple[str, ...], among: tuple[str, ...] | None = None) -> bool:
+    """Every strategy of ``group`` is at or below every other one of ``among`` (default: all): the
+    group holds the smallest values, ties with an outsider counting for the group."""
+    others = [c[s] for s in (among or tuple(c)) if s not in group]
+    return max(c[s] for s in group) <= min(others)
 
 
-def _largest(c: dict[str, float], k: int) -> set[str]:
-    return set(sorted(c, key=lambda s: -c[s])[:k])
+def _highest(c: dict[str, float], group: tuple[str, ...]) -> bool:
+    """Every strategy of ``group`` is at or above every other one (ties counting for the group)."""
+    return min(c[s] for s in group) >= max(c[s] for s in c if s not in group)
 
 
 @dataclass(frozen=True)
@@ -65,17 +69,17 @@ class ComparativeClaim:
 CLAIMS = (
     ComparativeClaim(
         "4.2", "IO-AIC shows the strongest force overshoot at contact", "overshoot_pct", "io-aic",
-        lambda c: _largest(c["overshoot_pct"], 1) == {"io-aic"}, "io-aic has the largest overshoot_pct of the six",
+        lambda c: _highest(c["overshoot_pct"], ("io-aic",)), "io-aic has the largest overshoot_pct of the six (ties count)",
     ),
     ComparativeClaim(
         "4.2", "FO-IC and Fuzzy-FO-AIC suppress the overshoot best", "overshoot_pct", "fuzzy-fo-aic",
-        lambda c: _smallest(c["overshoot_pct"], 2) == {"fo-ic", "fuzzy-fo-aic"},
-        "the two smallest overshoot_pct are fo-ic and fuzzy-fo-aic",
+        lambda c: _lowest(c["overshoot_pct"], ("fo-ic", "fuzzy-fo-aic")),
+        "the two smallest overshoot_pct are fo-ic and fuzzy-fo-aic (ties count)",
     ),
     ComparativeClaim(
         "4.2", "IO-IC and FO-IC track worst", "rms_error_pct", "io-ic",
-        lambda c: _largest(c["rms_error_pct"], 2) == {"io-ic", "fo-ic"},
-        "the two largest rms_error_pct are io-ic and fo-ic",
+        lambda c: _highest(c["rms_error_pct"], ("io-ic", "fo-ic")),
+        "the two largest rms_error_pct are io-ic and fo-ic (ties count)",
     ),
     ComparativeClaim(
         "4.2", "the adaptive strategies track best", "rms_error_pct", "fuzzy-fo-aic",
@@ -89,13 +93,13 @@ CLAIMS = (
     ),
     ComparativeClaim(
         "4.2", "Fuzzy-FO-AIC has the best overshoot suppression of the adaptive laws", "overshoot_pct", "fuzzy-fo-aic",
-        lambda c: _smallest({a: c["overshoot_pct"][a] for a in ADAPTIVE}, 1) == {"fuzzy-fo-aic"},
-        "fuzzy-fo-aic has the smallest overshoot_pct of the four adaptive laws",
+        lambda c: _lowest(c["overshoot_pct"], ("fuzzy-fo-aic",), ADAPTIVE),
+        "fuzzy-fo-aic has the smallest overshoot_pct of the four adaptive laws (ties count)",
     ),
 )
 HEADLINE = ComparativeClaim(
     "headline", "Fuzzy-FO-AIC suppresses the contact overshoot best (of all six)", "overshoot_pct", "fuzzy-fo-aic",
-    lambda c: _smallest(c["overshoot_pct"], 1) == {"fuzzy-fo-aic"}, "fuzzy-fo-aic has the smallest overshoot_pct of the six",
+    lambda c: _lowest(c["overshoot_pct"], ("fuzzy-fo-aic",)), "fuzzy-fo-aic has the smallest overshoot_pct of the six (ties count)",
 )  # fmt: skip
 
 
@@ -118,8 +122,8 @@ PUMA_CLAIMS = (
 )
 PUMA_HEADLINE = ComparativeClaim(
     "headline", "Fuzzy-FO-AIC suppresses the contact overshoot best (of all six, PUMA)", "overshoot_pct",
-    "fuzzy-fo-aic", lambda c: _smallest(c["overshoot_pct"], 1) == {"fuzzy-fo-aic"},
-    "fuzzy-fo-aic has the smallest overshoot_pct of the six",
+    "fuzzy-fo-aic", lambda c: _lowest(c["overshoot_pct"], ("fuzzy-fo-aic",)),
+    "fuzzy-fo-aic has the smallest overshoot_pct of the six (ties count)",
 )  # fmt: skip
 
 
@@ -333,20 +337,29 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
         ci = "-" if math.isnan(wlo) else f"[{wlo:.0%}, {whi:.0%}]"
         lines.append(f"| `{key}` | {label} | {cell} | {ci} | {cnt} |")
     ranked = sorted((r for r in table_rows if not math.isnan(r[2])), key=lambda r: -r[2])
-    best = ", ".join(f"`{k}` {lab}: {frac:.0%} [{wlo:.0%}, {whi:.0%}]" for k, lab, frac, (wlo, whi), _ in ranked[:3])
-    never = [f"`{k}` {lab} ({frac:.0%})" for k, lab, frac, (_, whi), _ in ranked if whi < 0.1]
-    pair = best_pair(study, values, headline)
+    first = summary["ranking"][sc.headline.metric]["first"]
+    order = sorted(names, key=lambda s: -first[s]["p"])
+    winners = ", ".join(f"{s} {first[s]['p']:.0%}" for s in order if first[s]["p"] > 0)
     lines.append("")
-    lines.append(
-        f"Readings under which it holds most often, one key at a time: {best}. "
-        + (f"Both `{pair[0]}` {pair[1]} and `{pair[2]}` {pair[3]}: it holds in {pair[4]:.0%} of those {pair[6]} "
-           f"samples [{pair[5][0]:.0%}, {pair[5][1]:.0%}]. " if pair else "")
-        + "It (almost) never holds (Wilson upper bound below 10 %) with "
-        + (", ".join(never) if never else "no single reading")
-        + ". "
-        + _decider_sentence(headline_idx)
-        + "\n"
-    )
+    if not headline.any():
+        lines.append(
+            f"It holds in none of the {n} samples, under every reading. The smallest {sc.headline.metric} of the six "
+            f"belongs to (P(first), ties shared): {winners}.\n"
+        )
+    else:
+        best = ", ".join(f"`{k}` {lab}: {frac:.0%} [{wlo:.0%}, {whi:.0%}]" for k, lab, frac, (wlo, whi), _ in ranked[:3])
+        never = [f"`{k}` {lab} ({frac:.0%})" for k, lab, frac, (_, whi), _ in ranked if whi < 0.1]
+        pair = best_pair(study, values, headline)
+        lines.append(
+            f"Readings under which it holds most often, one key at a time: {best}. "
+            + (f"Both `{pair[0]}` {pair[1]} and `{pair[2]}` {pair[3]}: it holds in {pair[4]:.0%} of those {pair[6]} "
+               f"samples [{pair[5][0]:.0%}, {pair[5][1]:.0%}]. " if pair else "")
+            + "It (almost) never holds (Wilson upper bound below 10 %) with "
+            + (", ".join(never) if never else "no single reading")
+            + ". "
+            + _decider_sentence(headline_idx)
+            + f" The smallest {sc.headline.metric} of the six belongs to (P(first), ties shared): {winners}.\n"
+        )
     failures = summary["failures"]
     lines.append(
         "Failed runs (unstable, no contact, or contact lost in tracking) rank last on every metric: "
