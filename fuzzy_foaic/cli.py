@@ -5,6 +5,8 @@
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
                       [--rerun DIR|spawn]
     fuzzy-foaic report [--out DIR] [--reduced] [--jobs N]
+    fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]
+    fuzzy-foaic tune --strategy NAME ... --train SET ... --test SET ... --budget N [--objective EXPR] [--seed S] [--out DIR]
 
 Bad input (a malformed scenario, an unknown strategy, a bad option, an unwritable
 --out, a folder another bench is writing) prints one line ``error: ...`` and exits

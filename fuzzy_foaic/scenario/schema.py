@@ -776,12 +776,13 @@ def _check_document(node: Any, where: str, depth: int) -> None:
 
 
 def _merge(base: dict, top: dict) -> dict:
+    """A copy of ``base`` with the tables of ``top`` merged in, key by key (``extends``)."""
     out = _deepcopy(base)
     for key, value in top.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = _merge(out[key], value)
         else:
-            out[key] = value
+            out[key] = _deepcopy(value)
     return out
 
 
@@ -803,6 +804,7 @@ def _split_key(key: str, where: str | None = None) -> list[str]:
 
 
 def _set_dotted(raw: dict, key: str, value: Any) -> None:
+    """Set the dotted ``key`` (``force.profile``) of the merged tables ``raw`` to ``value``."""
     parts = _split_key(key)
     node = raw
     for part in parts[:-1]:
@@ -918,3 +920,9 @@ def _build_sweep(table: Any) -> SweepParams:
         _expect_type("sweep.include[]", s, str)
         _wrap("sweep.include: ", lambda s=s: resolve(s))
     return SweepParams(table["strategy"], table["parameter"], tuple(float(v) for v in values), tuple(include))
+
+
+merge_tables = _merge
+"""Public names of the table helpers, for readers of other TOML files built on scenarios (studies)."""
+copy_tables = _deepcopy
+set_dotted = _set_dotted

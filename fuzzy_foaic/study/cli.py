@@ -12,9 +12,6 @@ from ..assets import scenarios_dir
 from ..bench.results import ensure_writable
 from ..bench.runner import default_jobs
 from ..scenario import ScenarioError, parse_override
-from .execute import TABLE_NAME, StudyRunError, run_study
-from .spec import load_study
-from .summary import write_summary
 
 
 def study_path(name: str) -> Path:
@@ -29,6 +26,8 @@ def study_path(name: str) -> Path:
 
 def list_studies() -> None:
     """Print the shipped studies (``scenarios/studies/*.toml``) for ``fuzzy-foaic list``."""
+    from .spec import load_study
+
     folder = scenarios_dir()
     paths = sorted((folder / "studies").glob("*.toml"))
     if not paths:
@@ -71,6 +70,11 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def study_command(args: argparse.Namespace) -> int:
+    # scipy, pyarrow and the simulators load here, not when the parser is built (every CLI start)
+    from .execute import TABLE_NAME, StudyRunError, run_study
+    from .spec import load_study
+    from .summary import write_summary
+
     """Run the study; exit 0 when every row ran (failed runs are data, not errors)."""
     if args.address and args.executor != "ray":
         raise ScenarioError("--address: only with --executor ray")

@@ -28,21 +28,14 @@ from typing import Any
 import numpy as np
 
 from ..bench.loop import RunSpec, run
-from ..bench.metrics import METRIC_NAMES
 from ..bench.results import OutputError, temporary_beside
 from ..control.registry import resolve
 from ..scenario import Scenario, ScenarioError
+from .columns import RESULT_COLUMNS, RESULT_METRICS
 from .sampler import Sample, make_samples
 from .spec import Study
 
 TABLE_NAME = "study.parquet"
-WALL_CLOCK = ("wall_time_s", "real_time_factor")
-"""Metrics left out of the table: they measure the machine, not the controller (and would make
-two runs of the same study differ)."""
-OWN_COLUMNS = ("stable", "contact_lost", "failed", "stop_reason")
-RESULT_METRICS = tuple(m for m in METRIC_NAMES if m not in WALL_CLOCK and m not in OWN_COLUMNS)
-"""Numeric metrics kept per row (as float64; ``stable`` is a column of its own)."""
-RESULT_COLUMNS = (*RESULT_METRICS, *OWN_COLUMNS)
 META_KEY = b"fuzzy_foaic.study"
 
 

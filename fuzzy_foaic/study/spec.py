@@ -37,6 +37,9 @@ from scipy.special import ndtr, ndtri
 from .._check import check_choice, check_int
 from ..control.registry import builtin_names, resolve
 from ..scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict, with_override
+from ..scenario.schema import copy_tables as _copy
+from ..scenario.schema import merge_tables as _merge
+from ..scenario.schema import set_dotted as _set_dotted
 
 SAMPLERS = ("sobol", "lhs", "random", "saltelli", "morris")
 KINDS = ("uniform", "loguniform", "normal", "choice")
@@ -291,33 +294,3 @@ def _toml_repr(v: Any) -> str:
     if isinstance(v, str):
         return f'"{v}"'
     return f"{v:g}"
-
-
-def _merge(base: dict, top: dict) -> dict:
-    out = _copy(base)
-    for key, value in top.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = _copy(value)
-    return out
-
-
-def _copy(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: _copy(v) for k, v in d.items()}
-    if isinstance(d, list):
-        return [_copy(v) for v in d]
-    return d
-
-
-def _set_dotted(raw: dict, key: str, value: Any) -> None:
-    parts = key.split(".")
-    if len(parts) < 2 or not all(parts):
-        raise ScenarioError(f"{key}: expected a dotted key such as force.profile or strategy.fractional.alpha")
-    node = raw
-    for part in parts[:-1]:
-        node = node.setdefault(part, {})
-        if not isinstance(node, dict):
-            raise ScenarioError(f"{key}: {part} is not a table")
-    node[parts[-1]] = value

@@ -211,7 +211,8 @@ def _finite(v):
     return v
 
 
-def _save(fig, path: Path) -> None:
+def save_figure(fig, path: Path) -> None:
+    """Write a matplotlib figure as PNG atomically (a temporary file renamed over ``path``) and close it."""
     import matplotlib.pyplot as plt
 
     tmp = path.with_name(f".{path.stem}.tmp.png")
@@ -252,7 +253,7 @@ def write_figures(out_dir: Path, summary: dict, table) -> list[str]:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"{summary['study']}: performance profiles ({len(idx)} samples)")
-    _save(fig, out_dir / "profiles.png")
+    save_figure(fig, out_dir / "profiles.png")
     written.append("profiles.png")
 
     fig, ax = plt.subplots(figsize=(8.0, 3.6))
@@ -267,7 +268,7 @@ def write_figures(out_dir: Path, summary: dict, table) -> list[str]:
     ax.set_ylabel("probability (95 % Wilson)")
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3, axis="y")
-    _save(fig, out_dir / "rank_first.png")
+    save_figure(fig, out_dir / "rank_first.png")
     written.append("rank_first.png")
 
     if summary.get("sobol"):
@@ -286,6 +287,6 @@ def write_figures(out_dir: Path, summary: dict, table) -> list[str]:
         first = np.atleast_1d(axes)[0]
         first.set_yticks(np.arange(len(keys)) + 0.4 - height / 2, keys, fontsize=7)
         first.legend(fontsize=6)
-        _save(fig, out_dir / "sobol.png")
+        save_figure(fig, out_dir / "sobol.png")
         written.append("sobol.png")
     return written

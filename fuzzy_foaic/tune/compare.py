@@ -21,6 +21,7 @@ import numpy as np
 from ..bench.results import format_value, write_atomic
 from ..study.execute import Row
 from ..study.stats import aggregate, as_costs, bootstrap_ci, failure_rate, probability_first, win_rates
+from ..study.summary import save_figure
 from .objective import PENALTY, Objective
 from .sets import Case, Target
 from .tuner import Executor
@@ -192,16 +193,6 @@ def markdown(doc: dict, test_doc: dict, figures: list[str]) -> str:
 # ----------------------------------------------------------------------------- figures
 
 
-def _save(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.tight_layout()
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    tmp.replace(path)
-
-
 def write_figures(out_dir: Path, doc: dict, test_doc: dict) -> list[str]:
     """``convergence.png`` (best training objective against trial) and ``test_paired.png``
     (each test scenario's objective, default against tuned); returns the file names."""
@@ -230,7 +221,7 @@ def write_figures(out_dir: Path, doc: dict, test_doc: dict) -> list[str]:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(f"convergence: {doc['settings']['objective']}", fontsize=9)
-    _save(fig, out_dir / "convergence.png")
+    save_figure(fig, out_dir / "convergence.png")
 
     fig, axes = plt.subplots(1, len(names), figsize=(2.4 * len(names) + 1.0, 3.6), sharey=True, squeeze=False)
     runs = test_doc["runs"]
@@ -247,7 +238,7 @@ def write_figures(out_dir: Path, doc: dict, test_doc: dict) -> list[str]:
         ax.set_title(n, fontsize=9)
         ax.grid(alpha=0.3, axis="y")
     axes[0][0].set_ylabel("test objective per scenario (dotted: failed)")
-    _save(fig, out_dir / "test_paired.png")
+    save_figure(fig, out_dir / "test_paired.png")
     return ["convergence.png", "test_paired.png"]
 
 

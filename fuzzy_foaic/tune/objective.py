@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ..scenario import ScenarioError
-from ..study.execute import RESULT_METRICS
+from ..study.columns import RESULT_METRICS
 
 METRICS = RESULT_METRICS
 """The names an objective may use (the study's per-run metrics, wall-clock ones left out)."""
