@@ -36,8 +36,8 @@ from fuzzy_foaic.scenario import load_scenario
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def bare_physics_us(scenario, periods: int) -> float:
-    """Microseconds of ``substeps`` mj_step calls per period, in steady polishing contact."""
+def steady_contact_plant(scenario):
+    """A plant in steady polishing contact (400 periods of IO-AIC), for timing bare physics."""
     plant = make_plant(scenario)
     strategy = build("io-aic", scenario.strategy)
     for _ in range(400):  # reach contact and start the stroke
@@ -45,6 +45,11 @@ def bare_physics_us(scenario, periods: int) -> float:
         plant.command(plant.reference_position + u)
         plant.advance()
     assert plant.data.ncon > 0, "not in contact"
+    return plant
+
+
+def bare_physics_us(plant, periods: int) -> float:
+    """Microseconds of ``substeps`` mj_step calls per period, from the plant's state."""
     m, d = plant.model, plant.data
     n = plant.substeps
     start = time.perf_counter()
@@ -61,6 +66,7 @@ def main() -> int:
     parser.add_argument("--bench", action="store_true", help="also time the whole default bench")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--duration", type=float, default=None, help="simulated time [s] instead of the scenario's")
+    parser.add_argument("--repeat", type=int, default=5, help="runs timed, interleaved with the bare physics (best of)")
     targets.add_arguments(parser, {"ratio": ("<=", 2.0), "rtf": (">=", 100.0), "bench_wall_s": ("<=", 15.0)})
     args = parser.parse_args()
     checks = targets.Checks("bench_loop", args)
@@ -69,10 +75,13 @@ def main() -> int:
     if args.duration is not None:
         overrides = {"timing.duration_s": args.duration, "timing.contact_stage_s": min(1.0, args.duration / 2)}
     scenario = load_scenario(args.scenario, overrides)
-    result = run(RunSpec(args.strategy, args.strategy, scenario))
-    steps = len(result.traces["t"])
-    full_us = result.metrics["wall_time_s"] / steps * 1e6
-    bare_us = bare_physics_us(scenario, steps)
+    plant = steady_contact_plant(scenario)
+    full_us = bare_us = float("inf")
+    for _ in range(max(1, args.repeat)):  # interleaved, best of each: the same machine conditions
+        result = run(RunSpec(args.strategy, args.strategy, scenario))
+        steps = len(result.traces["t"])
+        full_us = min(full_us, result.metrics["wall_time_s"] / steps * 1e6)
+        bare_us = min(bare_us, bare_physics_us(plant, steps))
     period_us = scenario.timing.period_s * 1e6
     print(f"6-DOF control step ({scenario.name}, {args.strategy}, {scenario.timing.substeps} physics substeps)")
     print(f"  full control step:       {full_us:8.1f} us")
