@@ -54,3 +54,24 @@ def test_report_states_provenance_and_both_variants(report):
     assert "mujoco" in text and "requirements.lock" in text
     assert "affine" in text and "eq. 9" in text and "eq. 6" in text
     assert "Reduced report" in text
+
+
+def test_claims_under_uncertainty_give_a_fraction_with_an_interval_per_claim(report):
+    out, text = report
+    section = text.split("## Claims under uncertainty", 1)[1].split("\n## ", 1)[0]
+    assert "scenarios/studies/onedof-paper-choices.toml" in section
+    assert "scenarios/studies/puma560-paper-choices.toml" in section
+    # every claim row: a fraction in [0, 1] (or %) with a 95 % Wilson interval around it
+    fractions = re.findall(r"(\d+(?:\.\d+)?) ?%\s*\|?\s*\[(\d+(?:\.\d+)?) ?%, (\d+(?:\.\d+)?) ?%\]", section)
+    assert len(fractions) >= 4, section[:2000]
+    for value, lo, hi in ((float(a), float(b), float(c)) for a, b, c in fractions):
+        assert 0.0 <= lo <= value <= hi <= 100.0
+    assert "fig_claims_uncertainty.png" in section and (out / "fig_claims_uncertainty.png").is_file()
+
+
+def test_the_equal_budget_section_ranks_every_builtin_before_and_after(report):
+    _, text = report
+    section = text.split("## Tuned with equal budget", 1)[1].split("\n## ", 1)[0]
+    for name in ("io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"):
+        assert name in section
+    assert "held-out" in section or "test" in section
