@@ -441,3 +441,15 @@ def test_puma_claims_rules_by_hand():
     costs = sample_costs(rows, names, ("overshoot_pct", "rms_error_pct"))
     got = [outcomes(c, costs).tolist() for c in (*PUMA_CLAIMS, PUMA_HEADLINE)]
     assert got == [[1.0, 0.0], [1.0, 0.0], [1.0, 0.0]]  # io-aic 19 % is not "strongly"; fo-ic's 1 % wins
+
+
+def test_a_study_file_is_read_with_the_scenario_loaders_bounds(tmp_path):
+    """Study files go through the same bounded reader as scenarios (encoding, size, extends cycles)."""
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes(b'[scenario]\ndescription = "caf\xe9"\n[study]\nsamples = 4\n')
+    with pytest.raises(ScenarioError, match=r"latin1\.toml: not UTF-8 text"):
+        load_study(bad)
+    loop = tmp_path / "loop.toml"
+    loop.write_text('[scenario]\nextends = "loop.toml"\n[study]\nsamples = 4\n')
+    with pytest.raises(ScenarioError, match=r"loop\.toml: scenario\.extends = .* makes a cycle"):
+        load_study(loop)

@@ -689,7 +689,11 @@ def parse_override(text: str) -> tuple[str, Any]:
 def _read_merged(path: Path, seen: tuple[Path, ...]) -> dict:
     if len(seen) > EXTENDS_DEPTH_MAX:
         raise ScenarioError(f"{path}: the scenario.extends chain is longer than {EXTENDS_DEPTH_MAX} files")
-    data = _read_toml(path)
+    return _extend(path, _read_toml(path), seen)
+
+
+def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
+    """The tables ``data`` of the file ``path`` over those of the scenario it ``extends`` (if any)."""
     head = data.get("scenario", {})
     parent = head.get("extends") if isinstance(head, dict) else None
     if parent is None:
@@ -922,7 +926,9 @@ def _build_sweep(table: Any) -> SweepParams:
     return SweepParams(table["strategy"], table["parameter"], tuple(float(v) for v in values), tuple(include))
 
 
-merge_tables = _merge
-"""Public names of the table helpers, for readers of other TOML files built on scenarios (studies)."""
+read_toml = _read_toml
+"""Public names of the file and table helpers, for readers of other TOML files built on scenarios
+(studies): the same bounds (file size, nesting, ``extends`` depth and cycles) and one-line errors."""
+extend_tables = _extend
 copy_tables = _deepcopy
 set_dotted = _set_dotted

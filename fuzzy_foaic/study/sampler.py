@@ -15,7 +15,8 @@ from scipy.stats import qmc
 
 from ..bench.loop import strategy_kwargs
 from ..scenario import Scenario, ScenarioError, scenario_from_dict
-from .spec import Study, _copy, _set_dotted
+from ..scenario.schema import copy_tables, set_dotted
+from .spec import Study
 
 MORRIS_LEVELS = 4
 """Grid levels of the Morris design (SALib's default; the step is 2/3 of the range)."""
@@ -97,9 +98,9 @@ def make_samples(study: Study) -> list[Sample]:
     base = study.scenario
     out = []
     for i, values in enumerate(sample_values(study)):
-        raw = _copy(base.raw)
+        raw = copy_tables(base.raw)
         for key, value in values.items():
-            _set_dotted(raw, key, value)
+            set_dotted(raw, key, value)
         seed = run_seed(study.params.seed, i)
         raw.setdefault("scenario", {})["seed"] = seed
         try:

@@ -27,7 +27,6 @@ every sampled scenario is validated again before any run starts. Errors are one
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,9 +35,8 @@ from scipy.special import ndtr, ndtri
 
 from .._check import check_choice, check_int
 from ..control.registry import builtin_names, resolve
-from ..scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict, with_override
-from ..scenario.schema import copy_tables as _copy
-from ..scenario.schema import merge_tables as _merge
+from ..scenario import Scenario, ScenarioError, scenario_from_dict, with_override
+from ..scenario.schema import extend_tables, read_toml
 from ..scenario.schema import set_dotted as _set_dotted
 
 SAMPLERS = ("sobol", "lhs", "random", "saltelli", "morris")
@@ -156,13 +154,7 @@ def load_study(
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: study file not found")
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot be read ({exc.strerror})") from None
+    data = read_toml(path)
     if "study" not in data:
         raise ScenarioError(f"{path}: no [study] table (a study file is a scenario plus [study] and [study.vary])")
     table = data.pop("study")
@@ -170,30 +162,13 @@ def load_study(
         raise ScenarioError("study: expected a table")
     if "sweep" in data:
         raise ScenarioError("sweep: not allowed in a study file (vary the key in [study.vary] instead)")
-    raw = _merged_with_parent(path, data)
+    raw = extend_tables(path, data)
     for key, value in (overrides or {}).items():
         _set_dotted(raw, key, value)
     scenario = scenario_from_dict(raw, source=str(path))
     params = _study_params(table, samples, strategies)
     vary = _distributions(table.get("vary"), scenario)
     return Study(scenario.name, scenario, params, vary, str(path), {k: v for k, v in table.items()})
-
-
-def _merged_with_parent(path: Path, data: dict) -> dict:
-    """The study file's scenario tables over those of the scenario it ``extends``."""
-    head = data.get("scenario", {})
-    parent = head.get("extends") if isinstance(head, dict) else None
-    if parent is None:
-        return data
-    if not isinstance(parent, str):
-        raise ScenarioError(f"{path}: scenario.extends must be a file name (string)")
-    base = _copy(load_scenario(path.parent / parent).raw)
-    base.get("scenario", {}).pop("name", None)
-    base.get("scenario", {}).pop("description", None)
-    base.pop("sweep", None)
-    merged = _merge(base, data)
-    merged["scenario"].pop("extends", None)
-    return merged
 
 
 def _study_params(table: dict, samples: int | None, strategies: list[str] | None) -> StudyParams:
