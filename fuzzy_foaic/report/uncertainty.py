@@ -27,6 +27,7 @@ from ..assets import scenarios_dir
 from ..study import load_study, run_study, write_summary
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
+from ..study.spec import toml_repr
 from ..study.stats import wilson_interval
 
 STUDY_FILE = "studies/onedof-paper-choices.toml"
@@ -159,7 +160,7 @@ def readings(study, samples_values: list[dict], held: np.ndarray) -> list[tuple[
     for d in study.vary:
         vals = [v[d.key] for v in samples_values]
         if d.kind == "choice":
-            groups = [(f"= {_fmt(opt)}", [x == opt for x in vals]) for opt in d.args]
+            groups = [(f"= {toml_repr(opt)}", [x == opt for x in vals]) for opt in d.args]
         else:
             mid = d.value(0.5)
             groups = [(f"<= {mid:.4g} (lower half)", [x <= mid for x in vals]), (f"> {mid:.4g} (upper half)", [x > mid for x in vals])]
@@ -178,7 +179,7 @@ def best_pair(study, samples_values: list[dict], held: np.ndarray, min_samples: 
     for d in study.vary:
         vals = [v[d.key] for v in samples_values]
         if d.kind == "choice":
-            groups += [(d.key, f"= {_fmt(o)}", np.array([x == o for x in vals])) for o in d.args]
+            groups += [(d.key, f"= {toml_repr(o)}", np.array([x == o for x in vals])) for o in d.args]
         else:
             mid = d.value(0.5)
             groups += [(d.key, f"<= {mid:.4g}", np.array([x <= mid for x in vals])),
@@ -223,12 +224,6 @@ def _decider_sentence(indices: dict | None) -> str:
             "whether the claim holds hangs on how a competitor is tuned, not on Fuzzy-FO-AIC."
         )
     return f"The key with the largest total index of the outcome is `{key}`, which acts on Fuzzy-FO-AIC itself."
-
-
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return f'"{v}"' if isinstance(v, str) else f"{v:g}"
 
 
 @dataclass(frozen=True)

@@ -92,7 +92,7 @@ class Distribution:
         if self.kind == "normal" and self.bounds is not None:
             return f"normal(mean {self.args[0]:g}, std {self.args[1]:g}) in [{self.bounds[0]:g}, {self.bounds[1]:g}]"
         if self.kind == "choice":
-            return "choice of " + ", ".join(_toml_repr(v) for v in self.args)
+            return "choice of " + ", ".join(toml_repr(v) for v in self.args)
         return f"{self.kind}({self.args[0]:g}, {self.args[1]:g})"
 
 
@@ -263,7 +263,8 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _toml_repr(v: Any) -> str:
+def toml_repr(v: Any) -> str:
+    """A varied value as TOML shows it: ``true``, ``"paper"``, ``0.004``."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):

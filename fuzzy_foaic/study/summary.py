@@ -160,16 +160,7 @@ def markdown(summary: dict, figures: list[str]) -> str:
             "indices are noisy (an ST above 1 is noise); the ordering of the keys is what they tell.\n"
         )
         keys = [v["key"] for v in summary["varied"]]
-        for m, per in summary["sobol"].items():
-            lines.append(f"### {m}\n\n| strategy | " + " | ".join(f"`{k}`" for k in keys) + " |")
-            lines.append("|---|" + "---:|" * len(keys))
-            for s in names:
-                idx = per[s]
-                if idx is None:
-                    lines.append(f"| {s} | " + " | ".join("n/a" for _ in keys) + " |")
-                    continue
-                lines.append(f"| {s} | " + " | ".join(f"{idx[k]['S1']:.2f} / {idx[k]['ST']:.2f}" for k in keys) + " |")
-            lines.append("")
+        lines += _index_tables(summary["sobol"], names, keys, lambda i: f"{i['S1']:.2f} / {i['ST']:.2f}")
         lines.append("n/a: a run has no value for the metric (or it never varies), so the indices are undefined.\n")
     if summary.get("morris"):
         lines.append(
@@ -178,14 +169,7 @@ def markdown(summary: dict, figures: list[str]) -> str:
             "sigma: its spread (a non-linear or interacting key).\n"
         )
         keys = [v["key"] for v in summary["varied"]]
-        for m, per in summary["morris"].items():
-            lines.append(f"### {m}\n\n| strategy | " + " | ".join(f"`{k}`" for k in keys) + " |")
-            lines.append("|---|" + "---:|" * len(keys))
-            for s in names:
-                idx = per[s]
-                cells = ["n/a"] * len(keys) if idx is None else [f"{idx[k]['mu_star']:.3g} / {idx[k]['sigma']:.3g}" for k in keys]
-                lines.append(f"| {s} | " + " | ".join(cells) + " |")
-            lines.append("")
+        lines += _index_tables(summary["morris"], names, keys, lambda i: f"{i['mu_star']:.3g} / {i['sigma']:.3g}")
     for f in figures:
         lines.append(f"![{f}]({f})\n")
     return "\n".join(lines) + "\n"
@@ -209,6 +193,21 @@ def _finite(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
     return v
+
+
+def _index_tables(per_metric: dict, names: list[str], keys: list[str], cell) -> list[str]:
+    """One Markdown table per metric: strategies as rows, varied keys as columns, ``cell(index)``
+    of each key's sensitivity index (``n/a`` where a strategy's indices are undefined)."""
+    lines = []
+    for m, per in per_metric.items():
+        lines.append(f"### {m}\n\n| strategy | " + " | ".join(f"`{k}`" for k in keys) + " |")
+        lines.append("|---|" + "---:|" * len(keys))
+        for s in names:
+            idx = per[s]
+            cells = ["n/a"] * len(keys) if idx is None else [cell(idx[k]) for k in keys]
+            lines.append(f"| {s} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
 
 
 def save_figure(fig, path: Path) -> None:
