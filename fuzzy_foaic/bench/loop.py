@@ -32,7 +32,7 @@ import numpy as np
 
 from ..control.interface import Strategy, signals_of
 from ..control.params import build_params
-from ..control.registry import GROUP_NAMES, StrategyError, resolve
+from ..control.registry import GROUP_NAMES, StrategyError, builtin_names, resolve
 from ..plants import make_plant
 from ..plants.guard import ForceGuard
 from ..plants.sensor import ForceSensorPipeline
@@ -174,10 +174,10 @@ class Episode:
         self.scenario = scenario
         self.capture_scene = capture_scene
         self.plant = make_plant(scenario)
-        # issue 15: the sensor stages (bias, quantisation, delay, low-pass, tare); skipped when all off
+        # the sensor stages (bias, quantisation, delay, low-pass, tare; docs/polishing.md); skipped when all off
         self.sensor = ForceSensorPipeline(scenario.sensor, scenario.timing.period_s)
         self._sensor = None if self.sensor.identity else self.sensor
-        pp = scenario.plant  # issue 15: the force guard (fuzzy_foaic.plants.guard), None when off
+        pp = scenario.plant  # the force guard (fuzzy_foaic.plants.guard), None when off
         self._guard = (
             ForceGuard(
                 pp.force_guard_n, pp.force_guard_release_fraction, pp.force_guard_retract_m_s, scenario.timing.period_s
@@ -186,15 +186,18 @@ class Episode:
             else None
         )
         self.n = scenario.timing.steps + 1
+        self._plant_fresh = True
+        """The plant is as built (already at rest): the first :meth:`reset` need not reset it again."""
         self.reset()
 
     def reset(self) -> None:
         """Back to the start: the plant at rest, the noise generator re-seeded, empty traces."""
         sc = self.scenario
-        if getattr(self, "k", 0) or getattr(self, "_obs", None) is not None:
+        if not self._plant_fresh:
             self.plant.reset()
+        self._plant_fresh = False
         self.rng = np.random.default_rng(sc.seed)
-        self.sensor.reset(self.plant.observed_force())  # issue 15: the tare's reading at rest, t = 0
+        self.sensor.reset(self.plant.observed_force())  # the tare's reading at rest, t = 0
         if self._guard is not None:
             self._guard.reset()
         n = self.n
@@ -235,7 +238,7 @@ class Episode:
             noise = sc.sensor.noise_std_n
             if noise:
                 f_obs += noise * float(self.rng.standard_normal())
-            if self._sensor is not None:  # issue 15: the sensor stages (fuzzy_foaic.plants.sensor)
+            if self._sensor is not None:  # the sensor stages (fuzzy_foaic.plants.sensor)
                 f_obs = self._sensor.process(f_obs, t)
             self._obs = Observation(t, f_obs, sc.desired_force(t), plant.contact_force(), plant.tip_normal_position())
         return self._obs
@@ -247,7 +250,7 @@ class Episode:
         u = float(u)
         k, tr, plant = self.k, self.traces, self.plant
         x_c = self.x_r + u
-        if self._guard is not None:  # issue 15: the force guard's reflex may override the command
+        if self._guard is not None:  # the force guard's reflex may override the command
             x_c = self._guard.command(obs.f_obs, x_c, plant.x_c)
         tr["t"][k] = obs.t
         tr["f_e"][k] = obs.f_e
@@ -348,7 +351,7 @@ class Episode:
             float(traces["t"][-1]) if reached else 0.0,
             period_s=timing.period_s,
         )
-        metrics.update(self._polishing_metrics(traces))  # issue 15
+        metrics.update(self._polishing_metrics(traces))
         scene = None
         if self.capture_scene:
             scene = {
@@ -401,8 +404,6 @@ def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list
 
     ``strategies`` are names or ``module:attr`` specs; without them, the six built-ins.
     """
-    from ..control.registry import builtin_names
-
     if scenario.sweep is None:
         specs = strategies or builtin_names()
         return [RunSpec(resolve(s).name, s, scenario) for s in specs]

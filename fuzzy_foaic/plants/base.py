@@ -121,7 +121,7 @@ class Plant(ABC):
         """Per-plant set-up once the model is loaded, before the first :meth:`reset` (default: none)."""
 
     def _load_model(self, mj_file: Path) -> mujoco.MjModel:
-        """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first, issue 15)."""
+        """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first)."""
         return mujoco.MjModel.from_xml_path(str(mj_file))
 
     # ----------------------------------------------------------------- per plant
@@ -311,7 +311,7 @@ class Plant(ABC):
         return self._mujoco_reset
 
     def path_metrics(self, t: np.ndarray, contact_stage_s: float) -> dict:
-        """Tangential path metrics over the tracking stage (issue 15): ``path_error_rms_m``
+        """Tangential path metrics over the tracking stage: ``path_error_rms_m``
         and ``tool_axis_error_rms_deg``; none for a plant without a path (the 1-DOF)."""
         return {"path_error_rms_m": None, "tool_axis_error_rms_deg": None}
 
@@ -381,7 +381,7 @@ class ArmPlant(Plant):
             self._rotation_buf = np.zeros((3, 3))
             self._depth_key: tuple | None = None
 
-    # -- the workpiece (issue 15): the flat wall keeps the MJCF's box; any other shape, or a
+    # -- the workpiece (docs/polishing.md): the flat wall keeps the MJCF's box; any other shape, or a
     # tilted wall, replaces the surface geom through MjSpec before compiling.
 
     def _load_model(self, mj_file: Path) -> mujoco.MjModel:
