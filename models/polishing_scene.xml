@@ -7,8 +7,8 @@
 
   The surface's stiffness k_e(t) is set at run time by fuzzy_foaic.plants.surface
   (solref scaled to N/m; the contact is frictionless, condim 1). The polishing
-  friction (the scenario's coefficient) is applied by fuzzy_foaic.plants as a
-  Coulomb force at the tool tip.
+  friction (the scenario's coefficient) acts at the tool tip through two
+  force-limited actuators that fuzzy_foaic.plants.friction adds to the compiled scene.
 -->
 <mujoco model="puma560 polishing scene">
   <include file="puma560.xml"/>

@@ -1,8 +1,15 @@
 """The loop's speed-ups keep the physics: every default run's metrics within 0.1 % of f_d of the
-metrics computed before them (``tests/data/reference_metrics.json``, 72 runs of the landed
-reproduction, with k_e and the friction updated every physics substep)."""
+metrics computed before them (``tests/data/reference_metrics.json``, the 72 flat-wall runs).
 
+The table's ``about`` says where each part comes from: the 1-DOF runs from the landed
+reproduction (k_e updated every physics substep); the arm runs recomputed when the polishing
+friction moved into MuJoCo (``docs/open-points.md``, 19). ``python tests/test_metric_drift.py
+--update PREFIX...`` recomputes the runs of the scenarios whose names start with a prefix
+(only for a change of the physics, explained in the table's ``about``)."""
+
+import argparse
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,7 +17,8 @@ import pytest
 from fuzzy_foaic.bench.runner import default_scenarios, plan, run_many
 from fuzzy_foaic.scenario import load_scenario
 
-REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_metrics.json").read_text())["runs"]
+TABLE = Path(__file__).parent / "data" / "reference_metrics.json"
+REFERENCE = json.loads(TABLE.read_text())["runs"]
 F_D_N = 10.0  # the force of every default scenario's contact stage
 FORCE_TOL_N = 1e-3 * F_D_N
 """0.1 % of f_d, for the force metrics [N]; the percentage metrics are in % of f_d: 0.1 points."""
@@ -18,13 +26,17 @@ FORCE_METRICS = ("peak_force_n", "rms_error_n", "max_abs_error_n")
 PCT_METRICS = ("overshoot_pct", "rms_error_pct", "max_error_pct")
 
 
-@pytest.fixture(scope="module")
-def current():
-    in_reference = {r["scenario"] for r in REFERENCE}  # the flat-wall runs (issue 15 added curved ones)
-    scenarios = [sc for sc in (load_scenario(p) for p in default_scenarios()) if sc.name in in_reference]
+def run_reference_scenarios(names: set[str]) -> dict[tuple[str, str], dict]:
+    """Metrics of every run of the default scenarios named in ``names``, by (scenario, label)."""
+    scenarios = [sc for sc in (load_scenario(p) for p in default_scenarios()) if sc.name in names]
     assert {sc.force.magnitude_n for sc in scenarios} == {F_D_N}
     specs = plan(scenarios, None)
     return {(s.scenario.name, s.label): r.metrics for s, r in zip(specs, run_many(specs, jobs=2))}
+
+
+@pytest.fixture(scope="module")
+def current():
+    return run_reference_scenarios({r["scenario"] for r in REFERENCE})  # the flat-wall runs
 
 
 def test_every_reference_run_still_runs(current):
@@ -42,3 +54,23 @@ def test_metrics_within_a_tenth_of_a_percent_of_f_d(current, ref):
         assert now[name] == pytest.approx(before[name], abs=0.1), name
     # the first touch: within one control period
     assert now["contact_time_s"] == pytest.approx(before["contact_time_s"], abs=0.004 + 1e-9)
+
+
+def _update(prefixes: list[str], about: str) -> None:
+    table = json.loads(TABLE.read_text())
+    names = {r["scenario"] for r in table["runs"] if r["scenario"].startswith(tuple(prefixes))}
+    now = run_reference_scenarios(names)
+    for r in table["runs"]:
+        if r["scenario"] in names:
+            r["metrics"] = {k: v for k, v in now[(r["scenario"], r["label"])].items() if k in r["metrics"]}
+    table["about"] = about
+    TABLE.write_text(json.dumps(table, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description="Recompute part of the reference table (a physics change).")
+    parser.add_argument("--update", nargs="+", metavar="PREFIX", required=True)
+    parser.add_argument("--about", required=True, help="the table's new provenance note")
+    args = parser.parse_args()
+    _update(args.update, args.about)
+    sys.exit(0)

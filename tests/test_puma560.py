@@ -104,8 +104,9 @@ def test_wrist_sensor_agrees_with_the_contact_force(polishing):
 def test_polishing_friction_acts_along_the_stroke(polishing):
     sc, plant, rows = polishing
     # The tool moves along +y; Coulomb friction mu f_n opposes it, so the arm (the
-    # sensor's parent) drags the tool with +mu f_n along y.
-    f_sensor_world = plant.data.site_xmat[plant._site_id].reshape(3, 3) @ plant.data.sensordata[:3]
+    # sensor's parent) drags the tool with +mu f_n along y. (MuJoCo's own sensor misses the
+    # friction, applied by actuators through the joints: the plant's reading adds it back.)
+    f_sensor_world = plant.wrist_force_world()
     f_n = rows[-1, 1]
     assert f_sensor_world[1] == pytest.approx(sc.surface.friction * f_n, rel=0.05)
 

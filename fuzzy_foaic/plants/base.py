@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from ..assets import models_dir
 from ..scenario import Scenario, ScenarioError
+from .friction import TipFriction, add_tip_friction
 from .ik import DampedLeastSquaresIK
 from .robots import scene_file
 from .shapes import Workpiece, make_shape
@@ -102,11 +103,19 @@ class Plant(ABC):
         self._site_id = self.model.site(self.sensor_site).id
         accel = self.model.sensor(self.accel_sensor)
         self._accel_site_id = int(accel.objid[0])
+        if self.model.site_bodyid[self._site_id] != self.model.site_bodyid[self._accel_site_id] or not np.array_equal(
+            self.model.site_quat[self._site_id], self.model.site_quat[self._accel_site_id]
+        ):  # observed_force rotates F_sensor - m_tool (a - g) into the world once
+            raise ScenarioError(
+                f"plant.model: sites {self.sensor_site!r} and {self.model.site(self._accel_site_id).name!r} "
+                "(force sensor, accelerometer) must be on one body with one orientation"
+            )
         self._tip_id = self.model.site(self.tip_site).id
         self._tool_id = self.model.body(self.tool_body).id
         self._tool_mass = float(self.model.body_subtreemass[self._tool_id])
         self.friction = scenario.surface.friction
-        self._vel6 = np.zeros(6)
+        self._friction = TipFriction(self.model, self.data, self.tip_site, self.friction) if self.friction else None
+        """The polishing friction's actuators (:mod:`fuzzy_foaic.plants.friction`), ``None`` without friction."""
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
         self._normal_tuple = tuple(self.normal.tolist())
         self._friction_normal = self._normal_tuple
@@ -122,7 +131,14 @@ class Plant(ABC):
 
     def _load_model(self, mj_file: Path) -> mujoco.MjModel:
         """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first)."""
-        return mujoco.MjModel.from_xml_path(str(mj_file))
+        spec = mujoco.MjSpec.from_file(str(mj_file))
+        self._add_friction(spec)
+        return spec.compile()
+
+    def _add_friction(self, spec: mujoco.MjSpec) -> None:
+        """With ``surface.friction > 0``: the tip's friction actuators, after the motors."""
+        if self.scenario.surface.friction > 0.0:
+            add_tip_friction(spec, self.tip_site)
 
     # ----------------------------------------------------------------- per plant
 
@@ -159,16 +175,21 @@ class Plant(ABC):
         self.time_s = 0.0
         self._mujoco_reset = False
         # views into MjData, fetched once (the hot path runs every physics step)
-        self._xfrc = d.xfrc_applied[self._tool_id]
         self._tip_xpos = d.site_xpos[self._tip_id]
-        self._tool_xipos = d.xipos[self._tool_id]
-        self._friction_on = False
+        self._motor_ctrl = d.ctrl[: m.nv]
+        self._sensor_xmat = d.site_xmat[self._site_id]  # also the accelerometer's orientation
+        self._sensordata = d.sensordata
+        self._qpos, self._qvel = d.qpos, d.qvel  # views: MjData's attribute access makes a new one each time
+        self._damping_torque = np.zeros(m.nv)
+        """The joint motors' torques [N m or N] (the friction actuators, if any, follow them)."""
+        if self._friction is not None:
+            self._friction.off()
         self._periods = 0
         """Control periods advanced since :meth:`reset` (keys the contact-force cache)."""
         self._fn_period = -1
         self._fn = 0.0
-        self._q_ref_prev: np.ndarray | None = None
-        self._v_ref_prev = np.zeros(m.nv)
+        self._q_ref_prev: list[float] | None = None
+        self._v_ref_prev = [0.0] * m.nv
         self.x_c = self.reference_position
 
     def tip_normal_position(self) -> float:
@@ -191,38 +212,59 @@ class Plant(ABC):
 
         The force sensor gives the force the parent exerts on the tool subtree,
         the accelerometer (at the tool's centre of mass) its proper acceleration
-        ``a - g``, each in its site's frame: the contact force on the tool is
+        ``a - g``, both in the tool's frame (their sites share it): the contact force on the tool is
         ``m_tool (a - g) - F_sensor``, and the pressing force is minus its
-        component along ``n``. Written in plain floats (it runs every period).
+        component along ``n``. ``F_sensor`` is :meth:`wrist_force_world`'s (MuJoCo's
+        reading with the polishing friction added back). Written in plain floats
+        (it runs every period).
         """
-        d = self.data
-        sd = d.sensordata
+        sd = self._sensordata
         fa, aa = self._force_adr, self._accel_adr
         fx, fy, fz = sd[fa : fa + 3].tolist()
         ax, ay, az = sd[aa : aa + 3].tolist()
-        f_n = _along(self._normal_tuple, d.site_xmat[self._site_id].tolist(), fx, fy, fz)
-        a_n = _along(self._normal_tuple, d.site_xmat[self._accel_site_id].tolist(), ax, ay, az)
-        return f_n - self._tool_mass * a_n
+        n, m = self._normal_tuple, self._tool_mass
+        pressing = _along(n, self._sensor_xmat.tolist(), fx - m * ax, fy - m * ay, fz - m * az)
+        if self._friction is not None:
+            pressing -= self._friction.force_along(n)
+        return pressing
+
+    def wrist_force_world(self) -> np.ndarray:
+        """The wrist force sensor's reading (3,) [N], rotated into the world frame: the force the
+        flange exerts on the tool. MuJoCo's sensor misses the polishing friction, which its
+        actuators apply through the joints (:mod:`fuzzy_foaic.plants.friction`); it is added
+        back, as the tool would carry it to a real sensor."""
+        d = self.data
+        f = d.site_xmat[self._site_id].reshape(3, 3) @ d.sensordata[self._force_adr : self._force_adr + 3]
+        if self._friction is not None:
+            f -= self._friction.force_world()
+        return f
 
     def command(self, x_c: float) -> None:
-        """Inner loop: computed torque + joint PD towards the tip at ``x_c`` [m] along ``n``."""
+        """Inner loop: computed torque + joint PD towards the tip at ``x_c`` [m] along ``n``.
+
+        ``tau = RNEA(q, v, a_ref + k_d (v_ref - v) + k_p (q_ref - q))`` on the controller's
+        model, the reference velocity and acceleration by backward differences over the
+        period. The joint-space arithmetic is in plain floats (a handful of joints: cheaper
+        than numpy calls, and the same operations in the same order).
+        """
         self.x_c = x_c
-        d = self.data
-        q_ref = self.joint_reference(x_c, self.time_s)
-        if self._q_ref_prev is None:
-            self._q_ref_prev = q_ref
-        v_ref = (q_ref - self._q_ref_prev) / self.period_s
-        a_ref = (v_ref - self._v_ref_prev) / self.period_s
-        self._q_ref_prev = q_ref
+        q, v = self._qpos, self._qvel
+        qr = self.joint_reference(x_c, self.time_s).tolist()
+        q1 = qr if self._q_ref_prev is None else self._q_ref_prev
+        t, kp, kd = self.period_s, self.kp, self.kd
+        v_ref = [(a - b) / t for a, b in zip(qr, q1)]
+        a_cmd = [
+            (vr - vp) / t + kd * (vr - vv) + kp * (a - qq)
+            for a, vr, vp, vv, qq in zip(qr, v_ref, self._v_ref_prev, v.tolist(), q.tolist())
+        ]
+        self._q_ref_prev = qr
         self._v_ref_prev = v_ref
-        q, v = d.qpos, d.qvel
-        a_cmd = a_ref + self.kd * (v_ref - v) + self.kp * (q_ref - q)
-        tau = pin.rnea(self.pin_model, self.pin_data, q, v, a_cmd)
+        tau = pin.rnea(self.pin_model, self.pin_data, q, v, np.array(a_cmd))
         if self.joint_damping is not None:
-            tau = tau + self.joint_damping * v
+            tau += np.multiply(self.joint_damping, v, out=self._damping_torque)
         if self.force_feedforward:
-            tau = tau + self.contact_feedforward()
-        d.ctrl[:] = tau
+            tau += self.contact_feedforward()
+        self._motor_ctrl[:] = tau
 
     def contact_feedforward(self) -> np.ndarray:
         """``J(q)^T n f_s`` (nv,) [N m or N]: the joint torques that balance the sensor's normal force
@@ -239,71 +281,27 @@ class Plant(ABC):
         return max(map(abs, self.data.ctrl.tolist())) < self.MAX_VALUE  # False for nan too
 
     def advance(self) -> None:
-        """Run the physics for one control period (``substeps`` MuJoCo steps).
+        """Run the physics for one control period (``substeps`` MuJoCo steps, one ``mj_step`` call).
 
         Like the joint torque, the surface stiffness is held over the period, at
         ``k_e`` of the period's midpoint (the mean of per-substep values to second
         order: ``k_e`` moves by at most ``T max|dk_e/dt|``, 5 N/m, within a period of
-        the paper's surface). The polishing friction is updated every substep from
-        the tip's velocity and normal force (its smoothed Coulomb law is a stiff
-        viscous damper at low sliding speed: held for a whole period it would chatter
-        on a light arm; holding only the normal force moves the Panda's overshoot by
-        0.16 % of ``f_d``). Without friction the substeps
-        run in one ``mj_step`` call. Against the former per-substep updates every
-        default metric moves by less than 0.1 % of ``f_d`` (``tests/test_metric_drift.py``).
+        the paper's surface). The polishing friction is MuJoCo's, every substep
+        (:mod:`fuzzy_foaic.plants.friction`); its actuators are aimed and scaled here,
+        from the period's normal force and the tip's velocity.
         """
         m, d = self.model, self.data
         surf = self.scenario.surface
         midpoint = d.time + 0.5 * (self.substeps - 1) * m.opt.timestep
         self.surface.set(surf.stiffness(midpoint), surf.damping_n_s_per_m)
-        if self.friction:
-            normal_force = self.surface.normal_force
-            for _ in range(self.substeps):
-                self._apply_friction(normal_force(d))
-                mujoco.mj_step(m, d)
-        else:
-            mujoco.mj_step(m, d, self.substeps)
+        if self._friction is not None:
+            self._friction.update(self.contact_force(), self._friction_normal)
+        mujoco.mj_step(m, d, self.substeps)
         self._periods += 1
         self.time_s += self.period_s
         if d.time < self.time_s - 0.5 * m.opt.timestep:
             # MuJoCo resets the state (and its clock) when it detects an instability
             self._mujoco_reset = True
-
-    FRICTION_SMOOTHING_M_S = 1e-3
-    """Below this tangential speed [m/s] the Coulomb friction is smoothed (``v / sqrt(v^2 + v_eps^2)``)."""
-
-    def _apply_friction(self, f_n: float) -> None:
-        """Tangential Coulomb friction ``-mu f_n v_t / |v_t|`` at the tool tip, as an external force,
-        for the normal force ``f_n`` [N] and the tip's current velocity.
-
-        MuJoCo's own friction rows inherit the surface's very soft impedance (the
-        price of the N/m normal stiffness) and give almost no friction, so the
-        polishing friction is modelled explicitly: it acts on the tool body at
-        the tip, where the wrist sensor sees it like a real contact force.
-        Plain float arithmetic: this runs every physics step.
-        """
-        d = self.data
-        xfrc = self._xfrc
-        if d.ncon == 0:
-            if self._friction_on:
-                xfrc[:] = 0.0
-                self._friction_on = False
-            return
-        if f_n <= 0.0:
-            xfrc[:] = 0.0
-            return
-        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, self._vel6, 0)
-        _, _, _, vx, vy, vz = self._vel6.tolist()
-        nx, ny, nz = self._friction_normal
-        vn = vx * nx + vy * ny + vz * nz
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        gain = -self.friction * f_n / math.sqrt(tx * tx + ty * ty + tz * tz + self.FRICTION_SMOOTHING_M_S**2)
-        fx, fy, fz = gain * tx, gain * ty, gain * tz
-        px, py, pz = self._tip_xpos.tolist()
-        cx, cy, cz = self._tool_xipos.tolist()
-        rx, ry, rz = px - cx, py - cy, pz - cz
-        xfrc[:] = (fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx)
-        self._friction_on = True
 
     def diverged(self) -> bool:
         """MuJoCo detected an instability: it then resets the state and its clock, which
@@ -391,7 +389,7 @@ class ArmPlant(Plant):
             return super()._load_model(mj_file)
         path = self.scenario.path
         key = (str(mj_file), self.surface_geom, path.start_y_m, path.height_z_m, surf.location_error_m)
-        key += tuple(getattr(surf, f) for f in WORKPIECE_FIELDS)
+        key += tuple(getattr(surf, f) for f in WORKPIECE_FIELDS) + (surf.friction > 0.0,)
         cached = _WORKPIECE_MODELS.get(key)
         if cached is None:
             cached = self._build_workpiece_model(mj_file)
@@ -436,6 +434,7 @@ class ArmPlant(Plant):
             geom.type = mujoco.mjtGeom.mjGEOM_MESH
             geom.meshname = "workpiece"
             geom.pos = [0.0, 0.0, 0.0]
+        self._add_friction(spec)
         return spec.compile(), true, nominal
 
     def normal_world(self) -> np.ndarray:
@@ -467,11 +466,9 @@ class ArmPlant(Plant):
         """Contact force on the tool (3,) [N] in the world from the wrist sensor and the tool's
         accelerometer: ``m_tool (a - g) - F_sensor`` (both rotated into the world)."""
         d = self.data
-        sd = d.sensordata
-        fa, aa = self._force_adr, self._accel_adr
-        f_w = d.site_xmat[self._site_id].reshape(3, 3) @ sd[fa : fa + 3]
-        a_w = d.site_xmat[self._accel_site_id].reshape(3, 3) @ sd[aa : aa + 3]
-        return self._tool_mass * a_w - f_w
+        aa = self._accel_adr
+        a_w = d.site_xmat[self._accel_site_id].reshape(3, 3) @ d.sensordata[aa : aa + 3]
+        return self._tool_mass * a_w - self.wrist_force_world()
 
     def _update_normal_estimate(self) -> None:
         f = self.measured_contact_force()

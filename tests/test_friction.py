@@ -1,0 +1,122 @@
+"""The polishing friction (fuzzy_foaic.plants.friction) against closed forms.
+
+A 1 kg block on three slide joints (x: the normal; y and a third axis in the y-z
+plane, oblique so that MuJoCo's mass matrix and damping derivative have off-diagonal
+terms, as an arm's do), the friction actuators at its tip site, no gravity, ``mu = 0.3``, ``f_n = 10 N``:
+the Coulomb force is ``mu f_n = 3 N`` and the stick damper ``c = mu f_n / v_eps =
+3000 N s/m``. At ``h = 1 ms``, ``c h / m = 3``: an explicit damper would diverge
+(``v_{k+1} = (1 - c h / m) v_k = -2 v_k``); MuJoCo's implicitfast integrator gives
+``v_{k+1} = v_k / (1 + c h / m)``. A clamped (slipping) actuator is a constant
+force, integrated exactly by the semi-implicit Euler step.
+"""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from fuzzy_foaic.assets import scenarios_dir
+from fuzzy_foaic.bench.loop import Episode, build_strategy
+from fuzzy_foaic.plants.friction import SMOOTHING_M_S, TipFriction, add_tip_friction
+from fuzzy_foaic.scenario import load_scenario
+
+MU, F_N, MASS, H = 0.3, 10.0, 1.0, 1e-3
+LIMIT = MU * F_N
+C = LIMIT / SMOOTHING_M_S
+NORMAL = (1.0, 0.0, 0.0)
+AXES = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.6, 0.8]])
+"""The slide joints' axes (rows): the block's velocity is ``AXES.T @ qvel``."""
+
+BLOCK = f"""
+<mujoco>
+  <option timestep="{H}" integrator="implicitfast" gravity="0 0 0"/>
+  <worldbody>
+    <body name="block">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <joint name="y" type="slide" axis="0 1 0"/>
+      <joint name="w" type="slide" axis="{' '.join(map(str, AXES[2]))}"/>
+      <geom type="sphere" size="0.01" mass="{MASS}" contype="0" conaffinity="0"/>
+      <site name="tip" pos="0.01 0 0"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def block(velocity):
+    spec = mujoco.MjSpec.from_string(BLOCK)
+    add_tip_friction(spec, "tip")
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    data.qvel[:] = np.linalg.solve(AXES.T, velocity)
+    mujoco.mj_forward(model, data)
+    return model, data, TipFriction(model, data, "tip", MU)
+
+
+def velocity(data):
+    """The block's velocity (3,) [m/s], world frame."""
+    return AXES.T @ data.qvel
+
+
+def steps(model, data, friction, n, f_n=F_N, per_update=1):
+    for _ in range(n // per_update):
+        friction.update(f_n, NORMAL)
+        mujoco.mj_step(model, data, per_update)
+
+
+def test_slip_decelerates_at_mu_f_n_over_m_along_the_velocity():
+    v0 = 0.1
+    direction = np.array([math.cos(0.5), math.sin(0.5)])
+    model, data, friction = block([0.05, *(v0 * direction)])  # a normal velocity too: ignored
+    steps(model, data, friction, 20, per_update=4)  # re-aimed once per 4 ms period, as the plant does
+    expected = (v0 - 20 * H * LIMIT / MASS) * direction
+    np.testing.assert_allclose(velocity(data)[1:], expected, rtol=0, atol=1e-12)
+    assert velocity(data)[0] == pytest.approx(0.05, abs=1e-15)  # no friction along the normal
+    np.testing.assert_allclose(friction.force_world(), [0.0, *(-LIMIT * direction)], rtol=0, atol=1e-12)
+
+
+def test_stick_damper_is_implicit_where_an_explicit_one_would_diverge():
+    v0 = 0.2 * SMOOTHING_M_S  # c v0 = 0.6 N < mu f_n: the damper, not the limit
+    model, data, friction = block([0.0, v0, 0.0])
+    for k in range(1, 6):
+        steps(model, data, friction, 1)
+        assert velocity(data)[1] == pytest.approx(v0 / (1.0 + C * H / MASS) ** k, rel=1e-9)
+
+
+def test_a_force_below_the_limit_creeps_at_f_over_c_and_above_it_slips():
+    model, data, friction = block([0.0, 0.0, 0.0])
+    data.xfrc_applied[model.body("block").id, 1] = 2.0  # N along y: 2 N < 3 N
+    steps(model, data, friction, 60)
+    assert velocity(data)[1] == pytest.approx(2.0 / C, rel=1e-9)  # fixed point of (m v + h F) / (m + h c)
+    data.xfrc_applied[model.body("block").id, 1] = 4.0  # above mu f_n: slips
+    steps(model, data, friction, 20)  # reaches the limit within a few steps
+    v = velocity(data)[1]
+    steps(model, data, friction, 10)
+    assert velocity(data)[1] - v == pytest.approx(10 * H * (4.0 - LIMIT) / MASS, rel=1e-9)
+
+
+def test_no_normal_force_no_friction():
+    model, data, friction = block([0.0, 0.1, 0.0])
+    steps(model, data, friction, 10, f_n=0.0)
+    assert velocity(data)[1] == pytest.approx(0.1, abs=1e-15)
+
+
+def test_the_arm_slides_with_the_coulomb_force_of_each_period():
+    """PUMA 560 strokes: in the tracking stage the tip slides at ~5 cm/s, so the friction
+    actuator along the sliding direction sits at its limit, mu times the period's normal force."""
+    scenario = load_scenario(scenarios_dir() / "puma560-constant.toml", {"timing.duration_s": 2.0})
+    strategy = build_strategy("io-aic", scenario).strategy
+    strategy.reset()
+    episode = Episode(scenario)
+    plant = episode.plant
+    checked = 0
+    while not episode.done:
+        obs = episode.observe()
+        episode.step(strategy.step(obs.f_obs, obs.f_d))
+        if obs.t > 1.2 and not episode.done:  # sliding (the stroke starts at 1 s)
+            force = plant._friction.force_world()
+            sliding = plant._friction.sliding_direction
+            assert force @ sliding == pytest.approx(-scenario.surface.friction * obs.f_e, rel=1e-9)
+            checked += 1
+    assert checked > 150
