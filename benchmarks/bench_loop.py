@@ -2,11 +2,14 @@
 
 Reports, for the PUMA 560 polishing scenario:
 
-* the full control step (sensor, strategy, IK, computed torque, surface update,
-  friction, physics substeps, logging): the loop of ``fuzzy_foaic.sim.run``;
-* the bare physics of that step: its ``mj_step`` calls alone, on the same scene
-  in contact;
+* the full control step (sensor, strategy, IK, computed torque, surface and
+  friction update, physics substeps, logging): the loop of ``fuzzy_foaic.bench.loop.run``;
+* the bare physics of that step: its ``mj_step`` calls alone, replayed on the same
+  trajectory (the run's torques, surface stiffness and friction settings written
+  back before each period's call, untimed) so nothing but MuJoCo runs between them;
 * their ratio (target <= 2x) and the real-time factor (target >= 100x);
+* for the record, the same ``mj_step`` calls timed inside the loop (with the
+  controller's Python in between they run on colder caches) and the rest of the step;
 * with ``--bench``, the wall time of the whole default bench (``fuzzy-foaic bench``,
   every scenario of ``scenarios/`` with the six strategies) on ``--jobs`` workers
   (target <= 15 s on 2 cores).
@@ -26,37 +29,74 @@ import time
 from pathlib import Path
 
 import mujoco
+import numpy as np
 import targets
 
 from fuzzy_foaic.bench.loop import RunSpec, run
-from fuzzy_foaic.control.strategies import build
-from fuzzy_foaic.plants import make_plant
 from fuzzy_foaic.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def steady_contact_plant(scenario):
-    """A plant in steady polishing contact (400 periods of IO-AIC), for timing bare physics."""
-    plant = make_plant(scenario)
-    strategy = build("io-aic", scenario.strategy)
-    for _ in range(400):  # reach contact and start the stroke
-        u = strategy.step(plant.observed_force(), scenario.desired_force(plant.time_s))
-        plant.command(plant.reference_position + u)
-        plant.advance()
-    assert plant.data.ncon > 0, "not in contact"
-    return plant
+MODEL_INPUTS = ("geom_solref", "actuator_gear", "actuator_biasprm", "actuator_forcerange")
+"""The model arrays a plant rewrites each period (surface stiffness, friction actuators)."""
 
 
-def bare_physics_us(plant, periods: int) -> float:
-    """Microseconds of ``substeps`` mj_step calls per period, from the plant's state."""
-    m, d = plant.model, plant.data
-    n = plant.substeps
-    start = time.perf_counter()
-    for _ in range(periods):
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-    return (time.perf_counter() - start) / periods * 1e6
+class RecordedPhysics:
+    """Wraps ``mujoco.mj_step`` during one run: times every call in the loop and records its
+    inputs (``ctrl`` and :data:`MODEL_INPUTS`) and the state before the first call, to replay them."""
+
+    def __init__(self) -> None:
+        self.inputs: list[tuple] = []
+        self.in_loop_s = 0.0
+        self.start_state = None
+
+    def __enter__(self):
+        self._mj_step = mujoco.mj_step
+
+        def step(m, d, nstep=1):
+            if self.start_state is None:
+                self.start_state = (m, d, _state(m, d))
+            self.inputs.append((d.ctrl.copy(), *(getattr(m, name).copy() for name in MODEL_INPUTS), nstep))
+            t = time.perf_counter()
+            self._mj_step(m, d, nstep)
+            self.in_loop_s += time.perf_counter() - t
+
+        mujoco.mj_step = step
+        return self
+
+    def __exit__(self, *exc):
+        mujoco.mj_step = self._mj_step
+
+    def replay_us(self) -> float:
+        """Microseconds per period of the recorded ``mj_step`` calls, replayed from the recorded
+        start state with their recorded inputs (written before each call, outside the timing)."""
+        m, d, state = self.start_state
+        d2 = mujoco.MjData(m)
+        mujoco.mj_setState(m, d2, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(m, d2)
+        total = 0.0
+        for ctrl, *arrays, nstep in self.inputs:
+            d2.ctrl[:] = ctrl
+            for name, value in zip(MODEL_INPUTS, arrays):
+                getattr(m, name)[:] = value
+            t = time.perf_counter()
+            mujoco.mj_step(m, d2, nstep)
+            total += time.perf_counter() - t
+        return total / len(self.inputs) * 1e6
+
+
+def _state(m, d):
+    state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    return state
+
+
+def recorded_run(spec: RunSpec):
+    """One run with its physics recorded (:class:`RecordedPhysics`); the run's model is kept."""
+    with RecordedPhysics() as physics:
+        result = run(spec)
+    return result, physics
 
 
 def main() -> int:
@@ -75,17 +115,21 @@ def main() -> int:
     if args.duration is not None:
         overrides = {"timing.duration_s": args.duration, "timing.contact_stage_s": min(1.0, args.duration / 2)}
     scenario = load_scenario(args.scenario, overrides)
-    plant = steady_contact_plant(scenario)
-    full_us = bare_us = float("inf")
+    spec = RunSpec(args.strategy, args.strategy, scenario)
+    _, physics = recorded_run(spec)
+    periods = len(physics.inputs)
+    full_us = bare_us = in_loop_us = float("inf")
     for _ in range(max(1, args.repeat)):  # interleaved, best of each: the same machine conditions
-        result = run(RunSpec(args.strategy, args.strategy, scenario))
-        steps = len(result.traces["t"])
-        full_us = min(full_us, result.metrics["wall_time_s"] / steps * 1e6)
-        bare_us = min(bare_us, bare_physics_us(plant, steps))
+        result = run(spec)
+        full_us = min(full_us, result.metrics["wall_time_s"] / (len(result.traces["t"]) - 1) * 1e6)
+        bare_us = min(bare_us, physics.replay_us())
+        in_loop_us = min(in_loop_us, recorded_run(spec)[1].in_loop_s / periods * 1e6)
     period_us = scenario.timing.period_s * 1e6
     print(f"6-DOF control step ({scenario.name}, {args.strategy}, {scenario.timing.substeps} physics substeps)")
-    print(f"  full control step:       {full_us:8.1f} us")
-    print(f"  bare physics (mj_step):  {bare_us:8.1f} us")
+    print(f"  full control step:                   {full_us:8.1f} us")
+    print(f"  bare physics (mj_step, replayed):    {bare_us:8.1f} us")
+    print(f"  the same mj_step calls in the loop:  {in_loop_us:8.1f} us  (the rest of the step: "
+          f"{full_us - in_loop_us:.1f} us)")
     checks.add("ratio", "6-DOF control step / its bare mj_step substeps", full_us / bare_us, "x")
     checks.add("rtf", "real-time factor of one 6-DOF run", period_us / full_us, "x")
 

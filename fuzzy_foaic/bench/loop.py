@@ -30,7 +30,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..control.interface import Strategy, signals_of
+from ..control.interface import Strategy
 from ..control.params import build_params
 from ..control.registry import GROUP_NAMES, StrategyError, builtin_names, resolve
 from ..plants import make_plant
@@ -201,7 +201,10 @@ class Episode:
         if self._guard is not None:
             self._guard.reset()
         n = self.n
-        self.traces = {name: np.full(n, np.nan) for name in TRACE_NAMES}
+        self._table = np.full((n, len(TRACE_NAMES)), np.nan)
+        """One row per period, one column per :data:`TRACE_NAMES` (a row written in one call)."""
+        self.traces = {name: self._table[:, i] for i, name in enumerate(TRACE_NAMES)}
+        """The traces so far (views of the table's columns; NaN where not reached)."""
         self.signal_names: tuple[str, ...] = ()
         if self.capture_scene:
             nbody = self.plant.model.nbody
@@ -248,18 +251,12 @@ class Episode:
         command the inner loop and run the physics to the next period. Returns :attr:`done`."""
         obs = self.observe()
         u = float(u)
-        k, tr, plant = self.k, self.traces, self.plant
+        k, plant = self.k, self.plant
         x_c = self.x_r + u
         if self._guard is not None:  # the force guard's reflex may override the command
             x_c = self._guard.command(obs.f_obs, x_c, plant.x_c)
-        tr["t"][k] = obs.t
-        tr["f_e"][k] = obs.f_e
-        tr["f_obs"][k] = obs.f_obs
-        tr["f_d"][k] = obs.f_d
-        tr["k_e"][k] = self.scenario.surface.stiffness(obs.t)
-        tr["x"][k] = obs.x
-        tr["x_c"][k] = x_c
-        tr["u"][k] = u
+        t = obs.t  # the row in TRACE_NAMES order
+        self._table[k] = (t, obs.f_e, obs.f_obs, obs.f_d, self.scenario.surface.stiffness(t), obs.x, x_c, u)
         if signals:
             self._record_signals(k, signals)
         if self.capture_scene:
@@ -337,7 +334,7 @@ class Episode:
     def result(self, spec: RunSpec, strategy_name: str = "", parameters: dict | None = None) -> RunResult:
         """The run's traces (up to the last period reached), metrics and scene."""
         reached = self.k
-        traces = {name: arr[:reached] for name, arr in self.traces.items()}
+        traces = {name: np.ascontiguousarray(arr[:reached]) for name, arr in self.traces.items()}
         bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
         good = slice(0, bad[0] if bad.size else reached)  # metrics over the finite samples
         timing = self.scenario.timing
@@ -391,11 +388,12 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
     strategy = built.strategy
     strategy.reset()
     episode = Episode(spec.scenario, capture_scene)
-    has_signals = callable(getattr(strategy, "signals", None))
+    signals = getattr(strategy, "signals", None)
+    signals = signals if callable(signals) else None
+    step = strategy.step
     while not episode.done:
         obs = episode.observe()
-        u = strategy.step(obs.f_obs, obs.f_d)
-        episode.step(u, signals_of(strategy) if has_signals else None)
+        episode.step(step(obs.f_obs, obs.f_d), signals() if signals is not None else None)
     return episode.result(spec, built.name, built.parameters)
 
 

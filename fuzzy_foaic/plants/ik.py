@@ -21,7 +21,10 @@ gives the same answer as the true one.
 
 from __future__ import annotations
 
+import math
+
 import eigenpy
+import mujoco
 import numpy as np
 import pinocchio as pin
 
@@ -61,6 +64,10 @@ class DampedLeastSquaresIK:
         self._damping_eye5 = self.lambda2 * np.eye(5)
         self._err = np.zeros(6)
         self._err5 = np.zeros(5)
+        self._jac5 = np.zeros((5, model.nv))
+        self._gram = np.zeros((5, 5))
+        self._x5 = np.zeros(5)
+        self._dq = np.zeros(model.nv)
         self.last_error = np.inf
 
     def solve(self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray, clip: bool = True) -> np.ndarray:
@@ -87,22 +94,39 @@ class DampedLeastSquaresIK:
         return q
 
     def _solve_axis(self, position: np.ndarray, axis: np.ndarray, q: np.ndarray, clip: bool) -> np.ndarray:
-        """The 5-D task (position and tool axis ``axis`` (3,), world frame) in the tool frame."""
+        """The 5-D task (position and tool axis ``axis`` (3,), world frame) in the tool frame.
+
+        Runs once per control period: the 3 x 3 algebra is in plain floats and the damped
+        solve ``J^T (J J^T + lambda^2 I)^-1 e`` in MuJoCo's small dense routines (``mju_*``),
+        each a fraction of a numpy call's overhead at this size.
+        """
         model, data, fid = self.model, self.data, self.frame_id
-        err = self._err5
+        px, py, pz = position.tolist()
+        ax, ay, az = axis.tolist()
+        jac, gram, x, dq, err = self._jac5, self._gram, self._x5, self._dq, self._err5
         for _ in range(self.iterations):
             pin.computeJointJacobians(model, data, q)  # also the forward kinematics
             current = pin.updateFramePlacement(model, data, fid)
-            rot_t = current.rotation.T
-            err[:3] = rot_t @ (position - current.translation)
-            dx, dy, _ = (rot_t @ axis).tolist()
-            err[3] = -dy  # e_z x d = (-d_y, d_x, 0)
-            err[4] = dx
-            self.last_error = float(np.sqrt(err @ err))
+            (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = current.rotation.tolist()
+            tx, ty, tz = current.translation.tolist()
+            dx, dy, dz = px - tx, py - ty, pz - tz
+            # e = [R^T (p_d - p); (e_z x R^T z_d)_xy], e_z x d = (-d_y, d_x, 0)
+            e0 = r00 * dx + r10 * dy + r20 * dz
+            e1 = r01 * dx + r11 * dy + r21 * dz
+            e2 = r02 * dx + r12 * dy + r22 * dz
+            d0 = r00 * ax + r10 * ay + r20 * az
+            d1 = r01 * ax + r11 * ay + r21 * az
+            self.last_error = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
             if self.last_error < self.tolerance:
                 break
-            jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:5]
-            q += jac.T @ eigenpy.LLT(jac @ jac.T + self._damping_eye5).solve(err)
+            err[:] = (e0, e1, e2, -d1, d0)
+            jac[:] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:5]
+            mujoco.mju_mulMatMatT(gram, jac, jac)
+            gram += self._damping_eye5
+            mujoco.mju_cholFactor(gram, 0.0)
+            mujoco.mju_cholSolve(x, gram, err)
+            mujoco.mju_mulMatTVec(dq, jac, x)
+            q += dq
             if clip:
                 np.clip(q, self.lower, self.upper, out=q)
         return q
