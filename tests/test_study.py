@@ -351,7 +351,7 @@ def test_force_feedforward_adds_jacobian_transpose_of_the_sensed_force(name):
         mujoco.mj_forward(p.model, p.data)
         forces.append(p.observed_force())
         p.command(0.0025)
-        torques.append(p.data.ctrl.copy())
+        torques.append(p.joint_torque.copy())
     assert forces[0] == forces[1] and forces[0] > 1.0  # pressing
     jacp = np.zeros((3, plants[1].model.nv))
     mujoco.mj_jacSite(plants[1].model, plants[1].data, jacp, None, plants[1].model.site("tool_tip").id)

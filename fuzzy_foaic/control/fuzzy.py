@@ -22,8 +22,8 @@ Two inferences:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,7 +59,11 @@ def universe(subdivisions: int) -> np.ndarray:
 
 
 def _memberships(x: float) -> tuple[int, float, float]:
-    """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe)."""
+    """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe).
+
+    The hot paths (:meth:`FastFuzzyRule._mamdani`, :meth:`FastFuzzyRule._weighted_centre`)
+    inline this, with the same operations, so all give bit-identical grades.
+    """
     if x <= -UNIVERSE_HALF_WIDTH:
         return 0, 1.0, 0.0
     if x >= UNIVERSE_HALF_WIDTH:
@@ -68,6 +72,44 @@ def _memberships(x: float) -> tuple[int, float, float]:
     i = min(int(t), 5)
     f = t - i
     return i, 1.0 - f, f
+
+
+class _Cell(NamedTuple):
+    """What the evaluators precompute for the input cell ``[c_i, c_{i+1}] x [c_j, c_{j+1}]``.
+
+    Only the four rules ``(i, j), (i, j+1), (i+1, j), (i+1, j+1)`` can fire in a
+    cell; ``k00, k01, k10, k11`` are their consequents (output-set indices).
+    ``centres`` are those sets' centres (weighted centre); ``interior`` the
+    distinct consequents other than NB and PB, each with its centre;
+    ``has_nb``/``has_pb`` whether NB (0) / PB (6) is among them; ``pairs`` the
+    neighbouring consequents ``(q, q+1)``, each as ``(q, c_q, (c_q + c_{q+1}) / 2)``.
+    """
+
+    k00: int
+    k01: int
+    k10: int
+    k11: int
+    centres: tuple[float, float, float, float]
+    interior: tuple[tuple[int, float], ...]
+    has_nb: bool
+    has_pb: bool
+    pairs: tuple[tuple[int, float, float], ...]
+
+
+def _cell(i: int, j: int) -> _Cell:
+    ks = (_RULE_INDEX[i][j], _RULE_INDEX[i][j + 1], _RULE_INDEX[i + 1][j], _RULE_INDEX[i + 1][j + 1])
+    active = sorted(set(ks))
+    return _Cell(
+        *ks,
+        centres=tuple(CENTRES[k] for k in ks),
+        interior=tuple((k, CENTRES[k]) for k in active if 0 < k < 6),
+        has_nb=0 in active,
+        has_pb=6 in active,
+        pairs=tuple((q, CENTRES[q], CENTRES[q] + 0.5 * _SPACING) for q in active if q + 1 in active),
+    )
+
+
+_CELLS = tuple(_cell(i, j) for i in range(6) for j in range(6))  # cell (i, j) at 6 i + j
 
 
 class FastFuzzyRule:
@@ -94,130 +136,194 @@ class FastFuzzyRule:
         """Activation of each output set (max over its rules of min of the antecedents)."""
         i, a0, a1 = _memberships(e)
         j, b0, b1 = _memberships(de)
-        w = [0.0] * 7
-        for row, ma in ((_RULE_INDEX[i], a0), (_RULE_INDEX[i + 1], a1)):
-            if ma > 0.0:
-                s = ma if ma < b0 else b0
-                k = row[j]
-                if s > w[k]:
-                    w[k] = s
-                s = ma if ma < b1 else b1
-                k = row[j + 1]
-                if s > w[k]:
-                    w[k] = s
-        return w
+        k00, k01, k10, k11 = _CELLS[6 * i + j][:4]
+        return _strengths(a0, a1, b0, b1, k00, k01, k10, k11)
 
     def _weighted_centre(self, e: float, de: float) -> float:
-        i, a0, a1 = _memberships(e)
-        j, b0, b1 = _memberships(de)
-        num = 0.0
-        den = 0.0
-        for ie, ma in ((i, a0), (i + 1, a1)):
-            row = _RULE_INDEX[ie]
-            for jd, mb in ((j, b0), (j + 1, b1)):
-                p = ma * mb
-                num += p * CENTRES[row[jd]]
-                den += p
-        return num / den
+        """Eq. (22): ``sum_r p_r c_r / sum_r p_r`` over the cell's four rules, ``p_r`` the product of their grades."""
+        # _memberships(e) and _memberships(de), inlined
+        if e <= -UNIVERSE_HALF_WIDTH:
+            i, a1 = 0, 0.0
+        elif e >= UNIVERSE_HALF_WIDTH:
+            i, a1 = 5, 1.0
+        else:
+            t = (e + UNIVERSE_HALF_WIDTH) / _SPACING
+            i = int(t)  # t >= 0: int() is floor()
+            if i > 5:
+                i = 5
+            a1 = t - i
+        if de <= -UNIVERSE_HALF_WIDTH:
+            j, b1 = 0, 0.0
+        elif de >= UNIVERSE_HALF_WIDTH:
+            j, b1 = 5, 1.0
+        else:
+            t = (de + UNIVERSE_HALF_WIDTH) / _SPACING
+            j = int(t)
+            if j > 5:
+                j = 5
+            b1 = t - j
+        a0 = 1.0 - a1
+        b0 = 1.0 - b1
+        c00, c01, c10, c11 = _CELLS[6 * i + j].centres
+        p00 = a0 * b0
+        p01 = a0 * b1
+        p10 = a1 * b0
+        p11 = a1 * b1
+        return (p00 * c00 + p01 * c01 + p10 * c10 + p11 * c11) / (p00 + p01 + p10 + p11)
 
     def _mamdani(self, e: float, de: float) -> float:
-        # Hot path of the 4 ms loop: _interval_integrals inlined (same algebra).
-        w = self.rule_strengths(e, de)
-        n = self.subdivisions
+        """Centroid of the max of the clipped consequents, as scikit-fuzzy integrates it.
+
+        With ``t in [0, 1]`` the position between two neighbouring centres
+        ``c_q`` and ``c_{q+1}``, the aggregate there is ``max(g1, g2)``,
+        ``g1 = min(a, 1 - t)`` (set ``q`` clipped at its activation ``a``),
+        ``g2 = min(b, t)`` (set ``q+1`` clipped at ``b``). Since
+        ``max(g1, g2) = g1 + g2 - min(g1, g2)``, the exact integrals are the sum
+        over the active sets of their whole clipped triangles, minus, for each
+        pair of active neighbours, the integral of their overlap
+        ``min(a, b, t, 1 - t)``:
+
+        * set ``k`` clipped at ``x``: area ``x (2 - x)``, first moment
+          ``c_k x (2 - x)`` (symmetric); NB and PB keep only their inner half:
+          area ``x - x^2 / 2``, moment ``c_k (x - x^2 / 2) + S mu(x)`` for NB,
+          ``- S mu(x)`` for PB, with ``mu(x) = int t min(x, 1 - t) dt
+          = x/2 - x^2/2 + x^3/6`` and ``S`` the spacing of the centres;
+        * overlap with ``m = min(a, b, 1/2)``: area ``m - m^2``, moment that
+          times the mid-point ``(c_q + c_{q+1}) / 2`` (symmetric).
+
+        Areas are in units of ``t`` (``S`` cancels in the centroid), moments in
+        units of ``t`` times the output's.
+
+        ``g1 - g2`` is non-increasing, so the envelope switches once, at
+        ``t*``: ``1/2`` if ``a, b >= 1/2``, ``a`` if ``a <= b``, else ``1 - b``.
+        Its other kinks, ``1 - a`` and ``b``, are scikit-fuzzy's own cut points
+        and its grid is ``{i / n}``, so scikit-fuzzy's interpolant is exact
+        except when ``t*`` is on neither: then it bridges the cell
+        ``[lo, hi]`` around ``t*`` (its grid cell, narrowed to the nearest cut
+        points on either side) by a straight line. The envelope's slopes are ``-1`` or ``0`` left of ``t*``
+        and ``+1`` or ``0`` right of it (``-1, +1`` for ``a, b >= 1/2``, else
+        one is ``0``), so the line adds a triangle of area
+        ``(t* - lo)(hi - t*)`` times ``1`` (both slopes) or ``1/2`` (one), with
+        its centroid at ``(lo + t* + hi) / 3``.
+
+        Only the active sets and pairs of the input cell are visited
+        (:class:`_Cell`); the result equals the former interval-by-interval
+        sum to rounding (~1e-15).
+        """
+        # _memberships(e) and _memberships(de), inlined (the hot path of the 4 ms loop)
+        if e <= -UNIVERSE_HALF_WIDTH:
+            i, a1 = 0, 0.0
+        elif e >= UNIVERSE_HALF_WIDTH:
+            i, a1 = 5, 1.0
+        else:
+            t = (e + UNIVERSE_HALF_WIDTH) / _SPACING
+            i = int(t)  # t >= 0: int() is floor()
+            if i > 5:
+                i = 5
+            a1 = t - i
+        if de <= -UNIVERSE_HALF_WIDTH:
+            j, b1 = 0, 0.0
+        elif de >= UNIVERSE_HALF_WIDTH:
+            j, b1 = 5, 1.0
+        else:
+            t = (de + UNIVERSE_HALF_WIDTH) / _SPACING
+            j = int(t)
+            if j > 5:
+                j = 5
+            b1 = t - j
+        a0 = 1.0 - a1
+        b0 = 1.0 - b1
+        k00, k01, k10, k11, _, interior, has_nb, has_pb, pairs = _CELLS[6 * i + j]
+        # rule strengths (min AND, max per consequent): _strengths, inlined
+        w = [0.0] * 7
+        w[k00] = a0 if a0 < b0 else b0
+        s = a0 if a0 < b1 else b1
+        if s > w[k01]:
+            w[k01] = s
+        s = a1 if a1 < b0 else b0
+        if s > w[k10]:
+            w[k10] = s
+        s = a1 if a1 < b1 else b1
+        if s > w[k11]:
+            w[k11] = s
+        # whole clipped sets (area in units of the spacing S; moment in [-10, 10] units times that)
         area = 0.0
         moment = 0.0
-        a = w[0]
-        for q in range(6):
-            b = w[q + 1]  # a: the falling set on [c_q, c_{q+1}], b: the rising one
-            if a == 0.0:
-                if b != 0.0:  # only the rising set: no crossing inside
-                    a_t = b - 0.5 * b * b
-                    m_t = 0.5 * b - b * b * b / 6.0
-                    area += a_t
-                    moment += CENTRES[q] * a_t + _SPACING * m_t
-            elif b == 0.0:  # only the falling set: no crossing inside
-                c = 1.0 - a
-                a_t = a - 0.5 * a * a
-                m_t = 0.5 * a * c * c + 1.0 / 6.0 - c * c * (0.5 - c / 3.0)
-                area += a_t
-                moment += CENTRES[q] * a_t + _SPACING * m_t
+        for k, c in interior:
+            x = w[k]
+            x *= 2.0 - x
+            area += x
+            moment += c * x
+        if has_nb:
+            x = w[0]
+            a_t = x - 0.5 * x * x
+            area += a_t
+            moment += CENTRES[0] * a_t + _SPACING * x * (0.5 - x * (0.5 - x / 6.0))
+        if has_pb:
+            x = w[6]
+            a_t = x - 0.5 * x * x
+            area += a_t
+            moment += CENTRES[6] * a_t - _SPACING * x * (0.5 - x * (0.5 - x / 6.0))
+        # neighbouring active sets: their overlap, and scikit-fuzzy's bridge at the crossing t*
+        n = self.subdivisions
+        for q, left, mid in pairs:
+            a = w[q]
+            b = w[q + 1]
+            if a >= 0.5 and b >= 0.5:
+                ts = 0.5
+                o = 0.25
+                turn = 1.0  # slopes -1 | +1
+            elif a <= b:
+                if a == 0.0:
+                    continue
+                ts = a
+                o = a - a * a
+                turn = 0.5  # slopes 0 | +1
             else:
-                a_t, m_t = _interval_integrals(a, b, n)
-                area += a_t
-                moment += CENTRES[q] * a_t + _SPACING * m_t
-            a = b
+                if b == 0.0:
+                    continue
+                ts = 1.0 - b
+                o = b - b * b
+                turn = 0.5  # slopes -1 | 0
+            area -= o
+            moment -= mid * o
+            g = ts * n
+            m = int(g)  # g > 0: int() is floor()
+            ca = 1.0 - a
+            if g - m <= 1e-9 or m + 1 - g <= 1e-9 or abs(ts - ca) <= 1e-12 or abs(ts - b) <= 1e-12:
+                continue  # t* on the grid or a cut point: nothing is bridged
+            lo = m / n
+            hi = (m + 1) / n
+            if ca < ts:
+                if lo < ca:
+                    lo = ca
+            elif ca < hi:
+                hi = ca
+            if b < ts:
+                if lo < b:
+                    lo = b
+            elif b < hi:
+                hi = b
+            tri = turn * (ts - lo) * (hi - ts)
+            area += tri
+            moment += tri * (left + _SPACING * (lo + ts + hi) / 3.0)
         return moment / area
 
 
-def _interval_integrals(a: float, b: float, n: int) -> tuple[float, float]:
-    """``int f dt`` and ``int t f dt`` on ``t in [0, 1]`` as scikit-fuzzy integrates them.
-
-    ``f(t) = max(g1, g2)`` with ``g1 = min(a, 1 - t)`` (the set on the left,
-    clipped at its activation ``a``) and ``g2 = min(b, t)`` (the set on the
-    right, clipped at ``b``) is the aggregate between two neighbouring set
-    centres (``t = 0`` at the left one). ``g1 - g2`` is non-increasing, so the
-    envelope switches once, at ``t*``: ``1/2`` if ``a, b >= 1/2``, ``a`` if
-    ``a <= b``, else ``1 - b``. Its other kinks, ``1 - a`` and ``b``, are
-    scikit-fuzzy's own cut points. scikit-fuzzy integrates the linear
-    interpolant on its grid ``{i/n}`` plus those cuts: when ``t*`` is on
-    neither, the cell around it is bridged by a straight line, and so here.
-    """
-    if a >= 0.5 and b >= 0.5:
-        ts = 0.5
-    elif a <= b:
-        ts = a
-    else:
-        ts = 1.0 - b
-    # exact integrals of g1 on [0, ts] and g2 on [ts, 1]
-    ca = 1.0 - a
-    if ts <= ca:
-        area = a * ts
-        moment = 0.5 * a * ts * ts
-    else:
-        area = a * ca + 0.5 * (a * a - (1.0 - ts) ** 2)
-        moment = 0.5 * a * ca * ca + (0.5 * ts * ts - ts**3 / 3.0) - (0.5 * ca * ca - ca**3 / 3.0)
-    if ts >= b:
-        area += b * (1.0 - ts)
-        moment += 0.5 * b * (1.0 - ts * ts)
-    else:
-        area += 0.5 * (b * b - ts * ts) + b * (1.0 - b)
-        moment += (b**3 - ts**3) / 3.0 + 0.5 * b * (1.0 - b * b)
-    if ts <= 0.0 or ts >= 1.0:
-        return area, moment
-    g = ts * n
-    lo = math.floor(g)
-    if g - lo <= 1e-9 or lo + 1 - g <= 1e-9 or (a > 0.0 and abs(ts - ca) <= 1e-12) or (b > 0.0 and abs(ts - b) <= 1e-12):
-        return area, moment  # t* is a grid or cut point: nothing is bridged
-    lo = lo / n
-    hi = (math.floor(g) + 1) / n
-    if a > 0.0:
-        if lo < ca < ts:
-            lo = ca
-        elif ts < ca < hi:
-            hi = ca
-    if b > 0.0:
-        if lo < b < ts:
-            lo = b
-        elif ts < b < hi:
-            hi = b
-    f_lo = _aggregate(a, b, lo)
-    f_hi = _aggregate(a, b, hi)
-    f_s = _aggregate(a, b, ts)
-    # straight line over [lo, hi] minus the two exact pieces
-    area += 0.5 * ((hi - lo) * (f_lo + f_hi) - (ts - lo) * (f_lo + f_s) - (hi - ts) * (f_s + f_hi))
-    moment += (
-        (hi - lo) * (f_lo * (2.0 * lo + hi) + f_hi * (lo + 2.0 * hi))
-        - (ts - lo) * (f_lo * (2.0 * lo + ts) + f_s * (lo + 2.0 * ts))
-        - (hi - ts) * (f_s * (2.0 * ts + hi) + f_hi * (ts + 2.0 * hi))
-    ) / 6.0
-    return area, moment
-
-
-def _aggregate(a: float, b: float, t: float) -> float:
-    fall = 1.0 - t
-    x = a if a < fall else fall
-    y = b if b < t else t
-    return x if x > y else y
+def _strengths(a0: float, a1: float, b0: float, b1: float, k00: int, k01: int, k10: int, k11: int) -> list[float]:
+    """Activation of each output set from the grades of the cell's four rules (consequents ``k..``)."""
+    w = [0.0] * 7
+    w[k00] = a0 if a0 < b0 else b0
+    s = a0 if a0 < b1 else b1
+    if s > w[k01]:
+        w[k01] = s
+    s = a1 if a1 < b0 else b0
+    if s > w[k10]:
+        w[k10] = s
+    s = a1 if a1 < b1 else b1
+    if s > w[k11]:
+        w[k11] = s
+    return w
 
 
 def build_skfuzzy_system(inference: str = "mamdani", universe_subdivisions: int = 10):
@@ -284,6 +390,7 @@ class FuzzySigma(SigmaSource):
         self.bound = float(bound)
         self.period_s = period_s
         self.rule = FastFuzzyRule(params.inference, params.universe_subdivisions)
+        self._evaluate = self.rule.evaluate  # bound once: sigma() runs every sample
         self._k_e = UNIVERSE_HALF_WIDTH / params.error_range_n
         self._k_de = UNIVERSE_HALF_WIDTH / params.rate_range_n_per_s
         if params.output_map == "paper":
@@ -293,10 +400,11 @@ class FuzzySigma(SigmaSource):
         self.reset()
 
     def sigma(self, e_f: float) -> float:
-        de_f = 0.0 if self._e_prev is None else (e_f - self._e_prev) / self.period_s
+        e_prev = self._e_prev
         self._e_prev = e_f
-        self.sigma_star = self.rule.evaluate(self._k_e * e_f, self._k_de * de_f)
-        return self._scale * self.sigma_star + self._offset
+        de_f = 0.0 if e_prev is None else (e_f - e_prev) / self.period_s
+        self.sigma_star = s = self._evaluate(self._k_e * e_f, self._k_de * de_f)
+        return self._scale * s + self._offset
 
     def reset(self) -> None:
         self._e_prev: float | None = None

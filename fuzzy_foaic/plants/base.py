@@ -266,6 +266,12 @@ class Plant(ABC):
             tau += self.contact_feedforward()
         self._motor_ctrl[:] = tau
 
+    @property
+    def joint_torque(self) -> np.ndarray:
+        """The joint motors' torques (nv,) [N m or N; the 1-DOF's slider: N] commanded for this
+        period (a view of ``data.ctrl``, whose further entries drive the friction actuators)."""
+        return self._motor_ctrl
+
     def contact_feedforward(self) -> np.ndarray:
         """``J(q)^T n f_s`` (nv,) [N m or N]: the joint torques that balance the sensor's normal force
         ``f_s`` [N] at the tip (``J`` the tip's translational Jacobian in the world frame, Pinocchio's model)."""
@@ -278,7 +284,7 @@ class Plant(ABC):
 
     def command_is_finite(self) -> bool:
         """The torque is finite and below ``mjMAXVAL`` (MuJoCo would silently zero it)."""
-        return max(map(abs, self.data.ctrl.tolist())) < self.MAX_VALUE  # False for nan too
+        return max(map(abs, self._motor_ctrl.tolist())) < self.MAX_VALUE  # False for nan too
 
     def advance(self) -> None:
         """Run the physics for one control period (``substeps`` MuJoCo steps, one ``mj_step`` call).
