@@ -1,9 +1,9 @@
 """The loop's speed-ups keep the physics: every default run's metrics within 0.1 % of f_d of the
-metrics computed before them (``tests/data/reference_metrics.json``, the 72 flat-wall runs).
+metrics computed before them (``tests/data/reference_metrics.json``, every default run).
 
 The table's ``about`` says where each part comes from: the 1-DOF runs from the landed
 reproduction (k_e updated every physics substep); the arm runs recomputed when the polishing
-friction moved into MuJoCo (``docs/open-points.md``, 19). ``python tests/test_metric_drift.py
+friction moved into MuJoCo (``docs/open-points.md``, 19), the curved-workpiece runs added then. ``python tests/test_metric_drift.py
 --update PREFIX...`` recomputes the runs of the scenarios whose names start with a prefix
 (only for a change of the physics, explained in the table's ``about``)."""
 
@@ -24,6 +24,8 @@ FORCE_TOL_N = 1e-3 * F_D_N
 """0.1 % of f_d, for the force metrics [N]; the percentage metrics are in % of f_d: 0.1 points."""
 FORCE_METRICS = ("peak_force_n", "rms_error_n", "max_abs_error_n")
 PCT_METRICS = ("overshoot_pct", "rms_error_pct", "max_error_pct")
+KEPT = ("contact_time_s", *FORCE_METRICS, *PCT_METRICS, "settling_time_s", "stable")
+"""The metrics the table keeps for each run."""
 
 
 def run_reference_scenarios(names: set[str]) -> dict[tuple[str, str], dict]:
@@ -36,7 +38,7 @@ def run_reference_scenarios(names: set[str]) -> dict[tuple[str, str], dict]:
 
 @pytest.fixture(scope="module")
 def current():
-    return run_reference_scenarios({r["scenario"] for r in REFERENCE})  # the flat-wall runs
+    return run_reference_scenarios({r["scenario"] for r in REFERENCE})
 
 
 def test_every_reference_run_still_runs(current):
@@ -57,12 +59,13 @@ def test_metrics_within_a_tenth_of_a_percent_of_f_d(current, ref):
 
 
 def _update(prefixes: list[str], about: str) -> None:
+    """Recompute (or add) the runs of every default scenario whose name starts with a prefix."""
     table = json.loads(TABLE.read_text())
-    names = {r["scenario"] for r in table["runs"] if r["scenario"].startswith(tuple(prefixes))}
+    names = {sc.name for sc in (load_scenario(p) for p in default_scenarios()) if sc.name.startswith(tuple(prefixes))}
     now = run_reference_scenarios(names)
-    for r in table["runs"]:
-        if r["scenario"] in names:
-            r["metrics"] = {k: v for k, v in now[(r["scenario"], r["label"])].items() if k in r["metrics"]}
+    keep = [r for r in table["runs"] if r["scenario"] not in names]
+    added = [{"scenario": k[0], "label": k[1], "metrics": {m: v for m, v in now[k].items() if m in KEPT}} for k in now]
+    table["runs"] = keep + added
     table["about"] = about
     TABLE.write_text(json.dumps(table, indent=1) + "\n")
 
