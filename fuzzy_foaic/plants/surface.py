@@ -8,7 +8,7 @@ configuration's true inverse inertia). Scaling ``K`` and ``B`` by ``(1 - d) A``
 gives ``f = K pen + B pen'`` (``docs/open-points.md``); a test
 measures the effective stiffness. The contact is frictionless (``condim = 1``):
 with this very soft impedance MuJoCo's friction rows would give almost no
-friction, so the plant applies the polishing friction explicitly.
+friction, so the polishing friction is modelled apart (:mod:`fuzzy_foaic.plants.friction`).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ class CompliantSurface:
         if int(model.geom_condim[self.geom_id]) != 1:
             raise ValueError(
                 f"geom {surface_geom!r}: condim = {int(model.geom_condim[self.geom_id])}, allowed 1 "
-                "(a frictionless contact; the polishing friction is applied explicitly by the plant)"
+                "(a frictionless contact; the polishing friction is modelled apart, fuzzy_foaic.plants.friction)"
             )
         model.geom_solimp[self.geom_id, :] = (IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0)
         self.diag_a = float(model.body_invweight0[tool_id, 0] + model.body_invweight0[surface_body, 0])
