@@ -10,6 +10,9 @@ Reports, for the PUMA 560 polishing scenario:
 * their ratio (target <= 2x) and the real-time factor (target >= 100x);
 * for the record, the same ``mj_step`` calls timed inside the loop (with the
   controller's Python in between they run on colder caches) and the rest of the step;
+* with ``--parts``, where one period goes inside the loop: observation, strategy, IK,
+  computed torque, friction and surface update, physics, traces and checks (each
+  timer adds ~0.1 us);
 * with ``--bench``, the wall time of the whole default bench (``fuzzy-foaic bench``,
   every scenario of ``scenarios/`` with the six strategies) on ``--jobs`` workers
   (target <= 15 s on 2 cores).
@@ -71,6 +74,10 @@ class RecordedPhysics:
     def replay_us(self) -> float:
         """Microseconds per period of the recorded ``mj_step`` calls, replayed from the recorded
         start state with their recorded inputs (written before each call, outside the timing)."""
+        return self.replay()[0]
+
+    def replay(self) -> tuple[float, mujoco.MjData]:
+        """:meth:`replay_us` and the replay's final data (the run's final state, bit for bit)."""
         m, d, state = self.start_state
         d2 = mujoco.MjData(m)
         mujoco.mj_setState(m, d2, state, mujoco.mjtState.mjSTATE_INTEGRATION)
@@ -83,13 +90,74 @@ class RecordedPhysics:
             t = time.perf_counter()
             mujoco.mj_step(m, d2, nstep)
             total += time.perf_counter() - t
-        return total / len(self.inputs) * 1e6
+        return total / len(self.inputs) * 1e6, d2
 
 
 def _state(m, d):
     state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
     mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_INTEGRATION)
     return state
+
+
+PARTS = (
+    ("Episode", "observe", "observation (sensor, f_d, true force)"),
+    ("strategy", "step", "strategy"),
+    ("Plant", "command", "inner loop: IK + computed torque"),
+    ("ArmPlant", "joint_reference", "  of which the IK (joint references)"),
+    ("Plant", "advance", "advance: friction + surface update + physics"),
+    ("mujoco", "mj_step", "  of which the physics (mj_step)"),
+)
+"""(owner, method, label) of the parts :func:`parts_us` times; indented labels are shares of the part above."""
+
+
+def parts_us(spec: RunSpec) -> dict[str, float]:
+    """Microseconds per period of each part of the loop, timed inside one run."""
+    from fuzzy_foaic.bench import loop
+    from fuzzy_foaic.plants import base
+
+    spent: dict[str, float] = {}
+    patched = []
+
+    def timed(owner, attr, key):
+        original = getattr(owner, attr)
+
+        def wrapper(*a, **k):
+            t = time.perf_counter()
+            out = original(*a, **k)
+            spent[key] = spent.get(key, 0.0) + time.perf_counter() - t
+            return out
+
+        patched.append((owner, attr, original))
+        setattr(owner, attr, wrapper)
+
+    owners = {"Episode": loop.Episode, "Plant": base.Plant, "ArmPlant": base.ArmPlant, "mujoco": mujoco}
+    built = loop.build_strategy(spec.strategy, spec.scenario)
+    owners["strategy"] = built.strategy
+    for owner, attr, key in PARTS:
+        timed(owners[owner], attr, key)
+    try:
+        strategy = built.strategy
+        strategy.reset()
+        episode = loop.Episode(spec.scenario)
+        signals = getattr(strategy, "signals", None)
+        start = time.perf_counter()
+        while not episode.done:
+            obs = episode.observe()
+            episode.step(strategy.step(obs.f_obs, obs.f_d), signals() if callable(signals) else None)
+        total = time.perf_counter() - start
+    finally:
+        for owner, attr, original in reversed(patched):
+            if owner is built.strategy:
+                delattr(owner, attr)
+            else:
+                setattr(owner, attr, original)
+    periods = episode.k - 1
+    order = [key for _, _, key in PARTS if key in spent]  # the loop's order, parts before their shares
+    out = {key: spent[key] / periods * 1e6 for key in order}
+    top = sum(spent[key] for key in order if not key.startswith("  "))
+    out["traces, checks and the loop itself"] = (total - top) / periods * 1e6
+    out["total"] = total / periods * 1e6
+    return out
 
 
 def recorded_run(spec: RunSpec):
@@ -107,6 +175,7 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--duration", type=float, default=None, help="simulated time [s] instead of the scenario's")
     parser.add_argument("--repeat", type=int, default=5, help="runs timed, interleaved with the bare physics (best of)")
+    parser.add_argument("--parts", action="store_true", help="also print where a period goes inside the loop")
     targets.add_arguments(parser, {"ratio": ("<=", 2.0), "rtf": (">=", 100.0), "bench_wall_s": ("<=", 15.0)})
     args = parser.parse_args()
     checks = targets.Checks("bench_loop", args)
@@ -130,6 +199,10 @@ def main() -> int:
     print(f"  bare physics (mj_step, replayed):    {bare_us:8.1f} us")
     print(f"  the same mj_step calls in the loop:  {in_loop_us:8.1f} us  (the rest of the step: "
           f"{full_us - in_loop_us:.1f} us)")
+    if args.parts:
+        print("  where a period goes inside the loop (one instrumented run):")
+        for name, us in parts_us(spec).items():
+            print(f"    {name:46s} {us:7.1f} us")
     checks.add("ratio", "6-DOF control step / its bare mj_step substeps", full_us / bare_us, "x")
     checks.add("rtf", "real-time factor of one 6-DOF run", period_us / full_us, "x")
 

@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
+import numpy as np
 import pytest
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
@@ -78,3 +80,28 @@ def test_run_all_prints_one_summary_and_honours_check():
     assert "1 of 2 targets met" in summary.stdout
     checked = subprocess.run(cmd[:2] + ["--check"] + cmd[2:], capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
     assert checked.returncode == 1
+
+
+def test_bench_loop_bare_reference_replays_the_run_exactly():
+    """The bare-physics reference replays the run's own mj_step calls: from the recorded start
+    state with the recorded torques, stiffness and friction settings it ends in the run's final
+    state, bit for bit (MuJoCo is deterministic), so it times the same physics the run did."""
+    sys.path.insert(0, str(BENCH))
+    try:
+        import bench_loop
+    finally:
+        sys.path.remove(str(BENCH))
+    from fuzzy_foaic.bench.loop import RunSpec
+    from fuzzy_foaic.scenario import load_scenario
+
+    scenario = load_scenario(BENCH.parent / "scenarios" / "puma560-constant.toml", {"timing.duration_s": 1.2})
+    mj_step = mujoco.mj_step
+    result, physics = bench_loop.recorded_run(RunSpec("io-aic", "io-aic", scenario))
+    assert mujoco.mj_step is mj_step  # the timing wrapper is removed after the run
+    assert len(physics.inputs) == len(result.traces["t"]) - 1  # one mj_step(m, d, 4) call a period
+    assert {nstep for *_, nstep in physics.inputs} == {scenario.timing.substeps}
+    _, replayed = physics.replay()
+    model, run_data, _ = physics.start_state
+    assert run_data.time == replayed.time > 1.0
+    np.testing.assert_array_equal(replayed.qpos, run_data.qpos)
+    np.testing.assert_array_equal(replayed.qvel, run_data.qvel)
