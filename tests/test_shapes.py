@@ -196,3 +196,40 @@ def test_plants_of_one_workpiece_have_their_own_models():
     a.surface.set(1234.0)
     assert b.model.geom_solref[b.surface.geom_id, 0] != a.model.geom_solref[a.surface.geom_id, 0]
     np.testing.assert_array_equal(a.model.mesh_vert, b.model.mesh_vert)
+
+
+@pytest.mark.parametrize(
+    "ny, nz, y_range, z_range", [(7, 7, (-0.1, 0.2), (-0.15, 0.15)), (5, 9, (-0.12, 0.25), (-0.05, 0.3))]
+)
+def test_freeform_fast_evaluator_is_scipys_spline_inside_and_outside_the_patch(ny, nz, y_range, z_range):
+    ff = FreeformShape(quadratic_heights(ny, nz, y_range, z_range), y_range, z_range)
+    spl = ff._spline
+    rng = np.random.default_rng(7)
+    (y0, y1), (z0, z1) = y_range, z_range
+    # random points over the patch and 20 % beyond each edge, plus every knot / node pair
+    ys = rng.uniform(y0 - 0.2 * (y1 - y0), y1 + 0.2 * (y1 - y0), 3000)
+    zs = rng.uniform(z0 - 0.2 * (z1 - z0), z1 + 0.2 * (z1 - z0), 3000)
+    ky, kz = np.meshgrid(np.union1d(spl.tck[0], ff.y_nodes), np.union1d(spl.tck[1], ff.z_nodes), indexing="ij")
+    ys, zs = np.concatenate([ys, ky.ravel()]), np.concatenate([zs, kz.ravel()])
+    got = np.array([ff.evaluate(y, z) for y, z in zip(ys.tolist(), zs.tolist())])
+    want = np.column_stack(
+        [spl(ys, zs, grid=False) - ff._h0, spl(ys, zs, dx=1, grid=False), spl(ys, zs, dy=1, grid=False)]
+    )
+    # a sum of 16 (12) coefficients times B-spline weights summing to 1: rounding is a few ulp of
+    # the largest term; 1e-12 of the value scale leaves room for another FITPACK build (FMA) and
+    # is far below any wrong span, basis or clamping (>= 1e-6 here)
+    scale = np.max(np.abs(want), axis=0)
+    np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12 * float(scale.max()))
+    for i in range(3):
+        np.testing.assert_allclose(got[:, i], want[:, i], rtol=0.0, atol=1e-12 * float(scale[i]))
+    # outside the knot range FITPACK clamps the point: h and its slopes are those of the nearest edge point
+    outside = (ys < y0) | (ys > y1) | (zs < z0) | (zs > z1)
+    assert outside.sum() > 1000
+    edge = np.array([ff.evaluate(y, z) for y, z in zip(np.clip(ys, y0, y1).tolist(), np.clip(zs, z0, z1).tolist())])
+    np.testing.assert_array_equal(got[outside], edge[outside])
+    # height / gradient / point / normal are the same evaluation
+    for y, z, (h, hy, hz) in zip(ys[:50].tolist(), zs[:50].tolist(), got[:50]):
+        assert ff.height(y, z) == h and ff.gradient(y, z) == (hy, hz)
+        np.testing.assert_array_equal(ff.point(y, z), [h, y, z])
+        k = 1.0 / math.sqrt(1.0 + hy * hy + hz * hz)
+        np.testing.assert_array_equal(ff.normal(y, z), [k, -hy * k, -hz * k])

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from bisect import bisect_right
 
 import numpy as np
 
@@ -114,6 +115,18 @@ class FreeformShape(Shape):
     """The bicubic interpolating spline of ``heights`` (rows along ``y``, columns along ``z``)
     on a regular grid over ``y_range`` x ``z_range`` [m], shifted to pass through the origin.
 
+    Outside the patch the spline is evaluated as FITPACK (``bispeu``/``pardeu``, behind
+    scipy's ``RectBivariateSpline.__call__``) does it: each coordinate is clamped to its
+    knot range, so ``h`` and its first derivatives take their values at the nearest edge
+    point of the patch (``h`` is not extrapolated).
+
+    The per-period queries (:meth:`evaluate`, :meth:`height`, :meth:`gradient`, :meth:`point`,
+    :meth:`normal`, :meth:`depth`) do not call scipy: one scipy call costs 3-5 us, a period
+    needs ~15 of them. They evaluate the spline in plain Python floats by FITPACK's own
+    arithmetic (``fpbspl``'s Cox-de Boor recursion, ``pardeu``'s derivative coefficients,
+    ``fpbisp``'s summation order), so the results equal scipy's to the last bit (checked
+    against scipy by the tests). Construction, the convexity check and :meth:`mesh` use scipy.
+
     Raises ``ValueError`` when the spline is not convex (its Hessian not positive
     semi-definite on a fine grid): MuJoCo would collide its convex hull, not the patch.
     """
@@ -133,6 +146,7 @@ class FreeformShape(Shape):
         self._spline = RectBivariateSpline(self.y_nodes, self.z_nodes, h, kx=3, ky=3, s=0)
         self._h0 = float(self._spline(0.0, 0.0, grid=False))
         self._check_convex()
+        self._build_evaluator()
 
     def _check_convex(self) -> None:
         ys = np.linspace(*self.y_range, 61)
@@ -149,23 +163,139 @@ class FreeformShape(Shape):
                 "patch bulging towards the tool everywhere (MuJoCo collides a mesh by its convex hull)"
             )
 
-    def evaluate(self, y: float, z: float) -> tuple[float, float, float]:
-        """``(h, h_y, h_z)`` at ``(y, z)`` (scipy's spline and its first derivatives; outside the
-        patch its end polynomials extend it)."""
-        spl = self._spline
+    @staticmethod
+    def _span_knots(t: list[float], s: int) -> tuple[float, ...]:
+        """The knots ``t[s-2 .. s+3]`` around the span ``[t[s], t[s+1])`` and the six knot
+        differences ``fpbspl`` divides by there (bit-identical to its own subtractions)."""
         return (
-            float(spl(y, z, grid=False)) - self._h0,
-            float(spl(y, z, dx=1, grid=False)),
-            float(spl(y, z, dy=1, grid=False)),
-        )
+            t[s - 2], t[s - 1], t[s], t[s + 1], t[s + 2], t[s + 3],
+            t[s + 1] - t[s], t[s + 1] - t[s - 1], t[s + 2] - t[s], t[s + 1] - t[s - 2], t[s + 2] - t[s - 1],
+            t[s + 3] - t[s],
+        )  # fmt: skip
+
+    def _build_evaluator(self) -> None:
+        """The tables of :meth:`_fast`: the knot range and the interior knots in ``y`` and in ``z``;
+        per knot span in each direction, its knots; per pair of spans, the 4 x 4 block of B-spline
+        coefficients of ``h`` and the 3 x 4 / 4 x 3 blocks of those of ``h_y`` / ``h_z``
+        (``pardeu``'s ``k (c[i+1] - c[i]) / (t[i+k+1] - t[i+1])``, in its operation order, whose
+        quadratic B-splines on the knots ``t[1:-1]`` are the degree-2 stage of the cubic ones)."""
+        ty, tz, c = (np.asarray(a, dtype=float) for a in self._spline.tck[:3])
+        ny, nz = len(ty) - 4, len(tz) - 4  # coefficients per direction
+        if np.any(np.diff(ty[3 : ny + 1]) <= 0.0) or np.any(np.diff(tz[3 : nz + 1]) <= 0.0):
+            raise ValueError("freeform: the spline's knot spans must not be empty")
+        ty, tz, c = ty.tolist(), tz.tolist(), c.reshape(ny, nz).tolist()
+        cy = [[(c[i + 1][j] - c[i][j]) * 3.0 / (ty[i + 4] - ty[i + 1]) for j in range(nz)] for i in range(ny - 1)]
+        cz = [[(c[i][j + 1] - c[i][j]) * 3.0 / (tz[j + 4] - tz[j + 1]) for j in range(nz - 1)] for i in range(ny)]
+        # span k (from 0) is [t[k+3], t[k+4]); bisect_right(interior knots, x) is its k for any x
+        blocks = [
+            [
+                (
+                    tuple(c[sy + a][sz + b] for a in range(4) for b in range(4)),
+                    tuple(cy[sy + a][sz + b] for a in range(3) for b in range(4)),
+                    tuple(cz[sy + a][sz + b] for a in range(4) for b in range(3)),
+                )
+                for sz in range(nz - 3)
+            ]
+            for sy in range(ny - 3)
+        ]
+        self._tables = (
+            ty[3], ty[ny], tz[3], tz[nz], ty[4:ny], tz[4:nz],
+            [self._span_knots(ty, k + 3) for k in range(ny - 3)],
+            [self._span_knots(tz, k + 3) for k in range(nz - 3)],
+            blocks,
+        )  # fmt: skip
+        self._memo = (math.nan, math.nan, (math.nan, math.nan, math.nan))
+
+    def _fast(self, y: float, z: float) -> tuple[float, float, float]:
+        """``(h + h0, h_y, h_z)`` of the spline at ``(y, z)`` in one pass, as FITPACK computes them."""
+        y_lo, y_hi, z_lo, z_hi, y_inner, z_inner, y_spans, z_spans, blocks = self._tables
+        y, z = float(y), float(z)
+        ky, kz = bisect_right(y_inner, y), bisect_right(z_inner, z)
+        # fpbisp clamps the point to the knot range
+        if y < y_lo:
+            y = y_lo
+        elif y > y_hi:
+            y = y_hi
+        if z < z_lo:
+            z = z_lo
+        elif z > z_hi:
+            z = z_hi
+        # Cox-de Boor (fpbspl), unrolled for degree 3, keeping the degree-2 stage (p, q)
+        tm2, tm1, t0, t1, t2, t3, d10, d1m1, d20, d1m2, d2m1, d30 = y_spans[ky]
+        f = 1.0 / d10
+        a1, a2 = f * (t1 - y), f * (y - t0)
+        f = a1 / d1m1
+        p1, p2 = f * (t1 - y), f * (y - tm1)
+        f = a2 / d20
+        p2, p3 = p2 + f * (t2 - y), f * (y - t0)
+        f = p1 / d1m2
+        u1, u2 = f * (t1 - y), f * (y - tm2)
+        f = p2 / d2m1
+        u2, u3 = u2 + f * (t2 - y), f * (y - tm1)
+        f = p3 / d30
+        u3, u4 = u3 + f * (t3 - y), f * (y - t0)
+        tm2, tm1, t0, t1, t2, t3, d10, d1m1, d20, d1m2, d2m1, d30 = z_spans[kz]
+        f = 1.0 / d10
+        a1, a2 = f * (t1 - z), f * (z - t0)
+        f = a1 / d1m1
+        q1, q2 = f * (t1 - z), f * (z - tm1)
+        f = a2 / d20
+        q2, q3 = q2 + f * (t2 - z), f * (z - t0)
+        f = q1 / d1m2
+        w1, w2 = f * (t1 - z), f * (z - tm2)
+        f = q2 / d2m1
+        w2, w3 = w2 + f * (t2 - z), f * (z - tm1)
+        f = q3 / d30
+        w3, w4 = w3 + f * (t3 - z), f * (z - t0)
+        cv, cy, cz = blocks[ky][kz]
+        # sums in fpbisp's order: over the y basis (outer), the z basis (inner), (c * By) * Bz
+        c00, c01, c02, c03, c10, c11, c12, c13, c20, c21, c22, c23, c30, c31, c32, c33 = cv
+        h = (
+            c00 * u1 * w1 + c01 * u1 * w2 + c02 * u1 * w3 + c03 * u1 * w4
+            + c10 * u2 * w1 + c11 * u2 * w2 + c12 * u2 * w3 + c13 * u2 * w4
+            + c20 * u3 * w1 + c21 * u3 * w2 + c22 * u3 * w3 + c23 * u3 * w4
+            + c30 * u4 * w1 + c31 * u4 * w2 + c32 * u4 * w3 + c33 * u4 * w4
+        )  # fmt: skip
+        c00, c01, c02, c03, c10, c11, c12, c13, c20, c21, c22, c23 = cy
+        hy = (
+            c00 * p1 * w1 + c01 * p1 * w2 + c02 * p1 * w3 + c03 * p1 * w4
+            + c10 * p2 * w1 + c11 * p2 * w2 + c12 * p2 * w3 + c13 * p2 * w4
+            + c20 * p3 * w1 + c21 * p3 * w2 + c22 * p3 * w3 + c23 * p3 * w4
+        )  # fmt: skip
+        c00, c01, c02, c10, c11, c12, c20, c21, c22, c30, c31, c32 = cz
+        hz = (
+            c00 * u1 * q1 + c01 * u1 * q2 + c02 * u1 * q3
+            + c10 * u2 * q1 + c11 * u2 * q2 + c12 * u2 * q3
+            + c20 * u3 * q1 + c21 * u3 * q2 + c22 * u3 * q3
+            + c30 * u4 * q1 + c31 * u4 * q2 + c32 * u4 * q3
+        )  # fmt: skip
+        return h, hy, hz
+
+    def _at(self, y: float, z: float) -> tuple[float, float, float]:
+        """:meth:`_fast` remembering its last point: a period asks :meth:`point` and then
+        :meth:`normal` at the same ``(s, v)``. (One tuple, replaced whole: safe across threads.)"""
+        y, z = float(y), float(z)
+        my, mz, value = self._memo
+        if y == my and z == mz:
+            return value
+        value = self._fast(y, z)
+        self._memo = (y, z, value)
+        return value
+
+    def evaluate(self, y: float, z: float) -> tuple[float, float, float]:
+        """``(h, h_y, h_z)`` at ``(y, z)``: the spline and its first derivatives, equal to scipy's
+        (outside the patch, their values at the nearest edge point: class docstring)."""
+        h, hy, hz = self._fast(y, z)
+        return h - self._h0, hy, hz
 
     def height(self, y: float, z: float) -> float:
         """``h(y, z)`` [m]: the local x of the surface."""
-        return float(self._spline(y, z, grid=False)) - self._h0
+        return self._at(y, z)[0] - self._h0
 
     def gradient(self, y: float, z: float) -> tuple[float, float]:
         """``(h_y, h_z)``."""
-        return float(self._spline(y, z, dx=1, grid=False)), float(self._spline(y, z, dy=1, grid=False))
+        _, hy, hz = self._at(y, z)
+        return hy, hz
 
     def point(self, s, v):
         return np.array([self.height(s, v), s, v])
@@ -179,18 +309,21 @@ class FreeformShape(Shape):
     """Gauss-Newton iterations for the surface point nearest to a point (from straight above it)."""
 
     def depth(self, p):
-        px, py, pz = (float(c) for c in p)
+        px, py, pz = np.asarray(p, dtype=float).tolist()
         y, z = py, pz
+        fast, h0 = self._fast, self._h0
         for _ in range(self.CLOSEST_POINT_ITERATIONS):
             # minimise |p - S(y, z)|^2, S = (h, y, z): S_y = (h_y, 1, 0), S_z = (h_z, 0, 1)
-            h, hy, hz = self.evaluate(y, z)
+            h, hy, hz = fast(y, z)
+            h -= h0
             rx, ry, rz = px - h, py - y, pz - z
             a11, a12, a22 = hy * hy + 1.0, hy * hz, hz * hz + 1.0
             g1, g2 = hy * rx + ry, hz * rx + rz
             det = a11 * a22 - a12 * a12
             y += (a22 * g1 - a12 * g2) / det
             z += (a11 * g2 - a12 * g1) / det
-        h, hy, hz = self.evaluate(y, z)
+        h, hy, hz = fast(y, z)
+        h -= h0
         k = 1.0 / math.sqrt(1.0 + hy * hy + hz * hz)
         n = np.array([k, -hy * k, -hz * k])
         return ((px - h) - hy * (py - y) - hz * (pz - z)) * k, n
