@@ -18,13 +18,15 @@ import pytest
 
 from fuzzy_foaic.assets import scenarios_dir
 from fuzzy_foaic.bench.loop import Episode, build_strategy
+from fuzzy_foaic.plants.base import OneDofPlant
 from fuzzy_foaic.plants.friction import SMOOTHING_M_S, TipFriction, add_tip_friction
-from fuzzy_foaic.scenario import load_scenario
+from fuzzy_foaic.scenario import ScenarioError, load_scenario
 
 MU, F_N, MASS, H = 0.3, 10.0, 1.0, 1e-3
 LIMIT = MU * F_N
 C = LIMIT / SMOOTHING_M_S
 NORMAL = (1.0, 0.0, 0.0)
+JOINT = "slide"  # the 1-DOF model's joint
 AXES = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.6, 0.8]])
 """The slide joints' axes (rows): the block's velocity is ``AXES.T @ qvel``."""
 
@@ -103,9 +105,11 @@ def test_no_normal_force_no_friction():
 
 
 def test_the_arm_slides_with_the_coulomb_force_of_each_period():
-    """PUMA 560 strokes: in the tracking stage the tip slides at ~5 cm/s, so the friction
-    actuator along the sliding direction sits at its limit, mu times the period's normal force."""
+    """PUMA 560 strokes: every period each friction actuator stays within mu times the period's
+    normal force; in the tracking stage the tip slides at ~5 cm/s, so the actuator along the
+    sliding direction sits at that limit."""
     scenario = load_scenario(scenarios_dir() / "puma560-constant.toml", {"timing.duration_s": 2.0})
+    mu = scenario.surface.friction
     strategy = build_strategy("io-aic", scenario).strategy
     strategy.reset()
     episode = Episode(scenario)
@@ -114,9 +118,66 @@ def test_the_arm_slides_with_the_coulomb_force_of_each_period():
     while not episode.done:
         obs = episode.observe()
         episode.step(strategy.step(obs.f_obs, obs.f_d))
-        if obs.t > 1.2 and not episode.done:  # sliding (the stroke starts at 1 s)
+        if episode.done:
+            break
+        per_axis = plant.data.actuator_force[-2:]
+        assert np.all(np.abs(per_axis) <= mu * max(obs.f_e, 0.0) * (1.0 + 1e-12))
+        if obs.t > 1.2:  # sliding (the stroke starts at 1 s)
             force = plant._friction.force_world()
-            sliding = plant._friction.sliding_direction
-            assert force @ sliding == pytest.approx(-scenario.surface.friction * obs.f_e, rel=1e-9)
+            assert force @ plant._friction.sliding_direction == pytest.approx(-mu * obs.f_e, rel=1e-9)
             checked += 1
     assert checked > 150
+
+
+def test_the_wrist_reading_and_motion_equal_a_real_force_at_the_tip():
+    """Independent reference: the same friction force applied by MuJoCo as an external force on
+    the tool at the tip (``xfrc_applied``, which the wrist sensor does see) gives the same joint
+    accelerations as the actuators, and the raw sensor then reads what the plant's wrist reading
+    (MuJoCo's sensor plus the friction added back) reads with the actuators."""
+    scenario = load_scenario(scenarios_dir() / "puma560-constant.toml", {"timing.duration_s": 1.5})
+    strategy = build_strategy("io-aic", scenario).strategy
+    strategy.reset()
+    episode = Episode(scenario)
+    plant = episode.plant
+    while episode.k < 330:  # sliding, t = 1.32 s
+        obs = episode.observe()
+        episode.step(strategy.step(obs.f_obs, obs.f_d))
+    model, data = plant.model, plant.data
+    mujoco.mj_forward(model, data)
+    force = plant._friction.force_world()
+    assert np.linalg.norm(force) > 1.0  # sliding: about mu f_n
+    wrist, qacc = plant.wrist_force_world(), data.qacc.copy()
+
+    other = mujoco.MjData(model)
+    mujoco.mj_setState(model, other, _state(model, data), mujoco.mjtState.mjSTATE_INTEGRATION)
+    ranges = model.actuator_forcerange[-2:].copy()
+    model.actuator_forcerange[-2:] = 0.0  # the actuators off ...
+    tool = model.body(plant.tool_body).id
+    mujoco.mj_kinematics(model, other)
+    lever = other.site_xpos[plant._tip_id] - other.xipos[tool]
+    other.xfrc_applied[tool] = np.concatenate([force, np.cross(lever, force)])  # ... the same force on the tool
+    mujoco.mj_forward(model, other)
+    model.actuator_forcerange[-2:] = ranges
+    raw = other.site_xmat[plant._site_id].reshape(3, 3) @ other.sensordata[plant._force_adr : plant._force_adr + 3]
+    np.testing.assert_allclose(other.qacc, qacc, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(raw, wrist, rtol=0, atol=1e-9)
+
+
+def _state(model, data):
+    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+    return state
+
+
+def test_a_model_with_other_actuators_before_or_after_the_motors_is_refused():
+    """The plant writes the motors' torques to ``ctrl[:nv]`` and the friction's actuators are the
+    last two: a model with another actuator is refused with a one-line error, not misdriven."""
+
+    class ExtraActuator(OneDofPlant):
+        def _load_model(self, mj_file):
+            spec = mujoco.MjSpec.from_file(str(mj_file))
+            spec.add_actuator(name="extra", target=JOINT, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            return spec.compile()
+
+    with pytest.raises(ScenarioError, match="first 1 actuators must be the joint motors, in dof order"):
+        ExtraActuator(load_scenario(scenarios_dir() / "onedof-constant.toml"))

@@ -5,7 +5,7 @@ A plant owns the simulator; the strategies never see it. Per control period
 asks the strategy for the offset, gives the commanded tip position along the
 normal to :meth:`Plant.command` (inner loop: computed torque + joint PD, the
 torque held for the period), then :meth:`Plant.advance` runs the physics
-substeps, rewriting the surface stiffness ``k_e(t)`` before each.
+substeps, the surface stiffness ``k_e`` and the friction's actuators set for the period.
 """
 
 from __future__ import annotations
@@ -116,6 +116,7 @@ class Plant(ABC):
         self.friction = scenario.surface.friction
         self._friction = TipFriction(self.model, self.data, self.tip_site, self.friction) if self.friction else None
         """The polishing friction's actuators (:mod:`fuzzy_foaic.plants.friction`), ``None`` without friction."""
+        self._check_actuators_and_sensor()
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
         self._normal_tuple = tuple(self.normal.tolist())
         self._friction_normal = self._normal_tuple
@@ -125,6 +126,22 @@ class Plant(ABC):
         self._tip_frame = self.pin_model.getFrameId(self.tip_site)
         self._setup()
         self.reset()
+
+    def _check_actuators_and_sensor(self) -> None:
+        """The model's layout the hot path relies on: actuators ``0 .. nv - 1`` drive the joints in
+        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's two follow them, and the tip
+        is on the sensed tool (the friction added back to the wrist reading acts there)."""
+        m, nv = self.model, self.model.nv
+        motors = m.actuator_trntype[:nv] == mujoco.mjtTrn.mjTRN_JOINT
+        in_order = motors.all() and m.nu >= nv and (m.jnt_dofadr[m.actuator_trnid[:nv, 0]] == np.arange(nv)).all()
+        if not in_order or m.nu != nv + (2 if self._friction is not None else 0):
+            raise ScenarioError(f"plant.model: its first {nv} actuators must be the joint motors, in dof order")
+        body = int(m.site_bodyid[self._tip_id])
+        sensed = int(m.site_bodyid[self._site_id])
+        while body not in (sensed, 0):
+            body = int(m.body_parentid[body])
+        if body != sensed:
+            raise ScenarioError(f"plant.model: site {self.tip_site!r} must be on the body of {self.sensor_site!r} or below")
 
     def _setup(self) -> None:  # noqa: B027 (an optional hook, not abstract)
         """Per-plant set-up once the model is loaded, before the first :meth:`reset` (default: none)."""
@@ -171,19 +188,19 @@ class Plant(ABC):
         d.qpos[:] = self.initial_qpos(self.reference_position)
         d.qvel[:] = 0.0
         self.surface.set(self.scenario.surface.stiffness(0.0), self.scenario.surface.damping_n_s_per_m)
+        if self._friction is not None:
+            self._friction.off()
         mujoco.mj_forward(m, d)
         self.time_s = 0.0
         self._mujoco_reset = False
-        # views into MjData, fetched once (the hot path runs every physics step)
+        # views into MjData, fetched once (the hot path runs every control period)
         self._tip_xpos = d.site_xpos[self._tip_id]
         self._motor_ctrl = d.ctrl[: m.nv]
         self._sensor_xmat = d.site_xmat[self._site_id]  # also the accelerometer's orientation
         self._sensordata = d.sensordata
         self._qpos, self._qvel = d.qpos, d.qvel  # views: MjData's attribute access makes a new one each time
         self._damping_torque = np.zeros(m.nv)
-        """The joint motors' torques [N m or N] (the friction actuators, if any, follow them)."""
-        if self._friction is not None:
-            self._friction.off()
+        """Buffer of the joint damping's torque ``D v`` [N m or N] that the computed torque adds."""
         self._periods = 0
         """Control periods advanced since :meth:`reset` (keys the contact-force cache)."""
         self._fn_period = -1

@@ -16,12 +16,27 @@ every physics step and the ``implicitfast`` integrator takes the damping
 implicitly (a clamped actuator contributes no damping derivative), so the stiff
 stick damper is stable at any step; the plant re-aims and re-scales the
 actuators once per control period (:meth:`TipFriction.update`) from the normal
-force and the tip's velocity at the period's start.
+force and the tip's velocity at the period's start (a contact made or lost inside
+a period switches the friction at the next one).
 
 Across the sliding direction the damping is ``mu f_n / sqrt(|v_t|^2 + v_eps^2)``,
 the slope of the isotropic law there (a small sideways velocity turns the
-friction force rather than adding to it). The actuators sit at the tip site on
-the tool body, so the wrist sensor sees the friction like a real contact force.
+friction force rather than adding to it). Each limit bounds its own axis, so the
+combined force can exceed ``mu f_n`` (up to ``sqrt(2) mu f_n``) in a period where
+the tip starts to slide across the direction it was aimed at: at a stroke's start
+the stick holds the arm's sideways (gravity) load along ``t_1`` and the tip then
+slides along ``t_2``; the same at a reversal, where the tip passes through rest.
+In the 24 arm scenarios with IO-AIC and Fuzzy-FO-AIC, 113 of 51 002 periods in
+contact (0.2 %) exceed ``mu f_n`` by more than 1 %, the first period of each
+stroke by ``sqrt(2)``. The former friction, re-evaluated every physics step, had
+none of this (``docs/open-points.md``, 19).
+
+MuJoCo applies an actuator's force through the joints (``J^T F`` at the tip site):
+the motion is that of the force ``F`` acting on the tool at the tip, but MuJoCo's
+wrist force sensor, which reports the force transmitted from the flange to the
+tool, does not contain it. The plant adds it back (:meth:`TipFriction.force_world`,
+``Plant.wrist_force_world``): the reading of a real wrist sensor, which the
+friction reaches through the tool.
 """
 
 from __future__ import annotations
@@ -69,8 +84,8 @@ class TipFriction:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, tip_site: str, coefficient: float) -> None:
         ids = [model.actuator(name).id for name in ACTUATORS]
-        if ids != list(range(ids[0], ids[0] + 2)):
-            raise ValueError(f"actuators {ACTUATORS}: expected next to each other")
+        if ids != [model.nu - 2, model.nu - 1]:
+            raise ValueError(f"actuators {ACTUATORS}: expected the model's last two")
         first = ids[0]
         self.model, self.data = model, data
         self.coefficient = float(coefficient)

@@ -123,7 +123,7 @@ class DampedLeastSquaresIK:
             jac[:] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:5]
             mujoco.mju_mulMatMatT(gram, jac, jac)
             gram += self._damping_eye5
-            mujoco.mju_cholFactor(gram, 0.0)
+            mujoco.mju_cholFactor(gram, mujoco.mjMINVAL)  # SPD for damping > 0
             mujoco.mju_cholSolve(x, gram, err)
             mujoco.mju_mulMatTVec(dq, jac, x)
             q += dq

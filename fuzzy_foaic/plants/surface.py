@@ -1,4 +1,4 @@
-"""A MuJoCo contact whose stiffness is ``k_e(t)`` in N/m, rewritten every physics step.
+"""A MuJoCo contact whose stiffness is ``k_e(t)`` in N/m, rewritten once per control period.
 
 MuJoCo's direct-mode ``solref = (-K, -B)`` is not a stiffness in N/m: at rest
 the constraint force is ``K pen / ((1 - d) A)``, with ``d`` the (constant)
