@@ -61,8 +61,6 @@ def universe(subdivisions: int) -> np.ndarray:
 def _memberships(x: float) -> tuple[int, float, float]:
     """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe).
 
-    The hot paths (:meth:`FastFuzzyRule._mamdani`, :meth:`FastFuzzyRule._weighted_centre`)
-    inline this, with the same operations, so all give bit-identical grades.
     """
     if x <= -UNIVERSE_HALF_WIDTH:
         return 0, 1.0, 0.0
@@ -141,29 +139,8 @@ class FastFuzzyRule:
 
     def _weighted_centre(self, e: float, de: float) -> float:
         """Eq. (22): ``sum_r p_r c_r / sum_r p_r`` over the cell's four rules, ``p_r`` the product of their grades."""
-        # _memberships(e) and _memberships(de), inlined
-        if e <= -UNIVERSE_HALF_WIDTH:
-            i, a1 = 0, 0.0
-        elif e >= UNIVERSE_HALF_WIDTH:
-            i, a1 = 5, 1.0
-        else:
-            t = (e + UNIVERSE_HALF_WIDTH) / _SPACING
-            i = int(t)  # t >= 0: int() is floor()
-            if i > 5:
-                i = 5
-            a1 = t - i
-        if de <= -UNIVERSE_HALF_WIDTH:
-            j, b1 = 0, 0.0
-        elif de >= UNIVERSE_HALF_WIDTH:
-            j, b1 = 5, 1.0
-        else:
-            t = (de + UNIVERSE_HALF_WIDTH) / _SPACING
-            j = int(t)
-            if j > 5:
-                j = 5
-            b1 = t - j
-        a0 = 1.0 - a1
-        b0 = 1.0 - b1
+        i, a0, a1 = _memberships(e)
+        j, b0, b1 = _memberships(de)
         c00, c01, c10, c11 = _CELLS[6 * i + j].centres
         p00 = a0 * b0
         p01 = a0 * b1
@@ -210,42 +187,10 @@ class FastFuzzyRule:
         (:class:`_Cell`); the result equals the former interval-by-interval
         sum to rounding (~1e-15).
         """
-        # _memberships(e) and _memberships(de), inlined (the hot path of the 4 ms loop)
-        if e <= -UNIVERSE_HALF_WIDTH:
-            i, a1 = 0, 0.0
-        elif e >= UNIVERSE_HALF_WIDTH:
-            i, a1 = 5, 1.0
-        else:
-            t = (e + UNIVERSE_HALF_WIDTH) / _SPACING
-            i = int(t)  # t >= 0: int() is floor()
-            if i > 5:
-                i = 5
-            a1 = t - i
-        if de <= -UNIVERSE_HALF_WIDTH:
-            j, b1 = 0, 0.0
-        elif de >= UNIVERSE_HALF_WIDTH:
-            j, b1 = 5, 1.0
-        else:
-            t = (de + UNIVERSE_HALF_WIDTH) / _SPACING
-            j = int(t)
-            if j > 5:
-                j = 5
-            b1 = t - j
-        a0 = 1.0 - a1
-        b0 = 1.0 - b1
+        i, a0, a1 = _memberships(e)
+        j, b0, b1 = _memberships(de)
         k00, k01, k10, k11, _, interior, has_nb, has_pb, pairs = _CELLS[6 * i + j]
-        # rule strengths (min AND, max per consequent): _strengths, inlined
-        w = [0.0] * 7
-        w[k00] = a0 if a0 < b0 else b0
-        s = a0 if a0 < b1 else b1
-        if s > w[k01]:
-            w[k01] = s
-        s = a1 if a1 < b0 else b0
-        if s > w[k10]:
-            w[k10] = s
-        s = a1 if a1 < b1 else b1
-        if s > w[k11]:
-            w[k11] = s
+        w = _strengths(a0, a1, b0, b1, k00, k01, k10, k11)  # min AND, max per consequent
         # whole clipped sets (area in units of the spacing S; moment in [-10, 10] units times that)
         area = 0.0
         moment = 0.0

@@ -220,33 +220,8 @@ class FreeformShape(Shape):
             z = z_lo
         elif z > z_hi:
             z = z_hi
-        # Cox-de Boor (fpbspl), unrolled for degree 3, keeping the degree-2 stage (p, q)
-        tm2, tm1, t0, t1, t2, t3, d10, d1m1, d20, d1m2, d2m1, d30 = y_spans[ky]
-        f = 1.0 / d10
-        a1, a2 = f * (t1 - y), f * (y - t0)
-        f = a1 / d1m1
-        p1, p2 = f * (t1 - y), f * (y - tm1)
-        f = a2 / d20
-        p2, p3 = p2 + f * (t2 - y), f * (y - t0)
-        f = p1 / d1m2
-        u1, u2 = f * (t1 - y), f * (y - tm2)
-        f = p2 / d2m1
-        u2, u3 = u2 + f * (t2 - y), f * (y - tm1)
-        f = p3 / d30
-        u3, u4 = u3 + f * (t3 - y), f * (y - t0)
-        tm2, tm1, t0, t1, t2, t3, d10, d1m1, d20, d1m2, d2m1, d30 = z_spans[kz]
-        f = 1.0 / d10
-        a1, a2 = f * (t1 - z), f * (z - t0)
-        f = a1 / d1m1
-        q1, q2 = f * (t1 - z), f * (z - tm1)
-        f = a2 / d20
-        q2, q3 = q2 + f * (t2 - z), f * (z - t0)
-        f = q1 / d1m2
-        w1, w2 = f * (t1 - z), f * (z - tm2)
-        f = q2 / d2m1
-        w2, w3 = w2 + f * (t2 - z), f * (z - tm1)
-        f = q3 / d30
-        w3, w4 = w3 + f * (t3 - z), f * (z - t0)
+        p1, p2, p3, u1, u2, u3, u4 = _cubic_basis(y_spans[ky], y)
+        q1, q2, q3, w1, w2, w3, w4 = _cubic_basis(z_spans[kz], z)
         cv, cy, cz = blocks[ky][kz]
         # sums in fpbisp's order: over the y basis (outer), the z basis (inner), (c * By) * Bz
         c00, c01, c02, c03, c10, c11, c12, c13, c20, c21, c22, c23, c30, c31, c32, c33 = cv
@@ -346,6 +321,26 @@ class FreeformShape(Shape):
                 a, b, c, d = idx[i, j], idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]
                 faces += [(a, c, b), (a, d, c)]
         return verts, np.array(faces, dtype=int)
+
+
+def _cubic_basis(span: tuple, x: float) -> tuple[float, ...]:
+    """Cox-de Boor (FITPACK's ``fpbspl``) unrolled for degree 3 at ``x`` in one knot span: the three
+    degree-2 basis values (for the derivative) and the four cubic ones, in FITPACK's arithmetic order.
+    ``span`` holds the span's knots ``t_{-2} .. t_3`` and the knot differences the recursion divides by."""
+    tm2, tm1, t0, t1, t2, t3, d10, d1m1, d20, d1m2, d2m1, d30 = span
+    f = 1.0 / d10
+    a1, a2 = f * (t1 - x), f * (x - t0)
+    f = a1 / d1m1
+    p1, p2 = f * (t1 - x), f * (x - tm1)
+    f = a2 / d20
+    p2, p3 = p2 + f * (t2 - x), f * (x - t0)
+    f = p1 / d1m2
+    u1, u2 = f * (t1 - x), f * (x - tm2)
+    f = p2 / d2m1
+    u2, u3 = u2 + f * (t2 - x), f * (x - tm1)
+    f = p3 / d30
+    u3, u4 = u3 + f * (t3 - x), f * (x - t0)
+    return p1, p2, p3, u1, u2, u3, u4
 
 
 def rotation_z(angle_rad: float) -> np.ndarray:
