@@ -8,7 +8,7 @@
     - unmodelled friction F_f = -sign(v) (1.2 |v| + 4) N, eq. (43): joint damping
       1.2 N s/m and frictionloss 4 N;
     - the surface stiffness k_e(t) is not set here: fuzzy_foaic.plants.surface rewrites
-      the surface geom's solref every physics step so that contact force /
+      the surface geom's solref once per control period so that contact force /
       penetration = k_e(t) in N/m (see models/README.md).
   Frames: world x is the surface normal n; the joint coordinate q is the
   slider's x position [m]; the surface face is at x = 0.
