@@ -111,7 +111,8 @@ PARTS = (
 
 
 def parts_us(spec: RunSpec) -> dict[str, float]:
-    """Microseconds per period of each part of the loop, timed inside one run."""
+    """Microseconds per period of each part of the loop, timed inside one run of :func:`run`
+    (the parts' methods wrapped on their classes for that run)."""
     from fuzzy_foaic.bench import loop
     from fuzzy_foaic.plants import base
 
@@ -127,31 +128,24 @@ def parts_us(spec: RunSpec) -> dict[str, float]:
             spent[key] = spent.get(key, 0.0) + time.perf_counter() - t
             return out
 
-        patched.append((owner, attr, original))
+        patched.append((owner, attr, original, attr in vars(owner)))
         setattr(owner, attr, wrapper)
 
+    strategy_class = type(loop.build_strategy(spec.strategy, spec.scenario).strategy)
     owners = {"Episode": loop.Episode, "Plant": base.Plant, "ArmPlant": base.ArmPlant, "mujoco": mujoco}
-    built = loop.build_strategy(spec.strategy, spec.scenario)
-    owners["strategy"] = built.strategy
+    owners["strategy"] = strategy_class
     for owner, attr, key in PARTS:
         timed(owners[owner], attr, key)
     try:
-        strategy = built.strategy
-        strategy.reset()
-        episode = loop.Episode(spec.scenario)
-        signals = getattr(strategy, "signals", None)
-        start = time.perf_counter()
-        while not episode.done:
-            obs = episode.observe()
-            episode.step(strategy.step(obs.f_obs, obs.f_d), signals() if callable(signals) else None)
-        total = time.perf_counter() - start
+        result = run(spec)
     finally:
-        for owner, attr, original in reversed(patched):
-            if owner is built.strategy:
-                delattr(owner, attr)
-            else:
+        for owner, attr, original, own in reversed(patched):
+            if own:
                 setattr(owner, attr, original)
-    periods = episode.k - 1
+            else:
+                delattr(owner, attr)
+    total = result.metrics["wall_time_s"]
+    periods = len(result.traces["t"]) - 1
     order = [key for _, _, key in PARTS if key in spent]  # the loop's order, parts before their shares
     out = {key: spent[key] / periods * 1e6 for key in order}
     top = sum(spent[key] for key in order if not key.startswith("  "))

@@ -103,20 +103,13 @@ class Plant(ABC):
         self._site_id = self.model.site(self.sensor_site).id
         accel = self.model.sensor(self.accel_sensor)
         self._accel_site_id = int(accel.objid[0])
-        if self.model.site_bodyid[self._site_id] != self.model.site_bodyid[self._accel_site_id] or not np.array_equal(
-            self.model.site_quat[self._site_id], self.model.site_quat[self._accel_site_id]
-        ):  # observed_force rotates F_sensor - m_tool (a - g) into the world once
-            raise ScenarioError(
-                f"plant.model: sites {self.sensor_site!r} and {self.model.site(self._accel_site_id).name!r} "
-                "(force sensor, accelerometer) must be on one body with one orientation"
-            )
         self._tip_id = self.model.site(self.tip_site).id
         self._tool_id = self.model.body(self.tool_body).id
         self._tool_mass = float(self.model.body_subtreemass[self._tool_id])
         self.friction = scenario.surface.friction
         self._friction = TipFriction(self.model, self.data, self.tip_site, self.friction) if self.friction else None
         """The polishing friction's actuators (:mod:`fuzzy_foaic.plants.friction`), ``None`` without friction."""
-        self._check_actuators_and_sensor()
+        self._check_model_layout()
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
         self._normal_tuple = tuple(self.normal.tolist())
         self._friction_normal = self._normal_tuple
@@ -127,11 +120,20 @@ class Plant(ABC):
         self._setup()
         self.reset()
 
-    def _check_actuators_and_sensor(self) -> None:
+    def _check_model_layout(self) -> None:
         """The model's layout the hot path relies on: actuators ``0 .. nv - 1`` drive the joints in
-        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's two follow them, and the tip
-        is on the sensed tool (the friction added back to the wrist reading acts there)."""
+        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's two follow them, the force
+        sensor and the accelerometer share one frame (:meth:`observed_force` rotates
+        ``F_sensor - m_tool (a - g)`` into the world once), and the tip is on the sensed tool (the
+        friction added back to the wrist reading acts there)."""
         m, nv = self.model, self.model.nv
+        if m.site_bodyid[self._site_id] != m.site_bodyid[self._accel_site_id] or not np.array_equal(
+            m.site_quat[self._site_id], m.site_quat[self._accel_site_id]
+        ):
+            raise ScenarioError(
+                f"plant.model: sites {self.sensor_site!r} and {m.site(self._accel_site_id).name!r} "
+                "(force sensor, accelerometer) must be on one body with one orientation"
+            )
         motors = m.actuator_trntype[:nv] == mujoco.mjtTrn.mjTRN_JOINT
         in_order = motors.all() and m.nu >= nv and (m.jnt_dofadr[m.actuator_trnid[:nv, 0]] == np.arange(nv)).all()
         if not in_order or m.nu != nv + (2 if self._friction is not None else 0):

@@ -96,7 +96,7 @@ class TipFriction:
         self._damping = model.actuator_biasprm[rows, 2]
         self._range = model.actuator_forcerange[rows]
         self._vel6 = np.zeros(6)
-        self._directions = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        self._directions = tuple(tuple(row) for row in self._gear.tolist())  # t_1, t_2 (mirrored in the gear)
         self.off()
 
     def off(self) -> None:
@@ -132,12 +132,12 @@ class TipFriction:
     @property
     def sliding_direction(self) -> np.ndarray:
         """``t_1`` (3,), unit, world frame: the tip's tangential velocity direction at the period's start."""
-        return self._gear[0].copy()
+        return np.array(self._directions[0])
 
     def force_world(self) -> np.ndarray:
         """The friction force (3,) [N] on the tool at the tip, world frame, of the last physics step."""
-        f = self.data.actuator_force[self._first : self._first + 2]
-        return f[0] * self._gear[0] + f[1] * self._gear[1]
+        f1, f2 = self.data.actuator_force[self._first : self._first + 2].tolist()
+        return f1 * np.array(self._directions[0]) + f2 * np.array(self._directions[1])
 
     def force_along(self, direction: tuple[float, float, float]) -> float:
         """``direction . F`` [N]: :meth:`force_world` along a (unit) world direction, in plain floats."""
