@@ -19,7 +19,14 @@ import pytest
 from fuzzy_foaic.assets import scenarios_dir
 from fuzzy_foaic.bench.loop import Episode, build_strategy
 from fuzzy_foaic.plants.base import OneDofPlant
-from fuzzy_foaic.plants.friction import SMOOTHING_M_S, TipFriction, add_tip_friction
+from fuzzy_foaic.plants.friction import (
+    ACTUATORS,
+    OCTAGON_BOUND,
+    SHARE,
+    SMOOTHING_M_S,
+    TipFriction,
+    add_tip_friction,
+)
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
 
 MU, F_N, MASS, H = 0.3, 10.0, 1.0, 1e-3
@@ -98,6 +105,42 @@ def test_a_force_below_the_limit_creeps_at_f_over_c_and_above_it_slips():
     assert velocity(data)[1] - v == pytest.approx(10 * H * (4.0 - LIMIT) / MASS, rel=1e-9)
 
 
+def test_the_stick_damper_is_isotropic():
+    """Aimed at rest, a small velocity in any tangent direction meets the damper ``-c v``
+    (the four dampers' sum is ``c I`` in the tangent plane, none of them at its limit)."""
+    for theta in np.linspace(0.0, math.pi, 13):
+        model, data, friction = block([0.0, 0.0, 0.0])
+        friction.update(F_N, NORMAL)
+        v = 0.2 * SMOOTHING_M_S * np.array([0.0, math.cos(theta), math.sin(theta)])
+        data.qvel[:] = np.linalg.solve(AXES.T, v)
+        mujoco.mj_forward(model, data)
+        np.testing.assert_allclose(friction.force_world(), -C * v, rtol=0, atol=1e-12)
+
+
+def test_sliding_off_the_aimed_direction_stays_within_the_octagon():
+    """The dampers are aimed once per period: a tip sliding at an angle to that direction meets
+    the sum of the clipped dampers. It opposes the motion, is at least ``mu f_n`` and at most the
+    octagon's circumradius ``mu f_n / cos(pi / 8)``, which it reaches (two orthogonal clipped
+    dampers would give up to ``sqrt(2) mu f_n``); along the aimed direction it is ``mu f_n``."""
+    speed = 0.05
+    model, data, friction = block([0.0, speed, 0.0])
+    friction.update(F_N, NORMAL)
+    magnitudes = []
+    for theta in np.linspace(0.0, 2.0 * math.pi, 721):
+        v_hat = np.array([0.0, math.cos(theta), math.sin(theta)])
+        data.qvel[:] = np.linalg.solve(AXES.T, speed * v_hat)
+        mujoco.mj_forward(model, data)
+        force = friction.force_world()
+        assert force[0] == pytest.approx(0.0, abs=1e-12)  # in the tangent plane
+        magnitudes.append(np.linalg.norm(force))
+        assert force @ v_hat <= -LIMIT * (1.0 - 1e-12) * math.cos(math.pi / 8.0)  # against v: >= mu f_n cos(pi / 8)
+        if theta == 0.0:
+            np.testing.assert_allclose(force, [0.0, -LIMIT, 0.0], rtol=0, atol=1e-12)
+    assert min(magnitudes) >= LIMIT * (1.0 - 1e-12)
+    assert max(magnitudes) <= OCTAGON_BOUND * LIMIT * (1.0 + 1e-12)
+    assert max(magnitudes) >= 1.08 * LIMIT
+
+
 def test_no_normal_force_no_friction():
     model, data, friction = block([0.0, 0.1, 0.0])
     steps(model, data, friction, 10, f_n=0.0)
@@ -105,9 +148,9 @@ def test_no_normal_force_no_friction():
 
 
 def test_the_arm_slides_with_the_coulomb_force_of_each_period():
-    """PUMA 560 strokes: every period each friction actuator stays within mu times the period's
-    normal force; in the tracking stage the tip slides at ~5 cm/s, so the actuator along the
-    sliding direction sits at that limit."""
+    """PUMA 560 strokes: every period each friction actuator stays within its share of mu times the
+    period's normal force and their sum within the octagon's bound; in the tracking stage the tip
+    slides at ~5 cm/s, so the friction along the sliding direction is mu f_n."""
     scenario = load_scenario(scenarios_dir() / "puma560-constant.toml", {"timing.duration_s": 2.0})
     mu = scenario.surface.friction
     strategy = build_strategy("io-aic", scenario).strategy
@@ -120,8 +163,10 @@ def test_the_arm_slides_with_the_coulomb_force_of_each_period():
         episode.step(strategy.step(obs.f_obs, obs.f_d))
         if episode.done:
             break
-        per_axis = plant.data.actuator_force[-2:]
-        assert np.all(np.abs(per_axis) <= mu * max(obs.f_e, 0.0) * (1.0 + 1e-12))
+        mu_fn = mu * max(obs.f_e, 0.0)
+        per_axis = plant.data.actuator_force[-len(ACTUATORS) :]
+        assert np.all(np.abs(per_axis) <= SHARE * mu_fn * (1.0 + 1e-12))
+        assert np.linalg.norm(plant._friction.force_world()) <= OCTAGON_BOUND * mu_fn * (1.0 + 1e-12)
         if obs.t > 1.2:  # sliding (the stroke starts at 1 s)
             force = plant._friction.force_world()
             assert force @ plant._friction.sliding_direction == pytest.approx(-mu * obs.f_e, rel=1e-9)
@@ -150,14 +195,15 @@ def test_the_wrist_reading_and_motion_equal_a_real_force_at_the_tip():
 
     other = mujoco.MjData(model)
     mujoco.mj_setState(model, other, _state(model, data), mujoco.mjtState.mjSTATE_INTEGRATION)
-    ranges = model.actuator_forcerange[-2:].copy()
-    model.actuator_forcerange[-2:] = 0.0  # the actuators off ...
+    rows = slice(model.nu - len(ACTUATORS), model.nu)
+    ranges = model.actuator_forcerange[rows].copy()
+    model.actuator_forcerange[rows] = 0.0  # the actuators off ...
     tool = model.body(plant.tool_body).id
     mujoco.mj_kinematics(model, other)
     lever = other.site_xpos[plant._tip_id] - other.xipos[tool]
     other.xfrc_applied[tool] = np.concatenate([force, np.cross(lever, force)])  # ... the same force on the tool
     mujoco.mj_forward(model, other)
-    model.actuator_forcerange[-2:] = ranges
+    model.actuator_forcerange[rows] = ranges
     raw = other.site_xmat[plant._site_id].reshape(3, 3) @ other.sensordata[plant._force_adr : plant._force_adr + 3]
     np.testing.assert_allclose(other.qacc, qacc, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(raw, wrist, rtol=0, atol=1e-9)
@@ -171,7 +217,7 @@ def _state(model, data):
 
 def test_a_model_with_other_actuators_before_or_after_the_motors_is_refused():
     """The plant writes the motors' torques to ``ctrl[:nv]`` and the friction's actuators are the
-    last two: a model with another actuator is refused with a one-line error, not misdriven."""
+    last four: a model with another actuator is refused with a one-line error, not misdriven."""
 
     class ExtraActuator(OneDofPlant):
         def _load_model(self, mj_file):

@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from ..assets import models_dir
 from ..scenario import Scenario, ScenarioError
+from .friction import ACTUATORS as FRICTION_ACTUATORS
 from .friction import TipFriction, add_tip_friction
 from .ik import DampedLeastSquaresIK
 from .robots import scene_file
@@ -122,7 +123,7 @@ class Plant(ABC):
 
     def _check_model_layout(self) -> None:
         """The model's layout the hot path relies on: actuators ``0 .. nv - 1`` drive the joints in
-        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's two follow them, the force
+        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's four (:data:`~fuzzy_foaic.plants.friction.ACTUATORS`) follow them, the force
         sensor and the accelerometer share one frame (:meth:`observed_force` rotates
         ``F_sensor - m_tool (a - g)`` into the world once), and the tip is on the sensed tool (the
         friction added back to the wrist reading acts there)."""
@@ -136,7 +137,7 @@ class Plant(ABC):
             )
         motors = m.actuator_trntype[:nv] == mujoco.mjtTrn.mjTRN_JOINT
         in_order = motors.all() and m.nu >= nv and (m.jnt_dofadr[m.actuator_trnid[:nv, 0]] == np.arange(nv)).all()
-        if not in_order or m.nu != nv + (2 if self._friction is not None else 0):
+        if not in_order or m.nu != nv + (len(FRICTION_ACTUATORS) if self._friction is not None else 0):
             raise ScenarioError(f"plant.model: its first {nv} actuators must be the joint motors, in dof order")
         body = int(m.site_bodyid[self._tip_id])
         sensed = int(m.site_bodyid[self._site_id])

@@ -1,35 +1,39 @@
-"""Polishing friction at the tool tip, integrated by MuJoCo: two force-limited tangential dampers.
+"""Polishing friction at the tool tip, integrated by MuJoCo: four force-limited tangential dampers.
 
 The surface contact is frictionless (its very soft impedance is the price of
 the N/m stiffness, :mod:`fuzzy_foaic.plants.surface`), so the Coulomb friction
 of the polishing contact is modelled apart, as a regularised Coulomb law
 
-    F_t = -clip(c v_t, mu f_n),   c = mu f_n / v_eps,
+    F_t = -mu f_n v_t / |v_t|  in slip (|v_t| >= v_eps),   F_t = -c v_t,  c = mu f_n / v_eps  in stick,
 
 (``v_t`` the tip's velocity in the true tangent plane [m/s], ``f_n`` the normal
 contact force [N], ``v_eps`` = :data:`SMOOTHING_M_S`): a stiff damper below
-``v_eps`` (stick), the Coulomb force ``mu f_n`` above it (slip). Two MuJoCo
-actuators act at the tip site along the tangent directions ``t_1`` (the sliding
-direction) and ``t_2`` (across it), each a velocity damper (``biasprm``) whose
-force is limited to ``[-mu f_n, mu f_n]`` (``forcerange``). MuJoCo computes it
-every physics step and the ``implicitfast`` integrator takes the damping
-implicitly (a clamped actuator contributes no damping derivative), so the stiff
-stick damper is stable at any step; the plant re-aims and re-scales the
-actuators once per control period (:meth:`TipFriction.update`) from the normal
-force and the tip's velocity at the period's start (a contact made or lost inside
-a period switches the friction at the next one).
+``v_eps``, the Coulomb force ``mu f_n`` against the sliding above it.
 
-Across the sliding direction the damping is ``mu f_n / sqrt(|v_t|^2 + v_eps^2)``,
-the slope of the isotropic law there (a small sideways velocity turns the
-friction force rather than adding to it). Each limit bounds its own axis, so the
-combined force can exceed ``mu f_n`` (up to ``sqrt(2) mu f_n``) in a period where
-the tip starts to slide across the direction it was aimed at: at a stroke's start
-the stick holds the arm's sideways (gravity) load along ``t_1`` and the tip then
-slides along ``t_2``; the same at a reversal, where the tip passes through rest.
-In the 24 arm scenarios with IO-AIC and Fuzzy-FO-AIC, 113 of 51 002 periods in
-contact (0.2 %) exceed ``mu f_n`` by more than 1 %, the first period of each
-stroke by ``sqrt(2)``. The former friction, re-evaluated every physics step, had
-none of this (``docs/open-points.md``, 19).
+It is built from MuJoCo actuators at the tip site, each a velocity damper
+(``biasprm``) whose force is limited to ``[-L, L]`` (``forcerange``), so that
+MuJoCo computes them every physics step and the ``implicitfast`` integrator takes
+the damping implicitly (a clamped actuator contributes no damping derivative): the
+stiff stick damper is stable at any step. The plant aims and scales them once per
+control period (:meth:`TipFriction.update`) from the normal force and the tip's
+velocity at the period's start (a contact made or lost inside a period switches
+the friction at the next one). One limited damper per axis cannot make a disc:
+two orthogonal ones allow ``sqrt(2) mu f_n`` when the tip slides across the
+direction they were aimed at within a period. Four are used, along ``t_1`` (the
+sliding direction at the period's start), ``t_2 = n x t_1`` and the diagonals
+``(t_2 +- t_1) / sqrt 2``, each limited to ``L = mu f_n / (1 + sqrt 2)``:
+
+* the forces they can make together are a regular octagon whose inscribed circle
+  is the Coulomb circle ``mu f_n``: the friction never exceeds
+  ``mu f_n / cos(pi / 8) = 1.082 mu f_n`` in any direction, and in slip along
+  ``t_1`` it is exactly ``mu f_n`` (``L (1 + 2 cos(pi / 4))``);
+* damping ``L / v_eps`` along ``t_1`` and ``sqrt(2) L / v_eps`` on each diagonal
+  saturate together at ``|v| = v_eps`` along ``t_1``: below it the law is the
+  damper ``c`` (the diagonals' sum is isotropic, ``sqrt(2) L / v_eps I``);
+* across (``t_2``) the damping is ``mu f_n / sqrt(|v_t|^2 + ((1 + sqrt 2) v_eps)^2)``:
+  ``L / v_eps`` at rest, so the stick damper is the isotropic ``c``, and
+  ``mu f_n / |v_t|`` in slip, the slope of the isotropic law there (a small
+  sideways velocity turns the friction rather than adding to it).
 
 MuJoCo applies an actuator's force through the joints (``J^T F`` at the tip site):
 the motion is that of the force ``F`` acting on the tool at the tip, but MuJoCo's
@@ -50,20 +54,26 @@ SMOOTHING_M_S = 1e-3
 """``v_eps`` [m/s]: below this tangential speed the friction is a damper (stick)."""
 REFERENCE_SITE = "tip_friction_frame"
 """World-fixed site whose frame (the world's) holds the actuators' directions."""
-ACTUATORS = ("tip_friction_slide", "tip_friction_across")
+ACTUATORS = ("tip_friction_slide", "tip_friction_diagonal", "tip_friction_across", "tip_friction_antidiagonal")
+"""The dampers along ``t_1``, ``(t_1 + t_2) / sqrt 2``, ``t_2``, ``(t_2 - t_1) / sqrt 2`` (the model's last actuators)."""
+SHARE = 1.0 / (1.0 + math.sqrt(2.0))
+"""Each damper's limit ``L`` over ``mu f_n``: the octagon's inscribed circle is the Coulomb circle."""
+OCTAGON_BOUND = 1.0 / math.cos(math.pi / 8.0)
+"""The largest friction force [in units of ``mu f_n``] the dampers can make together, in any direction."""
 _SITE = mujoco.mjtObj.mjOBJ_SITE
+_R = math.sqrt(0.5)
 
 
 def add_tip_friction(spec: mujoco.MjSpec, tip_site: str) -> None:
-    """Add the two friction actuators (appended after the arm's motors) acting at ``tip_site``."""
+    """Add the friction actuators (:data:`ACTUATORS`, appended after the arm's motors) acting at ``tip_site``."""
     spec.worldbody.add_site(name=REFERENCE_SITE, pos=[0.0, 0.0, 0.0], group=5)
-    for name, direction in zip(ACTUATORS, ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0])):
+    for name in ACTUATORS:
         act = spec.add_actuator(
             name=name,
             target=tip_site,
             trntype=mujoco.mjtTrn.mjTRN_SITE,
             refsite=REFERENCE_SITE,
-            gear=[*direction, 0.0, 0.0, 0.0],
+            gear=[0.0, 0.0, 1.0, 0.0, 0.0, 0.0],  # aimed by TipFriction.update before it acts
         )
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.gainprm[0] = 0.0  # no control input: the force is the damper's alone
@@ -83,20 +93,20 @@ class TipFriction:
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, tip_site: str, coefficient: float) -> None:
+        n = len(ACTUATORS)
         ids = [model.actuator(name).id for name in ACTUATORS]
-        if ids != [model.nu - 2, model.nu - 1]:
-            raise ValueError(f"actuators {ACTUATORS}: expected the model's last two")
+        if ids != list(range(model.nu - n, model.nu)):
+            raise ValueError(f"actuators {ACTUATORS}: expected the model's last {n}, in this order")
         first = ids[0]
         self.model, self.data = model, data
         self.coefficient = float(coefficient)
         self._site = model.site(tip_site).id
-        self._first = first
-        rows = slice(first, first + 2)
-        self._gear = model.actuator_gear[rows, :3]  # views into the model: written each period
-        self._damping = model.actuator_biasprm[rows, 2]
-        self._range = model.actuator_forcerange[rows]
+        self._rows = slice(first, first + n)
+        self._gear = model.actuator_gear[self._rows, :3]  # views into the model: written each period
+        self._damping = model.actuator_biasprm[self._rows, 2]
+        self._range = model.actuator_forcerange[self._rows]
         self._vel6 = np.zeros(6)
-        self._directions = tuple(tuple(row) for row in self._gear.tolist())  # t_1, t_2 (mirrored in the gear)
+        self._aim(1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
         self.off()
 
     def off(self) -> None:
@@ -104,6 +114,17 @@ class TipFriction:
         self._damping[:] = 0.0
         self._range[:] = 0.0
         self._on = False
+
+    def _aim(self, ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> None:
+        """Point the four dampers at ``t_1 = a``, its diagonals with ``t_2 = b`` and ``t_2`` (units, world)."""
+        r = _R
+        self._directions = (
+            (ax, ay, az),
+            (r * (ax + bx), r * (ay + by), r * (az + bz)),
+            (bx, by, bz),
+            (r * (bx - ax), r * (by - ay), r * (bz - az)),
+        )
+        self._gear[:] = self._directions
 
     def update(self, normal_force_n: float, normal: tuple[float, float, float]) -> None:
         """Aim the actuators in the tangent plane of ``normal`` (unit, world) at the tip's current
@@ -120,13 +141,16 @@ class TipFriction:
         speed = math.sqrt(tx * tx + ty * ty + tz * tz)
         if speed > 1e-9:
             tx, ty, tz = tx / speed, ty / speed, tz / speed
-        else:  # at rest: any tangent (the two dampers are then equal)
+        else:  # at rest: any tangent (the stick damper is isotropic)
             tx, ty, tz = _any_tangent(nx, ny, nz)
-        limit = self.coefficient * normal_force_n
-        self._directions = ((tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx))
-        self._gear[:] = self._directions
-        self._damping[:] = (-limit / SMOOTHING_M_S, -limit / math.sqrt(speed * speed + SMOOTHING_M_S**2))
-        self._range[:] = ((-limit, limit), (-limit, limit))
+        self._aim(tx, ty, tz, ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx)
+        mu_fn = self.coefficient * normal_force_n
+        limit = SHARE * mu_fn
+        eps = SMOOTHING_M_S
+        along, diagonal = -limit / eps, -math.sqrt(2.0) * limit / eps
+        across = -mu_fn / math.sqrt(speed * speed + (eps / SHARE) ** 2)
+        self._damping[:] = (along, diagonal, across, diagonal)
+        self._range[:] = ((-limit, limit),) * 4
         self._on = True
 
     @property
@@ -136,15 +160,15 @@ class TipFriction:
 
     def force_world(self) -> np.ndarray:
         """The friction force (3,) [N] on the tool at the tip, world frame, of the last physics step."""
-        f1, f2 = self.data.actuator_force[self._first : self._first + 2].tolist()
-        return f1 * np.array(self._directions[0]) + f2 * np.array(self._directions[1])
+        return self.data.actuator_force[self._rows] @ np.array(self._directions)
 
     def force_along(self, direction: tuple[float, float, float]) -> float:
         """``direction . F`` [N]: :meth:`force_world` along a (unit) world direction, in plain floats."""
-        f1, f2 = self.data.actuator_force[self._first : self._first + 2].tolist()
-        (ax, ay, az), (bx, by, bz) = self._directions
         x, y, z = direction
-        return f1 * (ax * x + ay * y + az * z) + f2 * (bx * x + by * y + bz * z)
+        total = 0.0
+        for f, (ax, ay, az) in zip(self.data.actuator_force[self._rows].tolist(), self._directions):
+            total += f * (ax * x + ay * y + az * z)
+        return total
 
 
 def _any_tangent(nx: float, ny: float, nz: float) -> tuple[float, float, float]:
