@@ -105,23 +105,29 @@ def test_a_force_below_the_limit_creeps_at_f_over_c_and_above_it_slips():
     assert velocity(data)[1] - v == pytest.approx(10 * H * (4.0 - LIMIT) / MASS, rel=1e-9)
 
 
-def test_the_stick_damper_is_isotropic():
-    """Aimed at rest, a small velocity in any tangent direction meets the damper ``-c v``
-    (the four dampers' sum is ``c I`` in the tangent plane, none of them at its limit)."""
+def test_the_stick_damper_is_isotropic_and_implicit_in_every_direction():
+    """Aimed at rest, a small velocity in any tangent direction meets the damper ``-c v`` (the
+    four dampers' sum is ``c I`` in the tangent plane, none at its limit), and implicitfast takes
+    all of it implicitly: ``v_k = v_0 / (1 + c h / m)^k`` at ``c h / m = 3``, where an explicit
+    damper would diverge. (Off ``t_1`` this needs the across and diagonal dampers' derivatives.)"""
     for theta in np.linspace(0.0, math.pi, 13):
         model, data, friction = block([0.0, 0.0, 0.0])
-        friction.update(F_N, NORMAL)
-        v = 0.2 * SMOOTHING_M_S * np.array([0.0, math.cos(theta), math.sin(theta)])
-        data.qvel[:] = np.linalg.solve(AXES.T, v)
+        friction.update(F_N, NORMAL)  # aimed at rest, then held: the dampers are linear here
+        v0 = 0.2 * SMOOTHING_M_S * np.array([0.0, math.cos(theta), math.sin(theta)])
+        data.qvel[:] = np.linalg.solve(AXES.T, v0)
         mujoco.mj_forward(model, data)
-        np.testing.assert_allclose(friction.force_world(), -C * v, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(friction.force_world(), -C * v0, rtol=0, atol=1e-12)
+        for k in range(1, 6):
+            mujoco.mj_step(model, data)
+            np.testing.assert_allclose(velocity(data), v0 / (1.0 + C * H / MASS) ** k, rtol=0, atol=1e-15)
 
 
 def test_sliding_off_the_aimed_direction_stays_within_the_octagon():
     """The dampers are aimed once per period: a tip sliding at an angle to that direction meets
-    the sum of the clipped dampers. It opposes the motion, is at least ``mu f_n`` and at most the
-    octagon's circumradius ``mu f_n / cos(pi / 8)``, which it reaches (two orthogonal clipped
-    dampers would give up to ``sqrt(2) mu f_n``); along the aimed direction it is ``mu f_n``."""
+    the sum of the clipped dampers. Its component against the motion is at least ``mu f_n``, its
+    magnitude at most the octagon's circumradius ``mu f_n / cos(pi / 8)``, which it reaches at the
+    vertices (every 45 degrees from 22.5; two orthogonal clipped dampers would give up to
+    ``sqrt(2) mu f_n``); along the aimed direction it is ``mu f_n``."""
     speed = 0.05
     model, data, friction = block([0.0, speed, 0.0])
     friction.update(F_N, NORMAL)
@@ -133,12 +139,11 @@ def test_sliding_off_the_aimed_direction_stays_within_the_octagon():
         force = friction.force_world()
         assert force[0] == pytest.approx(0.0, abs=1e-12)  # in the tangent plane
         magnitudes.append(np.linalg.norm(force))
-        assert force @ v_hat <= -LIMIT * (1.0 - 1e-12) * math.cos(math.pi / 8.0)  # against v: >= mu f_n cos(pi / 8)
+        assert force @ v_hat <= -LIMIT * (1.0 - 1e-12)  # against the motion: at least mu f_n
         if theta == 0.0:
             np.testing.assert_allclose(force, [0.0, -LIMIT, 0.0], rtol=0, atol=1e-12)
     assert min(magnitudes) >= LIMIT * (1.0 - 1e-12)
-    assert max(magnitudes) <= OCTAGON_BOUND * LIMIT * (1.0 + 1e-12)
-    assert max(magnitudes) >= 1.08 * LIMIT
+    assert max(magnitudes) == pytest.approx(OCTAGON_BOUND * LIMIT, rel=1e-9)  # a vertex, on the grid
 
 
 def test_no_normal_force_no_friction():

@@ -63,9 +63,14 @@ def _update(prefixes: list[str], about: str) -> None:
     table = json.loads(TABLE.read_text())
     names = {sc.name for sc in (load_scenario(p) for p in default_scenarios()) if sc.name.startswith(tuple(prefixes))}
     now = run_reference_scenarios(names)
-    keep = [r for r in table["runs"] if r["scenario"] not in names]
-    added = [{"scenario": k[0], "label": k[1], "metrics": {m: v for m, v in now[k].items() if m in KEPT}} for k in now]
-    table["runs"] = keep + added
+    fresh = {k: {"scenario": k[0], "label": k[1], "metrics": {m: v for m, v in now[k].items() if m in KEPT}} for k in now}
+    runs = []  # a recomputed run keeps its place in the table (a small diff); new runs are appended
+    for row in table["runs"]:
+        if row["scenario"] not in names:
+            runs.append(row)
+        elif (row["scenario"], row["label"]) in fresh:
+            runs.append(fresh.pop((row["scenario"], row["label"])))
+    table["runs"] = runs + list(fresh.values())
     table["about"] = about
     TABLE.write_text(json.dumps(table, indent=1) + "\n")
 

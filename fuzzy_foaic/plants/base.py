@@ -123,8 +123,9 @@ class Plant(ABC):
 
     def _check_model_layout(self) -> None:
         """The model's layout the hot path relies on: actuators ``0 .. nv - 1`` drive the joints in
-        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's four (:data:`~fuzzy_foaic.plants.friction.ACTUATORS`) follow them, the force
-        sensor and the accelerometer share one frame (:meth:`observed_force` rotates
+        dof order (:meth:`command` writes ``ctrl[:nv]``), the friction's
+        (:data:`~fuzzy_foaic.plants.friction.ACTUATORS`) follow them, the force sensor and the
+        accelerometer share one frame (:meth:`observed_force` rotates
         ``F_sensor - m_tool (a - g)`` into the world once), and the tip is on the sensed tool (the
         friction added back to the wrist reading acts there)."""
         m, nv = self.model, self.model.nv

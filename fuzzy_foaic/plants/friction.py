@@ -30,9 +30,11 @@ sliding direction at the period's start), ``t_2 = n x t_1`` and the diagonals
 * damping ``L / v_eps`` along ``t_1`` and ``sqrt(2) L / v_eps`` on each diagonal
   saturate together at ``|v| = v_eps`` along ``t_1``: below it the law is the
   damper ``c`` (the diagonals' sum is isotropic, ``sqrt(2) L / v_eps I``);
-* across (``t_2``) the damping is ``mu f_n / sqrt(|v_t|^2 + ((1 + sqrt 2) v_eps)^2)``:
-  ``L / v_eps`` at rest, so the stick damper is the isotropic ``c``, and
-  ``mu f_n / |v_t|`` in slip, the slope of the isotropic law there (a small
+* across (``t_2``) the damping is ``mu f_n / sqrt(|v_t|^2 + ((1 + sqrt 2) v_eps)^2)``
+  (``|v_t|`` the speed it was aimed at): ``L / v_eps`` when aimed at rest, so the
+  stick damper is the isotropic ``c`` (``0.9986 c`` across when aimed at
+  ``0.2 v_eps``), and ``mu f_n / |v_t|`` in slip well above
+  ``(1 + sqrt 2) v_eps`` (2.4 mm/s), the slope of the isotropic law there (a small
   sideways velocity turns the friction rather than adding to it).
 
 MuJoCo applies an actuator's force through the joints (``J^T F`` at the tip site):
@@ -54,8 +56,14 @@ SMOOTHING_M_S = 1e-3
 """``v_eps`` [m/s]: below this tangential speed the friction is a damper (stick)."""
 REFERENCE_SITE = "tip_friction_frame"
 """World-fixed site whose frame (the world's) holds the actuators' directions."""
-ACTUATORS = ("tip_friction_slide", "tip_friction_diagonal", "tip_friction_across", "tip_friction_antidiagonal")
-"""The dampers along ``t_1``, ``(t_1 + t_2) / sqrt 2``, ``t_2``, ``(t_2 - t_1) / sqrt 2`` (the model's last actuators)."""
+ACTUATORS = (
+    "tip_friction_slide",
+    "tip_friction_diagonal",
+    "tip_friction_across",
+    "tip_friction_antidiagonal",
+)
+"""The dampers along ``t_1``, ``(t_1 + t_2) / sqrt 2``, ``t_2``, ``(t_2 - t_1) / sqrt 2``
+(the model's last actuators, in this order)."""
 SHARE = 1.0 / (1.0 + math.sqrt(2.0))
 """Each damper's limit ``L`` over ``mu f_n``: the octagon's inscribed circle is the Coulomb circle."""
 OCTAGON_BOUND = 1.0 / math.cos(math.pi / 8.0)
@@ -149,8 +157,9 @@ class TipFriction:
         eps = SMOOTHING_M_S
         along, diagonal = -limit / eps, -math.sqrt(2.0) * limit / eps
         across = -mu_fn / math.sqrt(speed * speed + (eps / SHARE) ** 2)
-        self._damping[:] = (along, diagonal, across, diagonal)
-        self._range[:] = ((-limit, limit),) * 4
+        self._damping[:] = (along, diagonal, across, diagonal)  # in ACTUATORS order
+        self._range[:, 0] = -limit
+        self._range[:, 1] = limit
         self._on = True
 
     @property
