@@ -167,3 +167,17 @@ def test_missing_model_file_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setattr(plant_module, "models_dir", lambda: tmp_path)
     with pytest.raises(ScenarioError, match="plant.model: model file .*onedof.xml not found"):
         plant_module.make_plant(load_scenario("scenarios/onedof-constant.toml"))
+
+
+def test_metrics_converge_at_first_order_in_the_physics_step():
+    """MuJoCo's implicitfast step is first order: halving the physics step halves a metric's
+    error, so successive differences at 1, 0.5 and 0.25 ms shrink by 2 (+ O(h): the next halving,
+    to 0.125 ms, gives 2.01 for the peak force, 2.06 for the rms error; 2 +- 0.3 allowed). The
+    1-DOF with IO-AIC, the strategy whose impact peak moves most with the step (docs/open-points.md, 22)."""
+    metrics = []
+    for dt in (1e-3, 5e-4, 2.5e-4):
+        scenario = load_scenario("scenarios/onedof-sine.toml", {"timing.physics_dt_s": dt})
+        metrics.append(run(RunSpec("io-aic", "io-aic", scenario)).metrics)
+    for name in ("peak_force_n", "rms_error_n"):
+        coarse, mid, fine = (m[name] for m in metrics)
+        assert (coarse - mid) / (mid - fine) == pytest.approx(2.0, abs=0.3), name
