@@ -182,6 +182,23 @@ def test_force_normal_estimate_finds_the_true_normal():
     assert nominal.metrics["tool_axis_error_rms_deg"] > 4.0
 
 
+def test_the_friction_compensated_estimate_removes_the_sliding_friction_tilt():
+    """With polishing friction the measured force leans against the motion by up to atan(mu)
+    (16.7 degrees at mu = 0.3): the raw force estimate is worse than the nominal normal's 5-degree
+    pose error. Taking off the component along the tip's velocity (the sliding friction; the true
+    normal is orthogonal to that velocity) brings the tool axis within half the pose error."""
+
+    def axis_error(estimate: str) -> float:
+        extra = {"surface.normal_estimate": estimate, "surface.friction": 0.3, "surface.tilt_error_deg": 5.0}
+        r = run(RunSpec("fo-aic", "fo-aic", scenario("sphere", **extra, **{"timing.duration_s": 2.5})))
+        assert r.metrics["stable"]
+        return r.metrics["tool_axis_error_rms_deg"]
+
+    nominal, raw, compensated = (axis_error(e) for e in ("nominal", "force", "force_compensated"))
+    assert raw > nominal > 4.0
+    assert compensated < 0.5 * nominal and compensated < 0.3 * raw
+
+
 def test_default_scenarios_keep_the_mjcf_surface():
     plant = make_plant(load_scenario(PUMA))
     assert plant._workpiece is None

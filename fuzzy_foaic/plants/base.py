@@ -393,6 +393,9 @@ class ArmPlant(Plant):
 
     NORMAL_ESTIMATE_MIN_N = 1.0
     """``normal_estimate = "force"``: below this contact force [N] the estimate is not updated."""
+    SLIDING_MIN_M_S = 1e-3
+    """``normal_estimate = "force_compensated"``: below this tangential tip speed [m/s] the friction's
+    direction is unknown (stick), and the measured force is taken as it is."""
 
     def _setup(self) -> None:
         self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
@@ -405,6 +408,7 @@ class ArmPlant(Plant):
             self.tip_normal_position = self._tip_depth
             self._rotation_buf = np.zeros((3, 3))
             self._depth_key: tuple | None = None
+            self._vel6 = np.zeros(6)  # the tip's (angular, linear) velocity, world frame
 
     # -- the workpiece (docs/polishing.md): the flat wall keeps the MJCF's box; any other shape, or a
     # tilted wall, replaces the surface geom through MjSpec before compiling.
@@ -484,8 +488,9 @@ class ArmPlant(Plant):
 
     def controller_normal(self, s: float, v: float) -> np.ndarray:
         """The normal (3,) the controller uses at ``(s, v)``: its nominal model's, or with
-        ``normal_estimate = "force"`` the smoothed direction of the measured contact force."""
-        if self.scenario.surface.normal_estimate == "force":
+        ``normal_estimate = "force"`` or ``"force_compensated"`` the smoothed direction of the
+        measured contact force (:meth:`_update_normal_estimate`)."""
+        if self.scenario.surface.normal_estimate != "nominal":
             return self._normal_estimate
         return self._nominal.normal(s, v)
 
@@ -498,13 +503,34 @@ class ArmPlant(Plant):
         return self._tool_mass * a_w - self.wrist_force_world()
 
     def _update_normal_estimate(self) -> None:
+        """One step of the force-based normal estimate, from the wrist sensor and accelerometer;
+        with ``force_compensated``, the sliding friction taken off first (:meth:`_without_sliding_friction`)."""
         f = self.measured_contact_force()
+        if self.scenario.surface.normal_estimate == "force_compensated":
+            f = self._without_sliding_friction(f)
         mag = float(np.linalg.norm(f))
         if mag < self.NORMAL_ESTIMATE_MIN_N:
             return
         a = self.scenario.surface.normal_filter_coefficient
         n = (1.0 - a) * self._normal_estimate - a * f / mag  # the contact pushes out of the surface
         self._normal_estimate = n / np.linalg.norm(n)
+
+    def _without_sliding_friction(self, f: np.ndarray) -> np.ndarray:
+        """``f`` (3,) [N, world] without its component along the tip's velocity (the arm's
+        kinematics, ``J(q) v``). A tip sliding on the surface moves in its TRUE tangent plane, so
+        the true normal is orthogonal to that velocity and the sliding friction opposes it: the
+        projection removes the friction and keeps the normal force. (Removing the component along
+        the velocity projected on the ESTIMATE's tangent plane would also remove the estimate's
+        error along the sliding direction, which could then never be corrected.) In stick, below
+        :attr:`SLIDING_MIN_M_S`, the friction has no known direction and ``f`` is kept."""
+        vel = self._vel6
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, vel, 0)
+        v = vel[3:]
+        speed = float(np.linalg.norm(v))
+        if speed < self.SLIDING_MIN_M_S:
+            return f
+        t = v / speed
+        return f - (f @ t) * t
 
     def _tip_depth(self) -> float:
         """Depth of the tip inside the TRUE workpiece along its local normal [m] (> 0: penetrating)."""
@@ -531,7 +557,7 @@ class ArmPlant(Plant):
         return p_path + (x_c - self.reference_position) * n, n
 
     def _joint_reference_on_workpiece(self, x_c: float, t: float) -> np.ndarray:
-        if self.scenario.surface.normal_estimate == "force":
+        if self.scenario.surface.normal_estimate != "nominal":
             self._update_normal_estimate()
         p_path, n = self._path_point_and_normal(t)
         tgt = p_path + (x_c - self.reference_position) * n

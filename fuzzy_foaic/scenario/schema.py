@@ -168,8 +168,10 @@ class SurfaceParams:
     """Pose error unknown to the controller: the true workpiece is turned by this [deg] about the
     vertical through the stroke start (with ``location_error_m``, the offset along the normal)."""
     normal_estimate: str = "nominal"
-    """The normal the controller uses: ``nominal`` (its geometric model, pose error included) or
-    ``force`` (the direction of the measured contact force, smoothed with ``normal_filter_coefficient``)."""
+    """The normal the controller uses: ``nominal`` (its geometric model, pose error included),
+    ``force`` (the direction of the measured contact force, smoothed with ``normal_filter_coefficient``;
+    the sliding friction tilts it by up to ``atan(friction)``) or ``force_compensated`` (the same with
+    the force's component along the tip's sliding velocity removed first: the sliding friction)."""
     normal_filter_coefficient: float = 0.05
     """``a`` of the normal estimate's smoothing ``n_k = |(1 - a) n_(k-1) + a n_meas|`` (``force``)."""
     freeform_heights_m: tuple = ()
@@ -185,7 +187,7 @@ class SurfaceParams:
         check_range("radius_m", self.radius_m, 0.05, 10.0, lo_open=False, hi_open=False)
         check_range("cylinder_length_m", self.cylinder_length_m, 0.05, 5.0, lo_open=False, hi_open=False)
         check_range("tilt_error_deg", self.tilt_error_deg, -30.0, 30.0, lo_open=False, hi_open=False)
-        check_choice("normal_estimate", self.normal_estimate, ("nominal", "force"))
+        check_choice("normal_estimate", self.normal_estimate, ("nominal", "force", "force_compensated"))
         check_range("normal_filter_coefficient", self.normal_filter_coefficient, 0.0, 1.0, hi_open=False)
         for key in ("freeform_y_range_m", "freeform_z_range_m"):
             value = getattr(self, key)
