@@ -26,6 +26,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from ._options import folder_option, jobs_option
 from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables
 from .bench.runner import (
     BenchError,
@@ -186,20 +187,6 @@ def _bench(args: argparse.Namespace) -> int:
     return _execute(args, args.scenarios, jobs=args.jobs, single_file=False)
 
 
-def _jobs(text: str) -> int:
-    """``--jobs``: a whole number from 1 to :func:`~fuzzy_foaic.bench.runner.max_jobs`."""
-    hi = max_jobs()
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= hi:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is out of range: allowed whole numbers in [1, {hi}] (at most 4 worker processes per core)"
-        )
-    return value
-
-
 class _Parser(argparse.ArgumentParser):
     """Usage errors as the one line ``error: ...`` every other bad input gives (exit status 2)."""
 
@@ -228,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
             help="run only this strategy (repeatable); without it, every strategy of the scenario runs "
             "(the six built-ins, or a sweep's strategies)",
         )
-        p.add_argument("--out", default=out_default, metavar="DIR", help=out_help)
+        p.add_argument("--out", type=folder_option, default=out_default, metavar="DIR", help=out_help)
         p.add_argument(
             "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
         )
@@ -259,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.add_argument("scenarios", nargs="*", help="scenario files or names (default: all in scenarios/)")
     common(p_bench, "results", "folder of the result files (default: results); locked while the bench writes it")
     p_bench.add_argument(
-        "--jobs", type=_jobs, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
+        "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
     p_bench.add_argument(
         "--rerun", metavar="DIR|spawn", help="write one Rerun recording per scenario into DIR, or open a live viewer"
@@ -267,10 +254,10 @@ def build_parser() -> argparse.ArgumentParser:
     p_bench.set_defaults(func=_bench)
 
     p_report = sub.add_parser("report", help="write the paper reproduction report (report/REPORT.md and figures)")
-    p_report.add_argument("--out", default="report", metavar="DIR", help="output folder (default: report)")
+    p_report.add_argument("--out", type=folder_option, default="report", metavar="DIR", help="output folder (default: report)")
     p_report.add_argument("--reduced", action="store_true", help="short runs: a quick smoke test of the pipeline")
     p_report.add_argument(
-        "--jobs", type=_jobs, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
+        "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
     p_report.set_defaults(func=_report)
 
@@ -325,6 +312,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with stop_on_signals() as caught:
             try:
+                # the entry point blocked them while the modules loaded: one that came meanwhile lands here
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
                 code = _dispatch(argv)
             except KeyboardInterrupt as exc:
                 signum = exc.signum if isinstance(exc, Interrupted) else 2
@@ -336,10 +325,21 @@ def main(argv: list[str] | None = None) -> int:
             return code
     except BrokenPipeError:
         # the reader went away (`fuzzy-foaic list | head -1`): stop quietly, as Unix tools do
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
+        _silence_stdout()
         return 141
+    except OSError as exc:  # the terminal or file behind standard output failed (a full disk, an I/O error)
+        if exc.filename is not None:
+            raise  # a file of the command's own: the commands turn those into OutputError; this is a bug
+        _silence_stdout()
+        print(f"error: cannot write the standard output ({exc.strerror or exc})", file=sys.stderr)
+        return 1
+
+
+def _silence_stdout() -> None:
+    """Point standard output at the null device (the interpreter flushes it again at exit)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 if __name__ == "__main__":

@@ -618,3 +618,72 @@ def test_fuzz_set_overrides_give_a_scenario_or_one_error_line(pairs):
     sc = _valid_or_one_line_error(load)
     if sc is not None:
         _valid_or_one_line_error(lambda: plan([sc], None))
+
+
+# ----------------------------------------------------------------------------- a later probe of the CLI
+
+
+TUNE = ["tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test"]
+
+
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["study", "onedof-paper-choices", "--jobs", "100000"], "--jobs"),
+        ([*TUNE, "--budget", "2", "--jobs", "100000"], "--jobs"),
+        ([*TUNE, "--budget", "1000000000"], "--budget"),
+        ([*TUNE, "--budget", "2", "--seed", str(2**40)], "--seed"),
+        (["bench", "--out", ""], "--out"),
+        (["study", "onedof-paper-choices", "--out", " "], "--out"),
+    ],
+)
+def test_study_and_tune_options_are_bounded_like_the_bench(tmp_path, capsys, args, option, monkeypatch):
+    """``--jobs`` of study and tune is the bench's [1, 4 per core] (a study once forked thousands of
+    workers); the trial budget and seed are bounded; an empty ``--out`` is not the current folder."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    assert info.value.code == 2
+    err = _one_error_line(capsys.readouterr().err)
+    assert f"argument {option}: " in err and ("range" in err or "folder path" in err)
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.skipif(not LINUX, reason="signals and process groups as on Linux")
+@pytest.mark.parametrize("delay_s", [0.05, 0.2, 0.4])
+def test_a_signal_while_the_modules_load_is_an_interrupt_not_a_traceback(tmp_path, delay_s):
+    """SIGINT within the first half second (MuJoCo, Pinocchio and numpy loading) once gave a
+    traceback, an ImportError from an extension's initialisation, or was lost and the bench ran to
+    its end: the entry point holds the stop signals until the CLI's handlers are in place."""
+    proc = _start(["bench", "onedof-constant", "--jobs", "2", "--out", str(tmp_path / "o")], tmp_path)
+    time.sleep(delay_s)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("interrupted (SIGINT): "), err
+    assert not _children(proc.pid)
+
+
+@pytest.mark.parametrize("command", ["study", "tune"])
+def test_study_and_tune_refuse_a_folder_another_command_writes(tmp_path, capsys, command):
+    from fuzzy_foaic.bench.results import lock_output
+
+    out = tmp_path / "out"
+    out.mkdir()
+    args = {
+        "study": ["study", "onedof-paper-choices", "--samples", "2", "--jobs", "1", "--out", str(out)],
+        "tune": [*TUNE, "--budget", "1", "--jobs", "1", "--out", str(out)],
+    }[command]
+    with lock_output(out):
+        code, err = _cli(capsys, *args)
+    assert code == 2 and "another fuzzy-foaic command" in _one_error_line(err) and str(out) in err
+    assert sorted(p.name for p in out.iterdir()) == [".fuzzy-foaic.lock"]
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_a_full_standard_output_is_one_error_line():
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "fuzzy_foaic", "list"], stdout=full, stderr=subprocess.PIPE,
+                              text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 1
+    assert "cannot write the standard output" in _one_error_line(proc.stderr)

@@ -132,3 +132,26 @@ def test_results_json_is_written(tmp_path):
     assert [r["label"] for r in doc["runs"]] == ["io-ic"]
     assert doc["metadata"]["packages"]["mujoco"]
     assert doc["metadata"]["lock"]["pins"]
+
+
+SCENARIOS = ROOT / "scenarios"
+
+
+def test_surface_friction_on_the_1dof_is_refused_not_ignored():
+    """The slider has no tangential motion: a surface friction there would do nothing (a study
+    varying it would report a sensitivity of zero)."""
+    with pytest.raises(ScenarioError, match=r"^surface.friction = 0.3: the 1-DOF slider .*allowed: 0$"):
+        load_scenario(SCENARIOS / "onedof-constant.toml", {"surface.friction": 0.3})
+    assert load_scenario(SCENARIOS / "puma560-constant.toml", {"surface.friction": 0.3}).surface.friction == 0.3
+
+
+def test_an_empty_file_is_refused_and_a_byte_order_mark_is_read(tmp_path):
+    for text in ("", "# only a comment\n"):
+        empty = tmp_path / "empty.toml"
+        empty.write_text(text)
+        with pytest.raises(ScenarioError, match="an empty scenario file"):
+            load_scenario(empty)
+    marked = tmp_path / "marked.toml"
+    marked.write_bytes(b"\xef\xbb\xbf" + (SCENARIOS / "onedof-constant.toml").read_bytes())
+    a, b = load_scenario(marked), load_scenario(SCENARIOS / "onedof-constant.toml")
+    assert (a.name, a.timing, a.force, a.surface, a.plant) == (b.name, b.timing, b.force, b.surface, b.plant)

@@ -593,6 +593,11 @@ def _check_consistency(sc: Scenario) -> None:
         )
     if surface.shape != "plane" and plant.model == "onedof":
         raise ScenarioError(f"surface.shape = {surface.shape!r}: the 1-DOF plant has a plane only; allowed: 'plane'")
+    if surface.friction != 0.0 and plant.model == "onedof":
+        raise ScenarioError(
+            f"surface.friction = {surface.friction!r}: the 1-DOF slider has no tangential motion, so no surface "
+            "friction (its friction is the joint's, plant.coulomb_friction_scale); allowed: 0"
+        )
     if surface.shape == "freeform":
         y_lo, y_hi = surface.freeform_y_range_m
         if sc.path.stroke_length_m >= y_hi:
@@ -737,12 +742,15 @@ def _read_toml(path: Path) -> dict:
         text = blob.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}); scenario files are UTF-8 TOML") from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark some editors write: not part of the TOML
     try:
         data = tomllib.loads(text)
     except RecursionError:
         raise ScenarioError(f"{path}: nested deeper than {NESTING_MAX} levels") from None
     except (tomllib.TOMLDecodeError, ValueError) as exc:  # ValueError: an integer of over 4300 digits
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    if not data:
+        raise ScenarioError(f"{path}: an empty scenario file (no keys); expected at least a [scenario] table")
     try:
         _check_document(data, "", 0)
     except ScenarioError as exc:

@@ -8,9 +8,10 @@ import signal
 import sys
 from pathlib import Path
 
+from .._options import folder_option, jobs_option
 from ..assets import scenarios_dir
-from ..bench.results import ensure_writable
-from ..bench.runner import default_jobs
+from ..bench.results import ensure_writable, lock_output
+from ..bench.runner import default_jobs, max_jobs
 from ..scenario import ScenarioError, parse_override
 
 
@@ -60,8 +61,10 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001, HOST:6379)"
     )
-    p.add_argument("--jobs", type=_positive_int, default=default_jobs(), help="worker processes (default: cores)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: results/<study name>)")
+    p.add_argument(
+        "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
+    )
+    p.add_argument("--out", type=folder_option, metavar="DIR", help="output folder (default: results/<study name>)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted study in --out: run only missing rows")
     p.add_argument("--samples", type=_positive_int, metavar="N", help="override study.samples")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the base scenario")
@@ -82,15 +85,17 @@ def study_command(args: argparse.Namespace) -> int:
     study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides)
     out_dir = ensure_writable(Path(args.out) if args.out else Path("results") / study.name)
     try:
-        plan, table = run_study(
-            study,
-            out_dir,
-            executor=args.executor,
-            jobs=args.jobs,
-            address=args.address,
-            resume=args.resume,
-            progress=sys.stderr.isatty(),
-        )
+        with lock_output(out_dir):  # one command at a time in a folder
+            plan, table = run_study(
+                study,
+                out_dir,
+                executor=args.executor,
+                jobs=args.jobs,
+                address=args.address,
+                resume=args.resume,
+                progress=sys.stderr.isatty(),
+            )
+            summary = write_summary(out_dir, plan, table)
     except StudyRunError as exc:
         print(f"error: {exc} (the finished rows are in {out_dir / TABLE_NAME}; --resume continues)", file=sys.stderr)
         return 1
@@ -103,7 +108,6 @@ def study_command(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 128 + signum
-    summary = write_summary(out_dir, plan, table)
     _print_digest(summary)
     print(f"wrote {out_dir / TABLE_NAME} ({table.num_rows} rows), {out_dir / 'summary.md'}, {out_dir / 'summary.json'}")
     return 0

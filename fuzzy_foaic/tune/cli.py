@@ -12,8 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..bench.results import ensure_writable
-from ..bench.runner import default_jobs
+from .._options import folder_option, jobs_option
+from ..bench.results import ensure_writable, lock_output
+from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import resolve
 from .fragment import add_params_option
 
@@ -22,14 +23,21 @@ __all__ = ["add_params_option", "add_tune_parser", "list_tuning_sets", "tune_com
 DEFAULT_OUT = "results/tuning"
 
 
-def _whole(minimum: int):
+MAX_TRIALS = 10_000
+"""Largest ``--budget`` (and ``--startup-trials``): trials per strategy, each a run of the training set."""
+MAX_BATCH = 256
+"""Largest ``--batch``: trials asked together."""
+
+
+def _whole(minimum: int, maximum: int | None = None):
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             value = minimum - 1
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= {minimum}")
+        if value < minimum or (maximum is not None and value > maximum):
+            allowed = f"[{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed whole numbers {allowed}")
         return value
 
     return parse
@@ -63,18 +71,21 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
                    help="a strategy to tune (repeatable): a built-in, an entry point or module:attr")
     p.add_argument("--train", nargs="+", action="extend", required=True, metavar="SET", help="the training set")
     p.add_argument("--test", nargs="+", action="extend", required=True, metavar="SET", help="the held-out test set")
-    p.add_argument("--budget", type=_whole(1), required=True, metavar="N", help="trials per strategy (the same for all)")
+    p.add_argument("--budget", type=_whole(1, MAX_TRIALS), required=True, metavar="N",
+                   help="trials per strategy (the same for all)")
     p.add_argument("--objective", default=DEFAULT_OBJECTIVE, metavar="EXPR",
                    help=f"metric expression to minimize (default: {DEFAULT_OBJECTIVE!r}; failed runs: {PENALTY:g})")
-    p.add_argument("--seed", type=_whole(0), default=0, help="sampler seed (default 0)")
-    p.add_argument("--batch", type=_whole(1), default=4, metavar="B",
+    p.add_argument("--seed", type=_whole(0, 2**32 - 1), default=0, help="sampler seed (default 0)")
+    p.add_argument("--batch", type=_whole(1, MAX_BATCH), default=4, metavar="B",
                    help="trials per ask/tell batch, run in parallel (default 4; part of the result)")
-    p.add_argument("--startup-trials", type=_whole(1), default=10, metavar="K",
+    p.add_argument("--startup-trials", type=_whole(1, MAX_TRIALS), default=10, metavar="K",
                    help="random trials before TPE models the results (default 10)")
     p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
     p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")
-    p.add_argument("--jobs", type=_whole(1), default=default_jobs(), help="worker processes (default: cores)")
-    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default: {DEFAULT_OUT})")
+    p.add_argument(
+        "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
+    )
+    p.add_argument("--out", type=folder_option, default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of every training and test scenario, e.g. timing.duration_s=2")
     p.set_defaults(func=tune_command)
@@ -96,10 +107,11 @@ def tune_command(args: argparse.Namespace) -> int:
     settings = Settings(parse_objective(args.objective), args.budget, args.seed, args.batch, args.startup_trials)
     out_dir = ensure_writable(Path(args.out))
     try:
-        outcome = run_tuning(
-            args.strategy, args.train, args.test, settings, out_dir, args.executor, args.jobs, args.address,
-            meta={"command": sys.argv}, overrides=dict(parse_override(x) for x in args.set or []),
-        )
+        with lock_output(out_dir):  # one command at a time in a folder
+            outcome = run_tuning(
+                args.strategy, args.train, args.test, settings, out_dir, args.executor, args.jobs, args.address,
+                meta={"command": sys.argv}, overrides=dict(parse_override(x) for x in args.set or []),
+            )
     except StudyRunError as exc:
         print(f"error: {exc} (the finished trials are in {out_dir / STORAGE_NAME}; rerun to resume)", file=sys.stderr)
         return 1
