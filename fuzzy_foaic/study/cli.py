@@ -22,7 +22,12 @@ def study_path(name: str) -> Path:
         return p
     stem = p.name[:-5] if p.name.endswith(".toml") else p.name
     shipped = scenarios_dir() / "studies" / f"{stem}.toml"
-    return shipped if shipped.is_file() else p  # load_study reports a missing file
+    if shipped.is_file():
+        return shipped
+    scenario = scenarios_dir() / f"{stem}.toml"
+    if len(p.parts) == 1 and scenario.is_file():  # a shipped scenario's name: load_study says it is no study
+        return scenario
+    return p  # load_study reports a missing file
 
 
 def list_studies() -> None:
