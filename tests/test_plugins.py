@@ -177,3 +177,189 @@ def test_a_run_records_the_strategys_signals_as_traces():
     assert result.signal_names == ("sigma", "rho")
     assert len(result.traces["sigma"]) == len(result.traces["t"])
     assert result.traces["rho"][0] == 0.0  # the adaptive term starts at rest
+
+
+# ----------------------------------------------------------------------------- a plug-in that fails
+
+EVIL = '''
+class Raises:
+    """step() raises at its 104th call (t = 103 T = 0.412 s)."""
+    def __init__(self, period_s):
+        self.n = 0
+    def reset(self):
+        self.n = 0
+    def step(self, f_e, f_d):
+        self.n += 1
+        if self.n > 103:
+            raise RuntimeError("boom\\n  second line")
+        return 0.001
+
+class CtorRaises:
+    def __init__(self, period_s):
+        raise ValueError("bad constructor")
+    def reset(self):
+        pass
+    def step(self, f_e, f_d):
+        return 0.0
+
+class ReturnsString:
+    def __init__(self, period_s):
+        pass
+    def reset(self):
+        pass
+    def step(self, f_e, f_d):
+        return "0.001"
+
+class BadSignals:
+    def __init__(self, period_s):
+        pass
+    def reset(self):
+        pass
+    def step(self, f_e, f_d):
+        return 0.001
+    def signals(self):
+        return {"gain": None}
+
+class ShadowsTrace:
+    """A signal named like a loop trace (it would overwrite the recorded offset)."""
+    def __init__(self, period_s):
+        pass
+    def reset(self):
+        pass
+    def step(self, f_e, f_d):
+        return 0.001
+    def signals(self):
+        return {"u": 1.0}
+
+class Interrupts:
+    def __init__(self, period_s):
+        pass
+    def reset(self):
+        pass
+    def step(self, f_e, f_d):
+        raise KeyboardInterrupt
+'''
+EVIL_SHORT = {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.3}
+
+
+@pytest.fixture
+def evil(tmp_path, monkeypatch):
+    """A folder holding the module ``ff_evil`` (on ``sys.path`` for this test)."""
+    (tmp_path / "ff_evil.py").write_text(EVIL)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    sys.modules.pop("ff_evil", None)
+    yield tmp_path
+    sys.modules.pop("ff_evil", None)
+
+
+@pytest.mark.parametrize(
+    "attr, reason",
+    [
+        ("Raises", "strategy_error: RuntimeError: boom second line at t = 0.412 s"),
+        ("CtorRaises", "strategy_error: ValueError: bad constructor in the constructor, before t = 0"),
+        ("ReturnsString", "strategy_error: step() returned str '0.001', expected a number (the offset u [m]) "
+                          "at t = 0.000 s"),
+        ("BadSignals", "strategy_error: signals()['gain'] = NoneType None, expected a number at t = 0.000 s"),
+        ("ShadowsTrace", "strategy_error: signals(): name 'u' is empty, not a string, or taken by the loop's own "
+                         "traces at t = 0.000 s"),
+    ],
+)  # fmt: skip
+def test_a_failing_plugin_is_a_failed_run_and_the_bench_keeps_the_others(evil, tmp_path, attr, reason):
+    from fuzzy_foaic.bench.runner import plan, run_bench
+
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)
+    (tmp_path / "out").mkdir()
+    records = run_bench(plan([sc], [f"ff_evil:{attr}", "io-ic"]), tmp_path / "out", jobs=1)
+    failed, kept = records
+    assert failed["label"] == attr and failed["stop_reason"] == reason
+    assert failed["metrics"]["stable"] is False
+    assert kept["label"] == "io-ic" and kept["metrics"]["stable"] is True and kept["stop_reason"] is None
+    doc = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert [r["label"] for r in doc["runs"]] == [attr, "io-ic"] and doc["metadata"]["complete"] is True
+
+
+def test_a_plugin_failing_in_step_keeps_its_traces_up_to_the_period_before(evil):
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)
+    result = run(RunSpec("Raises", "ff_evil:Raises", sc))
+    assert result.stop_reason.split(":")[0] == "strategy_error"
+    assert len(result.traces["t"]) == 103 and result.traces["t"][-1] == pytest.approx(0.408)
+    # the metrics cover the samples reached: u = 1 mm stays 1 mm short of the surface, f_d = 10 N
+    assert result.metrics["contact_time_s"] is None and result.metrics["rms_error_n"] == pytest.approx(10.0)
+
+
+def test_a_plugins_keyboard_interrupt_is_never_swallowed(evil):
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)
+    with pytest.raises(KeyboardInterrupt):
+        run(RunSpec("Interrupts", "ff_evil:Interrupts", sc))
+
+
+def test_a_failing_plugin_is_a_failed_study_row_and_a_penalised_trial(evil):
+    from fuzzy_foaic.study.execute import Row, run_row
+    from fuzzy_foaic.tune.objective import DEFAULT_OBJECTIVE, PENALTY, parse_objective
+
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)
+    bad = run_row(Row(0, "CtorRaises", "ff_evil:CtorRaises", sc))
+    good = run_row(Row(0, "io-ic", "io-ic", sc))
+    assert bad["failed"] and not bad["stable"] and bad["stop_reason"].startswith("strategy_error: ValueError")
+    assert not good["failed"]
+    objective = parse_objective(DEFAULT_OBJECTIVE)
+    assert objective.of_runs([bad])[0] == PENALTY and objective.of_runs([good])[0] < PENALTY
+
+
+@pytest.mark.parametrize("command, jobs", [("run", []), ("bench", ["--jobs", "2"])])
+def test_cli_keeps_both_runs_when_a_plugin_raises(evil, command, jobs):
+    proc = _cli(
+        command, "onedof-constant", "--strategy", "ff_evil:Raises", "--strategy", "io-ic", *SHORT, *jobs,
+        "--out", "out", cwd=evil,
+    )  # fmt: skip
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    assert "Raises: strategy_error: RuntimeError: boom second line at t = 0.412 s" in lines[0]
+    runs = {r["label"]: r for r in json.loads((evil / "out" / "results.json").read_text())["runs"]}
+    assert set(runs) == {"Raises", "io-ic"}
+    assert runs["io-ic"]["metrics"]["stable"] and not runs["Raises"]["metrics"]["stable"]
+
+
+# ----------------------------------------------------------------------------- misspelled tables
+
+
+def test_cli_refuses_a_misspelled_strategy_table_before_any_run(tmp_path):
+    (tmp_path / "typo.toml").write_text(
+        f'[scenario]\nextends = "{(ROOT / "scenarios/onedof-constant.toml").as_posix()}"\nname = "typo"\n\n'
+        "[strategy.fuzy]\nerror_range_n = 5.0\n"
+    )
+    proc = _cli("run", "typo.toml", "--strategy", "io-ic", "--out", "out", cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: strategy.fuzy: no such strategy (available: io-ic, io-aic")
+    assert "or a group: impedance" in lines[0] and "did you mean fuzzy?" in lines[0]
+    assert not (tmp_path / "out" / "results.json").exists()
+
+
+def test_plan_refuses_tables_of_no_strategy_and_validates_every_builtin_table(evil):
+    from fuzzy_foaic.bench.runner import plan
+
+    base = ROOT / "scenarios/onedof-constant.toml"
+
+    def planned(overrides, strategies=("io-ic",)):
+        return plan([load_scenario(base, {**EVIL_SHORT, **overrides})], list(strategies))
+
+    with pytest.raises(ScenarioError, match=r"^strategy\.nonexist: no such strategy \(available: io-ic"):
+        planned({"strategy.nonexist.k": 1})
+    with pytest.raises(ScenarioError, match=r"^strategy\.fuzzy-fo-aik: .*did you mean fuzzy-fo-aic\?$"):
+        planned({"strategy.fuzzy-fo-aik.k_d": 1.0})
+    # a built-in's table is validated even when that built-in does not run
+    with pytest.raises(ScenarioError, match=r"^strategy\.fuzzy-fo-aic\.bogus: unknown key"):
+        planned({"strategy.fuzzy-fo-aic.bogus": 5})
+    # a plug-in's table is the plug-in's when it runs, refused when it does not (it is no strategy then)
+    with pytest.raises(ScenarioError, match=r"^strategy\.Raises: no such strategy"):
+        planned({"strategy.Raises.k": 1})
+    # a factory without Params must take its table's keys: refused before any run, not in it
+    with pytest.raises(ScenarioError, match=r"^strategy\.Raises: the factory does not take these parameters"):
+        planned({"strategy.Raises.k": 1}, ["ff_evil:Raises"])
+    # valid: a shared group, a built-in's valid table that does not run, and the running strategies' own
+    specs = planned({"strategy.fuzzy.error_range_n": 5.0, "strategy.fo-aic.fractional.alpha": 1.3,
+                     "strategy.io-ic.impedance.mass": 2.0})  # fmt: skip
+    assert [s.label for s in specs] == ["io-ic"]

@@ -127,6 +127,15 @@ def test_a_study_file_gives_one_scenario_per_sample(tmp_path):
         load_set([str(sweep)], "--train", ["io-ic"])
 
 
+def test_a_misspelled_strategy_table_in_a_tuning_set_is_refused(tmp_path):
+    """As in a bench: a table naming no strategy or group would silently do nothing."""
+    typo = _scenario(tmp_path, "typo", "[strategy.fuzy]\nerror_range_n = 5.0\n")
+    with pytest.raises(ScenarioError, match=r"^strategy.fuzy: no such strategy"):
+        load_set([str(typo)], "--train", ["io-ic"])
+    ok = _scenario(tmp_path, "ok", "[strategy.fuzzy]\nerror_range_n = 5.0\n")  # a shared group
+    assert [c.label for c in load_set([str(ok)], "--train", ["io-ic"])] == ["ok"]
+
+
 def test_equal_budget_default_first_and_tuned_no_worse(tmp_path):
     train, test = _sets(tmp_path)
     out = tmp_path / "out"

@@ -21,10 +21,13 @@ from the surface) or ``contact_lost`` (no contact force for longer than
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import inspect
 import math
+import numbers
 import time
 import typing
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -32,14 +35,14 @@ import numpy as np
 
 from ..control.interface import Strategy
 from ..control.params import build_params
-from ..control.registry import GROUP_NAMES, StrategyError, builtin_names, resolve
+from ..control.registry import GROUP_NAMES, StrategyError, available, builtin_names, resolve
 from ..plants import make_plant
 from ..plants.guard import ForceGuard
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
-from .metrics import compute_metrics
+from .metrics import METRIC_NAMES, compute_metrics
 
-STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost")
+STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost", "strategy_error")
 """The first word of every ``stop_reason`` (``"runaway: the tip is ..."``)."""
 
 TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
@@ -47,6 +50,7 @@ TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
 normal force [N], desired force [N], surface stiffness [N/m], tip and commanded tip
 position along ``n`` relative to the true surface [m], offset ``u`` [m]. The strategy's
 own ``signals()`` (the built-ins: ``sigma``, ``rho`` [m/s]) are traces too."""
+_TRACE_SET = frozenset(TRACE_NAMES)
 
 
 @dataclass(frozen=True)
@@ -131,8 +135,15 @@ def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]
 def build_strategy(spec: str, scenario: Scenario) -> BuiltStrategy:
     """The strategy ``spec`` names, built with the scenario's period and parameters."""
     name, factory, kwargs, params = strategy_kwargs(spec, scenario)
+    return _construct(name, factory, kwargs, params, scenario.timing.period_s)
+
+
+def _construct(name: str, factory: Any, kwargs: dict, params: Any, period_s: float) -> BuiltStrategy:
+    """``factory(period_s, **kwargs)``, checked: a :class:`ScenarioError` when a factory without
+    ``Params`` does not take the table's keys, a :class:`StrategyError` when the object made has no
+    ``step()`` and ``reset()``; whatever the factory raises goes on."""
     try:
-        strategy = factory(scenario.timing.period_s, **kwargs)
+        strategy = factory(period_s, **kwargs)
     except TypeError as exc:
         if params is None and kwargs:
             raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
@@ -144,6 +155,94 @@ def build_strategy(spec: str, scenario: Scenario) -> BuiltStrategy:
         used = params
     parameters = dataclasses.asdict(used) if used is not None else dict(kwargs)
     return BuiltStrategy(strategy, name, parameters)
+
+
+def check_factory_takes(name: str, factory: Any, kwargs: dict, params: Any, period_s: float) -> None:
+    """Before any run: a factory without ``Params`` must accept its table's keys (as keyword
+    arguments after the period), else a :class:`ScenarioError` (the one :func:`build_strategy`
+    would raise in the run). Nothing is built; a factory whose signature cannot be read passes."""
+    if params is not None or not kwargs:
+        return
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return
+    try:
+        signature.bind(period_s, **kwargs)
+    except TypeError as exc:
+        raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
+
+
+def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> None:
+    """Before any run: every ``[strategy.<name>]`` table of ``scenario`` must belong to a strategy.
+
+    ``running``: the table names and specs of the strategies run on ``scenario`` (their tables
+    are validated with their runs, :func:`strategy_kwargs`). Any other table must name a
+    built-in, whose table is validated as :func:`strategy_kwargs` would (so a bad key is
+    reported even when that built-in does not run), or an available strategy
+    (:func:`~fuzzy_foaic.control.registry.available`: registered ones and installed plug-ins,
+    not imported); else a :class:`ScenarioError` (a misspelled table would silently do nothing).
+    The shared groups (``[strategy.impedance]``, ...) are not in ``strategy_tables``.
+    """
+    tables = scenario.strategy_tables
+    if not tables:
+        return
+    running = set(running)
+    builtins = builtin_names()
+    known: list[str] | None = None
+    for key in tables:
+        if key in running or key in GROUP_NAMES:
+            continue
+        if key in builtins:
+            strategy_kwargs(key, scenario)
+            continue
+        if known is None:
+            known = available()
+        if key in known:
+            continue
+        names = [*known, *(r for r in running if r not in known and ":" not in r)]
+        close = difflib.get_close_matches(key, [*names, *GROUP_NAMES], n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]}?" if close else ""
+        raise ScenarioError(
+            f"strategy.{key}: no such strategy (available: {', '.join(names)}; "
+            f"or a group: {', '.join(GROUP_NAMES)}){hint}"
+        )
+
+
+# ----------------------------------------------------------------------------- a strategy's faults
+
+
+class SignalError(StrategyError):
+    """What a strategy's ``signals()`` gave cannot be recorded (not a mapping of names to numbers,
+    or a name taken by the loop's traces); raised by :meth:`Episode.step` before it changes anything."""
+
+
+_MESSAGE_MAX = 300
+"""At most this many characters of an exception's message in a ``strategy_error`` stop reason."""
+
+
+def strategy_error(exc: Exception, when: str) -> str:
+    """The ``stop_reason`` of a run whose strategy failed: ``"strategy_error: <type>: <message>
+    <when>"`` on one line (the message's whitespace collapsed, cut at :data:`_MESSAGE_MAX`
+    characters; the product's own :class:`StrategyError` checks without the type)."""
+    text = " ".join(str(exc).split())
+    if len(text) > _MESSAGE_MAX:
+        text = text[: _MESSAGE_MAX - 3] + "..."
+    what = text if isinstance(exc, StrategyError) else f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    return f"strategy_error: {what} {when}"
+
+
+def _short(value: Any) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _offset(u: Any) -> float:
+    """``step()``'s return value as the offset [m]: a real number (a Python or NumPy int or
+    float, not a bool), else a :class:`StrategyError`."""
+    if isinstance(u, numbers.Real) and not isinstance(u, (bool, np.bool_)):
+        return float(u)
+    raise StrategyError(f"step() returned {type(u).__name__} {_short(u)}, expected a number (the offset u [m])")
 
 
 class Observation(NamedTuple):
@@ -248,17 +347,18 @@ class Episode:
 
     def step(self, u: float, signals: Mapping[str, float] | None = None) -> bool:
         """Finish the current period with offset ``u`` [m]: record it, check for divergence,
-        command the inner loop and run the physics to the next period. Returns :attr:`done`."""
+        command the inner loop and run the physics to the next period. Returns :attr:`done`.
+        ``signals`` that cannot be recorded raise a :class:`SignalError` before anything changes."""
         obs = self.observe()
         u = float(u)
         k, plant = self.k, self.plant
+        if signals is not None:  # first: a SignalError leaves the period as it was
+            self._record_signals(k, signals)
         x_c = self.x_r + u
         if self._guard is not None:  # the force guard's reflex may override the command
             x_c = self._guard.command(obs.f_obs, x_c, plant.x_c)
         t = obs.t  # the row in TRACE_NAMES order
         self._table[k] = (t, obs.f_e, obs.f_obs, obs.f_d, self.scenario.surface.stiffness(t), obs.x, x_c, u)
-        if signals:
-            self._record_signals(k, signals)
         if self.capture_scene:
             data = plant.data
             self._body_pos[k] = data.xpos
@@ -285,6 +385,18 @@ class Episode:
         if self.done:
             self._wall = time.perf_counter() - self._t0
         return self.done
+
+    def fail(self, reason: str) -> None:
+        """End the run now, at the current period (not recorded), as failed: ``stable = false``
+        with ``reason`` (``"<kind>: ..."``, :data:`STOP_REASONS`) as its ``stop_reason``; for what
+        drives the episode (:func:`run`: ``strategy_error``)."""
+        if self.done:
+            raise RuntimeError("the episode is over: reset() it")
+        self.stable = False
+        self.stop_reason = reason
+        self.done = True
+        self._obs = None
+        self._wall = time.perf_counter() - self._t0 if self._t0 is not None else 0.0
 
     def _divergence(self, obs: Observation, u: float) -> str | None:
         """Why the run must stop at this period (``"<kind>: ..."``, :data:`STOP_REASONS`), or ``None``."""
@@ -322,14 +434,29 @@ class Episode:
         return out
 
     def _record_signals(self, k: int, signals: Mapping[str, float]) -> None:
+        """Row ``k`` of the strategy's signals: real numbers (bools too) under names that are
+        non-empty strings and none of :data:`TRACE_NAMES`, else a :class:`SignalError`."""
+        if type(signals) is not dict and not isinstance(signals, Mapping):
+            raise SignalError(
+                f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
+            )
+        traces = self.traces
         for name, value in signals.items():
-            arr = self.traces.get(name)
-            if arr is None:
-                if name in TRACE_NAMES or not isinstance(name, str) or not name:
-                    raise StrategyError(f"signals(): name {name!r} is empty or taken by the loop's own traces")
-                arr = self.traces[name] = np.full(self.n, np.nan)
+            if type(value) is not float:
+                if not isinstance(value, (numbers.Real, np.bool_)):
+                    raise SignalError(
+                        f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number"
+                    )
+                value = float(value)
+            arr = traces.get(name)
+            if arr is None or name in _TRACE_SET:
+                if name in _TRACE_SET or not isinstance(name, str) or not name:
+                    raise SignalError(
+                        f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces"
+                    )
+                arr = traces[name] = np.full(self.n, np.nan)
                 self.signal_names = (*self.signal_names, name)
-            arr[k] = float(value)
+            arr[k] = value
 
     def result(self, spec: RunSpec, strategy_name: str = "", parameters: dict | None = None) -> RunResult:
         """The run's traces (up to the last period reached), metrics and scene."""
@@ -338,16 +465,20 @@ class Episode:
         bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
         good = slice(0, bad[0] if bad.size else reached)  # metrics over the finite samples
         timing = self.scenario.timing
-        metrics = compute_metrics(
-            traces["t"][good],
-            traces["f_e"][good],
-            traces["f_d"][good],
-            timing.contact_stage_s,
-            self.stable,
-            self._wall,
-            float(traces["t"][-1]) if reached else 0.0,
-            period_s=timing.period_s,
-        )
+        if good.stop:
+            metrics = compute_metrics(
+                traces["t"][good],
+                traces["f_e"][good],
+                traces["f_d"][good],
+                timing.contact_stage_s,
+                self.stable,
+                self._wall,
+                float(traces["t"][-1]) if reached else 0.0,
+                period_s=timing.period_s,
+            )
+        else:  # no sample (a strategy that failed before t = 0, or at its first period)
+            metrics = dict.fromkeys(METRIC_NAMES)
+            metrics.update(stable=self.stable, wall_time_s=self._wall, real_time_factor=0.0)
         metrics.update(self._polishing_metrics(traces))
         scene = None
         if self.capture_scene:
@@ -383,17 +514,48 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
 
     ``capture_scene`` also keeps every body's pose and the contact point each
     period (for the Rerun recordings); it does not change the run.
+
+    A strategy that raises an :class:`Exception` (in its constructor, ``reset()``, ``step()`` or
+    ``signals()``) or gives something other than a number makes a failed run (``stable = false``,
+    ``stop_reason`` ``"strategy_error: ..."``, the traces up to the period before); a
+    ``BaseException`` (``KeyboardInterrupt``) goes on. A bad name or table (what
+    :func:`strategy_kwargs` refuses) is raised, as before any run.
     """
-    built = build_strategy(spec.strategy, spec.scenario)
-    strategy = built.strategy
-    strategy.reset()
+    name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
+    when = "in the constructor, before t = 0"
+    try:
+        built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
+        strategy = built.strategy
+        when = "in reset(), before t = 0"
+        strategy.reset()
+        signals = getattr(strategy, "signals", None)
+        signals = signals if callable(signals) else None
+        step = strategy.step
+    except ScenarioError:
+        raise  # the table's keys (a factory without Params): the user's input
+    except Exception as exc:
+        episode = Episode(spec.scenario, capture_scene)
+        episode.fail(strategy_error(exc, when))
+        used = dataclasses.asdict(params) if params is not None else dict(kwargs)
+        return episode.result(spec, name, used)
     episode = Episode(spec.scenario, capture_scene)
-    signals = getattr(strategy, "signals", None)
-    signals = signals if callable(signals) else None
-    step = strategy.step
+    s = None
     while not episode.done:
         obs = episode.observe()
-        episode.step(step(obs.f_obs, obs.f_d), signals() if signals is not None else None)
+        try:
+            u = step(obs.f_obs, obs.f_d)
+            if type(u) is not float:
+                u = _offset(u)
+            if signals is not None:
+                s = signals()
+        except Exception as exc:
+            episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
+            break
+        try:
+            episode.step(u, s)  # checks the signals before anything else
+        except SignalError as exc:
+            episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
+            break
     return episode.result(spec, built.name, built.parameters)
 
 

@@ -12,6 +12,10 @@ Faults:
 * Workers never outlive the bench: they die with it (Linux ``PR_SET_PDEATHSIG``,
   plus a watchdog thread on the parent's pid everywhere) and ignore SIGINT (the
   bench stops them).
+* A strategy that raises (a plug-in's bug) or returns a non-number fails its run only
+  (``stop_reason`` ``strategy_error: ...``, :func:`~fuzzy_foaic.bench.loop.run`); the bench
+  goes on. Bad names and ``[strategy.<name>]`` tables (a misspelled one included) are refused
+  by :func:`plan` before any run.
 * A worker that dies on its own (killed, out of memory) fails the bench with
   :class:`WorkerLost`; an error writing the result files is an
   :class:`~fuzzy_foaic.bench.results.OutputError` naming the file.
@@ -39,7 +43,15 @@ from pathlib import Path
 
 from ..assets import scenarios_dir
 from ..scenario import Scenario, ScenarioError, scenario_parameters
-from .loop import RunResult, RunSpec, expand_runs, run, strategy_kwargs
+from .loop import (
+    RunResult,
+    RunSpec,
+    check_factory_takes,
+    check_strategy_tables,
+    expand_runs,
+    run,
+    strategy_kwargs,
+)
 from .results import OutputError, environment_metadata, write_results
 
 # ----------------------------------------------------------------------------- scenarios
@@ -113,13 +125,25 @@ def record_of(result: RunResult) -> dict:
 
 def check_plan(specs: list[RunSpec]) -> None:
     """Resolve every run's strategy and validate its parameters, before any run starts
-    (a bad plug-in or ``[strategy.<name>]`` table is a one-line error, not a failed worker)."""
+    (a bad plug-in or ``[strategy.<name>]`` table is a one-line error, not a failed worker).
+
+    Per scenario, also every ``[strategy.<name>]`` table that none of its runs reads: a name
+    that is no strategy (a misspelling) is refused, a built-in's table validated
+    (:func:`~fuzzy_foaic.bench.loop.check_strategy_tables`). A factory without ``Params`` must
+    take its table's keys. Nothing is built: a plug-in's own code runs only in the runs."""
     seen = set()
+    running: dict[int, tuple[Scenario, set[str]]] = {}
     for spec in specs:
-        key = (id(spec.scenario), spec.strategy)
+        sc = spec.scenario
+        names = running.setdefault(id(sc), (sc, set()))[1]
+        key = (id(sc), spec.strategy)
         if key not in seen:
             seen.add(key)
-            strategy_kwargs(spec.strategy, spec.scenario)
+            name, factory, kwargs, params = strategy_kwargs(spec.strategy, sc)
+            check_factory_takes(name, factory, kwargs, params, sc.timing.period_s)
+            names.update((name, spec.strategy))
+    for sc, names in running.values():
+        check_strategy_tables(sc, names)
 
 
 def _run_record(spec: RunSpec) -> dict:

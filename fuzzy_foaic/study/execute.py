@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..bench.loop import RunSpec, run
+from ..bench.loop import RunSpec, check_strategy_tables, run
 from ..bench.results import OutputError, temporary_beside
 from ..control.registry import resolve
 from ..scenario import Scenario, ScenarioError
@@ -57,7 +57,11 @@ class Row:
 def run_row(row: Row) -> dict:
     """Simulate one row: its metrics (wall-clock ones left out), ``stable``, ``contact_lost``
     (``f_e <= 0`` at some period of the tracking stage), ``failed`` (unstable, never in contact,
-    or contact lost) and ``stop_reason``."""
+    or contact lost) and ``stop_reason``.
+
+    A strategy that raises (or gives a non-number) is a failed row like an unstable one
+    (``stable`` false, ``stop_reason`` ``"strategy_error: ..."``, :func:`fuzzy_foaic.bench.loop.run`),
+    never an exception that would stop the study; ``KeyboardInterrupt`` goes on."""
     result = run(RunSpec(row.strategy, row.spec, row.scenario))
     m = result.metrics
     t, f_e = result.traces["t"], result.traces["f_e"]
@@ -111,6 +115,8 @@ def make_plan(study: Study) -> Plan:
     names = tuple(resolve(s).name for s in specs)
     if len(set(names)) != len(names):
         raise ScenarioError(f"--strategy: two of {list(specs)} are the same strategy")
+    # every sample has the same tables (the varied keys only change values): one check
+    check_strategy_tables(samples[0].scenario if samples else study.scenario, (*names, *specs))
     doc = {
         "scenario": study.scenario.raw,
         "study": {

@@ -7,7 +7,9 @@ metric names (:data:`METRICS`), numbers, ``+ - * /`` and parentheses; it is pars
 Over a set of runs (a trial's training scenarios) each metric the expression names is
 averaged first, then the expression is evaluated on the averages. A set in which any run
 *failed* (unstable, never in contact, or contact lost in the tracking stage: the study's
-``failed``) gets :data:`PENALTY` instead, and so does a set where a named metric is missing
+``failed``; a plug-in strategy that raised or gave a non-number is an unstable run, stop
+reason ``strategy_error``, so its trial scores the penalty and the tuning goes on) gets
+:data:`PENALTY` instead, and so does a set where a named metric is missing
 (e.g. ``settling_time_s`` of a run that never settles) or the expression is not finite
 (a division by zero).
 """

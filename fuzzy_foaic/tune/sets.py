@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..assets import scenarios_dir
-from ..bench.loop import strategy_kwargs
+from ..bench.loop import check_strategy_tables, strategy_kwargs
 from ..bench.runner import resolve_scenario
 from ..control.params import flatten, search_space
 from ..control.registry import StrategyError, resolve
@@ -71,13 +71,22 @@ def _cases_of(path: Path, option: str, strategies: list[str], overrides: dict[st
         from ..study.spec import load_study
 
         study = load_study(path, strategies=strategies, overrides=overrides)
-        return [Case(f"{study.name}[{s.index}]", s.scenario) for s in make_samples(study)]
+        cases = [Case(f"{study.name}[{s.index}]", s.scenario) for s in make_samples(study)]
+        # every sample has the study's tables (the varied keys change values only): one check
+        check_strategy_tables(cases[0].scenario if cases else study.scenario, _running(strategies))
+        return cases
     sc = load_scenario(path, overrides)
     if sc.sweep is not None:
         raise ScenarioError(f"{option} {path}: a sweep scenario is not allowed in a tuning set (drop [sweep])")
     for s in strategies:
         strategy_kwargs(s, sc)
+    check_strategy_tables(sc, _running(strategies))  # a misspelled [strategy.<name>] table is refused
     return [Case(sc.name, sc)]
+
+
+def _running(strategies: list[str]) -> set[str]:
+    """The table names and specs of the tuned strategies (their own tables are theirs)."""
+    return {*strategies, *(resolve(s).name for s in strategies)}
 
 
 def _is_study(path: Path) -> bool:
