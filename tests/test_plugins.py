@@ -202,40 +202,29 @@ class CtorRaises:
     def step(self, f_e, f_d):
         return 0.0
 
-class ReturnsString:
+class Quiet:
+    """The interface's shape: a 1 mm offset, no state."""
     def __init__(self, period_s):
         pass
     def reset(self):
         pass
+    def step(self, f_e, f_d):
+        return 0.001
+
+class ReturnsString(Quiet):
     def step(self, f_e, f_d):
         return "0.001"
 
-class BadSignals:
-    def __init__(self, period_s):
-        pass
-    def reset(self):
-        pass
-    def step(self, f_e, f_d):
-        return 0.001
+class BadSignals(Quiet):
     def signals(self):
         return {"gain": None}
 
-class ShadowsTrace:
+class ShadowsTrace(Quiet):
     """A signal named like a loop trace (it would overwrite the recorded offset)."""
-    def __init__(self, period_s):
-        pass
-    def reset(self):
-        pass
-    def step(self, f_e, f_d):
-        return 0.001
     def signals(self):
         return {"u": 1.0}
 
-class Interrupts:
-    def __init__(self, period_s):
-        pass
-    def reset(self):
-        pass
+class Interrupts(Quiet):
     def step(self, f_e, f_d):
         raise KeyboardInterrupt
 '''
