@@ -89,7 +89,8 @@ def resolve_scenario(name: str) -> Path:
     if f"sweeps/{stem}.toml" in known:
         return folder / "sweeps" / f"{stem}.toml"
     if p.exists():
-        raise ScenarioError(f"{name}: not a scenario file (a folder?)")
+        what = "a folder" if p.is_dir() else "not a regular file (a pipe or device)"
+        raise ScenarioError(f"{name}: {what}, not a scenario file")
     spellings = {k[:-5]: k for k in known} | {k[:-5].rsplit("/", 1)[-1]: k for k in known}
     close = difflib.get_close_matches(stem, list(spellings), n=3, cutoff=0.6)
     hint = f"; did you mean {', '.join(dict.fromkeys(spellings[c][:-5] for c in close))}?" if close else ""

@@ -925,8 +925,8 @@ def _build_sweep(table: Any) -> SweepParams:
         raise ScenarioError("sweep.values: expected a non-empty list of numbers")
     if len(values) > SWEEP_VALUES_MAX:
         raise ScenarioError(f"sweep.values: {len(values)} values; allowed: at most {SWEEP_VALUES_MAX}")
-    for v in values:
-        _expect_type("sweep.values[]", v, float)
+    for i, v in enumerate(values):
+        _expect_type(f"sweep.values[{i}]", v, float)
     include = table.get("include", [])
     if not isinstance(include, list):
         raise ScenarioError("sweep.include: expected a list of strategy names")
