@@ -4,7 +4,8 @@ SIGINT and SIGTERM are blocked while the CLI's modules load (MuJoCo, Pinocchio, 
 half a second): a Ctrl-C then would land inside an extension module's initialisation (a
 traceback, or an ``ImportError``) or be lost. :func:`fuzzy_foaic.cli.main` unblocks them once
 its handlers are in place, and a signal that came meanwhile is handled there as any other
-(``interrupted (SIGINT): ...``, status 130 / 143).
+(``interrupted (SIGINT): ...``, status 130 / 143). The interpreter's own start, before this
+module runs (some 50 ms), is not covered: a signal then is Python's default KeyboardInterrupt.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ import signal
 
 
 def main() -> int:
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    if hasattr(signal, "pthread_sigmask"):  # POSIX
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     from .cli import main as cli_main
 
     return cli_main()

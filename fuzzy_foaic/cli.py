@@ -313,7 +313,8 @@ def main(argv: list[str] | None = None) -> int:
         with stop_on_signals() as caught:
             try:
                 # the entry point blocked them while the modules loaded: one that came meanwhile lands here
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+                if hasattr(signal, "pthread_sigmask"):
+                    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
                 code = _dispatch(argv)
             except KeyboardInterrupt as exc:
                 signum = exc.signum if isinstance(exc, Interrupted) else 2

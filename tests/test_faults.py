@@ -650,13 +650,17 @@ def test_study_and_tune_options_are_bounded_like_the_bench(tmp_path, capsys, arg
 
 
 @pytest.mark.skipif(not LINUX, reason="signals and process groups as on Linux")
-@pytest.mark.parametrize("delay_s", [0.05, 0.2, 0.4])
+@pytest.mark.parametrize("delay_s", [0.0, 0.15, 0.3])
 def test_a_signal_while_the_modules_load_is_an_interrupt_not_a_traceback(tmp_path, delay_s):
     """SIGINT within the first half second (MuJoCo, Pinocchio and numpy loading) once gave a
     traceback, an ImportError from an extension's initialisation, or was lost and the bench ran to
-    its end: the entry point holds the stop signals until the CLI's handlers are in place."""
+    its end: the entry point holds the stop signals until the CLI's handlers are in place. (Sent
+    after twice the bare interpreter's start: before the entry point runs, a signal is Python's.)"""
+    t0 = time.monotonic()  # the interpreter's own start comes before the entry point: not covered
+    subprocess.run([sys.executable, "-c", "pass"], check=True, timeout=60)
+    startup_s = time.monotonic() - t0
     proc = _start(["bench", "onedof-constant", "--jobs", "2", "--out", str(tmp_path / "o")], tmp_path)
-    time.sleep(delay_s)
+    time.sleep(2.0 * startup_s + delay_s)
     os.kill(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

@@ -342,9 +342,11 @@ def test_plan_refuses_tables_of_no_strategy_and_validates_every_builtin_table(ev
     # a built-in's table is validated even when that built-in does not run
     with pytest.raises(ScenarioError, match=r"^strategy\.fuzzy-fo-aic\.bogus: unknown key"):
         planned({"strategy.fuzzy-fo-aic.bogus": 5})
-    # a plug-in's table is the plug-in's when it runs, refused when it does not (it is no strategy then)
-    with pytest.raises(ScenarioError, match=r"^strategy\.Raises: no such strategy"):
+    # a plug-in's table is the plug-in's when it runs, refused when it does not (it is no strategy
+    # then), unless keyed by its module:attr spec (not imported to check)
+    with pytest.raises(ScenarioError, match=r'^strategy\.Raises: no such strategy .*\[strategy\."module:attr"\]$'):
         planned({"strategy.Raises.k": 1})
+    assert [s.label for s in planned({"strategy.ff_evil:Raises.k": 1})] == ["io-ic"]
     # a factory without Params must take its table's keys: refused before any run, not in it
     with pytest.raises(ScenarioError, match=r"^strategy\.Raises: the factory does not take these parameters"):
         planned({"strategy.Raises.k": 1}, ["ff_evil:Raises"])
@@ -352,3 +354,18 @@ def test_plan_refuses_tables_of_no_strategy_and_validates_every_builtin_table(ev
     specs = planned({"strategy.fuzzy.error_range_n": 5.0, "strategy.fo-aic.fractional.alpha": 1.3,
                      "strategy.io-ic.impedance.mass": 2.0})  # fmt: skip
     assert [s.label for s in specs] == ["io-ic"]
+
+
+def test_a_builtin_strategys_bug_is_a_traceback_not_a_failed_run(monkeypatch):
+    """Only a plug-in's exception is its run's failure: one from a built-in is this package's bug."""
+    from fuzzy_foaic.bench.loop import build_strategy
+
+    sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)
+    cls = type(build_strategy("io-ic", sc).strategy)
+
+    def broken(self, f_e, f_d):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(cls, "step", broken)
+    with pytest.raises(RuntimeError, match="a bug"):
+        run(RunSpec("io-ic", "io-ic", sc))

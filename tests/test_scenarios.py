@@ -155,3 +155,13 @@ def test_an_empty_file_is_refused_and_a_byte_order_mark_is_read(tmp_path):
     marked.write_bytes(b"\xef\xbb\xbf" + (SCENARIOS / "onedof-constant.toml").read_bytes())
     a, b = load_scenario(marked), load_scenario(SCENARIOS / "onedof-constant.toml")
     assert (a.name, a.timing, a.force, a.surface, a.plant) == (b.name, b.timing, b.force, b.surface, b.plant)
+
+
+def test_a_normal_estimate_where_the_normal_is_known_is_refused_not_ignored():
+    """The flat untilted wall (and the 1-DOF) keeps the MJCF box and its known normal: an estimate
+    there would silently do nothing."""
+    for name in ("puma560-constant", "onedof-constant"):
+        with pytest.raises(ScenarioError, match=r"^surface.normal_estimate = 'force': .*allowed here: 'nominal'$"):
+            load_scenario(SCENARIOS / f"{name}.toml", {"surface.normal_estimate": "force"})
+    tilted = {"surface.normal_estimate": "force_compensated", "surface.tilt_error_deg": 5.0}
+    assert load_scenario(SCENARIOS / "puma560-constant.toml", tilted).surface.normal_estimate == "force_compensated"

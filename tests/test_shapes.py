@@ -186,7 +186,8 @@ def test_the_friction_compensated_estimate_removes_the_sliding_friction_tilt():
     """With polishing friction the measured force leans against the motion by up to atan(mu)
     (16.7 degrees at mu = 0.3): the raw force estimate is worse than the nominal normal's 5-degree
     pose error. Taking off the component along the tip's velocity (the sliding friction; the true
-    normal is orthogonal to that velocity) brings the tool axis within half the pose error."""
+    normal is orthogonal to that velocity; held while the tip is not clearly sliding) brings the
+    tool axis within a third of the pose error."""
 
     def axis_error(estimate: str) -> float:
         extra = {"surface.normal_estimate": estimate, "surface.friction": 0.3, "surface.tilt_error_deg": 5.0}
@@ -196,7 +197,7 @@ def test_the_friction_compensated_estimate_removes_the_sliding_friction_tilt():
 
     nominal, raw, compensated = (axis_error(e) for e in ("nominal", "force", "force_compensated"))
     assert raw > nominal > 4.0
-    assert compensated < 0.5 * nominal and compensated < 0.3 * raw
+    assert compensated < nominal / 3.0 and compensated < 0.2 * raw
 
 
 def test_default_scenarios_keep_the_mjcf_surface():

@@ -74,7 +74,8 @@ def test_objective_is_the_documented_expression_on_averaged_metrics():
 
 @pytest.mark.parametrize("text", ["__import__('os').system('true')", "rms_error_pct ** 2", "foo + 1",
                                   "rms_error_pct +", "rms_error_pct if True else 1", "2 * 3", "", "stable",
-                                  "rms_error_pct / 0", "rms_error_pct / (2 - 2.0)"])
+                                  "rms_error_pct / 0", "rms_error_pct / (2 - 2.0)", "rms_error_n / (1 / 0)",
+                                  "rms_error_n / (1e308 * 10 - 1e308 * 10)"])
 def test_bad_objective_is_one_error_naming_the_option(text):
     with pytest.raises(ScenarioError, match="^--objective"):
         parse_objective(text)

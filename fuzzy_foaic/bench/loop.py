@@ -191,7 +191,7 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
     builtins = builtin_names()
     known: list[str] | None = None
     for key in tables:
-        if key in running or key in GROUP_NAMES:
+        if key in running or key in GROUP_NAMES or ":" in key:  # a module:attr plug-in's table: not imported
             continue
         if key in builtins:
             strategy_kwargs(key, scenario)
@@ -202,7 +202,11 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
             continue
         names = [*known, *(r for r in running if r not in known and ":" not in r)]
         close = difflib.get_close_matches(key, [*names, *GROUP_NAMES], n=1, cutoff=0.6)
-        hint = f"; did you mean {close[0]}?" if close else ""
+        hint = (
+            f"; did you mean {close[0]}?"
+            if close
+            else '; a module:attr plug-in not run here takes its table as [strategy."module:attr"]'
+        )
         raise ScenarioError(
             f"strategy.{key}: no such strategy (available: {', '.join(names)}; "
             f"or a group: {', '.join(GROUP_NAMES)}){hint}"
@@ -230,6 +234,13 @@ def strategy_error(exc: Exception, when: str) -> str:
         text = text[: _MESSAGE_MAX - 3] + "..."
     what = text if isinstance(exc, StrategyError) else f"{type(exc).__name__}: {text}" if text else type(exc).__name__
     return f"strategy_error: {what} {when}"
+
+
+def _reraise_if_ours(exc: Exception, name: str) -> None:
+    """Re-raise what is not a plug-in's fault: running out of memory, and an exception from a
+    built-in strategy other than the interface checks (a bug of this package: a traceback)."""
+    if isinstance(exc, MemoryError) or (name in builtin_names() and not isinstance(exc, StrategyError)):
+        raise exc
 
 
 def _short(value: Any) -> str:
@@ -534,6 +545,7 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
     except ScenarioError:
         raise  # the table's keys (a factory without Params): the user's input
     except Exception as exc:
+        _reraise_if_ours(exc, name)
         episode = Episode(spec.scenario, capture_scene)
         episode.fail(strategy_error(exc, when))
         used = dataclasses.asdict(params) if params is not None else dict(kwargs)
@@ -549,6 +561,7 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
             if signals is not None:
                 s = signals()
         except Exception as exc:
+            _reraise_if_ours(exc, name)
             episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
             break
         try:

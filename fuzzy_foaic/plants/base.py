@@ -395,7 +395,10 @@ class ArmPlant(Plant):
     """``normal_estimate = "force"``: below this contact force [N] the estimate is not updated."""
     SLIDING_MIN_M_S = 1e-3
     """``normal_estimate = "force_compensated"``: below this tangential tip speed [m/s] the friction's
-    direction is unknown (stick), and the measured force is taken as it is."""
+    direction is unknown (stick) and the estimate is held."""
+    NORMAL_SPEED_RATIO_MAX = 0.1
+    """``normal_estimate = "force_compensated"``: above this ratio of the tip's speed along the
+    normal to its tangential speed (5.7 degrees out of the tangent plane) the estimate is held."""
 
     def _setup(self) -> None:
         self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
@@ -508,6 +511,8 @@ class ArmPlant(Plant):
         f = self.measured_contact_force()
         if self.scenario.surface.normal_estimate == "force_compensated":
             f = self._without_sliding_friction(f)
+            if f is None:  # not clearly sliding: the estimate is held
+                return
         mag = float(np.linalg.norm(f))
         if mag < self.NORMAL_ESTIMATE_MIN_N:
             return
@@ -515,21 +520,29 @@ class ArmPlant(Plant):
         n = (1.0 - a) * self._normal_estimate - a * f / mag  # the contact pushes out of the surface
         self._normal_estimate = n / np.linalg.norm(n)
 
-    def _without_sliding_friction(self, f: np.ndarray) -> np.ndarray:
+    def _without_sliding_friction(self, f: np.ndarray) -> np.ndarray | None:
         """``f`` (3,) [N, world] without its component along the tip's velocity (the arm's
-        kinematics, ``J(q) v``). A tip sliding on the surface moves in its TRUE tangent plane, so
-        the true normal is orthogonal to that velocity and the sliding friction opposes it: the
-        projection removes the friction and keeps the normal force. (Removing the component along
-        the velocity projected on the ESTIMATE's tangent plane would also remove the estimate's
-        error along the sliding direction, which could then never be corrected.) In stick, below
-        :attr:`SLIDING_MIN_M_S`, the friction has no known direction and ``f`` is kept."""
+        kinematics, ``J(q) v``), or ``None`` when the tip is not clearly sliding.
+
+        A tip sliding on the surface moves in its TRUE tangent plane, so the true normal is
+        orthogonal to that velocity and the sliding friction opposes it: the projection removes
+        the friction and keeps the normal force. (Removing the component along the velocity
+        projected on the ESTIMATE's tangent plane would also remove the estimate's error along the
+        sliding direction, which could then never be corrected.) Only while the tip clearly
+        slides: its tangential speed (against the current estimate) at least
+        :attr:`SLIDING_MIN_M_S`, and its speed along the normal at most
+        :attr:`NORMAL_SPEED_RATIO_MAX` of it. In stick the friction has no known direction, and a
+        velocity along the normal (the first touch, the force controller moving in or out) would
+        tilt the projection by ``atan(v_n / v_t)``: the estimate is then held."""
         vel = self._vel6
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, vel, 0)
         v = vel[3:]
-        speed = float(np.linalg.norm(v))
-        if speed < self.SLIDING_MIN_M_S:
-            return f
-        t = v / speed
+        n = self._normal_estimate
+        v_n = float(v @ n)
+        v_t = float(np.linalg.norm(v - v_n * n))
+        if v_t < self.SLIDING_MIN_M_S or abs(v_n) > self.NORMAL_SPEED_RATIO_MAX * v_t:
+            return None
+        t = v / float(np.linalg.norm(v))
         return f - (f @ t) * t
 
     def _tip_depth(self) -> float:

@@ -593,6 +593,13 @@ def _check_consistency(sc: Scenario) -> None:
         )
     if surface.shape != "plane" and plant.model == "onedof":
         raise ScenarioError(f"surface.shape = {surface.shape!r}: the 1-DOF plant has a plane only; allowed: 'plane'")
+    flat = surface.shape == "plane" and surface.tilt_error_deg == 0.0
+    if surface.normal_estimate != "nominal" and (flat or plant.model == "onedof"):
+        raise ScenarioError(
+            f"surface.normal_estimate = {surface.normal_estimate!r}: the flat, untilted wall's normal is known; "
+            "an estimate needs a workpiece on an arm (surface.shape other than 'plane', or surface.tilt_error_deg); "
+            "allowed here: 'nominal'"
+        )
     if surface.friction != 0.0 and plant.model == "onedof":
         raise ScenarioError(
             f"surface.friction = {surface.friction!r}: the 1-DOF slider has no tangential motion, so no surface "

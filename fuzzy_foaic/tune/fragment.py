@@ -12,7 +12,6 @@ import argparse
 import json
 import math
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -64,16 +63,13 @@ def _flatten(table: dict, prefix: str) -> list[tuple[str, Any]]:
 
 def params_as_sets(text: str) -> list[str]:
     """Read a fragment file into ``KEY=VALUE`` strings (the form of ``--set``); argparse ``type``."""
-    path = Path(text)
+    from ..scenario import ScenarioError
+    from ..scenario.schema import read_toml
+
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise argparse.ArgumentTypeError(f"{text}: file not found") from None
-    except OSError as exc:
-        raise argparse.ArgumentTypeError(f"{text}: cannot be read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise argparse.ArgumentTypeError(f"{text}: not valid TOML ({exc})") from None
+        data = read_toml(Path(text))  # the scenario reader: its bounds and messages, a byte-order mark allowed
+    except ScenarioError as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace("scenario file", "file")) from None
     other = [k for k in data if k != "strategy"]
     if other or not isinstance(data.get("strategy"), dict):
         raise argparse.ArgumentTypeError(

@@ -100,8 +100,14 @@ def parse_objective(text: str) -> Objective:
         raise ScenarioError(f"--objective {text!r}: names no metric; allowed: {allowed}")
     for node in ast.walk(tree.body):  # a constant divisor of zero would score every trial as failed
         if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
-            if not any(isinstance(n, ast.Name) for n in ast.walk(node.right)) and _eval(node.right, {}) == 0.0:
-                raise ScenarioError(f"--objective {text!r}: divides by zero; allowed: a non-zero divisor")
+            if not any(isinstance(n, ast.Name) for n in ast.walk(node.right)):
+                try:
+                    divisor = _eval(node.right, {})
+                except (ZeroDivisionError, OverflowError):
+                    divisor = math.nan
+                if divisor == 0.0 or not math.isfinite(divisor):
+                    raise ScenarioError(f"--objective {text!r}: a constant divisor that is zero or not finite; "
+                                        "allowed: a finite non-zero divisor")
     return Objective(text.strip(), tree, tuple(names))
 
 

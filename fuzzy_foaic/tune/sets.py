@@ -13,7 +13,6 @@ keys ``strategy.<name>.<group>.<key>``, validated like ``--set``.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from ..control.params import flatten, search_space
 from ..control.registry import StrategyError, resolve
 from ..control.strategies import BuiltinLaw
 from ..scenario import Scenario, ScenarioError, load_scenario, with_override
+from ..scenario.schema import read_toml
 
 
 @dataclass(frozen=True)
@@ -91,9 +91,8 @@ def _running(strategies: list[str]) -> set[str]:
 
 def _is_study(path: Path) -> bool:
     try:
-        with path.open("rb") as fh:
-            return "study" in tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError):
+        return "study" in read_toml(path)  # the scenario reader: its bounds, a byte-order mark allowed
+    except ScenarioError:
         return False  # load_scenario reports it
 
 
