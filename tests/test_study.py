@@ -453,3 +453,18 @@ def test_a_study_file_is_read_with_the_scenario_loaders_bounds(tmp_path):
     loop.write_text('[scenario]\nextends = "loop.toml"\n[study]\nsamples = 4\n')
     with pytest.raises(ScenarioError, match=r"loop\.toml: scenario\.extends = .* makes a cycle"):
         load_study(loop)
+
+
+def test_a_failed_run_ranks_last_whatever_its_partial_metrics():
+    """A run stopped early measured only what it reached: a plug-in that failed before touching
+    the surface has an overshoot of 0 %, which must not make it the best at suppressing overshoot."""
+    from fuzzy_foaic.report.uncertainty import sample_costs
+    from fuzzy_foaic.study.stats import as_costs, probability_first, ranked_value
+
+    rows = [
+        {"sample": 0, "strategy": "a", "overshoot_pct": 0.0, "failed": True},  # stopped before contact
+        {"sample": 0, "strategy": "b", "overshoot_pct": 25.0, "failed": False},
+    ]
+    assert sample_costs(rows, ["a", "b"], ("overshoot_pct",))[0]["overshoot_pct"] == {"a": math.inf, "b": 25.0}
+    first = probability_first(as_costs([[ranked_value(r, "overshoot_pct") for r in rows]]))
+    assert [f["p"] for f in first] == [0.0, 1.0]

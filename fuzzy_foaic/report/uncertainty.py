@@ -28,7 +28,7 @@ from ..study import load_study, run_study, write_summary
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
 from ..study.spec import toml_repr
-from ..study.stats import wilson_interval
+from ..study.stats import ranked_value, wilson_interval
 
 STUDY_FILE = "studies/onedof-paper-choices.toml"
 REPORT_SAMPLES = 32
@@ -129,14 +129,14 @@ PUMA_HEADLINE = ComparativeClaim(
 
 
 def sample_costs(rows: list[dict], strategies: list[str], metrics: tuple[str, ...]) -> list[Costs]:
-    """Per sample (in sample order): metric -> strategy -> value, missing values as +inf."""
+    """Per sample (in sample order): metric -> strategy -> value; missing values and every value
+    of a failed run (``failed``: stopped early, its metrics cover only the part it reached) as +inf."""
     by = {(r["sample"], r["strategy"]): r for r in rows}
     n = 1 + max(r["sample"] for r in rows)
     out = []
     for i in range(n):
-        out.append(
-            {m: {s: math.inf if by[(i, s)][m] is None else float(by[(i, s)][m]) for s in strategies} for m in metrics}
-        )
+        values = {m: {s: ranked_value(by[(i, s)], m) for s in strategies} for m in metrics}
+        out.append({m: {s: math.inf if v is None else float(v) for s, v in vs.items()} for m, vs in values.items()})
     return out
 
 

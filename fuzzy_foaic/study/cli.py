@@ -120,9 +120,11 @@ def study_command(args: argparse.Namespace) -> int:
 
 def _print_digest(summary: dict) -> None:
     names = summary["strategies"]
-    print(f"study {summary['study']}: {summary['samples']} samples x {len(names)} strategies")
-    print(f"  {'strategy':<14} {'failed':>7} " + " ".join(f"{'P1 ' + m[:12]:>16}" for m in summary["ranking"]))
+    n, independent = summary["samples"], summary["independent_samples"]
+    among = f" ({independent} independent: the failures and P1 are over those)" if independent != n else ""
+    print(f"study {summary['study']}: {n} samples x {len(names)} strategies{among}")
+    print(f"  {'strategy':<14} {'failed':>9} " + " ".join(f"{'P1 ' + m[:12]:>16}" for m in summary["ranking"]))
     for s in names:
         f = summary["failures"][s]
         cells = " ".join(f"{summary['ranking'][m]['first'][s]['p']:>16.3f}" for m in summary["ranking"])
-        print(f"  {s:<14} {f['failed']:>7} {cells}")
+        print(f"  {s:<14} {str(f['failed']) + '/' + str(f['n']):>9} {cells}")

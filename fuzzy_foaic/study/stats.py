@@ -4,8 +4,10 @@ and performance profiles, plus failure rates with Wilson intervals.
 
 Every metric here is "lower is better". A missing value (``None``/NaN: never settled, no
 tracking stage reached) counts as the worst possible one (``+inf``) in rankings, win rates and
-profiles, and is left out of the aggregates (median, IQM, percentiles), whose ``n`` says how
-many values they cover.
+profiles, and so does every metric of a FAILED run (:func:`ranked_value`: a run stopped early
+measured only the part it reached, e.g. no overshoot before a contact it never made); missing
+values are left out of the aggregates (median, IQM, percentiles), whose ``n`` says how many
+values they cover.
 """
 
 from __future__ import annotations
@@ -96,6 +98,11 @@ def failure_rate(failed) -> dict:
     k, n = int(f.sum()), int(f.size)
     lo, hi = wilson_interval(k, n)
     return {"failed": k, "n": n, "rate": k / n if n else None, "ci": [_none_if_nan(lo), _none_if_nan(hi)]}
+
+
+def ranked_value(row: dict, metric: str):
+    """``row[metric]`` as a ranking sees it: ``None`` (the worst) for a failed run (``row["failed"]``)."""
+    return None if row.get("failed") else row[metric]
 
 
 def as_costs(matrix) -> np.ndarray:

@@ -18,7 +18,15 @@ from ..bench.results import format_value, write_atomic
 from .execute import RESULT_METRICS, Plan
 from .sampler import independent_rows, unit_samples
 from .sensitivity import morris_indices, sobol_indices
-from .stats import aggregate, as_costs, failure_rate, performance_profile, probability_first, win_rates
+from .stats import (
+    aggregate,
+    as_costs,
+    failure_rate,
+    performance_profile,
+    probability_first,
+    ranked_value,
+    win_rates,
+)
 
 RANK_METRICS = ("overshoot_pct", "settling_time_s", "rms_error_pct", "max_error_pct")
 """The metrics that rank the strategies (lower is better; a missing value is the worst)."""
@@ -60,7 +68,7 @@ def summarize(plan: Plan, table) -> dict:
             s: aggregate([by[(i, s)][m] for i in idx], seed=seed + 1000 * mi + j) for j, s in enumerate(names)
         }
     for m in RANK_METRICS:
-        costs = as_costs([[by[(i, s)][m] for s in names] for i in idx])
+        costs = as_costs([[ranked_value(by[(i, s)], m) for s in names] for i in idx])
         first = probability_first(costs)
         wins = win_rates(costs)
         out["ranking"][m] = {
@@ -74,7 +82,7 @@ def summarize(plan: Plan, table) -> dict:
         for m in (*RANK_METRICS, "failed"):
             out["sobol"][m] = {}
             for s in names:
-                y = as_costs([[by[(i, s)][m]] for i in range(n)])[:, 0]
+                y = _rank_input(by, s, m, n)
                 out["sobol"][m][s] = sobol_indices(study.keys, rankdata(y).tolist(), seed=seed)
     if study.params.sampler == "morris":  # elementary effects of the ranks, as for Sobol
         x = unit_samples(study.params.samples, len(study.vary), "morris", seed)
@@ -82,9 +90,17 @@ def summarize(plan: Plan, table) -> dict:
         for m in (*RANK_METRICS, "failed"):
             out["morris"][m] = {}
             for s in names:
-                y = as_costs([[by[(i, s)][m]] for i in range(n)])[:, 0]
+                y = _rank_input(by, s, m, n)
                 out["morris"][m][s] = morris_indices(study.keys, x, rankdata(y).tolist(), seed=seed)
     return out
+
+
+def _rank_input(by: dict, strategy: str, metric: str, n: int) -> np.ndarray:
+    """Strategy's ``metric`` over the ``n`` samples as the sensitivity indices take it: ``failed``
+    itself as 0/1, any other metric with a failed run's value the worst (:func:`ranked_value`)."""
+    rows = [by[(i, strategy)] for i in range(n)]
+    values = [r[metric] if metric == "failed" else ranked_value(r, metric) for r in rows]
+    return as_costs([[v] for v in values])[:, 0]
 
 
 def _cell(v, digits: int = 3) -> str:
@@ -238,7 +254,7 @@ def write_figures(out_dir: Path, summary: dict, table) -> list[str]:
 
     fig, axes = plt.subplots(1, len(RANK_METRICS), figsize=(4.0 * len(RANK_METRICS), 3.4))
     for ax, m in zip(axes, RANK_METRICS):
-        vals = {s: [by[(i, s)][m] for i in idx] for s in names}
+        vals = {s: [ranked_value(by[(i, s)], m) for i in idx] for s in names}  # a failed run never <= tau
         finite = [v for vs in vals.values() for v in vs if v is not None and math.isfinite(v)]
         # up to the pooled 95th percentile: a few diverging runs would squash the rest
         hi = float(np.percentile(finite, 95)) * 1.1 if finite else 1.0
