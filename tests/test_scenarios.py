@@ -153,6 +153,10 @@ def test_an_empty_file_is_refused_and_a_byte_order_mark_is_read(tmp_path):
             load_scenario(empty)
     marked = tmp_path / "marked.toml"
     marked.write_bytes(b"\xef\xbb\xbf" + (SCENARIOS / "onedof-constant.toml").read_bytes())
+    utf16 = tmp_path / "utf16.toml"
+    utf16.write_text((SCENARIOS / "onedof-constant.toml").read_text(), encoding="utf-16")
+    with pytest.raises(ScenarioError, match="UTF-16 text .*save it as UTF-8"):
+        load_scenario(utf16)
     a, b = load_scenario(marked), load_scenario(SCENARIOS / "onedof-constant.toml")
     assert (a.name, a.timing, a.force, a.surface, a.plant) == (b.name, b.timing, b.force, b.surface, b.plant)
 

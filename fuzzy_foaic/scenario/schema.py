@@ -745,6 +745,8 @@ def _read_toml(path: Path) -> dict:
         raise ScenarioError(f"{path}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
     if len(blob) > FILE_SIZE_MAX:
         raise ScenarioError(f"{path}: allowed: a scenario file of at most {FILE_SIZE_MAX} bytes")
+    if blob.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ScenarioError(f"{path}: UTF-16 text (its byte-order mark); scenario files are UTF-8 TOML: save it as UTF-8")
     try:
         text = blob.decode("utf-8")
     except UnicodeDecodeError as exc:
