@@ -7,18 +7,26 @@ import argparse
 from .bench.runner import max_jobs
 
 
+def whole_option(minimum: int, maximum: int | None = None, why: str = ""):
+    """An argparse ``type``: a whole number in ``[minimum, maximum]`` (no upper end without
+    ``maximum``), else one line naming the allowed range (and ``why``, when given)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = minimum - 1
+        if value < minimum or (maximum is not None and value > maximum):
+            allowed = f"in [{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed whole numbers {allowed}{why}")
+        return value
+
+    return parse
+
+
 def jobs_option(text: str) -> int:
     """``--jobs``: a whole number from 1 to :func:`~fuzzy_foaic.bench.runner.max_jobs`."""
-    hi = max_jobs()
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if not 1 <= value <= hi:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is out of range: allowed whole numbers in [1, {hi}] (at most 4 worker processes per core)"
-        )
-    return value
+    return whole_option(1, max_jobs(), " (at most 4 worker processes per core)")(text)
 
 
 def folder_option(text: str) -> str:

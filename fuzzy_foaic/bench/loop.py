@@ -176,8 +176,8 @@ def check_factory_takes(name: str, factory: Any, kwargs: dict, params: Any, peri
 def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> None:
     """Before any run: every ``[strategy.<name>]`` table of ``scenario`` must belong to a strategy.
 
-    ``running``: the table names and specs of the strategies run on ``scenario`` (their tables
-    are validated with their runs, :func:`strategy_kwargs`). Any other table must name a
+    ``running``: the specs of the strategies run on ``scenario``; their tables (by spec or by
+    table name) are validated with their runs (:func:`strategy_kwargs`). Any other table must name a
     built-in, whose table is validated as :func:`strategy_kwargs` would (so a bad key is
     reported even when that built-in does not run), or an available strategy
     (:func:`~fuzzy_foaic.control.registry.available`: registered ones and installed plug-ins,
@@ -187,7 +187,7 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
     tables = scenario.strategy_tables
     if not tables:
         return
-    running = set(running)
+    running = {name for spec in running for name in (spec, resolve(spec).name)}
     builtins = builtin_names()
     known: list[str] | None = None
     for key in tables:

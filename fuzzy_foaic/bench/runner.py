@@ -136,15 +136,14 @@ def check_plan(specs: list[RunSpec]) -> None:
     running: dict[int, tuple[Scenario, set[str]]] = {}
     for spec in specs:
         sc = spec.scenario
-        names = running.setdefault(id(sc), (sc, set()))[1]
         key = (id(sc), spec.strategy)
         if key not in seen:
             seen.add(key)
             name, factory, kwargs, params = strategy_kwargs(spec.strategy, sc)
             check_factory_takes(name, factory, kwargs, params, sc.timing.period_s)
-            names.update((name, spec.strategy))
-    for sc, names in running.values():
-        check_strategy_tables(sc, names)
+            running.setdefault(id(sc), (sc, set()))[1].add(spec.strategy)
+    for sc, strategies in running.values():
+        check_strategy_tables(sc, strategies)
 
 
 def _run_record(spec: RunSpec) -> dict:

@@ -59,9 +59,7 @@ def universe(subdivisions: int) -> np.ndarray:
 
 
 def _memberships(x: float) -> tuple[int, float, float]:
-    """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe).
-
-    """
+    """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe)."""
     if x <= -UNIVERSE_HALF_WIDTH:
         return 0, 1.0, 0.0
     if x >= UNIVERSE_HALF_WIDTH:

@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .._options import folder_option, jobs_option
+from .._options import folder_option, jobs_option, whole_option
 from ..assets import scenarios_dir
 from ..bench.results import ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
@@ -44,16 +44,6 @@ def list_studies() -> None:
         print(f"  {path.relative_to(folder).as_posix():<36} {study.scenario.description}")
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
-    return value
-
-
 def add_study_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``study`` command to the CLI's subparsers."""
     p = subparsers.add_parser(
@@ -71,7 +61,7 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=folder_option, metavar="DIR", help="output folder (default: results/<study name>)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted study in --out: run only missing rows")
-    p.add_argument("--samples", type=_positive_int, metavar="N", help="override study.samples")
+    p.add_argument("--samples", type=whole_option(1), metavar="N", help="override study.samples")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the base scenario")
     p.set_defaults(func=study_command)
     return p

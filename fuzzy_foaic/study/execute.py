@@ -116,7 +116,7 @@ def make_plan(study: Study) -> Plan:
     if len(set(names)) != len(names):
         raise ScenarioError(f"--strategy: two of {list(specs)} are the same strategy")
     # every sample has the same tables (the varied keys only change values): one check
-    check_strategy_tables(samples[0].scenario if samples else study.scenario, (*names, *specs))
+    check_strategy_tables(samples[0].scenario if samples else study.scenario, specs)
     doc = {
         "scenario": study.scenario.raw,
         "study": {

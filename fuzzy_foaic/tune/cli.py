@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .._options import folder_option, jobs_option
+from .._options import folder_option, jobs_option, whole_option
 from ..bench.results import ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import resolve
@@ -21,26 +21,10 @@ from .fragment import add_params_option
 __all__ = ["add_params_option", "add_tune_parser", "list_tuning_sets", "tune_command"]
 
 DEFAULT_OUT = "results/tuning"
-
-
 MAX_TRIALS = 10_000
 """Largest ``--budget`` (and ``--startup-trials``): trials per strategy, each a run of the training set."""
 MAX_BATCH = 256
 """Largest ``--batch``: trials asked together."""
-
-
-def _whole(minimum: int, maximum: int | None = None):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = minimum - 1
-        if value < minimum or (maximum is not None and value > maximum):
-            allowed = f"[{minimum}, {maximum}]" if maximum is not None else f">= {minimum}"
-            raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed whole numbers {allowed}")
-        return value
-
-    return parse
 
 
 def list_tuning_sets() -> None:
@@ -71,14 +55,14 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
                    help="a strategy to tune (repeatable): a built-in, an entry point or module:attr")
     p.add_argument("--train", nargs="+", action="extend", required=True, metavar="SET", help="the training set")
     p.add_argument("--test", nargs="+", action="extend", required=True, metavar="SET", help="the held-out test set")
-    p.add_argument("--budget", type=_whole(1, MAX_TRIALS), required=True, metavar="N",
+    p.add_argument("--budget", type=whole_option(1, MAX_TRIALS), required=True, metavar="N",
                    help="trials per strategy (the same for all)")
     p.add_argument("--objective", default=DEFAULT_OBJECTIVE, metavar="EXPR",
                    help=f"metric expression to minimize (default: {DEFAULT_OBJECTIVE!r}; failed runs: {PENALTY:g})")
-    p.add_argument("--seed", type=_whole(0, 2**32 - 1), default=0, help="sampler seed (default 0)")
-    p.add_argument("--batch", type=_whole(1, MAX_BATCH), default=4, metavar="B",
+    p.add_argument("--seed", type=whole_option(0, 2**32 - 1), default=0, help="sampler seed (default 0)")
+    p.add_argument("--batch", type=whole_option(1, MAX_BATCH), default=4, metavar="B",
                    help="trials per ask/tell batch, run in parallel (default 4; part of the result)")
-    p.add_argument("--startup-trials", type=_whole(1, MAX_TRIALS), default=10, metavar="K",
+    p.add_argument("--startup-trials", type=whole_option(1, MAX_TRIALS), default=10, metavar="K",
                    help="random trials before TPE models the results (default 10)")
     p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
     p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")

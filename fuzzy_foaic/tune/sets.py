@@ -73,20 +73,16 @@ def _cases_of(path: Path, option: str, strategies: list[str], overrides: dict[st
         study = load_study(path, strategies=strategies, overrides=overrides)
         cases = [Case(f"{study.name}[{s.index}]", s.scenario) for s in make_samples(study)]
         # every sample has the study's tables (the varied keys change values only): one check
-        check_strategy_tables(cases[0].scenario if cases else study.scenario, _running(strategies))
+        check_strategy_tables(cases[0].scenario if cases else study.scenario, strategies)
         return cases
     sc = load_scenario(path, overrides)
     if sc.sweep is not None:
         raise ScenarioError(f"{option} {path}: a sweep scenario is not allowed in a tuning set (drop [sweep])")
     for s in strategies:
         strategy_kwargs(s, sc)
-    check_strategy_tables(sc, _running(strategies))  # a misspelled [strategy.<name>] table is refused
+    check_strategy_tables(sc, strategies)  # a misspelled [strategy.<name>] table is refused
     return [Case(sc.name, sc)]
 
-
-def _running(strategies: list[str]) -> set[str]:
-    """The table names and specs of the tuned strategies (their own tables are theirs)."""
-    return {*strategies, *(resolve(s).name for s in strategies)}
 
 
 def _is_study(path: Path) -> bool:
