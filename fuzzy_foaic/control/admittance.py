@@ -22,6 +22,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 from .._check import check_range
+from . import lanes
 from .fractional import FractionalOperator
 
 
@@ -32,6 +33,32 @@ class Admittance(ABC):
     """Damping [N s/m] that multiplies ``rho`` in the law (eq. 3: ``b``; eq. 9: ``b / (beta (1 - beta))``)."""
 
     period_s: float
+
+    lanes: int | None = None
+    """``None`` for one world; the number of worlds of a batch made by :meth:`stack`."""
+
+    _STACKED: tuple[str, ...] = ()
+    """The coefficients that become one lane per world in :meth:`stack`."""
+
+    @classmethod
+    def stack(cls, parts: list[Admittance]) -> Admittance:
+        """One law stepping ``len(parts)`` worlds in lockstep (the same class, each world's
+        coefficients as its lane; the step's arithmetic is the same code)."""
+        out = object.__new__(cls)
+        out.__dict__.update(parts[0].__dict__)
+        out.lanes = len(parts)
+        for name in cls._STACKED:
+            setattr(out, name, lanes.stack([getattr(p, name) for p in parts]))
+        out._stack_parts(parts)
+        out.reset()
+        return out
+
+    def _stack_parts(self, parts: list[Admittance]) -> None:  # noqa: B027 (an optional hook)
+        """Stack what the law is composed of (default: nothing)."""
+
+    def structure(self) -> tuple:
+        """What worlds sharing a batch must have in common (a hashable key)."""
+        return (type(self),)
 
     @abstractmethod
     def step(self, w: float) -> float:
@@ -92,6 +119,8 @@ class MassDamperSpring(Admittance):
         self._c2 = -mass / t**2  # coefficient of u_{k-2}
         self._inv = 1.0 / (mass / t**2 + damping / t + self.stiffness)
 
+    _STACKED = ("mass", "damping", "stiffness", "rho_gain", "_c1", "_c2", "_inv")
+
     def step(self, w: float) -> float:
         u = (w + self._c1 * self._u1 + self._c2 * self._u2) * self._inv
         self._u2 = self._u1
@@ -99,8 +128,8 @@ class MassDamperSpring(Admittance):
         return u
 
     def reset(self) -> None:
-        self._u1 = 0.0
-        self._u2 = 0.0
+        self._u1 = lanes.zeros(self.lanes)
+        self._u2 = lanes.zeros(self.lanes)
 
 
 class FractionalMassDamperSpring(Admittance):
@@ -128,6 +157,17 @@ class FractionalMassDamperSpring(Admittance):
         self._b_t = damping / self.operator.period_s
         self._inv = 1.0 / (mass * self.operator.feedthrough + self._b_t + self.stiffness)
 
+    _STACKED = ("mass", "damping", "stiffness", "rho_gain", "_b_t", "_inv")
+
+    def _stack_parts(self, parts: list[Admittance]) -> None:
+        operators = [p.operator for p in parts]
+        if len({op.structure() for op in operators}) != 1:
+            raise ValueError("FractionalMassDamperSpring: operators of different structure cannot share a batch")
+        self.operator = type(operators[0]).stack(operators)
+
+    def structure(self) -> tuple:
+        return (type(self), self.operator.structure())
+
     def step(self, w: float) -> float:
         u = (w - self.mass * self.operator.free_response() + self._b_t * self._u1) * self._inv
         self.operator.step(u)
@@ -136,7 +176,7 @@ class FractionalMassDamperSpring(Admittance):
 
     def reset(self) -> None:
         self.operator.reset()
-        self._u1 = 0.0
+        self._u1 = lanes.zeros(self.lanes)
 
 
 class IOAParallel(Admittance):
@@ -155,6 +195,12 @@ class IOAParallel(Admittance):
         self._io = MassDamperSpring(mass, damping, stiffness, period_s)
         self._damper = MassDamperSpring(0.0, damping, stiffness, period_s)
         self.rho_gain = damping
+
+    _STACKED = ("beta", "rho_gain")
+
+    def _stack_parts(self, parts: list[Admittance]) -> None:
+        self._io = MassDamperSpring.stack([p._io for p in parts])
+        self._damper = MassDamperSpring.stack([p._damper for p in parts])
 
     @property
     def gains(self) -> tuple[float, float]:
@@ -194,6 +240,8 @@ class IOAEffective(MassDamperSpring):
         self._nominal = (mass, damping)
         scale = 1.0 / (beta * (1.0 - beta))
         super().__init__(mass / beta, damping * scale, stiffness * scale, period_s)
+
+    _STACKED = (*MassDamperSpring._STACKED, "beta")
 
     @property
     def gains(self) -> tuple[float, float]:

@@ -26,6 +26,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .._check import check_choice, check_int, check_range
+from . import lanes
 
 GL_MEMORY_MAX = 100_000
 """Largest Grunwald-Letnikov memory [samples] (a dot product of that length per step, ~0.8 MB)."""
@@ -69,6 +70,19 @@ class FractionalOperator(ABC):
     def reset(self) -> None:
         """Forget the history (all past samples zero)."""
 
+    lanes: int | None = None
+    """``None`` for one world; the number of worlds of a batch made by :meth:`stack`."""
+
+    @classmethod
+    def stack(cls, parts: list[FractionalOperator]) -> FractionalOperator:
+        """One operator stepping ``len(parts)`` worlds in lockstep, each with its part's
+        coefficients (its lanes); the parts must share their structure (memory, order)."""
+        raise NotImplementedError(f"{cls.__name__} has no batched form")
+
+    def structure(self) -> tuple:
+        """What worlds sharing a batch must have in common (a hashable key)."""
+        return (type(self),)
+
 
 class GrunwaldLetnikov(FractionalOperator):
     """Grunwald-Letnikov derivative, eq. (1)-(2), with a short memory of ``L`` samples.
@@ -103,21 +117,40 @@ class GrunwaldLetnikov(FractionalOperator):
     def feedthrough(self) -> float:
         return self._feed
 
+    def structure(self) -> tuple:
+        return (type(self), self.memory)
+
+    @classmethod
+    def stack(cls, parts: list[GrunwaldLetnikov]) -> GrunwaldLetnikov:
+        lanes.same(parts, "memory")
+        out = object.__new__(cls)
+        out.__dict__.update(parts[0].__dict__)
+        out.lanes = len(parts)
+        out.alpha = lanes.stack([p.alpha for p in parts])
+        out._coef = np.stack([p._coef for p in parts])  # (lanes, L+1)
+        out._coef_past = np.ascontiguousarray(out._coef[:, 1:])
+        out._feed = lanes.stack([p._feed for p in parts])
+        out._buf = np.zeros((out.lanes, 2 * out._n))
+        out._pos = 0
+        return out
+
+    # ``...`` indexes the samples' axis: the last of a 1-D buffer (one world) or of a
+    # (lanes, 2 n) one (a batch), whose rows step together
     def free_response(self) -> float:
         p = self._pos
-        return float(self._coef_past @ self._buf[p + 1 : p + self._n])
+        return lanes.rowdot(self._coef_past, self._buf[..., p + 1 : p + self._n])
 
     def step(self, x: float) -> float:
         p = self._pos
         buf = self._buf
-        buf[p] = x
-        buf[p + self._n] = x
-        y = float(self._coef @ buf[p : p + self._n])
+        buf[..., p] = x
+        buf[..., p + self._n] = x
+        y = lanes.rowdot(self._coef, buf[..., p : p + self._n])
         self._pos = (p - 1) % self._n
         return y
 
     def reset(self) -> None:
-        self._buf[:] = 0.0
+        self._buf[...] = 0.0
         self._pos = 0
 
 
@@ -232,6 +265,25 @@ class Oustaloup(FractionalOperator):
         """Complex response of the discrete operator at ``z = exp(j w T)``."""
         return _cascade_response(self._sections, np.asarray(w_rad_s, dtype=float), self.period_s)
 
+    def structure(self) -> tuple:
+        return (type(self), len(self._b0))
+
+    @classmethod
+    def stack(cls, parts: list[Oustaloup]) -> Oustaloup:
+        out = object.__new__(cls)
+        out.__dict__.update(parts[0].__dict__)
+        if len({len(p._b0) for p in parts}) != 1:
+            raise ValueError("Oustaloup: worlds with different numbers of sections cannot share a batch")
+        out.lanes = len(parts)
+        out.alpha = lanes.stack([p.alpha for p in parts])
+        out._sections = None  # per lane: frequency_response() is for one world
+        out._b0 = [lanes.stack(col) for col in zip(*(p._b0 for p in parts))]
+        out._b1 = [lanes.stack(col) for col in zip(*(p._b1 for p in parts))]
+        out._a1 = [lanes.stack(col) for col in zip(*(p._a1 for p in parts))]
+        out._feed = lanes.stack([p._feed for p in parts])
+        out.reset()
+        return out
+
     def free_response(self) -> float:
         v = 0.0
         for b0, b1, a1, xp, yp in zip(self._b0, self._b1, self._a1, self._x_prev, self._y_prev):
@@ -250,8 +302,8 @@ class Oustaloup(FractionalOperator):
 
     def reset(self) -> None:
         n = len(self._b0)
-        self._x_prev = [0.0] * n
-        self._y_prev = [0.0] * n
+        self._x_prev = [lanes.zeros(self.lanes) for _ in range(n)]
+        self._y_prev = [lanes.zeros(self.lanes) for _ in range(n)]
 
 
 def _bilinear_first_order(w_zero: float, w_pole: float, period_s: float) -> tuple[float, float, float]:

@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._check import check_choice, check_int, check_range
+from . import lanes
 from .params import Validated, param
 from .sigma import SigmaSource
 
@@ -58,16 +59,42 @@ def universe(subdivisions: int) -> np.ndarray:
     return np.linspace(-UNIVERSE_HALF_WIDTH, UNIVERSE_HALF_WIDTH, 6 * subdivisions + 1)
 
 
-def _memberships(x: float) -> tuple[int, float, float]:
-    """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe)."""
-    if x <= -UNIVERSE_HALF_WIDTH:
-        return 0, 1.0, 0.0
-    if x >= UNIVERSE_HALF_WIDTH:
-        return 5, 0.0, 1.0
+@lanes.kernel
+def _memberships(x: float, ops=lanes.FLOAT_OPS) -> tuple[int, float, float]:
+    """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe);
+    with ``ops = lanes.LANE_OPS`` and an array ``x``, one of each per lane."""
+    low = x <= -UNIVERSE_HALF_WIDTH
+    high = x >= UNIVERSE_HALF_WIDTH
+    if not ops.anywhere(low | high):  # inside the universe (every lane): no clipping
+        t = (x + UNIVERSE_HALF_WIDTH) / _SPACING
+        i = ops.less(ops.floor(t), 5)
+        f = t - i
+        return i, 1.0 - f, f
+    x = ops.select(low, -UNIVERSE_HALF_WIDTH, ops.select(high, UNIVERSE_HALF_WIDTH, x))
     t = (x + UNIVERSE_HALF_WIDTH) / _SPACING
-    i = min(int(t), 5)
+    i = ops.less(ops.floor(t), 5)
     f = t - i
-    return i, 1.0 - f, f
+    g0 = ops.select(low, 1.0, ops.select(high, 0.0, 1.0 - f))
+    g1 = ops.select(low, 0.0, ops.select(high, 1.0, f))
+    return ops.select(low, 0, ops.select(high, 5, i)), g0, g1
+
+
+@lanes.kernel
+def _strengths(a0, a1, b0, b1, k00, k01, k10, k11, lanes_: int | None = None, ops=lanes.FLOAT_OPS):
+    """Activation of each output set from the grades of the cell's four rules (consequents ``k..``):
+    a list of 7 for one world, a (7, lanes) array for a batch."""
+    w = lanes.slots(7, lanes_)
+    ops.put(w, k00, ops.less(a0, b0))
+    s = ops.less(a0, b1)
+    cur = ops.at(w, k01)
+    ops.put(w, k01, ops.select(s > cur, s, cur))
+    s = ops.less(a1, b0)
+    cur = ops.at(w, k10)
+    ops.put(w, k10, ops.select(s > cur, s, cur))
+    s = ops.less(a1, b1)
+    cur = ops.at(w, k11)
+    ops.put(w, k11, ops.select(s > cur, s, cur))
+    return w
 
 
 class _Cell(NamedTuple):
@@ -106,6 +133,17 @@ def _cell(i: int, j: int) -> _Cell:
 
 
 _CELLS = tuple(_cell(i, j) for i in range(6) for j in range(6))  # cell (i, j) at 6 i + j
+_CELL_RULES = tuple(c[:4] for c in _CELLS)
+_CELL_DOMAINS = tuple(
+    (tuple(k for k, _ in c.interior), c.has_nb, c.has_pb, tuple(q for q, _, _ in c.pairs)) for c in _CELLS
+)
+"""Per cell the sets and pairs that can be active: ``(interior sets, NB, PB, pairs' q)``."""
+_ALL = ((1, 2, 3, 4, 5), True, True, (0, 1, 2, 3, 4, 5))
+"""The same for lanes in any cell: every set and pair (a lane they do not touch adds zeros)."""
+"""Per cell the consequents of its four rules ``(k00, k01, k10, k11)``."""
+_CELL_CENTRES = tuple(c.centres for c in _CELLS)
+_PAIR_MIDS = tuple(CENTRES[q] + 0.5 * _SPACING for q in range(6))
+"""Mid-point between the centres of sets ``q`` and ``q + 1``."""
 
 
 class FastFuzzyRule:
@@ -122,7 +160,21 @@ class FastFuzzyRule:
         check_int("universe_subdivisions", universe_subdivisions, 1)
         self.inference = inference
         self.subdivisions = universe_subdivisions
-        self.evaluate = self._mamdani if inference == "mamdani" else self._weighted_centre
+        self.lanes: int | None = None
+        self._ops = lanes.FLOAT_OPS
+        kernel = FastFuzzyRule._mamdani if inference == "mamdani" else FastFuzzyRule._weighted_centre
+        self.evaluate = kernel.floats.__get__(self)
+
+    @classmethod
+    def stack(cls, rules: list[FastFuzzyRule]) -> FastFuzzyRule:
+        """One evaluator for ``len(rules)`` worlds (one inference; each world's subdivisions its lane)."""
+        lanes.same(rules, "inference")
+        out = cls(rules[0].inference, rules[0].subdivisions)
+        out.subdivisions = lanes.stack([r.subdivisions for r in rules])
+        out.lanes = len(rules)
+        out._ops = lanes.LANE_OPS
+        out.evaluate = out._mamdani if out.inference == "mamdani" else out._weighted_centre
+        return out
 
     def __call__(self, e: float, de: float) -> float:
         """``sigma*`` in ``[-10, 10]`` for scaled inputs ``e = K_e e_f``, ``de = K_de de_f``."""
@@ -130,22 +182,25 @@ class FastFuzzyRule:
 
     def rule_strengths(self, e: float, de: float) -> list[float]:
         """Activation of each output set (max over its rules of min of the antecedents)."""
-        i, a0, a1 = _memberships(e)
-        j, b0, b1 = _memberships(de)
-        k00, k01, k10, k11 = _CELLS[6 * i + j][:4]
-        return _strengths(a0, a1, b0, b1, k00, k01, k10, k11)
+        ops = self._ops
+        i, a0, a1 = _memberships(e, ops)
+        j, b0, b1 = _memberships(de, ops)
+        return _strengths(a0, a1, b0, b1, *ops.take(_CELL_RULES, 6 * i + j), self.lanes, ops)
 
+    @lanes.kernel
     def _weighted_centre(self, e: float, de: float) -> float:
         """Eq. (22): ``sum_r p_r c_r / sum_r p_r`` over the cell's four rules, ``p_r`` the product of their grades."""
-        i, a0, a1 = _memberships(e)
-        j, b0, b1 = _memberships(de)
-        c00, c01, c10, c11 = _CELLS[6 * i + j].centres
+        ops = self._ops
+        i, a0, a1 = _memberships(e, ops)
+        j, b0, b1 = _memberships(de, ops)
+        c00, c01, c10, c11 = ops.take(_CELL_CENTRES, 6 * i + j)
         p00 = a0 * b0
         p01 = a0 * b1
         p10 = a1 * b0
         p11 = a1 * b1
         return (p00 * c00 + p01 * c01 + p10 * c10 + p11 * c11) / (p00 + p01 + p10 + p11)
 
+    @lanes.kernel
     def _mamdani(self, e: float, de: float) -> float:
         """Centroid of the max of the clipped consequents, as scikit-fuzzy integrates it.
 
@@ -181,92 +236,70 @@ class FastFuzzyRule:
         ``(t* - lo)(hi - t*)`` times ``1`` (both slopes) or ``1/2`` (one), with
         its centroid at ``(lo + t* + hi) / 3``.
 
-        Only the active sets and pairs of the input cell are visited
-        (:class:`_Cell`); the result equals the former interval-by-interval
-        sum to rounding (~1e-15).
+        A set or pair that no lane activates is skipped; an inactive lane adds
+        exact zeros, so every lane gets the single world's number bit for bit.
+        The result equals the former interval-by-interval sum to rounding (~1e-15).
         """
-        i, a0, a1 = _memberships(e)
-        j, b0, b1 = _memberships(de)
-        k00, k01, k10, k11, _, interior, has_nb, has_pb, pairs = _CELLS[6 * i + j]
-        w = _strengths(a0, a1, b0, b1, k00, k01, k10, k11)  # min AND, max per consequent
+        ops = self._ops
+        i, a0, a1 = _memberships(e, ops)
+        j, b0, b1 = _memberships(de, ops)
+        cell = 6 * i + j
+        w = _strengths(a0, a1, b0, b1, *ops.take(_CELL_RULES, cell), self.lanes, ops)  # min AND, max per consequent
+        sets, has_nb, has_pb, pairs = _ALL if self.lanes is not None else _CELL_DOMAINS[cell]
         # whole clipped sets (area in units of the spacing S; moment in [-10, 10] units times that)
         area = 0.0
         moment = 0.0
-        for k, c in interior:
+        for k in sets:
             x = w[k]
-            x *= 2.0 - x
-            area += x
-            moment += c * x
-        if has_nb:
+            if not ops.anywhere(x > 0.0):
+                continue
+            x = x * (2.0 - x)
+            area = area + x
+            moment = moment + CENTRES[k] * x
+        if has_nb and ops.anywhere(w[0] > 0.0):
             x = w[0]
             a_t = x - 0.5 * x * x
-            area += a_t
-            moment += CENTRES[0] * a_t + _SPACING * x * (0.5 - x * (0.5 - x / 6.0))
-        if has_pb:
+            area = area + a_t
+            moment = moment + (CENTRES[0] * a_t + _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
+        if has_pb and ops.anywhere(w[6] > 0.0):
             x = w[6]
             a_t = x - 0.5 * x * x
-            area += a_t
-            moment += CENTRES[6] * a_t - _SPACING * x * (0.5 - x * (0.5 - x / 6.0))
+            area = area + a_t
+            moment = moment + (CENTRES[6] * a_t - _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
         # neighbouring active sets: their overlap, and scikit-fuzzy's bridge at the crossing t*
         n = self.subdivisions
-        for q, left, mid in pairs:
+        select = ops.select
+        for q in pairs:
             a = w[q]
             b = w[q + 1]
-            if a >= 0.5 and b >= 0.5:
-                ts = 0.5
-                o = 0.25
-                turn = 1.0  # slopes -1 | +1
-            elif a <= b:
-                if a == 0.0:
-                    continue
-                ts = a
-                o = a - a * a
-                turn = 0.5  # slopes 0 | +1
-            else:
-                if b == 0.0:
-                    continue
-                ts = 1.0 - b
-                o = b - b * b
-                turn = 0.5  # slopes -1 | 0
-            area -= o
-            moment -= mid * o
+            active = (a > 0.0) & (b > 0.0)
+            if not ops.anywhere(active):
+                continue
+            both = (a >= 0.5) & (b >= 0.5)
+            first = a <= b
+            ts = select(both, 0.5, select(first, a, 1.0 - b))
+            o = select(active, select(both, 0.25, select(first, a - a * a, b - b * b)), 0.0)
+            area = area - o
+            moment = moment - _PAIR_MIDS[q] * o
             g = ts * n
-            m = int(g)  # g > 0: int() is floor()
+            m = ops.floor(g)  # g > 0
             ca = 1.0 - a
-            if g - m <= 1e-9 or m + 1 - g <= 1e-9 or abs(ts - ca) <= 1e-12 or abs(ts - b) <= 1e-12:
-                continue  # t* on the grid or a cut point: nothing is bridged
+            on_cut = (g - m <= 1e-9) | (m + 1 - g <= 1e-9) | (abs(ts - ca) <= 1e-12) | (abs(ts - b) <= 1e-12)
+            bridged = active & ops.negate(on_cut)  # t* on the grid or a cut point: nothing is bridged
+            if not ops.anywhere(bridged):
+                continue
             lo = m / n
             hi = (m + 1) / n
-            if ca < ts:
-                if lo < ca:
-                    lo = ca
-            elif ca < hi:
-                hi = ca
-            if b < ts:
-                if lo < b:
-                    lo = b
-            elif b < hi:
-                hi = b
-            tri = turn * (ts - lo) * (hi - ts)
-            area += tri
-            moment += tri * (left + _SPACING * (lo + ts + hi) / 3.0)
+            left = ca < ts
+            lo = select(left & (lo < ca), ca, lo)
+            hi = select(ops.negate(left) & (ca < hi), ca, hi)
+            left = b < ts
+            lo = select(left & (lo < b), b, lo)
+            hi = select(ops.negate(left) & (b < hi), b, hi)
+            tri = select(bridged, select(both, 1.0, 0.5) * (ts - lo) * (hi - ts), 0.0)
+            area = area + tri
+            moment = moment + tri * (CENTRES[q] + _SPACING * (lo + ts + hi) / 3.0)
         return moment / area
-
-
-def _strengths(a0: float, a1: float, b0: float, b1: float, k00: int, k01: int, k10: int, k11: int) -> list[float]:
-    """Activation of each output set from the grades of the cell's four rules (consequents ``k..``)."""
-    w = [0.0] * 7
-    w[k00] = a0 if a0 < b0 else b0
-    s = a0 if a0 < b1 else b1
-    if s > w[k01]:
-        w[k01] = s
-    s = a1 if a1 < b0 else b0
-    if s > w[k10]:
-        w[k10] = s
-    s = a1 if a1 < b1 else b1
-    if s > w[k11]:
-        w[k11] = s
-    return w
 
 
 def build_skfuzzy_system(inference: str = "mamdani", universe_subdivisions: int = 10):
@@ -342,6 +375,23 @@ class FuzzySigma(SigmaSource):
             self._scale, self._offset = bound / (2.0 * UNIVERSE_HALF_WIDTH), bound / 2.0
         self.reset()
 
+    @classmethod
+    def stack(cls, parts: list[FuzzySigma]) -> FuzzySigma:
+        """One source for ``len(parts)`` worlds (one inference; every other value per lane)."""
+        out = object.__new__(cls)
+        out.__dict__.update(parts[0].__dict__)
+        out.lanes = len(parts)
+        out.params = None  # per world: the parts' own
+        for name in ("bound", "_k_e", "_k_de", "_scale", "_offset"):
+            setattr(out, name, lanes.stack([getattr(p, name) for p in parts]))
+        out.rule = FastFuzzyRule.stack([p.rule for p in parts])
+        out._evaluate = out.rule.evaluate
+        out.reset()
+        return out
+
+    def structure(self) -> tuple:
+        return (type(self), self.rule.inference)
+
     def sigma(self, e_f: float) -> float:
         e_prev = self._e_prev
         self._e_prev = e_f
@@ -351,4 +401,4 @@ class FuzzySigma(SigmaSource):
 
     def reset(self) -> None:
         self._e_prev: float | None = None
-        self.sigma_star = 0.0
+        self.sigma_star = lanes.zeros(self.lanes)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 
 from .._check import check_range
+from . import lanes
 
 
 def sigma_bound_io(mass: float, damping: float, period_s: float) -> float:
@@ -62,6 +63,18 @@ class SigmaSource(ABC):
     def reset(self) -> None:
         """Forget any history."""
 
+    lanes: int | None = None
+    """``None`` for one world; the number of worlds of a batch made by :meth:`stack`."""
+
+    @classmethod
+    def stack(cls, parts: list[SigmaSource]) -> SigmaSource:
+        """One source for ``len(parts)`` worlds in lockstep (each world's values as its lane)."""
+        raise NotImplementedError(f"{cls.__name__} has no batched form")
+
+    def structure(self) -> tuple:
+        """What worlds sharing a batch must have in common (a hashable key)."""
+        return (type(self),)
+
 
 class ConstantSigma(SigmaSource):
     """A fixed update rate (IO-AIC, FO-AIC)."""
@@ -69,6 +82,13 @@ class ConstantSigma(SigmaSource):
     def __init__(self, value: float) -> None:
         check_range("sigma", value, 0.0, lo_open=False)
         self.value = float(value)
+
+    @classmethod
+    def stack(cls, parts: list[SigmaSource]) -> SigmaSource:
+        out = object.__new__(cls)
+        out.lanes = len(parts)
+        out.value = lanes.stack([p.value for p in parts])
+        return out
 
     def sigma(self, e_f: float) -> float:
         return self.value

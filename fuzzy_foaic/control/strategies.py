@@ -32,7 +32,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
+import numpy as np
+
 from .._check import check_choice, check_range
+from . import lanes
 from .admittance import (
     Admittance,
     FractionalMassDamperSpring,
@@ -128,22 +131,35 @@ class StrategyConfig(Validated):
 class PrePID:
     """``gamma(c)_k = k_p c_k + k_i T sum c + k_d (c_k - c_{k-1}) / T``."""
 
+    lanes: int | None = None
+
     def __init__(self, params: PIDParams, period_s: float) -> None:
         self.kp, self.ki, self.kd = params.kp, params.ki, params.kd
         self.period_s = period_s
         self.reset()
 
+    @classmethod
+    def stack(cls, parts: list[PrePID]) -> PrePID:
+        """One regulator for ``len(parts)`` worlds (each world's gains its lane)."""
+        out = object.__new__(cls)
+        out.lanes = len(parts)
+        out.period_s = parts[0].period_s
+        for name in ("kp", "ki", "kd"):
+            setattr(out, name, lanes.stack([getattr(p, name) for p in parts]))
+        out.reset()
+        return out
+
     def step(self, c: float) -> float:
-        self._sum += c * self.period_s
+        self._sum = self._sum + c * self.period_s
         out = self.kp * c + self.ki * self._sum
-        if self.kd:
-            out += self.kd * (c - self._prev) / self.period_s
+        if lanes.anywhere(self.kd):  # a lane with k_d = 0 adds an exact zero
+            out = out + self.kd * (c - self._prev) / self.period_s
         self._prev = c
         return out
 
     def reset(self) -> None:
-        self._sum = 0.0
-        self._prev = 0.0
+        self._sum = lanes.zeros(self.lanes)
+        self._prev = lanes.zeros(self.lanes)
 
 
 class AdmittanceStrategy:
@@ -177,7 +193,33 @@ class AdmittanceStrategy:
         self.period_s = admittance.period_s
         self._rho_gain = admittance.rho_gain
         self._rho_rate = pre_pid.kp / admittance.rho_gain
+        self.lanes = admittance.lanes
         self.reset()
+
+    @classmethod
+    def stack(cls, parts: list[AdmittanceStrategy]) -> AdmittanceStrategy:
+        """The batched form: one strategy stepping ``len(parts)`` worlds in lockstep, each world
+        with its part's parameters. Its :meth:`step` is the same code on arrays of one lane per
+        world (:mod:`~fuzzy_foaic.control.lanes`): ``step(f_e[n], f_d[n]) -> u[n]``,
+        :meth:`signals` gives arrays. The parts must share :meth:`structure` (their laws' forms)."""
+        keys = {p.structure() for p in parts}
+        if len(keys) != 1:
+            raise ValueError(f"AdmittanceStrategy.stack: parts of {len(keys)} structures cannot share a batch")
+        first = parts[0]
+        admittance = type(first.admittance).stack([p.admittance for p in parts])
+        source = None
+        if first.sigma_source is not None:
+            source = type(first.sigma_source).stack([p.sigma_source for p in parts])
+        pre_pid = PrePID.stack([p.pre_pid for p in parts])
+        out = cls(admittance, source, pre_pid, name=first.name, params=first.params)
+        out.parameters = [p.params for p in parts]
+        """Each world's :class:`StrategyConfig` (``params`` is the first world's)."""
+        return out
+
+    def structure(self) -> tuple:
+        """What worlds sharing a batch must have in common (a hashable key)."""
+        source = None if self.sigma_source is None else self.sigma_source.structure()
+        return (self.name, self.admittance.structure(), source)
 
     def reset(self) -> None:
         """Back to rest: zero offset, zero adaptive term, empty histories."""
@@ -185,19 +227,24 @@ class AdmittanceStrategy:
         self.pre_pid.reset()
         if self.sigma_source is not None:
             self.sigma_source.reset()
-        self.c = 0.0
-        self.sigma = 0.0
-        self.rho = 0.0
-        self.w = 0.0
-        self.u = 0.0
-        self._c_prev = 0.0
+        zero = lanes.zeros(self.lanes)
+        self.c = zero
+        self.sigma = zero
+        self.rho = zero
+        self.w = zero
+        self.u = zero
+        self._c_prev = zero
 
     def step(self, f_e: float, f_d: float) -> float:
-        """Take the measured and desired normal forces [N]; return the offset ``u`` [m]."""
-        c = float(f_d) - float(f_e)  # plain floats: numpy scalars are slow in this loop
+        """Take the measured and desired normal forces [N]; return the offset ``u`` [m]
+        (one world: floats; a batch: arrays of one lane per world)."""
+        if self.lanes is None:
+            c = float(f_d) - float(f_e)  # plain floats: numpy scalars are slow in this loop
+        else:
+            c = np.asarray(f_d, dtype=float) - np.asarray(f_e, dtype=float)
         if self.sigma_source is not None:
             self.sigma = self.sigma_source.sigma(-c)
-            self.rho += self.sigma * self._rho_rate * self._c_prev
+            self.rho = self.rho + self.sigma * self._rho_rate * self._c_prev
         self.w = self.pre_pid.step(c) + self._rho_gain * self.rho
         self.u = self.admittance.step(self.w)
         self.c = c
