@@ -1,0 +1,192 @@
+"""The strategies of a batch: built-ins stacked by structure, any other strategy world by world.
+
+:class:`StrategyGroups` builds every world's strategy as :func:`~fuzzy_foaic.bench.loop.run` does
+(the same validation, the same errors), then groups them:
+
+* the built-ins of one :meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.structure` become
+  one batched strategy (:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`): one
+  ``step(f_e[n], f_d[n])`` call a period for all its worlds;
+* any other strategy (a plug-in with the scalar interface) runs in a :class:`ScalarAdapter`: its
+  ``n`` instances stepped one after the other, each checked as the single run checks it, so that
+  a plug-in that raises or returns a non-number fails its own world only.
+
+The signals are recorded here, one table per group and signal name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import numbers
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..control.registry import builtin_names
+from ..control.strategies import AdmittanceStrategy
+from ..scenario import ScenarioError
+from .loop import (
+    RunSpec,
+    SignalError,
+    _construct,
+    _offset,
+    _reraise_if_ours,
+    _short,
+    strategy_error,
+    strategy_kwargs,
+)
+from .loop import _TRACE_SET as TRACE_SET
+
+
+class BuiltinGroup:
+    """Built-in worlds of one structure, stepped as one batched strategy."""
+
+    def __init__(self, worlds: list[int], strategies: list[AdmittanceStrategy], steps: int) -> None:
+        self.worlds = np.array(worlds, dtype=np.intp)
+        self.strategy = AdmittanceStrategy.stack(strategies)
+        self.strategy.reset()
+        self.names = ("sigma", "rho")
+        self.tables = {name: np.full((len(worlds), steps), np.nan) for name in self.names}
+
+    def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
+        idx = self.worlds
+        u[idx] = self.strategy.step(f_obs[idx], f_d[idx])
+        signals = self.strategy.signals()
+        for name in self.names:
+            self.tables[name][:, k] = signals[name]
+
+    def signals(self, row: int, reached: int) -> dict[str, np.ndarray]:
+        return {name: np.ascontiguousarray(self.tables[name][row, :reached]) for name in self.names}
+
+
+class ScalarAdapter:
+    """Worlds whose strategy has only the scalar interface: its instances, one per world, stepped
+    in turn; a world whose strategy fails stops with that ``strategy_error`` alone."""
+
+    def __init__(self, worlds: list[int], strategies: list, names: list[str], steps: int) -> None:
+        self.worlds = worlds
+        self.strategies = strategies
+        self.names = names
+        self.steps = steps
+        self.signal_calls = [
+            fn if callable(fn := getattr(s, "signals", None)) else None for s in strategies
+        ]
+        self.tables: list[dict[str, np.ndarray]] = [{} for _ in worlds]
+        self.order: list[tuple[str, ...]] = [() for _ in worlds]
+        self.dead: set[int] = set()
+
+    def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
+        for row, i in enumerate(self.worlds):
+            if row in self.dead:
+                continue
+            name = self.names[row]
+            try:
+                value = self.strategies[row].step(float(f_obs[i]), float(f_d[i]))
+                if type(value) is not float:
+                    value = _offset(value)
+                signals = self.signal_calls[row]
+                s = signals() if signals is not None else None
+            except Exception as exc:
+                _reraise_if_ours(exc, name)
+                errors[i] = strategy_error(exc, f"at t = {t:.3f} s")
+                self.dead.add(row)
+                continue
+            if s is not None:
+                try:
+                    self._record(row, k, s)
+                except SignalError as exc:
+                    errors[i] = strategy_error(exc, f"at t = {t:.3f} s")
+                    self.dead.add(row)
+                    continue
+            u[i] = value
+
+    def _record(self, row: int, k: int, signals) -> None:
+        """Row ``k`` of the signals, checked as :meth:`~fuzzy_foaic.bench.loop.Episode._record_signals`
+        checks them (all of them before any is written)."""
+        if type(signals) is not dict and not isinstance(signals, Mapping):
+            raise SignalError(
+                f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
+            )
+        values = []
+        for name, value in signals.items():
+            if type(value) is not float:
+                if not isinstance(value, (numbers.Real, np.bool_)):
+                    raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number")
+                value = float(value)
+            if name in TRACE_SET or not isinstance(name, str) or not name:
+                raise SignalError(f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces")
+            values.append((name, value))
+        table = self.tables[row]
+        for name, value in values:
+            arr = table.get(name)
+            if arr is None:
+                arr = table[name] = np.full(self.steps, np.nan)
+                self.order[row] = (*self.order[row], name)
+            arr[k] = value
+
+    def signals(self, row: int, reached: int) -> dict[str, np.ndarray]:
+        return {name: np.ascontiguousarray(self.tables[row][name][:reached]) for name in self.order[row]}
+
+
+class StrategyGroups:
+    """Every world's strategy, built and grouped (module docstring)."""
+
+    def __init__(self, specs: Sequence[RunSpec]) -> None:
+        steps = max(s.scenario.timing.steps for s in specs) + 1
+        builtins = set(builtin_names())
+        self.failed: dict[int, str] = {}
+        """World -> ``strategy_error`` stop reason of a strategy that failed before ``t = 0``."""
+        self._identity: list[tuple[str, dict]] = []
+        stacked: dict[tuple, list[tuple[int, AdmittanceStrategy]]] = {}
+        scalar: list[tuple[int, object, str]] = []
+        for i, spec in enumerate(specs):
+            name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
+            when = "in the constructor, before t = 0"
+            try:
+                built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
+                when = "in reset(), before t = 0"
+                built.strategy.reset()
+            except ScenarioError:
+                raise
+            except Exception as exc:
+                _reraise_if_ours(exc, name)
+                self.failed[i] = strategy_error(exc, when)
+                used = dataclasses.asdict(params) if params is not None else dict(kwargs)
+                self._identity.append((name, used))
+                continue
+            self._identity.append((built.name, built.parameters))
+            strategy = built.strategy
+            if spec.strategy in builtins and type(strategy) is AdmittanceStrategy:
+                stacked.setdefault(strategy.structure(), []).append((i, strategy))
+            else:
+                scalar.append((i, strategy, name))
+        self.groups: list[BuiltinGroup | ScalarAdapter] = [
+            BuiltinGroup([i for i, _ in members], [s for _, s in members], steps) for members in stacked.values()
+        ]
+        if scalar:
+            self.groups.append(ScalarAdapter([i for i, _, _ in scalar], [s for _, s, _ in scalar],
+                                             [n for _, _, n in scalar], steps))
+        self._where: dict[int, tuple[int, int]] = {}
+        for g, group in enumerate(self.groups):
+            for row, i in enumerate(group.worlds):
+                self._where[int(i)] = (g, row)
+        self._u = np.zeros(len(specs))
+
+    def step(self, f_obs: np.ndarray, f_d: np.ndarray, k: int, t: float) -> tuple[np.ndarray, dict[int, str]]:
+        """Every group's offsets ``u`` [m] for period ``k`` (a world that is done gets a zero
+        force error); the worlds whose strategy failed now, with their stop reasons."""
+        errors: dict[int, str] = {}
+        for group in self.groups:
+            group.step(f_obs, f_d, self._u, k, t, errors)
+        return self._u, errors
+
+    def signals(self, i: int, reached: int) -> dict[str, np.ndarray]:
+        """World ``i``'s signals up to ``reached`` periods."""
+        where = self._where.get(i)
+        if where is None:
+            return {}
+        g, row = where
+        return self.groups[g].signals(row, reached)
+
+    def identity(self, i: int) -> tuple[str, dict]:
+        """World ``i``'s strategy table name and the parameters it was built with."""
+        return self._identity[i]
