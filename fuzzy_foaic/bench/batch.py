@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,63 +30,24 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import PlantBatch
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .loop import TRACE_NAMES, RunResult, RunSpec, strategy_error
+from .loop import TRACE_NAMES, RunResult, RunSpec
 from .metrics import METRIC_NAMES, compute_metrics
 from .strategies import StrategyGroups
 
 BATCH_MAX = 1024
-"""The most worlds one :func:`run_lockstep` call takes (memory: ~1 MB a PUMA world with traces)."""
+"""The most worlds one :func:`run_lockstep` call takes."""
 
 
-@dataclass
-class World:
-    """One run of the batch: its scenario, its plant's share of the batch and its records."""
-
-    spec: RunSpec
-    steps: int
-    """Control periods of the run plus one (the last observation): ``timing.steps + 1``."""
-    table: np.ndarray
-    """(steps, len(TRACE_NAMES)): one row per period, NaN where not reached."""
-    rng: np.random.Generator
-    noise_std_n: float
-    sensor: ForceSensorPipeline | None
-    guard: ForceGuard | None
-    lost_periods: int = 0
-    reached: int = 0
-    """Periods recorded so far."""
-    stable: bool = True
-    stop_reason: str | None = None
-    done: bool = False
+_BLOCK = 256
+"""Periods of noise drawn at once per world (the same numbers as one draw a period)."""
 
 
-def _world(spec: RunSpec, rest_force_n: float) -> World:
-    sc = spec.scenario
-    sensor = ForceSensorPipeline(sc.sensor, sc.timing.period_s)
-    sensor.reset(rest_force_n)
-    pp = sc.plant
-    guard = (
-        ForceGuard(pp.force_guard_n, pp.force_guard_release_fraction, pp.force_guard_retract_m_s, sc.timing.period_s)
-        if pp.force_guard_n > 0.0
-        else None
-    )
-    steps = sc.timing.steps + 1
-    return World(
-        spec,
-        steps,
-        np.full((steps, len(TRACE_NAMES)), np.nan),
-        np.random.default_rng(sc.seed),
-        sc.sensor.noise_std_n,
-        None if sensor.identity else sensor,
-        guard,
-    )
-
-
-def _divergence(world: World, t: float, f: float, u: float, x: float, plant_diverged: bool) -> str | None:
-    """:meth:`~fuzzy_foaic.bench.loop.Episode._divergence` for one world (the same checks and messages)."""
-    sc = world.spec.scenario
+def _divergence(sc, t: float, f: float, u: float, x: float, reset: bool, lost: int) -> str:
+    """The stop reason of a world the checks flagged, worded as
+    :meth:`~fuzzy_foaic.bench.loop.Episode._divergence` words it (``lost``: its periods out of contact)."""
     plant, timing = sc.plant, sc.timing
     limit = plant.force_limit_n
-    if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or plant_diverged:
+    if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or reset:
         return f"diverged: non-finite or reset state at t = {t:.3f} s"
     if abs(f) > limit:
         return f"force_limit: contact force {f:.4g} N at t = {t:.3f} s beyond plant.force_limit_n = {limit:g} N"
@@ -97,17 +57,19 @@ def _divergence(world: World, t: float, f: float, u: float, x: float, plant_dive
             f"runaway: the tip is {abs(x):.4g} m {side} the surface along the normal at t = {t:.3f} s, "
             f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
         )
-    if t >= timing.contact_stage_s and f <= 0.0:
-        world.lost_periods += 1
-        if world.lost_periods * timing.period_s > plant.contact_lost_tolerance_s + 1e-12:
-            since = t - (world.lost_periods - 1) * timing.period_s
-            return (
-                f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
-                f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
-            )
-    else:
-        world.lost_periods = 0
-    return None
+    since = t - (lost - 1) * timing.period_s
+    return (
+        f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
+        f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
+    )
+
+
+def _shared(values: Sequence) -> list[tuple[object, np.ndarray]]:
+    """``[(value, worlds)]``: the worlds that share each distinct value (computed once a period)."""
+    out: dict = {}
+    for i, v in enumerate(values):
+        out.setdefault(v, []).append(i)
+    return [(v, np.array(idx, dtype=np.intp)) for v, idx in out.items()]
 
 
 def _check_batch(specs: Sequence[RunSpec]) -> float:
@@ -126,113 +88,162 @@ def run_lockstep(specs: Sequence[RunSpec], traces: bool = True) -> list[RunResul
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can
     differ in the last bits). ``traces = False`` keeps only what the metrics need (``t``, ``f_e``,
     ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly."""
-    period_s = _check_batch(specs)
-    start = time.perf_counter()
-    groups = StrategyGroups(specs)
-    plants = PlantBatch([s.scenario for s in specs])
-    worlds = [_world(s, plants.rest_force(i)) for i, s in enumerate(specs)]
-    for i, reason in groups.failed.items():  # a plug-in that failed in its constructor or reset()
-        worlds[i].stable, worlds[i].stop_reason, worlds[i].done = False, reason, True
-    n = len(worlds)
-    f_obs = np.zeros(n)
-    f_d = np.zeros(n)
-    alive = [i for i, w in enumerate(worlds) if not w.done]
-    k = 0
-    while alive:
-        t = k * period_s
-        f_e, x, raw = plants.observe(alive)
-        raw = raw.tolist()
-        for j, i in enumerate(alive):
-            w = worlds[i]
-            f = raw[j]
-            if w.noise_std_n:
-                f += w.noise_std_n * float(w.rng.standard_normal())
-            if w.sensor is not None:
-                f = w.sensor.process(f, t)
-            f_obs[i] = f
-            f_d[i] = w.spec.scenario.desired_force(t)
-        u, errors = groups.step(f_obs, f_d, k, t)
-        commands: list[int] = []
-        x_c = np.zeros(len(alive))
-        for j, i in enumerate(alive):
-            w = worlds[i]
-            if i in errors:
-                w.stable, w.stop_reason, w.done = False, errors[i], True
-                continue
-            ui = float(u[i])
-            xc = plants.x_r[i] + ui
-            if w.guard is not None:
-                xc = w.guard.command(float(f_obs[i]), xc, plants.last_command(i))
-            sc = w.spec.scenario
-            fe, xj = float(f_e[j]), float(x[j])
-            w.table[k] = (t, fe, f_obs[i], f_d[i], sc.surface.stiffness(t), xj, xc, ui)
-            w.reached = k + 1
-            reason = _divergence(w, t, fe, ui, xj, plants.diverged(i))
-            if reason is not None:
-                w.stable, w.stop_reason, w.done = False, reason, True
-            elif k == w.steps - 1:
-                w.done = True
-            else:
-                commands.append(i)
-                x_c[len(commands) - 1] = xc
-        if commands:
-            bad = plants.command(commands, x_c[: len(commands)])
-            for i in bad:
-                worlds[i].stable = False
-                worlds[i].stop_reason = (
-                    f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {t:.3f} s"
+    return Lockstep(specs, traces).run()
+
+
+class Lockstep:
+    """The state of a batch: the plants, the strategies, and per world its records and checks."""
+
+    def __init__(self, specs: Sequence[RunSpec], traces: bool = True) -> None:
+        self.period_s = _check_batch(specs)
+        self.start = time.perf_counter()
+        self.specs = list(specs)
+        self.traces = traces
+        scenarios = [s.scenario for s in specs]
+        self.groups = StrategyGroups(specs)
+        self.plants = PlantBatch(scenarios)
+        n = self.n = len(specs)
+        self.steps = np.array([sc.timing.steps + 1 for sc in scenarios])
+        self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
+        self.table = np.full((n, int(self.steps.max()), len(self.columns)), np.nan)
+        self.reached = np.zeros(n, dtype=np.intp)
+        self.done = np.zeros(n, dtype=bool)
+        self.stable = np.ones(n, dtype=bool)
+        self.reasons: list[str | None] = [None] * n
+        self.lost = np.zeros(n, dtype=np.int64)
+        col = np.array
+        self.contact_stage = col([sc.timing.contact_stage_s for sc in scenarios])
+        self.force_limit = col([sc.plant.force_limit_n for sc in scenarios])
+        self.excursion = col([sc.plant.max_excursion_m for sc in scenarios])
+        self.lost_limit = col([sc.plant.contact_lost_tolerance_s + 1e-12 for sc in scenarios])
+        self.noise_std = col([sc.sensor.noise_std_n for sc in scenarios])
+        self.noisy = np.nonzero(self.noise_std)[0]
+        self.rngs = [np.random.default_rng(sc.seed) for sc in scenarios]
+        self.noise = np.zeros((n, _BLOCK))
+        self.sensors: dict[int, ForceSensorPipeline] = {}
+        self.guards: dict[int, ForceGuard] = {}
+        for i, sc in enumerate(scenarios):
+            sensor = ForceSensorPipeline(sc.sensor, sc.timing.period_s)
+            if not sensor.identity:
+                sensor.reset(self.plants.rest_force(i))
+                self.sensors[i] = sensor
+            pp = sc.plant
+            if pp.force_guard_n > 0.0:
+                self.guards[i] = ForceGuard(
+                    pp.force_guard_n, pp.force_guard_release_fraction, pp.force_guard_retract_m_s, self.period_s
                 )
-                worlds[i].done = True
-            plants.advance([i for i in commands if not worlds[i].done])
-        ended = [i for i in alive if worlds[i].done]
-        if ended:  # their strategies' lanes step on with a zero force error (not recorded)
-            f_obs[ended] = 0.0
-            f_d[ended] = 0.0
-            alive = [i for i in alive if not worlds[i].done]
-        k += 1
-    wall = (time.perf_counter() - start) / n
-    return [_result(w, plants, i, groups, wall, traces) for i, w in enumerate(worlds)]
+        self.desired = _shared([(sc.force, sc.timing.contact_stage_s) for sc in scenarios])
+        self.stiffness = _shared([sc.surface for sc in scenarios])
+        for i, reason in self.groups.failed.items():  # a plug-in that failed in its constructor or reset()
+            self._fail(i, reason)
 
+    def _fail(self, i: int, reason: str) -> None:
+        self.stable[i] = False
+        self.reasons[i] = reason
+        self.done[i] = True
 
-def _result(world: World, plants: PlantBatch, i: int, groups: StrategyGroups, wall: float, traces: bool) -> RunResult:
-    """The world's :class:`RunResult`, as :meth:`~fuzzy_foaic.bench.loop.Episode.result` builds it."""
-    spec, reached = world.spec, world.reached
-    names = TRACE_NAMES if traces else ("t", "f_e", "f_d")
-    out = {name: np.ascontiguousarray(world.table[:reached, TRACE_NAMES.index(name)]) for name in names}
-    signals = groups.signals(i, reached) if traces else {}
-    out.update(signals)
-    timing = spec.scenario.timing
-    bad = np.nonzero(~np.isfinite(out["f_e"]))[0]
-    good = slice(0, bad[0] if bad.size else reached)
-    if good.stop:
-        metrics = compute_metrics(
-            out["t"][good],
-            out["f_e"][good],
-            out["f_d"][good],
-            timing.contact_stage_s,
-            world.stable,
-            wall,
-            float(out["t"][-1]) if reached else 0.0,
-            period_s=timing.period_s,
+    def run(self) -> list[RunResult]:
+        n, plants, period_s = self.n, self.plants, self.period_s
+        f_obs = np.zeros(n)
+        f_d = np.zeros(n)
+        k_e = np.zeros(n)
+        alive = np.nonzero(~self.done)[0]
+        k = 0
+        while alive.size:
+            t = k * period_s
+            if k % _BLOCK == 0:
+                for i in self.noisy:
+                    self.noise[i] = self.rngs[i].standard_normal(_BLOCK)
+            for (force, stage), idx in self.desired:
+                f_d[idx] = force.desired(t, stage)
+            for surface, idx in self.stiffness:
+                k_e[idx] = surface.stiffness(t)
+            f_e, x, raw = plants.observe(alive)
+            obs = raw + self.noise_std[alive] * self.noise[alive, k % _BLOCK]
+            for j in np.nonzero([i in self.sensors for i in alive])[0] if self.sensors else ():
+                obs[j] = self.sensors[int(alive[j])].process(float(obs[j]), t)
+            f_obs[alive] = obs
+            u, errors = self.groups.step(f_obs, f_d, k, t)
+            for i, reason in errors.items():
+                self._fail(i, reason)
+            if errors:
+                keep = ~self.done[alive]
+                alive, f_e, x, obs = alive[keep], f_e[keep], x[keep], obs[keep]
+            u_a = u[alive]
+            x_c = plants.x_r[alive] + u_a
+            for j in np.nonzero([i in self.guards for i in alive])[0] if self.guards else ():
+                i = int(alive[j])
+                x_c[j] = self.guards[i].command(float(obs[j]), float(x_c[j]), plants.last_command(i))
+            row = {"t": t, "f_e": f_e, "f_obs": obs, "f_d": f_d[alive], "k_e": k_e[alive], "x": x, "x_c": x_c, "u": u_a}
+            self.table[alive, k] = np.stack([np.broadcast_to(row[c], alive.shape) for c in self.columns], axis=1)
+            self.reached[alive] = k + 1
+            stop = self._check(alive, t, f_e, u_a, x)
+            last = k == self.steps[alive] - 1
+            self.done[alive[last]] = True
+            go = ~stop & ~last
+            if go.any():
+                commanded = alive[go]
+                for i in plants.command(commanded, x_c[go]):
+                    self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {t:.3f} s")
+                plants.advance(commanded[~self.done[commanded]])
+            ended = alive[self.done[alive]]
+            if ended.size:  # their strategies' lanes step on with a zero force error (not recorded)
+                f_obs[ended] = 0.0
+                f_d[ended] = 0.0
+                alive = alive[~self.done[alive]]
+            k += 1
+        plants.finish()
+        wall = (time.perf_counter() - self.start) / n
+        return [self._result(i, wall) for i in range(n)]
+
+    def _check(self, alive: np.ndarray, t: float, f: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The checks of :meth:`~fuzzy_foaic.bench.loop.Episode._divergence` on every world of
+        ``alive`` at once; the flagged ones fail with its message. Returns the flags."""
+        reset = np.array([self.plants.diverged(int(i)) for i in alive], dtype=bool)
+        bad = ~(np.isfinite(f) & np.isfinite(u) & np.isfinite(x)) | reset
+        bad |= np.abs(f) > self.force_limit[alive]
+        bad |= np.abs(x) > self.excursion[alive]
+        out = (t >= self.contact_stage[alive]) & (f <= 0.0)
+        lost = np.where(out, self.lost[alive] + 1, 0)
+        self.lost[alive] = lost
+        bad |= out & (lost * self.period_s > self.lost_limit[alive])
+        for j in np.nonzero(bad)[0]:
+            i = int(alive[j])
+            reason = _divergence(self.specs[i].scenario, t, float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]))
+            self._fail(i, reason)
+        return bad
+
+    def _result(self, i: int, wall: float) -> RunResult:
+        """World ``i``'s :class:`RunResult`, as :meth:`~fuzzy_foaic.bench.loop.Episode.result` builds it."""
+        spec, reached = self.specs[i], int(self.reached[i])
+        out = {name: np.ascontiguousarray(self.table[i, :reached, c]) for c, name in enumerate(self.columns)}
+        signals = self.groups.signals(i, reached) if self.traces else {}
+        out.update(signals)
+        timing = spec.scenario.timing
+        stable = bool(self.stable[i])
+        bad = np.nonzero(~np.isfinite(out["f_e"]))[0]
+        good = slice(0, bad[0] if bad.size else reached)
+        if good.stop:
+            metrics = compute_metrics(
+                out["t"][good],
+                out["f_e"][good],
+                out["f_d"][good],
+                timing.contact_stage_s,
+                stable,
+                wall,
+                float(out["t"][-1]) if reached else 0.0,
+                period_s=timing.period_s,
+            )
+        else:
+            metrics = dict.fromkeys(METRIC_NAMES)
+            metrics.update(stable=stable, wall_time_s=wall, real_time_factor=0.0)
+        g = self.guards.get(i)
+        metrics.update({"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0})
+        metrics.update(self.plants.path_metrics(i, out["t"], timing.contact_stage_s))
+        name, parameters = self.groups.identity(i)
+        return RunResult(
+            spec, out, metrics, self.plants.warnings(i), None, self.reasons[i], name or spec.strategy, parameters, tuple(signals)
         )
-    else:
-        metrics = dict.fromkeys(METRIC_NAMES)
-        metrics.update(stable=world.stable, wall_time_s=wall, real_time_factor=0.0)
-    g = world.guard
-    metrics.update({"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0})
-    metrics.update(plants.path_metrics(i, out["t"], timing.contact_stage_s))
-    name, parameters = groups.identity(i)
-    return RunResult(
-        spec,
-        out,
-        metrics,
-        plants.warnings(i),
-        None,
-        world.stop_reason,
-        name or spec.strategy,
-        parameters,
-        tuple(signals),
-    )
 
 
 def builtin_only(specs: Sequence[RunSpec]) -> bool:

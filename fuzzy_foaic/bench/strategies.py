@@ -24,6 +24,7 @@ import numpy as np
 from ..control.registry import builtin_names
 from ..control.strategies import AdmittanceStrategy
 from ..scenario import ScenarioError
+from .loop import _TRACE_SET as TRACE_SET
 from .loop import (
     RunSpec,
     SignalError,
@@ -34,7 +35,6 @@ from .loop import (
     strategy_error,
     strategy_kwargs,
 )
-from .loop import _TRACE_SET as TRACE_SET
 
 
 class BuiltinGroup:

@@ -2,10 +2,10 @@
 
 :class:`PlantBatch` holds one :class:`~fuzzy_foaic.plants.base.Plant` per world (built as a
 single run builds it: the same model, the same start) and steps the worlds it is given per
-control period. The per-world work that is calls into MuJoCo and Pinocchio stays per world (one
-``mj_step(m, d, substeps)`` each, cheap C calls); the arithmetic between them runs as array
-operations over the worlds where the plant's hot path allows it (:mod:`fuzzy_foaic.plants.vector`),
-and through the plant's own methods otherwise.
+control period. Worlds whose hot path is vectorised (the 1-DOF, the arms on a flat wall:
+:func:`~fuzzy_foaic.plants.vector.vector_key`) are stepped in :class:`~fuzzy_foaic.plants.vector.VectorGroup` s,
+array operations over the worlds between per-world calls into MuJoCo and Pinocchio; any other
+world (a curved or tilted workpiece) through its plant's own methods.
 """
 
 from __future__ import annotations
@@ -16,6 +16,9 @@ import numpy as np
 
 from ..scenario import Scenario
 from .base import Plant, make_plant
+from .vector import VectorGroup, vector_key
+
+MAX_VALUE = Plant.MAX_VALUE
 
 
 class PlantBatch:
@@ -23,15 +26,47 @@ class PlantBatch:
 
     Args:
         scenarios: one validated scenario per world.
+        vectorise: step the worlds that allow it as arrays (``False``: every world through its
+            plant's methods, the single run's own code; for tests).
     """
 
-    def __init__(self, scenarios: Sequence[Scenario]) -> None:
+    def __init__(self, scenarios: Sequence[Scenario], vectorise: bool = True) -> None:
         self.plants: list[Plant] = [make_plant(sc) for sc in scenarios]
         self.x_r = np.array([p.reference_position for p in self.plants])
         """Each world's reference ``x_r`` [m along its normal]."""
+        keys: dict[tuple, list[int]] = {}
+        self._scalar: list[int] = []
+        for i, p in enumerate(self.plants):
+            key = vector_key(p) if vectorise else None
+            if key is None:
+                self._scalar.append(i)
+            else:
+                keys.setdefault(key, []).append(i)
+        self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]
+        self._members = [np.array(members, dtype=np.intp) for members in keys.values()]
+        self._where = {}
+        for g, members in enumerate(keys.values()):
+            for row, i in enumerate(members):
+                self._where[i] = (g, row)
+        self._pending: dict[int, np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self.plants)
+
+    def _split(self, worlds: Sequence[int]) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], list[int]]:
+        """``worlds`` by group: ``[(group, rows in it, positions in worlds)]`` and the scalar worlds' positions."""
+        parts: dict[int, tuple[list[int], list[int]]] = {}
+        scalar = []
+        for pos, i in enumerate(worlds):
+            where = self._where.get(i)
+            if where is None:
+                scalar.append(pos)
+            else:
+                rows, positions = parts.setdefault(where[0], ([], []))
+                rows.append(where[1])
+                positions.append(pos)
+        split = [(g, np.array(r, dtype=np.intp), np.array(p, dtype=np.intp)) for g, (r, p) in parts.items()]
+        return split, scalar
 
     def rest_force(self, i: int) -> float:
         """World ``i``'s wrist reading at rest, before the first period [N] (what a tare zeroes)."""
@@ -39,36 +74,68 @@ class PlantBatch:
 
     def last_command(self, i: int) -> float:
         """The tip command world ``i`` was sent last [m along n] (its ``x_r`` before the first)."""
-        return self.plants[i].x_c
+        where = self._where.get(i)
+        if where is None:
+            return self.plants[i].x_c
+        return float(self.groups[where[0]].x_c[where[1]])
 
     def observe(self, worlds: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``worlds``: the true normal contact force [N], the tip's position
         along the normal from the true surface [m] and the wrist sensor's normal force [N] (tool
         weight and inertia removed, before noise and the sensor stages)."""
-        plants = self.plants
-        f_e = np.array([plants[i].contact_force() for i in worlds])
-        x = np.array([plants[i].tip_normal_position() for i in worlds])
-        f_raw = np.array([plants[i].observed_force() for i in worlds])
+        count = len(worlds)
+        f_e, x, f_raw = np.empty(count), np.empty(count), np.empty(count)
+        split, scalar = self._split(worlds)
+        for g, rows, pos in split:
+            f_e[pos], x[pos], f_raw[pos] = self.groups[g].observe(rows)
+        for pos in scalar:
+            plant = self.plants[worlds[pos]]
+            f_e[pos] = plant.contact_force()
+            x[pos] = plant.tip_normal_position()
+            f_raw[pos] = plant.observed_force()
         return f_e, x, f_raw
 
     def diverged(self, i: int) -> bool:
-        return self.plants[i].diverged()
+        where = self._where.get(i)
+        if where is None:
+            return self.plants[i].diverged()
+        return bool(self.groups[where[0]].reset_flag[where[1]])
 
     def command(self, worlds: Sequence[int], x_c: np.ndarray) -> list[int]:
-        """The inner loop of ``worlds`` towards their tip commands ``x_c`` [m along n]; returns
-        the worlds whose joint torque is beyond MuJoCo's limit or not finite."""
+        """The inner loop of ``worlds`` towards their tip commands ``x_c`` [m along n] (held for
+        :meth:`advance`); returns the worlds whose joint torque is beyond MuJoCo's limit or not finite
+        (:meth:`Plant.command_is_finite`'s test: the largest magnitude, a NaN after the first ignored)."""
         bad = []
-        for i, xc in zip(worlds, x_c.tolist()):
-            plant = self.plants[i]
-            plant.command(xc)
+        split, scalar = self._split(worlds)
+        self._pending = {}
+        for g, rows, pos in split:
+            tau = self.groups[g].command(rows, x_c[pos])
+            mag = np.abs(tau)
+            ok = ~np.isnan(mag[:, 0]) & (np.fmax.reduce(mag, axis=1) < MAX_VALUE)
+            self._pending[g] = (rows[ok], tau[ok])
+            bad += [worlds[p] for p in pos[~ok]]
+        for pos in scalar:
+            plant = self.plants[worlds[pos]]
+            plant.command(float(x_c[pos]))
             if not plant.command_is_finite():
-                bad.append(i)
+                bad.append(worlds[pos])
         return bad
 
     def advance(self, worlds: Sequence[int]) -> None:
-        """The physics of ``worlds`` over one control period."""
-        for i in worlds:
-            self.plants[i].advance()
+        """The physics of ``worlds`` over one control period (the commands :meth:`command` held)."""
+        split, scalar = self._split(worlds)
+        for g, rows, _ in split:
+            held_rows, tau = self._pending[g]
+            keep = np.isin(held_rows, rows)
+            self.groups[g].advance(held_rows[keep], tau[keep])
+        for pos in scalar:
+            self.plants[worlds[pos]].advance()
+        self._pending = {}
+
+    def finish(self) -> None:
+        """After the last period: what the plants' own metrics read (the arms' path logs)."""
+        for group in self.groups:
+            group.finish()
 
     def path_metrics(self, i: int, t: np.ndarray, contact_stage_s: float) -> dict:
         return self.plants[i].path_metrics(t, contact_stage_s)

@@ -1,0 +1,347 @@
+"""The plants' hot path over many worlds: wrist reading, IK step, computed torque, friction, physics.
+
+A :class:`VectorGroup` holds worlds of one plant class and one joint count whose joint reference
+is a closed form (the 1-DOF slider) or one damped-least-squares step towards a point on a flat
+wall (the arms on ``surface.shape = "plane"`` without tilt). It performs, for all of them, what
+:class:`~fuzzy_foaic.plants.base.Plant`'s ``observed_force``, ``command`` and ``advance`` perform
+for one, in the same order and with the same IEEE operations written on arrays (one row per
+world), except the IK's damped 5 x 5 solve (``numpy.linalg.solve`` for MuJoCo's ``mju_chol*``),
+the feed-forward's ``J^T f`` and the Jacobian products (BLAS in another summation order): those
+differ from the single run by a few ulp (``docs/batch.md``). What stays per world are the calls
+into MuJoCo and Pinocchio (``mj_step``, ``mj_objectVelocity``, the frame Jacobian and placement,
+``rnea``) and the writes into each world's model and data (``ctrl``, the surface ``solref``, the
+friction actuators), one loop over the worlds each.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from .base import ArmPlant, OneDofPlant, Plant
+from .friction import SHARE, SMOOTHING_M_S
+
+_SITE = mujoco.mjtObj.mjOBJ_SITE
+_R = math.sqrt(0.5)
+_SQRT2 = math.sqrt(2.0)
+_ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
+_NO_FORCE = np.zeros(4)
+"""The friction actuators' forces of a world without them."""
+
+
+def vector_key(plant: Plant) -> tuple | None:
+    """The group a plant's world can join, or ``None`` when its hot path is not vectorised (a
+    curved or tilted workpiece: the batch then steps it through its own methods)."""
+    if isinstance(plant, OneDofPlant):
+        return (type(plant), plant.model.nv)
+    if isinstance(plant, ArmPlant) and plant._workpiece is None:
+        return (type(plant), plant.model.nv)
+    return None
+
+
+class VectorGroup:
+    """Worlds of one :func:`vector_key`, stepped as arrays (module docstring)."""
+
+    def __init__(self, plants: Sequence[Plant]) -> None:
+        self.plants = list(plants)
+        p0 = self.plants[0]
+        self.arm = isinstance(p0, ArmPlant)
+        self.nv = nv = p0.model.nv
+        n = len(self.plants)
+        self.models = [p.model for p in plants]
+        self.datas = [p.data for p in plants]
+        self.period_s = p0.period_s
+        self.substeps = [p.substeps for p in plants]
+        self.dt = np.array([p.model.opt.timestep for p in plants])
+        col = np.array
+        self.kp = col([p.kp for p in plants])
+        self.kd = col([p.kd for p in plants])
+        self.damping = np.stack([p.joint_damping if p.joint_damping is not None else np.zeros(nv) for p in plants])
+        self.compensate = col([p.joint_damping is not None for p in plants])
+        self.feedforward = col([bool(p.force_feedforward) for p in plants])
+        self.tool_mass = col([p._tool_mass for p in plants])
+        self.normal = np.stack([np.array(p._normal_tuple) for p in plants])  # (n, 3)
+        self.offset = col([p._surface_offset for p in plants])
+        self.friction_on = col([p._friction is not None for p in plants])
+        self.mu = col([p._friction.coefficient if p._friction is not None else 0.0 for p in plants])
+        # views into each world's MjData and MjModel (stable for the run)
+        self.sensor_views = [p._sensordata for p in plants]
+        self.force_adr = p0._force_adr
+        self.accel_adr = p0._accel_adr
+        if any(p._force_adr != self.force_adr or p._accel_adr != self.accel_adr for p in plants):
+            raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
+        self.xmat_views = [p._sensor_xmat for p in plants]
+        self.tip_views = [p._tip_xpos for p in plants]
+        self.tip_xmat_views = [p.data.site_xmat[p._tip_id] for p in plants]
+        self.qpos_views = [p._qpos for p in plants]
+        self.qvel_views = [p._qvel for p in plants]
+        self.ctrl_views = [p._motor_ctrl for p in plants]
+        self.solref_views = [p.surface._solref for p in plants]
+        self.solref_scale = col([p.surface._scale for p in plants])
+        fr = [p._friction for p in plants]
+        self.friction_rows = [f._rows if f is not None else None for f in fr]
+        self.force_views = [p.data.actuator_force[f._rows] if f is not None else _NO_FORCE for p, f in zip(plants, fr)]
+        self.gear_views = [f._gear if f is not None else None for f in fr]
+        self.bias_views = [f._damping if f is not None else None for f in fr]
+        self.range_views = [f._range if f is not None else None for f in fr]
+        self.tip_ids = [p._tip_id for p in plants]
+        self.directions = np.stack(
+            [np.array(f._directions) if f is not None else np.zeros((4, 3)) for f in fr]
+        )  # (n, 4, 3)
+        # the state the single run keeps in its plant
+        self.time_s = col([p.time_s for p in plants])
+        self.x_c = col([p.x_c for p in plants])
+        self.q_ref_prev = np.zeros((n, nv))
+        self.v_ref_prev = np.zeros((n, nv))
+        self.started = np.zeros(n, dtype=bool)
+        self.reset_flag = np.zeros(n, dtype=bool)
+        self.fn = col([p.contact_force() for p in plants])
+        self.vel6 = np.zeros((n, 6))
+        for j in range(n):
+            self._tip_velocity(j)
+        self.half_span = [0.5 * (p.substeps - 1) * p.model.opt.timestep for p in plants]
+        """``d.time`` to the period's midpoint [s], where ``k_e`` is taken (:meth:`Plant.advance`)."""
+        self.solref_scales = [float(p.surface._scale) for p in plants]
+        self.solref_damping = [-p.scenario.surface.damping_n_s_per_m * p.surface._scale for p in plants]
+        self.only_contact = [p.surface.only_contact for p in plants]
+        self.stiffness = [p.scenario.surface.stiffness for p in plants]
+        if self.arm:
+            self.pin_models = [p._ik.model for p in plants]
+            self.pin_datas = [p._ik.data for p in plants]
+            self.frame_id = p0._ik.frame_id
+            self.q_ik = np.stack([p._q_ik for p in plants])
+            self.lambda2 = col([p._ik.lambda2 for p in plants])
+            self.tolerance = col([p._ik.tolerance for p in plants])
+            self.axis = np.stack([p.tool_rotation[:, 2] for p in plants])
+            self.surface_x = col([p._surface_x for p in plants])
+            self.paths = [(p.scenario.path, p.scenario.timing.contact_stage_s) for p in plants]
+            self.height = col([p.scenario.path.height_z_m for p in plants])
+            steps = max(p.scenario.timing.steps for p in plants) + 1
+            self.path_log = np.full((n, steps, 3), np.nan)
+            self.path_count = np.zeros(n, dtype=np.intp)
+        else:
+            self.joint_offset = col([p._offset for p in plants])
+        self.ct_models = [p.pin_model for p in plants]
+        self.ct_datas = [p.pin_data for p in plants]
+        self.ff_frame = [p._tip_frame for p in plants]
+
+    # ------------------------------------------------------------------ per world, in C
+
+    def _tip_velocity(self, j: int) -> None:
+        """The tip's linear velocity (world frame) of world ``j`` at the period's start, for the
+        friction's aim (what :meth:`TipFriction.update` reads with ``mj_objectVelocity``)."""
+        if self.friction_on[j]:
+            mujoco.mj_objectVelocity(self.models[j], self.datas[j], _SITE, self.tip_ids[j], self.vel6[j], 0)
+
+    # ------------------------------------------------------------------ the period
+
+    def observe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
+        listed = rows.tolist()
+        sd = np.stack([self.sensor_views[j] for j in listed])
+        rot = np.stack([self.xmat_views[j] for j in listed])
+        tip = np.stack([self.tip_views[j] for j in listed])
+        fa, aa = self.force_adr, self.accel_adr
+        m = self.tool_mass[rows]
+        n = self.normal[rows]
+        nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+        x = sd[:, fa] - m * sd[:, aa]
+        y = sd[:, fa + 1] - m * sd[:, aa + 1]
+        z = sd[:, fa + 2] - m * sd[:, aa + 2]
+        r = rot.T  # r[i]: entry i of every world's row-major 3 x 3
+        pressing = (
+            nx * (r[0] * x + r[1] * y + r[2] * z) + ny * (r[3] * x + r[4] * y + r[5] * z) + nz * (r[6] * x + r[7] * y + r[8] * z)
+        )
+        on = self.friction_on[rows]
+        if on.any():
+            views = self.force_views
+            forces = np.stack([views[j] for j in rows.tolist()])
+            d = self.directions[rows]
+            total = 0.0
+            for a in range(4):
+                total = total + forces[:, a] * (d[:, a, 0] * nx + d[:, a, 1] * ny + d[:, a, 2] * nz)
+            pressing = np.where(on, pressing - total, pressing)
+        x_n = tip[:, 0] * nx + tip[:, 1] * ny + tip[:, 2] * nz - self.offset[rows]
+        return self.fn[rows].copy(), x_n, pressing
+
+    def command(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
+        """The inner loop's torques of ``rows`` towards ``x_c`` [m along n]: ``(len(rows), nv)``."""
+        self.x_c[rows] = x_c
+        qpos = np.stack([self.qpos_views[j] for j in rows])
+        qvel = np.stack([self.qvel_views[j] for j in rows])
+        qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
+        first = ~self.started[rows]
+        q1 = np.where(first[:, None], qr, self.q_ref_prev[rows])
+        t = self.period_s
+        v_ref = (qr - q1) / t
+        a_cmd = (v_ref - self.v_ref_prev[rows]) / t + self.kd[rows, None] * (v_ref - qvel) + self.kp[rows, None] * (qr - qpos)
+        self.q_ref_prev[rows] = qr
+        self.v_ref_prev[rows] = v_ref
+        self.started[rows] = True
+        tau = np.empty((len(rows), self.nv))
+        ff = self.feedforward[rows]
+        rnea, models, datas, qpos_v, qvel_v = pin.rnea, self.ct_models, self.ct_datas, self.qpos_views, self.qvel_views
+        for k, j in enumerate(rows.tolist()):
+            tau[k] = rnea(models[j], datas[j], qpos_v[j], qvel_v[j], a_cmd[k])
+        comp = self.compensate[rows]
+        if comp.any():
+            tau = np.where(comp[:, None], tau + self.damping[rows] * qvel, tau)
+        if ff.any():
+            for k, j in enumerate(rows):
+                if ff[k]:
+                    tau[k] += self.plants[j].contact_feedforward()
+        return tau
+
+    def _joint_reference(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
+        """The arms' joint references: one damped-least-squares step (:meth:`DampedLeastSquaresIK._solve_axis`)
+        from each world's last reference towards the tip on the wall at ``x_c``, logging the path
+        error first (:meth:`ArmPlant._log_path_plane`)."""
+        count = len(rows)
+        t_now = self.time_s[rows]
+        py = np.empty(count)
+        cache: dict[tuple, float] = {}
+        for k, j in enumerate(rows):
+            path, stage = self.paths[j]
+            key = (path, stage, float(t_now[k]))
+            y = cache.get(key)
+            if y is None:
+                y = cache[key] = path.y(float(t_now[k]), stage)
+            py[k] = y
+        px = self.surface_x[rows] + x_c
+        pz = self.height[rows]
+        tip = np.stack([self.tip_views[j] for j in rows])
+        tip_axis = np.array([self.tip_xmat_views[j][2] for j in rows])
+        ey, ez = tip[:, 1] - py, tip[:, 2] - pz
+        slot = self.path_count[rows]
+        self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
+        self.path_count[rows] = slot + 1
+        # the IK step: Pinocchio's kinematics per world, the algebra over all
+        pose = np.empty((count, 4, 4))
+        jac6 = np.empty((count, 6, self.nv))
+        q = self.q_ik[rows]
+        fid, local = self.frame_id, pin.LOCAL
+        jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
+        models, datas = self.pin_models, self.pin_datas
+        for k, j in enumerate(rows.tolist()):
+            model, data = models[j], datas[j]
+            jacobians(model, data, q[k])  # also the forward kinematics
+            pose[k] = placement(model, data, fid).homogeneous
+            jac6[k] = frame_jacobian(model, data, fid, local)
+        jac = jac6[:, :5]
+        rot = pose[:, :3, :3]
+        trans = pose[:, :3, 3]
+        r = rot.reshape(count, 9).T
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+        tx, ty, tz = trans.T
+        ax, ay, az = self.axis[rows].T
+        dx, dy, dz = px - tx, py - ty, pz - tz
+        e0 = r00 * dx + r10 * dy + r20 * dz
+        e1 = r01 * dx + r11 * dy + r21 * dz
+        e2 = r02 * dx + r12 * dy + r22 * dz
+        d0 = r00 * ax + r10 * ay + r20 * az
+        d1 = r01 * ax + r11 * ay + r21 * az
+        error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
+        err = np.stack([e0, e1, e2, -d1, d0], axis=1)
+        gram = jac @ jac.transpose(0, 2, 1) + self.lambda2[rows, None, None] * np.eye(5)
+        x = np.linalg.solve(gram, err[:, :, None])
+        dq = (jac.transpose(0, 2, 1) @ x)[:, :, 0]
+        step = ~(error < self.tolerance[rows])  # below the tolerance the single run stops before the step
+        q = np.where(step[:, None], q + dq, q)
+        self.q_ik[rows] = q
+        return q
+
+    def advance(self, rows: np.ndarray, tau: np.ndarray) -> None:
+        """Write ``tau``, aim the friction, set ``k_e`` and run the physics of ``rows`` (one period);
+        read what the next period's observation needs (contact force, tip velocity)."""
+        fn = self.fn[rows]
+        on = self.friction_on[rows] & (fn > 0.0)
+        aimed = on.any()
+        if aimed:
+            gear, damping, limit = self._friction_coefficients(rows, fn)
+            ranges = np.stack([-limit, limit], axis=1)[:, None, :].repeat(4, axis=1)  # (n, 4, 2)
+            self.directions[rows[on]] = gear[on]
+        off = self.friction_on[rows] & ~on
+        datas, models, step, velocity = self.datas, self.models, mujoco.mj_step, mujoco.mj_objectVelocity
+        times = [datas[j].time for j in rows.tolist()]
+        for k, j in enumerate(rows.tolist()):
+            d = datas[j]
+            self.ctrl_views[j][:] = tau[k]
+            midpoint = times[k] + self.half_span[j]
+            solref = self.solref_views[j]
+            s = self.solref_scales[j]
+            solref[0] = -self.stiffness[j](midpoint) * s
+            solref[1] = self.solref_damping[j]
+            if aimed and on[k]:
+                self.gear_views[j][:] = gear[k]
+                self.bias_views[j][:] = damping[k]
+                self.range_views[j][:] = ranges[k]
+                if self.feedforward[j]:  # the plant's own wrist reading (J^T f) uses them
+                    self.plants[j]._friction._directions = tuple(tuple(g) for g in gear[k].tolist())
+            elif off[k]:
+                self.bias_views[j][:] = 0.0
+                self.range_views[j][:] = 0.0
+            m = models[j]
+            step(m, d, self.substeps[j])
+            ncon = d.ncon  # CompliantSurface.normal_force, inlined
+            if ncon == 0:
+                self.fn[j] = 0.0
+            elif self.only_contact[j]:
+                efc = d.efc_force
+                self.fn[j] = float(efc[-1]) if ncon == 1 else float(efc[-ncon:].sum())
+            else:
+                self.fn[j] = self.plants[j].surface.normal_force(d)
+            if self.friction_on[j]:
+                velocity(m, d, _SITE, self.tip_ids[j], self.vel6[j], 0)
+        self.time_s[rows] += self.period_s
+        times = np.array([datas[j].time for j in rows.tolist()])
+        self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
+
+    def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
+        """:meth:`TipFriction.update`'s aim and scale for every world of ``rows`` (used where in
+        contact with friction on): the four directions (n, 4, 3), dampers (n, 4) and limits (n,)."""
+        n = self.normal[rows]
+        nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+        v = self.vel6[rows]
+        vx, vy, vz = v[:, 3], v[:, 4], v[:, 5]
+        vn = vx * nx + vy * ny + vz * nz
+        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+        speed = np.sqrt(tx * tx + ty * ty + tz * tz)
+        moving = speed > 1e-9
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ux, uy, uz = tx / speed, ty / speed, tz / speed
+        # at rest: any tangent (the stick damper is isotropic), as friction._any_tangent
+        side = np.abs(nx) < 0.9
+        ax_, ay_, az_ = np.where(side, 0.0, -nz), np.where(side, nz, 0.0), np.where(side, -ny, nx)
+        s = np.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
+        tx = np.where(moving, ux, ax_ / s)
+        ty = np.where(moving, uy, ay_ / s)
+        tz = np.where(moving, uz, az_ / s)
+        bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        r = _R
+        gear = np.stack(
+            [
+                np.stack([tx, ty, tz], axis=1),
+                np.stack([r * (tx + bx), r * (ty + by), r * (tz + bz)], axis=1),
+                np.stack([bx, by, bz], axis=1),
+                np.stack([r * (bx - tx), r * (by - ty), r * (bz - tz)], axis=1),
+            ],
+            axis=1,
+        )
+        mu_fn = self.mu[rows] * fn
+        limit = SHARE * mu_fn
+        eps = SMOOTHING_M_S
+        along, diagonal = -limit / eps, -_SQRT2 * limit / eps
+        across = -mu_fn / np.sqrt(speed * speed + _ACROSS_EPS2)
+        damping = np.stack([along, diagonal, across, diagonal], axis=1)
+        return gear, damping, limit
+
+    def finish(self) -> None:
+        """Give each plant the path log the single run would have kept (for its path metrics)."""
+        if self.arm:
+            for j, p in enumerate(self.plants):
+                c = int(self.path_count[j])
+                p._path_log = [tuple(row) for row in self.path_log[j, :c].tolist()]
