@@ -92,10 +92,11 @@ def rowdot(a: np.ndarray, b: np.ndarray) -> Any:
     """``a . b`` along the last axis: a float for 1-D arrays, one value per lane (row) for 2-D.
 
     The one operation whose lanes are not bit for bit the single run's: BLAS sums a 1-D dot
-    product in its own order, the row-wise form (``einsum``) in another (a few ulp apart)."""
+    product in its own order, the row-wise form (NumPy's pairwise sum of each row, whatever the
+    number of rows) in another (a few ulp apart)."""
     if a.ndim == 1:
         return float(a @ b)
-    return np.einsum("ij,ij->i", a, b)
+    return (a * b).sum(axis=-1)
 
 
 def zeros(lanes: int | None) -> Any:

@@ -5,12 +5,11 @@ is a closed form (the 1-DOF slider) or one damped-least-squares step towards a p
 wall (the arms on ``surface.shape = "plane"`` without tilt). It performs, for all of them, what
 :class:`~fuzzy_foaic.plants.base.Plant`'s ``observed_force``, ``command`` and ``advance`` perform
 for one, in the same order and with the same IEEE operations written on arrays (one row per
-world), except the IK's damped 5 x 5 solve (``numpy.linalg.solve`` for MuJoCo's ``mju_chol*``),
-the feed-forward's ``J^T f`` and the Jacobian products (BLAS in another summation order): those
-differ from the single run by a few ulp (``docs/batch.md``). What stays per world are the calls
-into MuJoCo and Pinocchio (``mj_step``, ``mj_objectVelocity``, the frame Jacobian and placement,
-``rnea``) and the writes into each world's model and data (``ctrl``, the surface ``solref``, the
-friction actuators), one loop over the worlds each.
+world); the IK's damped 5 x 5 solve is MuJoCo's own arithmetic over lanes (:mod:`~fuzzy_foaic.plants.dense`),
+so every number equals the single run's bit for bit. What stays per world are the calls into
+MuJoCo and Pinocchio (``mj_step``, ``mj_objectVelocity``, the frame Jacobian and placement,
+``rnea``, the feed-forward ``J^T f``) and the writes into each world's model and data (``ctrl``,
+the surface ``solref``, the friction actuators), one loop over the worlds each.
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from . import dense
 from .base import ArmPlant, OneDofPlant, Plant
 from .friction import SHARE, SMOOTHING_M_S
 
@@ -246,9 +246,8 @@ class VectorGroup:
         d1 = r01 * ax + r11 * ay + r21 * az
         error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
         err = np.stack([e0, e1, e2, -d1, d0], axis=1)
-        gram = jac @ jac.transpose(0, 2, 1) + self.lambda2[rows, None, None] * np.eye(5)
-        x = np.linalg.solve(gram, err[:, :, None])
-        dq = (jac.transpose(0, 2, 1) @ x)[:, :, 0]
+        gram = dense.mul_mat_mat_t(jac, jac) + self.lambda2[rows, None, None] * np.eye(5)
+        dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
         step = ~(error < self.tolerance[rows])  # below the tolerance the single run stops before the step
         q = np.where(step[:, None], q + dq, q)
         self.q_ik[rows] = q

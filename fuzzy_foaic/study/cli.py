@@ -1,5 +1,5 @@
 """``fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N]
-[--out DIR] [--resume] [--samples N] [--set KEY=VALUE ...]``."""
+[--out DIR] [--resume] [--samples N] [--engine batch|run] [--set KEY=VALUE ...]``."""
 
 from __future__ import annotations
 
@@ -61,6 +61,12 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=folder_option, metavar="DIR", help="output folder (default: results/<study name>)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted study in --out: run only missing rows")
+    p.add_argument(
+        "--engine",
+        choices=("batch", "run"),
+        default="batch",
+        help="batch: the runs of a batch in lockstep (default, faster); run: one run after the other (the same table)",
+    )
     p.add_argument("--samples", type=whole_option(1), metavar="N", help="override study.samples")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the base scenario")
     p.set_defaults(func=study_command)
@@ -89,6 +95,7 @@ def study_command(args: argparse.Namespace) -> int:
                 address=args.address,
                 resume=args.resume,
                 progress=sys.stderr.isatty(),
+                engine=args.engine,
             )
             summary = write_summary(out_dir, plan, table)
     except StudyRunError as exc:

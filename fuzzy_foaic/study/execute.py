@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..bench.loop import RunSpec, check_strategy_tables, run
+from ..bench.loop import RunResult, RunSpec, check_strategy_tables, run
 from ..bench.results import OutputError, temporary_beside
 from ..control.registry import resolve
 from ..scenario import Scenario, ScenarioError
@@ -54,6 +54,15 @@ class Row:
     scenario: Scenario
 
 
+ENGINES = ("batch", "run")
+"""``batch``: the rows of a batch in lockstep (:func:`fuzzy_foaic.bench.batch.run_lockstep`, the
+default: faster); ``run``: one :func:`fuzzy_foaic.bench.loop.run` after the other. The same numbers
+(``docs/batch.md``)."""
+
+BATCH_CELLS = 4_000_000
+"""The most ``worlds x periods`` of one lockstep batch (its metric traces: ~100 MB)."""
+
+
 def run_row(row: Row) -> dict:
     """Simulate one row: its metrics (wall-clock ones left out), ``stable``, ``contact_lost``
     (``f_e <= 0`` at some period of the tracking stage), ``failed`` (unstable, never in contact,
@@ -62,7 +71,11 @@ def run_row(row: Row) -> dict:
     A strategy that raises (or gives a non-number) is a failed row like an unstable one
     (``stable`` false, ``stop_reason`` ``"strategy_error: ..."``, :func:`fuzzy_foaic.bench.loop.run`),
     never an exception that would stop the study; ``KeyboardInterrupt`` goes on."""
-    result = run(RunSpec(row.strategy, row.spec, row.scenario))
+    return _record(row, run(RunSpec(row.strategy, row.spec, row.scenario)))
+
+
+def _record(row: Row, result: RunResult) -> dict:
+    """The study's record of ``row`` from its run's result (:func:`run_row`)."""
     m = result.metrics
     t, f_e = result.traces["t"], result.traces["f_e"]
     tracking = t >= row.scenario.timing.contact_stage_s
@@ -78,9 +91,27 @@ def run_row(row: Row) -> dict:
     return out
 
 
-def run_batch(rows: list[Row]) -> list[dict]:
-    """Run a batch of rows in order (one pool job or one Ray task)."""
-    return [run_row(r) for r in rows]
+def run_batch(rows: list[Row], engine: str = "batch") -> list[dict]:
+    """Run a batch of rows (one pool job or one Ray task): in lockstep (``engine = "batch"``, the rows
+    grouped by control period) or one after the other (``"run"``); the records in the rows' order."""
+    if engine == "run":
+        return [run_row(r) for r in rows]
+    from ..bench.batch import run_lockstep
+
+    by_period: dict[float, list[int]] = {}
+    for i, r in enumerate(rows):
+        by_period.setdefault(r.scenario.timing.period_s, []).append(i)
+    out: list[dict | None] = [None] * len(rows)
+    for idx in by_period.values():
+        results = run_lockstep([RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario) for i in idx], traces=False)
+        for i, result in zip(idx, results):
+            out[i] = _record(rows[i], result)
+    return out  # type: ignore[return-value]
+
+
+def check_engine(engine: str) -> None:
+    if engine not in ENGINES:
+        raise ScenarioError(f"--engine {engine!r} is not allowed: choose {' or '.join(ENGINES)}")
 
 
 # ----------------------------------------------------------------------------- plan
@@ -132,10 +163,14 @@ def make_plan(study: Study) -> Plan:
     return Plan(study, samples, names, specs, fingerprint)
 
 
-def batches(rows: list[Row], workers: int, max_size: int = 16) -> list[list[Row]]:
-    """Consecutive rows in batches: about four batches per worker, at most ``max_size`` rows each."""
+def batches(rows: list[Row], workers: int, max_size: int = 16, engine: str = "run") -> list[list[Row]]:
+    """Consecutive rows in batches: about four batches per worker, at most ``max_size`` rows each
+    (the lockstep engine: up to 256, and at most :data:`BATCH_CELLS` worlds x periods)."""
     if not rows:
         return []
+    if engine == "batch":
+        longest = max(r.scenario.timing.steps + 1 for r in rows)
+        max_size = max(1, min(256, BATCH_CELLS // longest))
     size = max(1, min(max_size, math.ceil(len(rows) / (4 * max(1, workers)))))
     return [rows[i : i + size] for i in range(0, len(rows), size)]
 
@@ -252,17 +287,17 @@ def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:
 # ----------------------------------------------------------------------------- executors
 
 
-def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None]) -> None:
+def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None], engine: str = "batch") -> None:
     """Run the rows in this process (``jobs == 1``) or in batches in the bench's process pool."""
-    work = batches(rows, jobs)
+    work = batches(rows, jobs, engine=engine)
     if jobs <= 1 or len(work) <= 1:
         for b in work:
-            on_batch(run_batch(b))
+            on_batch(run_batch(b, engine))
         return
     from ..bench.runner import _pool
 
     with _pool(jobs) as pool:
-        pending = {pool.submit(run_batch, b) for b in work}
+        pending = {pool.submit(run_batch, b, engine) for b in work}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -274,7 +309,9 @@ def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None]
             raise
 
 
-def run_ray(rows: list[Row], jobs: int, address: str | None, on_batch: Callable[[list[dict]], None]) -> None:
+def run_ray(
+    rows: list[Row], jobs: int, address: str | None, on_batch: Callable[[list[dict]], None], engine: str = "batch"
+) -> None:
     """Run the rows as Ray tasks (batches, about four per CPU of the cluster). With ``address`` (``auto``, ``ray://host:10001``, ``host:6379``)
     join that cluster; without, use the Ray instance this process already has, or start a local one
     with ``jobs`` CPUs (shut down at the end)."""
@@ -297,7 +334,7 @@ def run_ray(rows: list[Row], jobs: int, address: str | None, on_batch: Callable[
     refs: list = []
     try:
         cpus = int(ray.cluster_resources().get("CPU", jobs))
-        refs = [remote.remote(b) for b in batches(rows, cpus)]
+        refs = [remote.remote(b, engine) for b in batches(rows, cpus, engine=engine)]
         pending = list(refs)
         while pending:
             finished, pending = ray.wait(pending, num_returns=1)
@@ -337,15 +374,17 @@ def run_study(
     progress: bool = False,
     write_every_s: float = 0.0,
     on_rows: Callable[[int, int], None] | None = None,
+    engine: str = "batch",
 ) -> tuple[Plan, Any]:
     """Run every missing row of ``study``; keep ``out_dir/study.parquet`` up to date; return
     the plan and the final table. The table is rewritten after each finished batch (at most every
     ``write_every_s`` seconds) and at the end, interrupted or not. ``on_rows(done, total)`` is
-    called after each batch."""
+    called after each batch. ``engine``: :data:`ENGINES` (the same table either way)."""
     if executor not in ("local", "ray"):
         raise ScenarioError(f"--executor {executor!r} is not allowed: choose local or ray")
     if address and executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
+    check_engine(engine)
     plan = make_plan(study)
     path = out_dir / TABLE_NAME
     done = read_done(path, plan) if resume else {}
@@ -376,9 +415,9 @@ def run_study(
         if not rows:
             pass
         elif executor == "local":
-            run_local(rows, jobs, on_batch)
+            run_local(rows, jobs, on_batch, engine)
         else:
-            run_ray(rows, jobs, address, on_batch)
+            run_ray(rows, jobs, address, on_batch, engine)
     except BaseException as exc:
         exc.study_rows = (path, len(done), total)  # what the table keeps, for the interrupt message
         raise

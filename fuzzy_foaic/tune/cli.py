@@ -1,5 +1,5 @@
 """``fuzzy-foaic tune --strategy NAME [--strategy ...] --train SET ... --test SET ... --budget N
-[--objective EXPR] [--seed S] [--batch B] [--startup-trials K] [--executor local|ray] [--address ADDR]
+[--objective EXPR] [--seed S] [--batch B] [--startup-trials K] [--executor local|ray] [--address ADDR] [--engine batch|run]
 [--jobs N] [--out DIR] [--set KEY=VALUE ...]``.
 
 Rerunning the same command on the same ``--out`` resumes an interrupted tuning (a larger
@@ -67,6 +67,12 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
     p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")
     p.add_argument(
+        "--engine",
+        choices=("batch", "run"),
+        default="batch",
+        help="batch: a batch's trial runs in lockstep (default, faster); run: one run after the other (the same trials)",
+    )
+    p.add_argument(
         "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
     p.add_argument("--out", type=folder_option, default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default: {DEFAULT_OUT})")
@@ -95,6 +101,7 @@ def tune_command(args: argparse.Namespace) -> int:
             outcome = run_tuning(
                 args.strategy, args.train, args.test, settings, out_dir, args.executor, args.jobs, args.address,
                 meta={"command": sys.argv}, overrides=dict(parse_override(x) for x in args.set or []),
+                engine=args.engine,
             )
     except StudyRunError as exc:
         print(f"error: {exc} (the finished trials are in {out_dir / STORAGE_NAME}; rerun to resume)", file=sys.stderr)

@@ -33,6 +33,7 @@ def run_tuning(
     address: str | None = None,
     meta: dict | None = None,
     overrides: dict | None = None,
+    engine: str = "batch",
 ) -> Outcome:
     """Tune ``strategies`` on ``train`` with ``settings`` and compare on ``test``; every file in ``out_dir``.
     ``overrides`` (dotted key -> value, as ``--set``) apply to every scenario of both sets."""
@@ -42,7 +43,7 @@ def run_tuning(
     if overlap:
         raise_overlap(sorted(overlap))
     targets = [make_target(s, train_cases) for s in strategies]
-    with Executor(executor, jobs, address) as ex:
+    with Executor(executor, jobs, address, engine) as ex:
         doc = tune(targets, train_cases, settings, out_dir, ex, progress_printer(settings.budget), meta)
         test_doc = evaluate_test(targets, doc, test_cases, settings.objective, ex)
     doc["test"] = test_doc

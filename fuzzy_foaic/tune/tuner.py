@@ -38,7 +38,7 @@ import numpy as np
 
 from ..bench.results import OutputError, environment_metadata, write_atomic
 from ..scenario import ScenarioError
-from ..study.execute import Row, StudyRunError, run_local, run_ray
+from ..study.execute import Row, StudyRunError, check_engine, run_local, run_ray
 from .objective import PENALTY, Objective
 from .sets import Case, Target
 
@@ -104,12 +104,13 @@ class Executor:
     (:func:`fuzzy_foaic.study.execute.run_local`) or Ray (:func:`~fuzzy_foaic.study.execute.run_ray`,
     one Ray instance for the whole tuning, started here or joined at ``address``)."""
 
-    def __init__(self, kind: str = "local", jobs: int = 1, address: str | None = None) -> None:
+    def __init__(self, kind: str = "local", jobs: int = 1, address: str | None = None, engine: str = "batch") -> None:
         if kind not in ("local", "ray"):
             raise ScenarioError(f"--executor {kind!r} is not allowed: choose local or ray")
         if address and kind != "ray":
             raise ScenarioError("--address: only with --executor ray")
-        self.kind, self.jobs, self.address = kind, jobs, address
+        check_engine(engine)
+        self.kind, self.jobs, self.address, self.engine = kind, jobs, address, engine
         self._started = False
 
     def __enter__(self) -> Executor:
@@ -146,9 +147,9 @@ class Executor:
                 out[r["sample"]] = r
 
         if self.kind == "local":
-            run_local(rows, self.jobs, on_batch)
+            run_local(rows, self.jobs, on_batch, self.engine)
         else:
-            run_ray(rows, self.jobs, None, on_batch)
+            run_ray(rows, self.jobs, None, on_batch, self.engine)
         return [out[r.sample] for r in rows]
 
 
