@@ -37,11 +37,13 @@ def tiny(tmp_path: Path) -> Path:
 
 
 def test_ray_gives_the_local_results_bit_for_bit(tmp_path, ray_instance):
+    """Ray's tasks run their batches in lockstep (the default engine); the local pool here runs one
+    run after the other (``engine="run"``): the same file, byte for byte."""
     study = load_study(tiny(tmp_path))
     local, on_ray = tmp_path / "local", tmp_path / "ray"
     local.mkdir()
     on_ray.mkdir()
-    _, t_local = run_study(study, local, executor="local", jobs=2)
+    _, t_local = run_study(study, local, executor="local", jobs=2, engine="run")
     plan, t_ray = run_study(study, on_ray, executor="ray", jobs=2)
     assert plan.ran == 8 and t_ray.num_rows == 8
     assert t_ray.equals(t_local)

@@ -1,0 +1,193 @@
+"""The batched engine against the per-run engine: the same runs, bit for bit.
+
+``run_lockstep`` steps many worlds together (``docs/batch.md``); every operation it performs on
+arrays is the single run's IEEE arithmetic lane by lane (the fuzzy kernels, MuJoCo's dense
+routines in the IK step), so each world's traces, metrics and stop reason must EQUAL its single
+run's: no tolerance. The reduced set here mixes plants, workpieces, strategies, parameters,
+durations and failures in one batch; ``benchmarks/bench_batch.py --equal`` checks all 144 default runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from fuzzy_foaic.bench.batch import run_lockstep
+from fuzzy_foaic.bench.loop import RunSpec, expand_runs, run
+from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
+from fuzzy_foaic.study import load_study, run_study
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "scenarios"
+EXAMPLE = ROOT / "examples" / "pi_force_control"
+
+
+def _short(name: str, duration: float = 1.6, **overrides) -> object:
+    sc = load_scenario(SCENARIOS / f"{name}.toml")
+    sc = with_override(sc, "timing.contact_stage_s", min(sc.timing.contact_stage_s, duration / 2))
+    sc = with_override(sc, "timing.duration_s", duration)
+    for key, value in overrides.items():
+        sc = with_override(sc, key.replace("__", "."), value)
+    return sc
+
+
+def assert_same(single, batch) -> None:
+    """Every metric (wall clock apart), trace and signal equal, bit for bit; the same stop reason."""
+    assert batch.stop_reason == single.stop_reason, single.spec.label
+    assert batch.strategy_name == single.strategy_name
+    assert batch.strategy_parameters == single.strategy_parameters
+    assert batch.signal_names == single.signal_names
+    for key, value in single.metrics.items():
+        if key in ("wall_time_s", "real_time_factor"):
+            continue
+        assert batch.metrics[key] == value or (value != value and batch.metrics[key] != batch.metrics[key]), (
+            single.spec.label, key, value, batch.metrics[key])  # fmt: skip
+    assert set(batch.traces) == set(single.traces)
+    for key, trace in single.traces.items():
+        assert np.array_equal(batch.traces[key], trace, equal_nan=True), (single.spec.label, key)
+    assert batch.warnings == single.warnings
+
+
+def _mixed_specs() -> list[RunSpec]:
+    """One batch of worlds that differ in everything a study varies."""
+    specs = [RunSpec(s.label, s.strategy, s.scenario) for s in expand_runs(_short("onedof-sine", 2.0))]
+    specs += expand_runs(_short("puma560-sine"))  # friction 0.3, noise-free
+    specs += expand_runs(_short("ur5-cylinder-sine", 1.2))  # a curved workpiece: its plant's own methods
+    panda = _short(
+        "panda-constant", 1.2, sensor__noise_std_n=0.2, plant__force_feedforward=True, plant__kp=600.0,
+        plant__model_mass_scale=0.8, surface__friction=0.4, surface__stiffness_amplitude_n_per_m=1500.0,
+    )  # fmt: skip
+    specs += [RunSpec(s, s, panda) for s in ("io-aic", "fuzzy-fo-aic", "fo-ic")]
+    tuned = with_override(_short("puma560-constant", 1.0), "strategy.fractional.alpha", 1.3)
+    tuned = with_override(tuned, "strategy.fuzzy.error_range_n", 4.0)
+    specs += [RunSpec(s, s, tuned) for s in ("fo-aic", "fuzzy-fo-aic")]
+    gl = with_override(_short("onedof-constant", 1.0), "strategy.fractional.operator", "oustaloup")
+    specs += [RunSpec("fo-ic-oustaloup", "fo-ic", gl)]
+    # failures: a force limit the contact passes, a runaway start, a sensor with every stage on
+    specs.append(RunSpec("limit", "io-ic", _short("puma560-constant", 1.0, plant__force_limit_n=11.0)))
+    specs.append(RunSpec("lost", "fuzzy-fo-aic", _short("onedof-sine", 1.5, plant__contact_lost_tolerance_s=0.004,
+                                                            sensor__bias_n=15.0)))  # fmt: skip
+    sensed = _short("puma560-sine", 1.2, sensor__lowpass="butterworth", sensor__delay_samples=2, sensor__tare=True,
+                    sensor__resolution_n=0.05, plant__force_guard_n=10.5)  # fmt: skip
+    specs.append(RunSpec("sensed", "fo-aic", sensed))
+    return specs
+
+
+def test_a_mixed_batch_equals_its_single_runs():
+    specs = _mixed_specs()
+    batch = run_lockstep(specs)
+    reasons = set()
+    for spec, result in zip(specs, batch):
+        assert_same(run(spec), result)
+        reasons.add((result.stop_reason or "stable").split(":")[0])
+    assert {"stable", "force_limit", "contact_lost"} <= reasons  # the failures happened, mid-batch
+
+
+def test_worlds_do_not_depend_on_their_batch():
+    """A world's numbers are the same alone, in a batch of its kind, and in reverse order."""
+    specs = expand_runs(_short("puma560-sine", 0.8))
+    together = run_lockstep(specs)
+    backwards = run_lockstep(specs[::-1])[::-1]
+    for i, spec in enumerate(specs):
+        alone = run_lockstep([spec])[0]
+        assert_same(alone, together[i])
+        assert_same(alone, backwards[i])
+
+
+def test_metrics_only_keeps_the_metric_traces():
+    specs = expand_runs(_short("onedof-constant", 0.6))[:2]
+    full, lean = run_lockstep(specs), run_lockstep(specs, traces=False)
+    for a, b in zip(full, lean):
+        assert set(b.traces) == {"t", "f_e", "f_d"} and b.signal_names == ()
+        assert {k: v for k, v in a.metrics.items() if "wall" not in k and "real" not in k} == {
+            k: v for k, v in b.metrics.items() if "wall" not in k and "real" not in k
+        }
+
+
+def test_a_batch_shares_one_control_period():
+    a = _short("onedof-constant", 0.4)
+    b = with_override(a, "timing.period_s", 0.002)
+    with pytest.raises(ScenarioError, match="timing.period_s"):
+        run_lockstep([RunSpec("a", "io-ic", a), RunSpec("b", "io-ic", b)])
+
+
+class _Sometimes:
+    """A plug-in that fails at t = 0.2 s in the worlds whose parameter says so."""
+
+    name = "sometimes"
+
+    def __init__(self, period_s, fail=0.0):
+        self.period_s, self.fail = period_s, fail
+
+    def reset(self):
+        self.k, self.u = 0, 0.0
+
+    def step(self, f_e, f_d):
+        self.k += 1
+        if self.fail and self.k * self.period_s > 0.2:
+            raise RuntimeError("bad lane")
+        self.u += 2e-6 * (f_d - f_e)
+        return self.u
+
+    def signals(self):
+        return {"u_copy": self.u}
+
+
+def test_a_failing_plug_in_stops_its_world_only(monkeypatch):
+    module = type(sys)("ff_sometimes")
+    module.Sometimes = _Sometimes
+    monkeypatch.setitem(sys.modules, "ff_sometimes", module)
+    base = _short("onedof-constant", 0.6)
+    bad = dataclasses.replace(base, strategy_tables={"ff_sometimes:Sometimes": {"fail": 1.0}})
+    specs = [RunSpec("ok", "ff_sometimes:Sometimes", base), RunSpec("bad", "ff_sometimes:Sometimes", bad),
+             RunSpec("io-ic", "io-ic", base)]  # fmt: skip
+    results = run_lockstep(specs)
+    assert results[1].stop_reason.startswith("strategy_error: RuntimeError: bad lane at t = 0.2")
+    for spec, result in zip(specs, results):
+        assert_same(run(spec), result)
+
+
+def _study(tmp_path: Path, base: str, samples: int, duration: float) -> Path:
+    path = tmp_path / f"{base}-study.toml"
+    path.write_text(
+        f'[scenario]\nextends = "{SCENARIOS / base}.toml"\nname = "lockstep"\n'
+        f"[timing]\nduration_s = {duration}\ncontact_stage_s = {duration / 2}\n"
+        f'[study]\nsamples = {samples}\nseed = 2\nsampler = "sobol"\n[study.vary]\n'
+        '"surface.location_error_m" = { uniform = [-0.004, -0.001] }\n'
+        '"sensor.noise_std_n" = { uniform = [0.0, 0.2] }\n"plant.model_mass_scale" = { uniform = [0.8, 1.0] }\n'
+        '"plant.force_feedforward" = { choice = [false, true] }\n"strategy.impedance.damping" = { uniform = [30, 130] }\n'
+    )
+    return path
+
+
+@pytest.mark.parametrize(("base", "samples", "duration"), [("onedof-sine", 16, 1.0), ("puma560-sine", 4, 0.8)])
+def test_study_tables_are_identical_across_engines_and_jobs(tmp_path, base, samples, duration):
+    study = load_study(_study(tmp_path, base, samples, duration))
+    tables = {}
+    for engine, jobs in (("run", 1), ("batch", 1), ("batch", 2)):
+        out = tmp_path / f"{engine}-{jobs}"
+        out.mkdir()
+        run_study(study, out, jobs=jobs, engine=engine)
+        tables[(engine, jobs)] = (out / "study.parquet").read_bytes()
+    assert len(set(tables.values())) == 1
+    assert pq.read_table(tmp_path / "batch-1" / "study.parquet").num_rows == samples * 6
+
+
+def test_the_example_plug_in_runs_in_a_batched_study(tmp_path, monkeypatch):
+    """The scalar-only example (PI force control) in a lockstep study: the per-run engine's numbers."""
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    path = _study(tmp_path, "onedof-constant", 4, 0.8)
+    study = load_study(path, strategies=["pi_force_control:PIForceControl", "io-aic"])
+    outs = []
+    for engine in ("run", "batch"):
+        out = tmp_path / engine
+        out.mkdir()
+        _, table = run_study(study, out, engine=engine)
+        outs.append((out / "study.parquet").read_bytes())
+        assert table.num_rows == 8 and not any(table.column("failed").to_pylist()[::2])
+    assert outs[0] == outs[1]
