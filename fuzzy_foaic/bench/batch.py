@@ -142,14 +142,16 @@ class Lockstep:
         self.reasons[i] = reason
         self.done[i] = True
 
-    def run(self) -> list[RunResult]:
+    def run(self, max_periods: int | None = None) -> list[RunResult]:
+        """Step every world to its end (``max_periods``: stop after that many periods, the worlds
+        then reported as far as they got: for measurements only); their results, in order."""
         n, plants, period_s = self.n, self.plants, self.period_s
         f_obs = np.zeros(n)
         f_d = np.zeros(n)
         k_e = np.zeros(n)
         alive = np.nonzero(~self.done)[0]
         k = 0
-        while alive.size:
+        while alive.size and (max_periods is None or k < max_periods):
             t = k * period_s
             if k % _BLOCK == 0:
                 for i in self.noisy:
@@ -199,7 +201,7 @@ class Lockstep:
     def _check(self, alive: np.ndarray, t: float, f: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The checks of :meth:`~fuzzy_foaic.bench.loop.Episode._divergence` on every world of
         ``alive`` at once; the flagged ones fail with its message. Returns the flags."""
-        reset = np.array([self.plants.diverged(int(i)) for i in alive], dtype=bool)
+        reset = self.plants.resets(alive)
         bad = ~(np.isfinite(f) & np.isfinite(u) & np.isfinite(x)) | reset
         bad |= np.abs(f) > self.force_limit[alive]
         bad |= np.abs(x) > self.excursion[alive]

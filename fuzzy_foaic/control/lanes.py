@@ -163,7 +163,7 @@ class _LaneOps:
 
     @staticmethod
     def anywhere(cond):
-        return bool(np.any(cond))
+        return bool(cond.any())
 
     negate = staticmethod(np.logical_not)
     floor = staticmethod(np.floor)

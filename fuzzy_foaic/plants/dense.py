@@ -39,18 +39,20 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return res
 
 
-def mul_mat_mat_t(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``mju_mulMatMatT``: ``a b^T`` for stacks (lanes, r1, c) and (lanes, r2, c), each entry a :func:`dot`."""
-    out = np.empty((a.shape[0], a.shape[1], b.shape[1]))
-    for i in range(a.shape[1]):
-        for j in range(b.shape[1]):
-            out[:, i, j] = dot(a[:, i], b[:, j])
+def gram_lower(a: np.ndarray) -> np.ndarray:
+    """``mju_mulMatMatT(a, a)`` for a stack (lanes, r, c): ``a a^T``, its lower triangle and diagonal
+    computed (every entry a :func:`dot`, all at once), the upper triangle left zero (the Cholesky
+    factor below reads only the lower one)."""
+    r = a.shape[1]
+    rows, cols = np.tril_indices(r)
+    out = np.zeros((a.shape[0], r, r))
+    out[:, rows, cols] = dot(a[:, rows], a[:, cols])
     return out
 
 
 def chol_solve_spd(mat: np.ndarray, vec: np.ndarray, mindiag: float) -> np.ndarray:
     """``mju_cholFactor(mat, mindiag)`` then ``mju_cholSolve``: ``x`` with ``mat x = vec`` for a stack
-    of symmetric positive definite matrices (lanes, n, n) and vectors (lanes, n)."""
+    of symmetric positive definite matrices (lanes, n, n; the lower triangle read) and vectors (lanes, n)."""
     lo = mat.copy()
     n = lo.shape[1]
     for j in range(n):
@@ -58,28 +60,28 @@ def chol_solve_spd(mat: np.ndarray, vec: np.ndarray, mindiag: float) -> np.ndarr
         if j:
             tmp = tmp - dot(lo[:, j, :j], lo[:, j, :j])
         deficient = tmp < mindiag
-        tmp = np.where(deficient, mindiag, tmp)
-        diag = np.sqrt(tmp)
+        diag = np.sqrt(np.where(deficient, mindiag, tmp))
         lo[:, j, j] = diag
-        inv = 1 / diag
-        for i in range(j + 1, n):
-            value = (lo[:, i, j] - dot(lo[:, i, :j], lo[:, j, :j])) * inv if j else lo[:, i, j] * inv
-            lo[:, i, j] = np.where(deficient, 0.0, value)
+        if j + 1 < n:  # the column below the diagonal, every row at once
+            below = lo[:, j + 1 :, j]
+            if j:
+                below = below - dot(lo[:, j + 1 :, :j], lo[:, j, None, :j])
+            lo[:, j + 1 :, j] = np.where(deficient[:, None], 0.0, below * (1 / diag)[:, None])
     res = vec.copy()
-    for i in range(n):
+    for i in range(n):  # forward: L y = vec, row by row
         if i:
             res[:, i] = res[:, i] - dot(lo[:, i, :i], res[:, :i])
         res[:, i] = res[:, i] / lo[:, i, i]
-    for i in range(n - 1, -1, -1):  # MuJoCo 4 subtracts the later unknowns first
-        for j in range(n - 1, i, -1):
-            res[:, i] = res[:, i] - lo[:, j, i] * res[:, j]
-        res[:, i] = res[:, i] / lo[:, i, i]
+    for j in range(n - 1, -1, -1):  # backward, by columns: each unknown subtracts the later ones last first
+        res[:, j] = res[:, j] / lo[:, j, j]
+        if j:
+            res[:, :j] = res[:, :j] - lo[:, j, :j] * res[:, j, None]
     return res
 
 
 def mul_mat_t_vec(mat: np.ndarray, vec: np.ndarray) -> np.ndarray:
     """``mju_mulMatTVec``: ``mat^T vec`` for stacks (lanes, r, c) and (lanes, r), the rows added in turn."""
-    res = np.zeros((mat.shape[0], mat.shape[2]))
-    for r in range(mat.shape[1]):
+    res = 0.0 + mat[:, 0] * vec[:, 0, None]
+    for r in range(1, mat.shape[1]):
         res = res + mat[:, r] * vec[:, r, None]
     return res

@@ -43,30 +43,31 @@ class PlantBatch:
             else:
                 keys.setdefault(key, []).append(i)
         self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]
-        self._members = [np.array(members, dtype=np.intp) for members in keys.values()]
         self._where = {}
+        self._group_of = np.full(len(self.plants), -1, dtype=np.intp)
+        """Each world's group (-1: stepped through its plant's methods)."""
+        self._row_of = np.zeros(len(self.plants), dtype=np.intp)
         for g, members in enumerate(keys.values()):
             for row, i in enumerate(members):
                 self._where[i] = (g, row)
-        self._pending: dict[int, np.ndarray] = {}
+                self._group_of[i] = g
+                self._row_of[i] = row
+        self._pending: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def __len__(self) -> int:
         return len(self.plants)
 
-    def _split(self, worlds: Sequence[int]) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], list[int]]:
-        """``worlds`` by group: ``[(group, rows in it, positions in worlds)]`` and the scalar worlds' positions."""
-        parts: dict[int, tuple[list[int], list[int]]] = {}
-        scalar = []
-        for pos, i in enumerate(worlds):
-            where = self._where.get(i)
-            if where is None:
-                scalar.append(pos)
-            else:
-                rows, positions = parts.setdefault(where[0], ([], []))
-                rows.append(where[1])
-                positions.append(pos)
-        split = [(g, np.array(r, dtype=np.intp), np.array(p, dtype=np.intp)) for g, (r, p) in parts.items()]
-        return split, scalar
+    def _split(self, worlds: np.ndarray) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], list[int]]:
+        """``worlds`` by group: ``[(group, rows in it, positions in worlds)]`` and the positions of the
+        worlds stepped through their plants."""
+        worlds = np.asarray(worlds, dtype=np.intp)
+        groups = self._group_of[worlds]
+        split = []
+        for g in range(len(self.groups)):
+            pos = np.nonzero(groups == g)[0]
+            if pos.size:
+                split.append((g, self._row_of[worlds[pos]], pos))
+        return split, np.nonzero(groups < 0)[0].tolist()
 
     def rest_force(self, i: int) -> float:
         """World ``i``'s wrist reading at rest, before the first period [N] (what a tare zeroes)."""
@@ -89,17 +90,28 @@ class PlantBatch:
         for g, rows, pos in split:
             f_e[pos], x[pos], f_raw[pos] = self.groups[g].observe(rows)
         for pos in scalar:
-            plant = self.plants[worlds[pos]]
+            plant = self.plants[int(worlds[pos])]
             f_e[pos] = plant.contact_force()
             x[pos] = plant.tip_normal_position()
             f_raw[pos] = plant.observed_force()
         return f_e, x, f_raw
 
     def diverged(self, i: int) -> bool:
+        """MuJoCo reset world ``i``'s state (an instability it detected)."""
         where = self._where.get(i)
         if where is None:
             return self.plants[i].diverged()
         return bool(self.groups[where[0]].reset_flag[where[1]])
+
+    def resets(self, worlds: np.ndarray) -> np.ndarray:
+        """:meth:`diverged` of every world of ``worlds``."""
+        out = np.zeros(len(worlds), dtype=bool)
+        split, scalar = self._split(worlds)
+        for g, rows, pos in split:
+            out[pos] = self.groups[g].reset_flag[rows]
+        for pos in scalar:
+            out[pos] = self.plants[int(worlds[pos])].diverged()
+        return out
 
     def command(self, worlds: Sequence[int], x_c: np.ndarray) -> list[int]:
         """The inner loop of ``worlds`` towards their tip commands ``x_c`` [m along n] (held for
@@ -113,12 +125,12 @@ class PlantBatch:
             mag = np.abs(tau)
             ok = ~np.isnan(mag[:, 0]) & (np.fmax.reduce(mag, axis=1) < MAX_VALUE)
             self._pending[g] = (rows[ok], tau[ok])
-            bad += [worlds[p] for p in pos[~ok]]
+            bad += [int(worlds[p]) for p in pos[~ok]]
         for pos in scalar:
-            plant = self.plants[worlds[pos]]
+            plant = self.plants[int(worlds[pos])]
             plant.command(float(x_c[pos]))
             if not plant.command_is_finite():
-                bad.append(worlds[pos])
+                bad.append(int(worlds[pos]))
         return bad
 
     def advance(self, worlds: Sequence[int]) -> None:
@@ -129,7 +141,7 @@ class PlantBatch:
             keep = np.isin(held_rows, rows)
             self.groups[g].advance(held_rows[keep], tau[keep])
         for pos in scalar:
-            self.plants[worlds[pos]].advance()
+            self.plants[int(worlds[pos])].advance()
         self._pending = {}
 
     def finish(self) -> None:

@@ -33,6 +33,11 @@ _NO_FORCE = np.zeros(4)
 """The friction actuators' forces of a world without them."""
 
 
+def _gather(views: list[np.ndarray], rows: list[int]) -> np.ndarray:
+    """The arrays ``views[j]`` of ``rows`` as the rows of one new array (one copy each)."""
+    return np.array([views[j] for j in rows])
+
+
 def vector_key(plant: Plant) -> tuple | None:
     """The group a plant's world can join, or ``None`` when its hot path is not vectorised (a
     curved or tilted workpiece: the batch then steps it through its own methods)."""
@@ -108,6 +113,12 @@ class VectorGroup:
         self.solref_scales = [float(p.surface._scale) for p in plants]
         self.solref_damping = [-p.scenario.surface.damping_n_s_per_m * p.surface._scale for p in plants]
         self.only_contact = [p.surface.only_contact for p in plants]
+        self.friction_list = [p._friction is not None for p in plants]
+        surfaces: dict[tuple, int] = {}
+        self.surface_of = [
+            surfaces.setdefault((p.scenario.surface, p.surface._scale), len(surfaces)) for p in plants
+        ]
+        """Each world's surface stiffness law and ``solref`` scale (an index): worlds that share them share ``k_e(t)``."""
         self.stiffness = [p.scenario.surface.stiffness for p in plants]
         if self.arm:
             self.pin_models = [p._ik.model for p in plants]
@@ -118,7 +129,14 @@ class VectorGroup:
             self.tolerance = col([p._ik.tolerance for p in plants])
             self.axis = np.stack([p.tool_rotation[:, 2] for p in plants])
             self.surface_x = col([p._surface_x for p in plants])
-            self.paths = [(p.scenario.path, p.scenario.timing.contact_stage_s) for p in plants]
+            paths: dict[tuple, list[int]] = {}
+            for j, p in enumerate(plants):
+                paths.setdefault((p.scenario.path, p.scenario.timing.contact_stage_s), []).append(j)
+            self.path_of = np.zeros(n, dtype=np.intp)
+            """Each world's stroke (an index into :attr:`paths`): the worlds of one stroke share ``y(t)``."""
+            self.paths = list(paths)
+            for g, members in enumerate(paths.values()):
+                self.path_of[members] = g
             self.height = col([p.scenario.path.height_z_m for p in plants])
             steps = max(p.scenario.timing.steps for p in plants) + 1
             self.path_log = np.full((n, steps, 3), np.nan)
@@ -142,9 +160,9 @@ class VectorGroup:
     def observe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
         listed = rows.tolist()
-        sd = np.stack([self.sensor_views[j] for j in listed])
-        rot = np.stack([self.xmat_views[j] for j in listed])
-        tip = np.stack([self.tip_views[j] for j in listed])
+        sd = _gather(self.sensor_views, listed)
+        rot = _gather(self.xmat_views, listed)
+        tip = _gather(self.tip_views, listed)
         fa, aa = self.force_adr, self.accel_adr
         m = self.tool_mass[rows]
         n = self.normal[rows]
@@ -159,7 +177,7 @@ class VectorGroup:
         on = self.friction_on[rows]
         if on.any():
             views = self.force_views
-            forces = np.stack([views[j] for j in rows.tolist()])
+            forces = _gather(views, listed)
             d = self.directions[rows]
             total = 0.0
             for a in range(4):
@@ -171,8 +189,9 @@ class VectorGroup:
     def command(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
         """The inner loop's torques of ``rows`` towards ``x_c`` [m along n]: ``(len(rows), nv)``."""
         self.x_c[rows] = x_c
-        qpos = np.stack([self.qpos_views[j] for j in rows])
-        qvel = np.stack([self.qvel_views[j] for j in rows])
+        listed = rows.tolist()
+        qpos = _gather(self.qpos_views, listed)
+        qvel = _gather(self.qvel_views, listed)
         qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
         first = ~self.started[rows]
         q1 = np.where(first[:, None], qr, self.q_ref_prev[rows])
@@ -202,19 +221,17 @@ class VectorGroup:
         error first (:meth:`ArmPlant._log_path_plane`)."""
         count = len(rows)
         t_now = self.time_s[rows]
-        py = np.empty(count)
-        cache: dict[tuple, float] = {}
-        for k, j in enumerate(rows):
-            path, stage = self.paths[j]
-            key = (path, stage, float(t_now[k]))
-            y = cache.get(key)
-            if y is None:
-                y = cache[key] = path.y(float(t_now[k]), stage)
-            py[k] = y
+        strokes = self.path_of[rows]
+        if len(self.paths) == 1 and t_now.min() == t_now.max():  # one stroke, one clock: one y
+            path, stage = self.paths[0]
+            py = np.full(count, path.y(float(t_now[0]), stage))
+        else:
+            py = np.array([self.paths[g][0].y(float(t), self.paths[g][1]) for g, t in zip(strokes.tolist(), t_now.tolist())])
         px = self.surface_x[rows] + x_c
         pz = self.height[rows]
-        tip = np.stack([self.tip_views[j] for j in rows])
-        tip_axis = np.array([self.tip_xmat_views[j][2] for j in rows])
+        listed = rows.tolist()
+        tip = _gather(self.tip_views, listed)
+        tip_axis = _gather(self.tip_xmat_views, listed)[:, 2]
         ey, ez = tip[:, 1] - py, tip[:, 2] - pz
         slot = self.path_count[rows]
         self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
@@ -246,7 +263,7 @@ class VectorGroup:
         d1 = r01 * ax + r11 * ay + r21 * az
         error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
         err = np.stack([e0, e1, e2, -d1, d0], axis=1)
-        gram = dense.mul_mat_mat_t(jac, jac) + self.lambda2[rows, None, None] * np.eye(5)
+        gram = dense.gram_lower(jac) + self.lambda2[rows, None, None] * np.eye(5)
         dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
         step = ~(error < self.tolerance[rows])  # below the tolerance the single run stops before the step
         q = np.where(step[:, None], q + dq, q)
@@ -265,39 +282,54 @@ class VectorGroup:
             self.directions[rows[on]] = gear[on]
         off = self.friction_on[rows] & ~on
         datas, models, step, velocity = self.datas, self.models, mujoco.mj_step, mujoco.mj_objectVelocity
-        times = [datas[j].time for j in rows.tolist()]
-        for k, j in enumerate(rows.tolist()):
+        listed = rows.tolist()
+        midpoints = [datas[j].time + self.half_span[j] for j in listed]
+        solref0 = self._solref0(listed, midpoints)
+        on_l, off_l = on.tolist(), off.tolist()
+        fn_out = self.fn
+        for k, j in enumerate(listed):
             d = datas[j]
             self.ctrl_views[j][:] = tau[k]
-            midpoint = times[k] + self.half_span[j]
             solref = self.solref_views[j]
-            s = self.solref_scales[j]
-            solref[0] = -self.stiffness[j](midpoint) * s
+            solref[0] = solref0[k]
             solref[1] = self.solref_damping[j]
-            if aimed and on[k]:
+            if on_l[k]:
                 self.gear_views[j][:] = gear[k]
                 self.bias_views[j][:] = damping[k]
                 self.range_views[j][:] = ranges[k]
                 if self.feedforward[j]:  # the plant's own wrist reading (J^T f) uses them
                     self.plants[j]._friction._directions = tuple(tuple(g) for g in gear[k].tolist())
-            elif off[k]:
+            elif off_l[k]:
                 self.bias_views[j][:] = 0.0
                 self.range_views[j][:] = 0.0
             m = models[j]
             step(m, d, self.substeps[j])
             ncon = d.ncon  # CompliantSurface.normal_force, inlined
             if ncon == 0:
-                self.fn[j] = 0.0
+                fn_out[j] = 0.0
             elif self.only_contact[j]:
                 efc = d.efc_force
-                self.fn[j] = float(efc[-1]) if ncon == 1 else float(efc[-ncon:].sum())
+                fn_out[j] = float(efc[-1]) if ncon == 1 else float(efc[-ncon:].sum())
             else:
-                self.fn[j] = self.plants[j].surface.normal_force(d)
-            if self.friction_on[j]:
+                fn_out[j] = self.plants[j].surface.normal_force(d)
+            if self.friction_list[j]:
                 velocity(m, d, _SITE, self.tip_ids[j], self.vel6[j], 0)
         self.time_s[rows] += self.period_s
-        times = np.array([datas[j].time for j in rows.tolist()])
+        times = np.array([datas[j].time for j in listed])
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
+
+    def _solref0(self, rows: list[int], midpoints: list[float]) -> list[float]:
+        """The surface ``solref[0]`` of each world for its period's midpoint: ``-k_e(t) s``
+        (:meth:`CompliantSurface.set`), computed once for the worlds that share surface and time."""
+        cache: dict[tuple, float] = {}
+        out = []
+        for j, t in zip(rows, midpoints):
+            key = (self.surface_of[j], t)
+            value = cache.get(key)
+            if value is None:
+                value = cache[key] = -self.stiffness[j](t) * self.solref_scales[j]
+            out.append(value)
+        return out
 
     def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
         """:meth:`TipFriction.update`'s aim and scale for every world of ``rows`` (used where in
