@@ -570,6 +570,17 @@ class ArmPlant(Plant):
         return p_path + (x_c - self.reference_position) * n, n
 
     def _joint_reference_on_workpiece(self, x_c: float, t: float) -> np.ndarray:
+        tgt, n = self.workpiece_target(x_c, t)
+        rot = self._rotation_buf
+        rot[:, 2] = n
+        self._q_ik = self._ik.solve(tgt, rot, self._q_ik, clip=False)
+        return self._q_ik
+
+    def workpiece_target(self, x_c: float, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """On a workpiece, all of the joint reference but its IK step: the tip target (3,) [m] and
+        the tool axis (3,) for ``x_c`` at ``t``; updates the controller's normal (the observed force
+        is taken along it), the true normal the friction acts in, and the path log. (The batched
+        engine calls it, then steps the IK of many worlds at once.)"""
         if self.scenario.surface.normal_estimate != "nominal":
             self._update_normal_estimate()
         p_path, n = self._path_point_and_normal(t)
@@ -579,10 +590,7 @@ class ArmPlant(Plant):
         n_true = self._true_depth()[1]
         self._friction_normal = tuple(n_true.tolist())  # physics: the true local normal, not the controller's
         self._log_path(t, p_path, n_true)
-        rot = self._rotation_buf
-        rot[:, 2] = n
-        self._q_ik = self._ik.solve(tgt, rot, self._q_ik, clip=False)
-        return self._q_ik
+        return tgt, n
 
     def _log_path(self, t: float, p_path, n_true) -> None:
         """Record the tangential error of the tip from the path point ``p_path`` and the tool axis'

@@ -39,12 +39,14 @@ def _gather(views: list[np.ndarray], rows: list[int]) -> np.ndarray:
 
 
 def vector_key(plant: Plant) -> tuple | None:
-    """The group a plant's world can join, or ``None`` when its hot path is not vectorised (a
-    curved or tilted workpiece: the batch then steps it through its own methods)."""
+    """The group a plant's world can join (the 1-DOF; an arm on the flat wall, or on a workpiece,
+    whose geometry each world then computes through its plant's own
+    :meth:`~fuzzy_foaic.plants.base.ArmPlant.workpiece_target`), or ``None`` (stepped through its
+    plant's methods)."""
     if isinstance(plant, OneDofPlant):
         return (type(plant), plant.model.nv)
-    if isinstance(plant, ArmPlant) and plant._workpiece is None:
-        return (type(plant), plant.model.nv)
+    if isinstance(plant, ArmPlant):
+        return (type(plant), plant.model.nv, plant._workpiece is not None)
     return None
 
 
@@ -55,6 +57,8 @@ class VectorGroup:
         self.plants = list(plants)
         p0 = self.plants[0]
         self.arm = isinstance(p0, ArmPlant)
+        self.curved = self.arm and p0._workpiece is not None
+        """On a workpiece (not the flat wall): the target, the normals and the depth per world."""
         self.nv = nv = p0.model.nv
         n = len(self.plants)
         self.models = [p.model for p in plants]
@@ -69,7 +73,8 @@ class VectorGroup:
         self.compensate = col([p.joint_damping is not None for p in plants])
         self.feedforward = col([bool(p.force_feedforward) for p in plants])
         self.tool_mass = col([p._tool_mass for p in plants])
-        self.normal = np.stack([np.array(p._normal_tuple) for p in plants])  # (n, 3)
+        self.normal = np.array([p._normal_tuple for p in plants])  # (n, 3): the observed force's direction
+        self.friction_normal = np.array([p._friction_normal for p in plants])  # (n, 3): the true normal
         self.offset = col([p._surface_offset for p in plants])
         self.friction_on = col([p._friction is not None for p in plants])
         self.mu = col([p._friction.coefficient if p._friction is not None else 0.0 for p in plants])
@@ -114,6 +119,12 @@ class VectorGroup:
         self.solref_damping = [-p.scenario.surface.damping_n_s_per_m * p.surface._scale for p in plants]
         self.only_contact = [p.surface.only_contact for p in plants]
         self.friction_list = [p._friction is not None for p in plants]
+        self.keep_directions = [
+            p._friction is not None and (bool(p.force_feedforward) or p.scenario.surface.normal_estimate != "nominal")
+            for p in plants
+        ]
+        """Worlds whose plant reads its friction's directions itself (the J^T f feed-forward, a
+        force-based normal estimate): the directions are given back to it each period."""
         surfaces: dict[tuple, int] = {}
         self.surface_of = [
             surfaces.setdefault((p.scenario.surface, p.surface._scale), len(surfaces)) for p in plants
@@ -183,7 +194,10 @@ class VectorGroup:
             for a in range(4):
                 total = total + forces[:, a] * (d[:, a, 0] * nx + d[:, a, 1] * ny + d[:, a, 2] * nz)
             pressing = np.where(on, pressing - total, pressing)
-        x_n = tip[:, 0] * nx + tip[:, 1] * ny + tip[:, 2] * nz - self.offset[rows]
+        if self.curved:  # the depth in the true workpiece along its local normal
+            x_n = np.array([self.plants[j]._tip_depth() for j in listed])
+        else:
+            x_n = tip[:, 0] * nx + tip[:, 1] * ny + tip[:, 2] * nz - self.offset[rows]
         return self.fn[rows].copy(), x_n, pressing
 
     def command(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
@@ -221,6 +235,14 @@ class VectorGroup:
         error first (:meth:`ArmPlant._log_path_plane`)."""
         count = len(rows)
         t_now = self.time_s[rows]
+        if self.curved:
+            targets = [self.plants[j].workpiece_target(float(x), float(t)) for j, x, t in zip(rows.tolist(), x_c.tolist(), t_now.tolist())]
+            listed = rows.tolist()
+            target = np.array([tg for tg, _ in targets])
+            axis = np.array([n for _, n in targets])
+            self.normal[rows] = axis
+            self.friction_normal[rows] = [self.plants[j]._friction_normal for j in listed]
+            return self._ik_step(rows, target[:, 0], target[:, 1], target[:, 2], axis)
         strokes = self.path_of[rows]
         if len(self.paths) == 1 and t_now.min() == t_now.max():  # one stroke, one clock: one y
             path, stage = self.paths[0]
@@ -236,6 +258,13 @@ class VectorGroup:
         slot = self.path_count[rows]
         self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
         self.path_count[rows] = slot + 1
+        return self._ik_step(rows, px, py, pz, self.axis[rows])
+
+    def _ik_step(self, rows: np.ndarray, px, py, pz, axis: np.ndarray) -> np.ndarray:
+        """One damped-least-squares step of every world of ``rows`` towards the tip at
+        ``(px, py, pz)`` [m, world] with the tool axis ``axis`` (len(rows), 3)
+        (:meth:`DampedLeastSquaresIK._solve_axis`, one iteration, no clipping)."""
+        count = len(rows)
         # the IK step: Pinocchio's kinematics per world, the algebra over all
         pose = np.empty((count, 4, 4))
         jac6 = np.empty((count, 6, self.nv))
@@ -254,7 +283,7 @@ class VectorGroup:
         r = rot.reshape(count, 9).T
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
         tx, ty, tz = trans.T
-        ax, ay, az = self.axis[rows].T
+        ax, ay, az = axis.T
         dx, dy, dz = px - tx, py - ty, pz - tz
         e0 = r00 * dx + r10 * dy + r20 * dz
         e1 = r01 * dx + r11 * dy + r21 * dz
@@ -297,7 +326,7 @@ class VectorGroup:
                 self.gear_views[j][:] = gear[k]
                 self.bias_views[j][:] = damping[k]
                 self.range_views[j][:] = ranges[k]
-                if self.feedforward[j]:  # the plant's own wrist reading (J^T f) uses them
+                if self.keep_directions[j]:
                     self.plants[j]._friction._directions = tuple(tuple(g) for g in gear[k].tolist())
             elif off_l[k]:
                 self.bias_views[j][:] = 0.0
@@ -334,7 +363,7 @@ class VectorGroup:
     def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
         """:meth:`TipFriction.update`'s aim and scale for every world of ``rows`` (used where in
         contact with friction on): the four directions (n, 4, 3), dampers (n, 4) and limits (n,)."""
-        n = self.normal[rows]
+        n = self.friction_normal[rows]
         nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
         v = self.vel6[rows]
         vx, vy, vz = v[:, 3], v[:, 4], v[:, 5]
@@ -372,7 +401,7 @@ class VectorGroup:
 
     def finish(self) -> None:
         """Give each plant the path log the single run would have kept (for its path metrics)."""
-        if self.arm:
+        if self.arm and not self.curved:  # a workpiece's plant kept its own log
             for j, p in enumerate(self.plants):
                 c = int(self.path_count[j])
                 p._path_log = [tuple(row) for row in self.path_log[j, :c].tolist()]
