@@ -125,6 +125,12 @@ class VectorGroup:
         ]
         """Worlds whose plant reads its friction's directions itself (the J^T f feed-forward, a
         force-based normal estimate): the directions are given back to it each period."""
+        self.step_handles = [
+            (p.model, p.data, p._motor_ctrl, p.surface._solref, self.solref_damping[j], p.substeps, p._tip_id,
+             self.vel6[j] if p._friction is not None else None, p.surface.only_contact)
+            for j, p in enumerate(plants)
+        ]  # fmt: skip
+        """Per world what :meth:`advance` touches, in one tuple."""
         surfaces: dict[tuple, int] = {}
         self.surface_of = [
             surfaces.setdefault((p.scenario.surface, p.surface._scale), len(surfaces)) for p in plants
@@ -132,8 +138,7 @@ class VectorGroup:
         """Each world's surface stiffness law and ``solref`` scale (an index): worlds that share them share ``k_e(t)``."""
         self.stiffness = [p.scenario.surface.stiffness for p in plants]
         if self.arm:
-            self.pin_models = [p._ik.model for p in plants]
-            self.pin_datas = [p._ik.data for p in plants]
+            self.pin_pairs = [(p._ik.model, p._ik.data) for p in plants]
             self.frame_id = p0._ik.frame_id
             self.q_ik = np.stack([p._q_ik for p in plants])
             self.lambda2 = col([p._ik.lambda2 for p in plants])
@@ -154,8 +159,8 @@ class VectorGroup:
             self.path_count = np.zeros(n, dtype=np.intp)
         else:
             self.joint_offset = col([p._offset for p in plants])
-        self.ct_models = [p.pin_model for p in plants]
-        self.ct_datas = [p.pin_data for p in plants]
+        self.ct_handles = [(p.pin_model, p.pin_data, p._qpos, p._qvel) for p in plants]
+        """Per world what ``rnea`` takes besides the acceleration: the controller's model and data, ``q``, ``v``."""
         self.ff_frame = [p._tip_frame for p in plants]
 
     # ------------------------------------------------------------------ per world, in C
@@ -215,11 +220,9 @@ class VectorGroup:
         self.q_ref_prev[rows] = qr
         self.v_ref_prev[rows] = v_ref
         self.started[rows] = True
-        tau = np.empty((len(rows), self.nv))
         ff = self.feedforward[rows]
-        rnea, models, datas, qpos_v, qvel_v = pin.rnea, self.ct_models, self.ct_datas, self.qpos_views, self.qvel_views
-        for k, j in enumerate(rows.tolist()):
-            tau[k] = rnea(models[j], datas[j], qpos_v[j], qvel_v[j], a_cmd[k])
+        rnea, handles = pin.rnea, self.ct_handles
+        tau = np.array([rnea(*handles[j], a) for j, a in zip(listed, a_cmd)])
         comp = self.compensate[rows]
         if comp.any():
             tau = np.where(comp[:, None], tau + self.damping[rows] * qvel, tau)
@@ -266,17 +269,16 @@ class VectorGroup:
         (:meth:`DampedLeastSquaresIK._solve_axis`, one iteration, no clipping)."""
         count = len(rows)
         # the IK step: Pinocchio's kinematics per world, the algebra over all
-        pose = np.empty((count, 4, 4))
-        jac6 = np.empty((count, 6, self.nv))
         q = self.q_ik[rows]
         fid, local = self.frame_id, pin.LOCAL
         jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
-        models, datas = self.pin_models, self.pin_datas
-        for k, j in enumerate(rows.tolist()):
-            model, data = models[j], datas[j]
-            jacobians(model, data, q[k])  # also the forward kinematics
-            pose[k] = placement(model, data, fid).homogeneous
-            jac6[k] = frame_jacobian(model, data, fid, local)
+        poses, jacs = [], []
+        for (model, data), qk in zip([self.pin_pairs[j] for j in rows.tolist()], q):
+            jacobians(model, data, qk)  # also the forward kinematics
+            poses.append(placement(model, data, fid).homogeneous)
+            jacs.append(frame_jacobian(model, data, fid, local))
+        pose = np.array(poses)
+        jac6 = np.array(jacs)
         jac = jac6[:, :5]
         rot = pose[:, :3, :3]
         trans = pose[:, :3, 3]
@@ -310,18 +312,18 @@ class VectorGroup:
             ranges = np.stack([-limit, limit], axis=1)[:, None, :].repeat(4, axis=1)  # (n, 4, 2)
             self.directions[rows[on]] = gear[on]
         off = self.friction_on[rows] & ~on
-        datas, models, step, velocity = self.datas, self.models, mujoco.mj_step, mujoco.mj_objectVelocity
+        datas, step, velocity = self.datas, mujoco.mj_step, mujoco.mj_objectVelocity
         listed = rows.tolist()
         midpoints = [datas[j].time + self.half_span[j] for j in listed]
         solref0 = self._solref0(listed, midpoints)
         on_l, off_l = on.tolist(), off.tolist()
         fn_out = self.fn
+        handles = self.step_handles
         for k, j in enumerate(listed):
-            d = datas[j]
-            self.ctrl_views[j][:] = tau[k]
-            solref = self.solref_views[j]
+            m, d, ctrl, solref, damping_s, substeps, tip, vel6, contact_only = handles[j]
+            ctrl[:] = tau[k]
             solref[0] = solref0[k]
-            solref[1] = self.solref_damping[j]
+            solref[1] = damping_s
             if on_l[k]:
                 self.gear_views[j][:] = gear[k]
                 self.bias_views[j][:] = damping[k]
@@ -331,18 +333,17 @@ class VectorGroup:
             elif off_l[k]:
                 self.bias_views[j][:] = 0.0
                 self.range_views[j][:] = 0.0
-            m = models[j]
-            step(m, d, self.substeps[j])
+            step(m, d, substeps)
             ncon = d.ncon  # CompliantSurface.normal_force, inlined
             if ncon == 0:
                 fn_out[j] = 0.0
-            elif self.only_contact[j]:
+            elif contact_only:
                 efc = d.efc_force
                 fn_out[j] = float(efc[-1]) if ncon == 1 else float(efc[-ncon:].sum())
             else:
                 fn_out[j] = self.plants[j].surface.normal_force(d)
-            if self.friction_list[j]:
-                velocity(m, d, _SITE, self.tip_ids[j], self.vel6[j], 0)
+            if vel6 is not None:
+                velocity(m, d, _SITE, tip, vel6, 0)
         self.time_s[rows] += self.period_s
         times = np.array([datas[j].time for j in listed])
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
