@@ -153,6 +153,8 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
     if not specs:
         raise ScenarioError("--strategy: no run matches the scenarios' strategies")
     target = _recording_target(args.rerun, single_file)
+    if target is not None and getattr(args, "engine", "run") == "batch":
+        raise ScenarioError("--engine batch: not with --rerun (recordings capture each run's scene: --engine run)")
     out = args.out if args.out is not None else RUN_OUT.format(scenario=scenarios[0].name)
     out_dir = ensure_writable(Path(out))
     with lock_output(out_dir):
@@ -163,6 +165,7 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
             progress=sys.stderr.isatty(),
             command=sys.argv,
             on_result=_Recordings(target, specs, single_file) if target is not None else None,
+            engine=getattr(args, "engine", "run"),
         )
     print(markdown_tables(records))
     print(f"wrote {out_dir / 'results.json'}, {out_dir / 'results.csv'}, {out_dir / 'table.md'}")
@@ -250,6 +253,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p_bench.add_argument(
         "--rerun", metavar="DIR|spawn", help="write one Rerun recording per scenario into DIR, or open a live viewer"
+    )
+    p_bench.add_argument(
+        "--engine",
+        choices=("run", "batch"),
+        default="run",
+        help="run: one run after the other (default); batch: the runs of a plant in lockstep (the same metrics, "
+        "docs/batch.md; not with --rerun)",
     )
     p_bench.set_defaults(func=_bench)
 

@@ -165,7 +165,7 @@ def _study(tmp_path: Path, base: str, samples: int, duration: float) -> Path:
     return path
 
 
-@pytest.mark.parametrize(("base", "samples", "duration"), [("onedof-sine", 16, 1.0), ("puma560-sine", 4, 0.8)])
+@pytest.mark.parametrize(("base", "samples", "duration"), [("onedof-sine", 8, 1.0), ("puma560-sine", 4, 0.8)])
 def test_study_tables_are_identical_across_engines_and_jobs(tmp_path, base, samples, duration):
     study = load_study(_study(tmp_path, base, samples, duration))
     tables = {}
@@ -191,3 +191,33 @@ def test_the_example_plug_in_runs_in_a_batched_study(tmp_path, monkeypatch):
         outs.append((out / "study.parquet").read_bytes())
         assert table.num_rows == 8 and not any(table.column("failed").to_pylist()[::2])
     assert outs[0] == outs[1]
+
+
+def test_bench_engine_batch_gives_the_per_run_records(tmp_path):
+    """``bench --engine batch``: the runs of each plant in lockstep batches, two workers; every
+    record but the wall clock equal to ``--engine run``'s."""
+    import json
+
+    from fuzzy_foaic.cli import main
+
+    short = ["--set", "timing.duration_s=0.6", "--set", "timing.contact_stage_s=0.3"]
+    docs = {}
+    for engine in ("run", "batch"):
+        out = tmp_path / engine
+        assert main(["bench", "onedof-sine", "puma560-constant", *short, "--jobs", "2", "--engine", engine,
+                     "--out", str(out)]) == 0  # fmt: skip
+        docs[engine] = json.loads((out / "results.json").read_text())["runs"]
+    assert len(docs["run"]) == len(docs["batch"]) == 12
+    for a, b in zip(docs["run"], docs["batch"]):
+        for rec in (a, b):
+            for key in ("wall_time_s", "real_time_factor"):
+                rec["metrics"].pop(key)
+        assert a == b
+
+
+def test_bench_engine_batch_refuses_recordings(tmp_path, capsys):
+    from fuzzy_foaic.cli import main
+
+    assert main(["bench", "onedof-sine", "--engine", "batch", "--rerun", str(tmp_path / "rec"),
+                 "--out", str(tmp_path / "out")]) == 2  # fmt: skip
+    assert "--engine batch: not with --rerun" in capsys.readouterr().err

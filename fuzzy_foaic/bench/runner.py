@@ -150,6 +150,27 @@ def _run_record(spec: RunSpec) -> dict:
     return record_of(run(spec))
 
 
+def _run_records_lockstep(specs: list[RunSpec]) -> list[dict]:
+    """The records of a batch of runs stepped in lockstep (:func:`fuzzy_foaic.bench.batch.run_lockstep`)."""
+    from .batch import run_lockstep
+
+    return [record_of(r) for r in run_lockstep(specs)]
+
+
+def lockstep_batches(specs: list[RunSpec], jobs: int) -> list[list[int]]:
+    """``specs`` (their plan indices) in lockstep batches: the runs of one plant model and control
+    period together, each group cut into ``jobs`` batches (or fewer, of 256 runs at most)."""
+    groups: dict[tuple, list[int]] = {}
+    for i, spec in enumerate(specs):
+        groups.setdefault((spec.scenario.plant.model, spec.scenario.timing.period_s), []).append(i)
+    out = []
+    for members in groups.values():
+        count = max(1, min(len(members), max(jobs, -(-len(members) // 256))))
+        size = -(-len(members) // count)
+        out += [members[k : k + size] for k in range(0, len(members), size)]
+    return out
+
+
 def _run_full(spec: RunSpec):
     """A run with its traces and scene, for the recordings."""
     result = run(spec, capture_scene=True)
@@ -599,10 +620,13 @@ def run_bench(
     on_record: Callable[[dict], None] | None = None,
     command: list[str] | None = None,
     on_result: Callable[[int, RunResult], None] | None = None,
+    engine: str = "run",
 ) -> list[dict]:
     """Run ``specs``; keep the result files in ``out_dir`` up to date; return the records in plan
     order. With ``on_result``, each run also keeps its traces and scene (for the recordings) and
-    is handed over as ``(plan index, result)`` as soon as it finishes.
+    is handed over as ``(plan index, result)`` as soon as it finishes. ``engine = "batch"`` (not
+    with ``on_result``) runs the plan in lockstep batches, one plant model each
+    (:func:`lockstep_batches`): the same records but the wall-clock metrics (``docs/batch.md``).
 
     On an exception (an :class:`Interrupted` signal, a :class:`WorkerLost`, an error in a
     callback) the workers are killed, the files rewritten with the finished runs
@@ -630,7 +654,19 @@ def run_bench(
 
     work = _run_full if on_result is not None else _run_record
     try:
-        if jobs <= 1 or len(specs) <= 1:
+        if engine == "batch" and on_result is None:
+            batches = lockstep_batches(specs, jobs)
+            if jobs <= 1 or len(batches) <= 1:
+                for idx in batches:
+                    for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx])):
+                        finished(i, rec)
+            else:
+                with _pool(min(jobs, len(batches))) as pool:
+                    futures = {pool.submit(_run_records_lockstep, [specs[i] for i in idx]): idx for idx in batches}
+                    for fut in as_completed(futures):
+                        for i, rec in zip(futures[fut], fut.result()):
+                            finished(i, rec)
+        elif jobs <= 1 or len(specs) <= 1:
             for i, spec in enumerate(specs):
                 finished(i, work(spec))
         else:
