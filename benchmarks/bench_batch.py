@@ -133,7 +133,7 @@ name = "bench-batch"
 [study]
 samples = {samples}
 seed = 0
-sampler = "sobol"
+sampler = "lhs"
 [study.vary]
 "surface.location_error_m" = {{ uniform = [-0.004, -0.001] }}
 "surface.stiffness_n_per_m" = {{ loguniform = [2000.0, 8000.0] }}

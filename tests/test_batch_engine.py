@@ -78,7 +78,16 @@ def _mixed_specs() -> list[RunSpec]:
     return specs
 
 
-def test_a_mixed_batch_equals_its_single_runs():
+@pytest.mark.parametrize("form", ["small", "lanes"])
+def test_a_mixed_batch_equals_its_single_runs(form, monkeypatch):
+    """``form = "lanes"``: the fuzzy kernels and the IK's solve as array operations whatever the
+    batch size (large batches' form); ``small``: lane by lane, as a small batch does them."""
+    if form == "lanes":
+        from fuzzy_foaic.control import fuzzy
+        from fuzzy_foaic.plants import vector
+
+        monkeypatch.setattr(fuzzy, "LANE_FORM_MIN", 1)
+        monkeypatch.setattr(vector, "DENSE_LANES_MIN", 1)
     specs = _mixed_specs()
     batch = run_lockstep(specs)
     reasons = set()
@@ -221,3 +230,28 @@ def test_bench_engine_batch_refuses_recordings(tmp_path, capsys):
     assert main(["bench", "onedof-sine", "--engine", "batch", "--rerun", str(tmp_path / "rec"),
                  "--out", str(tmp_path / "out")]) == 2  # fmt: skip
     assert "--engine batch: not with --rerun" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("nv", [1, 5, 6, 7])
+def test_dense_routines_over_lanes_are_mujocos(nv):
+    """``plants.dense``: MuJoCo's ``mju_mulMatMatT``, ``mju_cholFactor`` + ``mju_cholSolve`` and
+    ``mju_mulMatTVec`` over a stack of worlds, bit for bit the C routines (the IK step's solve)."""
+    import mujoco
+
+    from fuzzy_foaic.plants import dense
+
+    rng = np.random.default_rng(nv)
+    jac = rng.normal(size=(50, 5, nv))
+    err = rng.normal(size=(50, 5))
+    gram = dense.gram_lower(jac) + 1e-6 * np.eye(5)
+    dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
+    for k in range(50):
+        g, x, d = np.zeros((5, 5)), np.zeros(5), np.zeros(nv)
+        mujoco.mju_mulMatMatT(g, jac[k], jac[k])
+        assert np.array_equal(np.tril(g), np.tril(gram[k] - 1e-6 * np.eye(5)) + 0.0) or np.array_equal(
+            np.tril(g + 1e-6 * np.eye(5)), np.tril(gram[k]))  # fmt: skip
+        g += 1e-6 * np.eye(5)
+        mujoco.mju_cholFactor(g, mujoco.mjMINVAL)
+        mujoco.mju_cholSolve(x, g, err[k])
+        mujoco.mju_mulMatTVec(d, jac[k], x)
+        assert np.array_equal(d, dq[k])

@@ -100,7 +100,7 @@ class Lockstep:
         self.specs = list(specs)
         self.traces = traces
         scenarios = [s.scenario for s in specs]
-        self.groups = StrategyGroups(specs)
+        self.groups = StrategyGroups(specs, signals=traces)
         self.plants = PlantBatch(scenarios)
         n = self.n = len(specs)
         self.steps = np.array([sc.timing.steps + 1 for sc in scenarios])

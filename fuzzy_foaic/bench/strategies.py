@@ -44,15 +44,16 @@ class BuiltinGroup:
         self.worlds = np.array(worlds, dtype=np.intp)
         self.strategy = AdmittanceStrategy.stack(strategies)
         self.strategy.reset()
-        self.names = ("sigma", "rho")
+        self.names = ("sigma", "rho") if steps else ()
         self.tables = {name: np.full((len(worlds), steps), np.nan) for name in self.names}
 
     def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
         idx = self.worlds
         u[idx] = self.strategy.step(f_obs[idx], f_d[idx])
-        signals = self.strategy.signals()
-        for name in self.names:
-            self.tables[name][:, k] = signals[name]
+        if self.names:
+            signals = self.strategy.signals()
+            for name in self.names:
+                self.tables[name][:, k] = signals[name]
 
     def signals(self, row: int, reached: int) -> dict[str, np.ndarray]:
         return {name: np.ascontiguousarray(self.tables[name][row, :reached]) for name in self.names}
@@ -130,8 +131,9 @@ class ScalarAdapter:
 class StrategyGroups:
     """Every world's strategy, built and grouped (module docstring)."""
 
-    def __init__(self, specs: Sequence[RunSpec]) -> None:
+    def __init__(self, specs: Sequence[RunSpec], signals: bool = True) -> None:
         steps = max(s.scenario.timing.steps for s in specs) + 1
+        builtin_steps = steps if signals else 0  # the built-ins' sigma and rho kept only with traces
         builtins = set(builtin_names())
         self.failed: dict[int, str] = {}
         """World -> ``strategy_error`` stop reason of a strategy that failed before ``t = 0``."""
@@ -160,7 +162,7 @@ class StrategyGroups:
             else:
                 scalar.append((i, strategy, name))
         self.groups: list[BuiltinGroup | ScalarAdapter] = [
-            BuiltinGroup([i for i, _ in members], [s for _, s in members], steps) for members in stacked.values()
+            BuiltinGroup([i for i, _ in members], [s for _, s in members], builtin_steps) for members in stacked.values()
         ]
         if scalar:
             self.groups.append(ScalarAdapter([i for i, _, _ in scalar], [s for _, s, _ in scalar],

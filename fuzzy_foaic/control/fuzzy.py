@@ -132,6 +132,9 @@ def _cell(i: int, j: int) -> _Cell:
     )
 
 
+LANE_FORM_MIN = 96
+"""From this many lanes on, a batch evaluates the fuzzy kernels as array operations (below, lane by lane)."""
+
 _CELLS = tuple(_cell(i, j) for i in range(6) for j in range(6))  # cell (i, j) at 6 i + j
 _CELL_RULES = tuple(c[:4] for c in _CELLS)
 _CELL_DOMAINS = tuple(
@@ -173,8 +176,16 @@ class FastFuzzyRule:
         out.subdivisions = lanes.stack([r.subdivisions for r in rules])
         out.lanes = len(rules)
         out._ops = lanes.LANE_OPS
-        out.evaluate = out._mamdani if out.inference == "mamdani" else out._weighted_centre
+        out._rules = list(rules)
+        kernel = out._mamdani if out.inference == "mamdani" else out._weighted_centre
+        out.evaluate = kernel if len(rules) >= LANE_FORM_MIN else out._lane_by_lane
         return out
+
+    def _lane_by_lane(self, e, de):
+        """A small batch: each lane through its own rule's float twin (the same kernel, and the
+        same numbers as the lane form: a few hundred NumPy calls a step cost more below
+        :data:`LANE_FORM_MIN` lanes)."""
+        return np.array([rule.evaluate(a, b) for rule, a, b in zip(self._rules, e.tolist(), np.broadcast_to(de, e.shape).tolist())])
 
     def __call__(self, e: float, de: float) -> float:
         """``sigma*`` in ``[-10, 10]`` for scaled inputs ``e = K_e e_f``, ``de = K_de de_f``."""

@@ -29,6 +29,9 @@ _SITE = mujoco.mjtObj.mjOBJ_SITE
 _R = math.sqrt(0.5)
 _SQRT2 = math.sqrt(2.0)
 _ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
+DENSE_LANES_MIN = 160
+"""From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.dense`);
+below, MuJoCo's own routines world by world are cheaper. Both give the same numbers."""
 _NO_FORCE = np.zeros(4)
 """The friction actuators' forces of a world without them."""
 
@@ -142,6 +145,7 @@ class VectorGroup:
             self.frame_id = p0._ik.frame_id
             self.q_ik = np.stack([p._q_ik for p in plants])
             self.lambda2 = col([p._ik.lambda2 for p in plants])
+            self.damping_eye = [p._ik._damping_eye5 for p in plants]
             self.tolerance = col([p._ik.tolerance for p in plants])
             self.axis = np.stack([p.tool_rotation[:, 2] for p in plants])
             self.surface_x = col([p._surface_x for p in plants])
@@ -294,8 +298,19 @@ class VectorGroup:
         d1 = r01 * ax + r11 * ay + r21 * az
         error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
         err = np.stack([e0, e1, e2, -d1, d0], axis=1)
-        gram = dense.gram_lower(jac) + self.lambda2[rows, None, None] * np.eye(5)
-        dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
+        if count >= DENSE_LANES_MIN:
+            gram = dense.gram_lower(jac) + self.lambda2[rows, None, None] * np.eye(5)
+            dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
+        else:  # a few worlds: MuJoCo's routines themselves, world by world (the same numbers)
+            dq = np.empty((count, self.nv))
+            gram, x = np.empty((5, 5)), np.empty(5)
+            for k, j in enumerate(rows.tolist()):
+                jk = jac6[k, :5]
+                mujoco.mju_mulMatMatT(gram, jk, jk)
+                gram += self.damping_eye[j]
+                mujoco.mju_cholFactor(gram, mujoco.mjMINVAL)
+                mujoco.mju_cholSolve(x, gram, err[k])
+                mujoco.mju_mulMatTVec(dq[k], jk, x)
         step = ~(error < self.tolerance[rows])  # below the tolerance the single run stops before the step
         q = np.where(step[:, None], q + dq, q)
         self.q_ik[rows] = q
