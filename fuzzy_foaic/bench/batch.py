@@ -19,7 +19,6 @@ A world that fails stops there, reported as its single run would be; the others 
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -30,8 +29,7 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import PlantBatch
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .loop import TRACE_NAMES, RunResult, RunSpec
-from .metrics import METRIC_NAMES, compute_metrics
+from .loop import TRACE_NAMES, RunResult, RunSpec, run_metrics, stop_message
 from .strategies import StrategyGroups
 
 BATCH_MAX = 1024
@@ -40,28 +38,6 @@ BATCH_MAX = 1024
 
 _BLOCK = 256
 """Periods of noise drawn at once per world (the same numbers as one draw a period)."""
-
-
-def _divergence(sc, t: float, f: float, u: float, x: float, reset: bool, lost: int) -> str:
-    """The stop reason of a world the checks flagged, worded as
-    :meth:`~fuzzy_foaic.bench.loop.Episode._divergence` words it (``lost``: its periods out of contact)."""
-    plant, timing = sc.plant, sc.timing
-    limit = plant.force_limit_n
-    if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or reset:
-        return f"diverged: non-finite or reset state at t = {t:.3f} s"
-    if abs(f) > limit:
-        return f"force_limit: contact force {f:.4g} N at t = {t:.3f} s beyond plant.force_limit_n = {limit:g} N"
-    if abs(x) > plant.max_excursion_m:
-        side = "inside" if x > 0 else "away from"
-        return (
-            f"runaway: the tip is {abs(x):.4g} m {side} the surface along the normal at t = {t:.3f} s, "
-            f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
-        )
-    since = t - (lost - 1) * timing.period_s
-    return (
-        f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
-        f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
-    )
 
 
 def _shared(values: Sequence) -> list[tuple[object, np.ndarray]]:
@@ -211,7 +187,7 @@ class Lockstep:
         bad |= out & (lost * self.period_s > self.lost_limit[alive])
         for j in np.nonzero(bad)[0]:
             i = int(alive[j])
-            reason = _divergence(self.specs[i].scenario, t, float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]))
+            reason = stop_message(self.specs[i].scenario, t, float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]))
             self._fail(i, reason)
         return bad
 
@@ -223,22 +199,7 @@ class Lockstep:
         out.update(signals)
         timing = spec.scenario.timing
         stable = bool(self.stable[i])
-        bad = np.nonzero(~np.isfinite(out["f_e"]))[0]
-        good = slice(0, bad[0] if bad.size else reached)
-        if good.stop:
-            metrics = compute_metrics(
-                out["t"][good],
-                out["f_e"][good],
-                out["f_d"][good],
-                timing.contact_stage_s,
-                stable,
-                wall,
-                float(out["t"][-1]) if reached else 0.0,
-                period_s=timing.period_s,
-            )
-        else:
-            metrics = dict.fromkeys(METRIC_NAMES)
-            metrics.update(stable=stable, wall_time_s=wall, real_time_factor=0.0)
+        metrics = run_metrics(out, reached, timing, stable, wall)
         g = self.guards.get(i)
         metrics.update({"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0})
         metrics.update(self.plants.path_metrics(i, out["t"], timing.contact_stage_s))

@@ -412,26 +412,16 @@ class Episode:
     def _divergence(self, obs: Observation, u: float) -> str | None:
         """Why the run must stop at this period (``"<kind>: ..."``, :data:`STOP_REASONS`), or ``None``."""
         plant, timing = self.scenario.plant, self.scenario.timing
-        f, limit = obs.f_e, plant.force_limit_n
-        if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(obs.x) or self.plant.diverged():
-            return f"diverged: non-finite or reset state at t = {obs.t:.3f} s"
-        if abs(f) > limit:
-            return f"force_limit: contact force {f:.4g} N at t = {obs.t:.3f} s beyond plant.force_limit_n = {limit:g} N"
-        if abs(obs.x) > plant.max_excursion_m:
-            side = "inside" if obs.x > 0 else "away from"
-            return (
-                f"runaway: the tip is {abs(obs.x):.4g} m {side} the surface along the normal at t = {obs.t:.3f} s, "
-                f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
-            )
+        f = obs.f_e
+        reset = self.plant.diverged()
+        if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(obs.x) or reset:
+            return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
+        if abs(f) > plant.force_limit_n or abs(obs.x) > plant.max_excursion_m:
+            return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
         if obs.t >= timing.contact_stage_s and f <= 0.0:  # the tracking stage, as in the metrics
             self._lost_periods += 1
-            lost = self._lost_periods * timing.period_s
-            if lost > plant.contact_lost_tolerance_s + 1e-12:
-                since = obs.t - (self._lost_periods - 1) * timing.period_s
-                return (
-                    f"contact_lost: no contact force from t = {since:.3f} s to {obs.t:.3f} s in the tracking stage, "
-                    f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
-                )
+            if self._lost_periods * timing.period_s > plant.contact_lost_tolerance_s + 1e-12:
+                return stop_message(self.scenario, obs.t, f, u, obs.x, reset, self._lost_periods)
         else:
             self._lost_periods = 0
         return None
@@ -473,23 +463,7 @@ class Episode:
         """The run's traces (up to the last period reached), metrics and scene."""
         reached = self.k
         traces = {name: np.ascontiguousarray(arr[:reached]) for name, arr in self.traces.items()}
-        bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
-        good = slice(0, bad[0] if bad.size else reached)  # metrics over the finite samples
-        timing = self.scenario.timing
-        if good.stop:
-            metrics = compute_metrics(
-                traces["t"][good],
-                traces["f_e"][good],
-                traces["f_d"][good],
-                timing.contact_stage_s,
-                self.stable,
-                self._wall,
-                float(traces["t"][-1]) if reached else 0.0,
-                period_s=timing.period_s,
-            )
-        else:  # no sample (a strategy that failed before t = 0, or at its first period)
-            metrics = dict.fromkeys(METRIC_NAMES)
-            metrics.update(stable=self.stable, wall_time_s=self._wall, real_time_factor=0.0)
+        metrics = run_metrics(traces, reached, self.scenario.timing, self.stable, self._wall)
         metrics.update(self._polishing_metrics(traces))
         scene = None
         if self.capture_scene:
@@ -511,6 +485,51 @@ class Episode:
             parameters or {},
             self.signal_names,
         )
+
+
+def stop_message(sc: Scenario, t: float, f: float, u: float, x: float, reset: bool, lost: int) -> str:
+    """The ``stop_reason`` of a run the period's checks stopped at ``t`` [s] (true force ``f`` [N],
+    offset ``u`` [m], tip ``x`` [m] along the normal, MuJoCo's ``reset``, ``lost`` periods out of
+    contact), the first that applies of: diverged, force_limit, runaway, contact_lost."""
+    plant, timing = sc.plant, sc.timing
+    limit = plant.force_limit_n
+    if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or reset:
+        return f"diverged: non-finite or reset state at t = {t:.3f} s"
+    if abs(f) > limit:
+        return f"force_limit: contact force {f:.4g} N at t = {t:.3f} s beyond plant.force_limit_n = {limit:g} N"
+    if abs(x) > plant.max_excursion_m:
+        side = "inside" if x > 0 else "away from"
+        return (
+            f"runaway: the tip is {abs(x):.4g} m {side} the surface along the normal at t = {t:.3f} s, "
+            f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
+        )
+    since = t - (lost - 1) * timing.period_s
+    return (
+        f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
+        f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
+    )
+
+
+def run_metrics(traces: Mapping[str, np.ndarray], reached: int, timing, stable: bool, wall_s: float) -> dict:
+    """:func:`~fuzzy_foaic.bench.metrics.compute_metrics` of a run's traces up to ``reached`` periods,
+    over their finite samples (a diverged run's metrics stop at its first non-finite force); every
+    metric ``None`` without a sample (a strategy that failed before ``t = 0``)."""
+    bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
+    good = slice(0, bad[0] if bad.size else reached)
+    if good.stop:
+        return compute_metrics(
+            traces["t"][good],
+            traces["f_e"][good],
+            traces["f_d"][good],
+            timing.contact_stage_s,
+            stable,
+            wall_s,
+            float(traces["t"][-1]) if reached else 0.0,
+            period_s=timing.period_s,
+        )
+    metrics = dict.fromkeys(METRIC_NAMES)
+    metrics.update(stable=stable, wall_time_s=wall_s, real_time_factor=0.0)
+    return metrics
 
 
 def _inward(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:

@@ -29,6 +29,18 @@ import numpy as np
 import pinocchio as pin
 
 
+def damped_step(jac: np.ndarray, err: np.ndarray, damping_eye: np.ndarray, gram: np.ndarray, x: np.ndarray,
+                dq: np.ndarray) -> None:  # fmt: skip
+    """``dq = J^T (J J^T + lambda^2 I)^-1 e`` in MuJoCo's small dense routines (``mju_*``): ``jac``
+    (r, nv), ``err`` (r,), ``damping_eye`` = lambda^2 I (r, r); ``gram`` (r, r) and ``x`` (r,) are
+    work buffers, ``dq`` (nv,) the output."""
+    mujoco.mju_mulMatMatT(gram, jac, jac)
+    gram += damping_eye
+    mujoco.mju_cholFactor(gram, mujoco.mjMINVAL)  # SPD for damping > 0
+    mujoco.mju_cholSolve(x, gram, err)
+    mujoco.mju_mulMatTVec(dq, jac, x)
+
+
 class DampedLeastSquaresIK:
     """Tip pose -> joint positions for a Pinocchio model.
 
@@ -121,11 +133,7 @@ class DampedLeastSquaresIK:
                 break
             err[:] = (e0, e1, e2, -d1, d0)
             jac[:] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:5]
-            mujoco.mju_mulMatMatT(gram, jac, jac)
-            gram += self._damping_eye5
-            mujoco.mju_cholFactor(gram, mujoco.mjMINVAL)  # SPD for damping > 0
-            mujoco.mju_cholSolve(x, gram, err)
-            mujoco.mju_mulMatTVec(dq, jac, x)
+            damped_step(jac, err, self._damping_eye5, gram, x, dq)
             q += dq
             if clip:
                 np.clip(q, self.lower, self.upper, out=q)

@@ -24,6 +24,7 @@ import pinocchio as pin
 from . import dense
 from .base import ArmPlant, OneDofPlant, Plant
 from .friction import SHARE, SMOOTHING_M_S
+from .ik import damped_step
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
 _R = math.sqrt(0.5)
@@ -305,12 +306,7 @@ class VectorGroup:
             dq = np.empty((count, self.nv))
             gram, x = np.empty((5, 5)), np.empty(5)
             for k, j in enumerate(rows.tolist()):
-                jk = jac6[k, :5]
-                mujoco.mju_mulMatMatT(gram, jk, jk)
-                gram += self.damping_eye[j]
-                mujoco.mju_cholFactor(gram, mujoco.mjMINVAL)
-                mujoco.mju_cholSolve(x, gram, err[k])
-                mujoco.mju_mulMatTVec(dq[k], jk, x)
+                damped_step(jac6[k, :5], err[k], self.damping_eye[j], gram, x, dq[k])
         step = ~(error < self.tolerance[rows])  # below the tolerance the single run stops before the step
         q = np.where(step[:, None], q + dq, q)
         self.q_ik[rows] = q
