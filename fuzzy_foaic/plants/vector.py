@@ -54,119 +54,132 @@ def vector_key(plant: Plant) -> tuple | None:
     return None
 
 
+_ROW_LISTS = (
+    "plants", "models", "datas", "substeps", "sensor_views", "xmat_views", "tip_views", "tip_xmat_views",
+    "qpos_views", "qvel_views", "ctrl_views", "force_views", "gear_views", "bias_views", "range_views", "tip_ids",
+    "half_span", "solref_scales", "solref_damping", "keep_directions", "step_handles", "surface_of", "stiffness",
+    "ct_handles", "pin_pairs", "damping_eye",
+)  # fmt: skip
+"""A :class:`VectorGroup`'s per-world Python objects (one list entry per world)."""
+_ROW_SCALARS = {
+    "dt": float, "kp": float, "kd": float, "compensate": bool, "feedforward": bool, "tool_mass": float, "offset": float,
+    "friction_on": bool, "mu": float, "time_s": float, "x_c": float, "started": bool, "reset_flag": bool, "fn": float,
+    "lambda2": float, "tolerance": float, "surface_x": float, "path_of": np.intp, "height": float,
+    "path_count": np.intp, "joint_offset": float,
+}  # fmt: skip
+"""A :class:`VectorGroup`'s per-world numbers (one array entry per world)."""
+
+
 class VectorGroup:
     """Worlds of one :func:`vector_key`, stepped as arrays (module docstring)."""
 
     def __init__(self, plants: Sequence[Plant]) -> None:
-        self.plants = list(plants)
-        p0 = self.plants[0]
+        p0 = plants[0]
+        self.key = vector_key(p0)
         self.arm = isinstance(p0, ArmPlant)
         self.curved = self.arm and p0._workpiece is not None
         """On a workpiece (not the flat wall): the target, the normals and the depth per world."""
         self.nv = nv = p0.model.nv
-        n = len(self.plants)
-        self.models = [p.model for p in plants]
-        self.datas = [p.data for p in plants]
         self.period_s = p0.period_s
-        self.substeps = [p.substeps for p in plants]
-        self.dt = np.array([p.model.opt.timestep for p in plants])
-        col = np.array
-        self.kp = col([p.kp for p in plants])
-        self.kd = col([p.kd for p in plants])
-        self.damping = np.stack([p.joint_damping if p.joint_damping is not None else np.zeros(nv) for p in plants])
-        self.compensate = col([p.joint_damping is not None for p in plants])
-        self.feedforward = col([bool(p.force_feedforward) for p in plants])
-        self.tool_mass = col([p._tool_mass for p in plants])
-        self.normal = np.array([p._normal_tuple for p in plants])  # (n, 3): the observed force's direction
-        self.friction_normal = np.array([p._friction_normal for p in plants])  # (n, 3): the true normal
-        self.offset = col([p._surface_offset for p in plants])
-        self.friction_on = col([p._friction is not None for p in plants])
-        self.mu = col([p._friction.coefficient if p._friction is not None else 0.0 for p in plants])
-        # views into each world's MjData and MjModel (stable for the run)
-        self.sensor_views = [p._sensordata for p in plants]
-        self.force_adr = p0._force_adr
-        self.accel_adr = p0._accel_adr
-        if any(p._force_adr != self.force_adr or p._accel_adr != self.accel_adr for p in plants):
-            raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
-        self.xmat_views = [p._sensor_xmat for p in plants]
-        self.tip_views = [p._tip_xpos for p in plants]
-        self.tip_xmat_views = [p.data.site_xmat[p._tip_id] for p in plants]
-        self.qpos_views = [p._qpos for p in plants]
-        self.qvel_views = [p._qvel for p in plants]
-        self.ctrl_views = [p._motor_ctrl for p in plants]
-        self.solref_views = [p.surface._solref for p in plants]
-        self.solref_scale = col([p.surface._scale for p in plants])
-        fr = [p._friction for p in plants]
-        self.friction_rows = [f._rows if f is not None else None for f in fr]
-        self.force_views = [p.data.actuator_force[f._rows] if f is not None else _NO_FORCE for p, f in zip(plants, fr)]
-        self.gear_views = [f._gear if f is not None else None for f in fr]
-        self.bias_views = [f._damping if f is not None else None for f in fr]
-        self.range_views = [f._range if f is not None else None for f in fr]
-        self.tip_ids = [p._tip_id for p in plants]
-        self.directions = np.stack(
-            [np.array(f._directions) if f is not None else np.zeros((4, 3)) for f in fr]
-        )  # (n, 4, 3)
-        # the state the single run keeps in its plant
-        self.time_s = col([p.time_s for p in plants])
-        self.x_c = col([p.x_c for p in plants])
-        self.q_ref_prev = np.zeros((n, nv))
-        self.v_ref_prev = np.zeros((n, nv))
-        self.started = np.zeros(n, dtype=bool)
-        self.reset_flag = np.zeros(n, dtype=bool)
-        self.fn = col([p.contact_force() for p in plants])
-        self.vel6 = np.zeros((n, 6))
-        for j in range(n):
-            self._tip_velocity(j)
-        self.half_span = [0.5 * (p.substeps - 1) * p.model.opt.timestep for p in plants]
-        """``d.time`` to the period's midpoint [s], where ``k_e`` is taken (:meth:`Plant.advance`)."""
-        self.solref_scales = [float(p.surface._scale) for p in plants]
-        self.solref_damping = [-p.scenario.surface.damping_n_s_per_m * p.surface._scale for p in plants]
-        self.only_contact = [p.surface.only_contact for p in plants]
-        self.friction_list = [p._friction is not None for p in plants]
-        self.keep_directions = [
-            p._friction is not None and (bool(p.force_feedforward) or p.scenario.surface.normal_estimate != "nominal")
-            for p in plants
-        ]
-        """Worlds whose plant reads its friction's directions itself (the J^T f feed-forward, a
-        force-based normal estimate): the directions are given back to it each period."""
-        self.step_handles = [
-            (p.model, p.data, p._motor_ctrl, p.surface._solref, self.solref_damping[j], p.substeps, p._tip_id,
-             self.vel6[j] if p._friction is not None else None, p.surface.only_contact)
-            for j, p in enumerate(plants)
-        ]  # fmt: skip
-        """Per world what :meth:`advance` touches, in one tuple."""
-        surfaces: dict[tuple, int] = {}
-        self.surface_of = [
-            surfaces.setdefault((p.scenario.surface, p.surface._scale), len(surfaces)) for p in plants
-        ]
-        """Each world's surface stiffness law and ``solref`` scale (an index): worlds that share them share ``k_e(t)``."""
-        self.stiffness = [p.scenario.surface.stiffness for p in plants]
+        self.force_adr, self.accel_adr = p0._force_adr, p0._accel_adr
+        n = len(plants)
+        for name in _ROW_LISTS:
+            setattr(self, name, [None] * n)
+        for name, dtype in _ROW_SCALARS.items():
+            setattr(self, name, np.zeros(n, dtype=dtype))
+        for name, width in (("damping", nv), ("normal", 3), ("friction_normal", 3), ("q_ref_prev", nv),
+                            ("v_ref_prev", nv), ("vel6", 6)):  # fmt: skip
+            setattr(self, name, np.zeros((n, width)))
+        self.directions = np.zeros((n, 4, 3))
+        self._surfaces: dict[tuple, int] = {}
         if self.arm:
-            self.pin_pairs = [(p._ik.model, p._ik.data) for p in plants]
             self.frame_id = p0._ik.frame_id
-            self.q_ik = np.stack([p._q_ik for p in plants])
-            self.lambda2 = col([p._ik.lambda2 for p in plants])
-            self.damping_eye = [p._ik._damping_eye5 for p in plants]
-            self.tolerance = col([p._ik.tolerance for p in plants])
-            self.axis = np.stack([p.tool_rotation[:, 2] for p in plants])
-            self.surface_x = col([p._surface_x for p in plants])
-            paths: dict[tuple, list[int]] = {}
-            for j, p in enumerate(plants):
-                paths.setdefault((p.scenario.path, p.scenario.timing.contact_stage_s), []).append(j)
-            self.path_of = np.zeros(n, dtype=np.intp)
-            """Each world's stroke (an index into :attr:`paths`): the worlds of one stroke share ``y(t)``."""
-            self.paths = list(paths)
-            for g, members in enumerate(paths.values()):
-                self.path_of[members] = g
-            self.height = col([p.scenario.path.height_z_m for p in plants])
-            steps = max(p.scenario.timing.steps for p in plants) + 1
-            self.path_log = np.full((n, steps, 3), np.nan)
-            self.path_count = np.zeros(n, dtype=np.intp)
+            self.q_ik = np.zeros((n, nv))
+            self.axis = np.zeros((n, 3))
+            self._strokes: dict[tuple, int] = {}
+            self.paths: list[tuple] = []
+            self.path_log = np.full((n, max(p.scenario.timing.steps for p in plants) + 1, 3), np.nan)
+        for j, p in enumerate(plants):
+            self.load(j, p)
+
+    def load(self, j: int, p: Plant) -> None:
+        """Give row ``j`` to the plant ``p`` at rest (a world of the batch, or its next episode's
+        plant): every per-world value and view, the state the single run keeps in its plant."""
+        if vector_key(p) != self.key or p.period_s != self.period_s:
+            raise ValueError(f"VectorGroup: a {type(p).__name__} of another kind cannot join this group")
+        if p._force_adr != self.force_adr or p._accel_adr != self.accel_adr:
+            raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
+        self.plants[j] = p
+        self.models[j], self.datas[j] = p.model, p.data
+        self.substeps[j] = p.substeps
+        self.dt[j] = p.model.opt.timestep
+        self.kp[j], self.kd[j] = p.kp, p.kd
+        self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0
+        self.compensate[j] = p.joint_damping is not None
+        self.feedforward[j] = bool(p.force_feedforward)
+        self.tool_mass[j] = p._tool_mass
+        self.normal[j] = p._normal_tuple  # the observed force's direction
+        self.friction_normal[j] = p._friction_normal  # the true normal the friction acts in
+        self.offset[j] = p._surface_offset
+        f = p._friction
+        self.friction_on[j] = f is not None
+        self.mu[j] = f.coefficient if f is not None else 0.0
+        # views into the world's MjData and MjModel (stable for its episode)
+        self.sensor_views[j] = p._sensordata
+        self.xmat_views[j] = p._sensor_xmat
+        self.tip_views[j] = p._tip_xpos
+        self.tip_xmat_views[j] = p.data.site_xmat[p._tip_id]
+        self.qpos_views[j], self.qvel_views[j] = p._qpos, p._qvel
+        self.ctrl_views[j] = p._motor_ctrl
+        self.force_views[j] = p.data.actuator_force[f._rows] if f is not None else _NO_FORCE
+        self.gear_views[j] = f._gear if f is not None else None
+        self.bias_views[j] = f._damping if f is not None else None
+        self.range_views[j] = f._range if f is not None else None
+        self.tip_ids[j] = p._tip_id
+        self.directions[j] = f._directions if f is not None else 0.0
+        self.time_s[j] = p.time_s
+        self.x_c[j] = p.x_c
+        self.q_ref_prev[j] = 0.0
+        self.v_ref_prev[j] = 0.0
+        self.started[j] = False
+        self.reset_flag[j] = False
+        self.fn[j] = p.contact_force()
+        self.vel6[j] = 0.0
+        self._tip_velocity(j)
+        self.half_span[j] = 0.5 * (p.substeps - 1) * p.model.opt.timestep
+        self.solref_scales[j] = float(p.surface._scale)
+        self.solref_damping[j] = -p.scenario.surface.damping_n_s_per_m * p.surface._scale
+        self.keep_directions[j] = f is not None and (
+            bool(p.force_feedforward) or p.scenario.surface.normal_estimate != "nominal"
+        )
+        self.step_handles[j] = (p.model, p.data, p._motor_ctrl, p.surface._solref, self.solref_damping[j], p.substeps,
+                                p._tip_id, self.vel6[j] if f is not None else None, p.surface.only_contact)  # fmt: skip
+        self.surface_of[j] = self._surfaces.setdefault((p.scenario.surface, p.surface._scale), len(self._surfaces))
+        self.stiffness[j] = p.scenario.surface.stiffness
+        self.ct_handles[j] = (p.pin_model, p.pin_data, p._qpos, p._qvel)
+        if self.arm:
+            self.pin_pairs[j] = (p._ik.model, p._ik.data)
+            self.q_ik[j] = p._q_ik
+            self.lambda2[j] = p._ik.lambda2
+            self.damping_eye[j] = p._ik._damping_eye5
+            self.tolerance[j] = p._ik.tolerance
+            self.axis[j] = p.tool_rotation[:, 2]
+            self.surface_x[j] = p._surface_x
+            stroke = (p.scenario.path, p.scenario.timing.contact_stage_s)
+            if stroke not in self._strokes:
+                self._strokes[stroke] = len(self.paths)
+                self.paths.append(stroke)
+            self.path_of[j] = self._strokes[stroke]
+            self.height[j] = p.scenario.path.height_z_m
+            steps = p.scenario.timing.steps + 1
+            if steps > self.path_log.shape[1]:
+                grown = np.full((len(self.plants), steps, 3), np.nan)
+                grown[:, : self.path_log.shape[1]] = self.path_log
+                self.path_log = grown
+            self.path_log[j] = np.nan
+            self.path_count[j] = 0
         else:
-            self.joint_offset = col([p._offset for p in plants])
-        self.ct_handles = [(p.pin_model, p.pin_data, p._qpos, p._qvel) for p in plants]
-        """Per world what ``rnea`` takes besides the acceleration: the controller's model and data, ``q``, ``v``."""
-        self.ff_frame = [p._tip_frame for p in plants]
+            self.joint_offset[j] = p._offset
 
     # ------------------------------------------------------------------ per world, in C
 
