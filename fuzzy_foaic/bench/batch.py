@@ -40,6 +40,18 @@ _BLOCK = 256
 """Periods of noise drawn at once per world (the same numbers as one draw a period)."""
 
 
+def _law_values(law, times: np.ndarray, desired: bool) -> np.ndarray:
+    """``f_d(t)`` (``desired``: ``law`` is ``(force, contact stage)``) or ``k_e(t)`` (``law`` a surface)
+    at each of ``times``, computed once per distinct time (the worlds of a run share theirs)."""
+    first = float(times[0])
+    if times.min() == times.max():
+        value = law[0].desired(first, law[1]) if desired else law.stiffness(first)
+        return np.full(times.size, value)
+    if desired:
+        return np.array([law[0].desired(float(t), law[1]) for t in times.tolist()])
+    return np.array([law.stiffness(float(t)) for t in times.tolist()])
+
+
 def _shared(values: Sequence) -> list[tuple[object, np.ndarray]]:
     """``[(value, worlds)]``: the worlds that share each distinct value (computed once a period)."""
     out: dict = {}
@@ -68,50 +80,94 @@ def run_lockstep(specs: Sequence[RunSpec], traces: bool = True) -> list[RunResul
 
 
 class Lockstep:
-    """The state of a batch: the plants, the strategies, and per world its records and checks."""
+    """The state of a batch: the plants, the strategies, and per world its records and checks.
 
-    def __init__(self, specs: Sequence[RunSpec], traces: bool = True) -> None:
+    :meth:`run` steps every world to its end. :meth:`observe` and :meth:`act` are its period in
+    two halves, for a driver that chooses the offsets itself (``strategies=False``: the vector
+    environment, :mod:`fuzzy_foaic.gym.vector`); each world keeps its own period count, and
+    :meth:`restart` gives a world its next run in place."""
+
+    def __init__(self, specs: Sequence[RunSpec], traces: bool = True, strategies: bool = True) -> None:
         self.period_s = _check_batch(specs)
         self.start = time.perf_counter()
         self.specs = list(specs)
         self.traces = traces
         scenarios = [s.scenario for s in specs]
-        self.groups = StrategyGroups(specs, signals=traces)
+        self.groups = StrategyGroups(specs, signals=traces) if strategies else None
         self.plants = PlantBatch(scenarios)
         n = self.n = len(specs)
-        self.steps = np.array([sc.timing.steps + 1 for sc in scenarios])
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
-        self.table = np.full((n, int(self.steps.max()), len(self.columns)), np.nan)
+        self.steps = np.zeros(n, dtype=np.intp)
+        self.table = np.full((n, max(sc.timing.steps for sc in scenarios) + 1, len(self.columns)), np.nan)
+        self.k = np.zeros(n, dtype=np.intp)
+        """Each world's period (its ``t = k T``)."""
         self.reached = np.zeros(n, dtype=np.intp)
         self.done = np.zeros(n, dtype=bool)
         self.stable = np.ones(n, dtype=bool)
         self.reasons: list[str | None] = [None] * n
         self.lost = np.zeros(n, dtype=np.int64)
-        col = np.array
-        self.contact_stage = col([sc.timing.contact_stage_s for sc in scenarios])
-        self.force_limit = col([sc.plant.force_limit_n for sc in scenarios])
-        self.excursion = col([sc.plant.max_excursion_m for sc in scenarios])
-        self.lost_limit = col([sc.plant.contact_lost_tolerance_s + 1e-12 for sc in scenarios])
-        self.noise_std = col([sc.sensor.noise_std_n for sc in scenarios])
-        self.noisy = np.nonzero(self.noise_std)[0]
-        self.rngs = [np.random.default_rng(sc.seed) for sc in scenarios]
+        for name in ("contact_stage", "force_limit", "excursion", "lost_limit", "noise_std"):
+            setattr(self, name, np.zeros(n))
+        self.rngs: list[np.random.Generator] = [None] * n  # type: ignore[list-item]
         self.noise = np.zeros((n, _BLOCK))
         self.sensors: dict[int, ForceSensorPipeline] = {}
         self.guards: dict[int, ForceGuard] = {}
-        for i, sc in enumerate(scenarios):
-            sensor = ForceSensorPipeline(sc.sensor, sc.timing.period_s)
-            if not sensor.identity:
-                sensor.reset(self.plants.rest_force(i))
-                self.sensors[i] = sensor
-            pp = sc.plant
-            if pp.force_guard_n > 0.0:
-                self.guards[i] = ForceGuard(
-                    pp.force_guard_n, pp.force_guard_release_fraction, pp.force_guard_retract_m_s, self.period_s
-                )
-        self.desired = _shared([(sc.force, sc.timing.contact_stage_s) for sc in scenarios])
-        self.stiffness = _shared([sc.surface for sc in scenarios])
-        for i, reason in self.groups.failed.items():  # a plug-in that failed in its constructor or reset()
-            self._fail(i, reason)
+        self.signal_tables: list[dict[str, np.ndarray]] = [{} for _ in range(n)]
+        """The driver's signals per world (``strategies=False``; the groups keep the strategies')."""
+        for i, spec in enumerate(specs):
+            self._setup(i, spec)
+        self._laws()
+        if self.groups is not None:
+            for i, reason in self.groups.failed.items():  # a plug-in that failed in its constructor or reset()
+                self._fail(i, reason)
+        self.f_obs = np.zeros(n)
+        self.f_d = np.zeros(n)
+        self.k_e = np.zeros(n)
+
+    def _setup(self, i: int, spec: RunSpec) -> None:
+        """World ``i``'s records, checks, noise, sensor stages and guard for ``spec`` (its plant at rest)."""
+        sc = spec.scenario
+        self.specs[i] = spec
+        self.steps[i] = sc.timing.steps + 1
+        if self.steps[i] > self.table.shape[1]:
+            grown = np.full((self.n, int(self.steps[i]), len(self.columns)), np.nan)
+            grown[:, : self.table.shape[1]] = self.table
+            self.table = grown
+        self.table[i] = np.nan
+        self.k[i] = self.reached[i] = self.lost[i] = 0
+        self.done[i], self.stable[i], self.reasons[i] = False, True, None
+        self.contact_stage[i] = sc.timing.contact_stage_s
+        self.force_limit[i] = sc.plant.force_limit_n
+        self.excursion[i] = sc.plant.max_excursion_m
+        self.lost_limit[i] = sc.plant.contact_lost_tolerance_s + 1e-12
+        self.noise_std[i] = sc.sensor.noise_std_n
+        self.rngs[i] = np.random.default_rng(sc.seed)
+        self.signal_tables[i] = {}
+        self.sensors.pop(i, None)
+        self.guards.pop(i, None)
+        sensor = ForceSensorPipeline(sc.sensor, sc.timing.period_s)
+        if not sensor.identity:
+            sensor.reset(self.plants.rest_force(i))
+            self.sensors[i] = sensor
+        pp = sc.plant
+        if pp.force_guard_n > 0.0:
+            self.guards[i] = ForceGuard(
+                pp.force_guard_n, pp.force_guard_release_fraction, pp.force_guard_retract_m_s, self.period_s
+            )
+
+    def _laws(self) -> None:
+        """The worlds that share a force law and a surface (their ``f_d(t)``, ``k_e(t)`` computed once)."""
+        self.desired = _shared([(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs])
+        self.stiffness = _shared([s.scenario.surface for s in self.specs])
+        self.noisy = np.nonzero(self.noise_std)[0]
+
+    def restart(self, i: int, spec: RunSpec) -> None:
+        """World ``i`` starts ``spec`` (the same plant kind and control period) at ``t = 0``."""
+        if spec.scenario.timing.period_s != self.period_s:
+            raise ScenarioError("timing.period_s: a restarted world keeps the batch's control period")
+        self.plants.replace(i, spec.scenario)
+        self._setup(i, spec)
+        self._laws()
 
     def _fail(self, i: int, reason: str) -> None:
         self.stable[i] = False
@@ -121,60 +177,86 @@ class Lockstep:
     def run(self, max_periods: int | None = None) -> list[RunResult]:
         """Step every world to its end (``max_periods``: stop after that many periods, the worlds
         then reported as far as they got: for measurements only); their results, in order."""
-        n, plants, period_s = self.n, self.plants, self.period_s
-        f_obs = np.zeros(n)
-        f_d = np.zeros(n)
-        k_e = np.zeros(n)
         alive = np.nonzero(~self.done)[0]
         k = 0
         while alive.size and (max_periods is None or k < max_periods):
-            t = k * period_s
-            if k % _BLOCK == 0:
-                for i in self.noisy:
-                    self.noise[i] = self.rngs[i].standard_normal(_BLOCK)
-            for (force, stage), idx in self.desired:
-                f_d[idx] = force.desired(t, stage)
-            for surface, idx in self.stiffness:
-                k_e[idx] = surface.stiffness(t)
-            f_e, x, raw = plants.observe(alive)
-            obs = raw + self.noise_std[alive] * self.noise[alive, k % _BLOCK]
-            for j in np.nonzero([i in self.sensors for i in alive])[0] if self.sensors else ():
-                obs[j] = self.sensors[int(alive[j])].process(float(obs[j]), t)
-            f_obs[alive] = obs
-            u, errors = self.groups.step(f_obs, f_d, k, t)
+            t, _, f_e, x, k_e = self.observe(alive)
+            u, errors = self.groups.step(self.f_obs, self.f_d, k, float(t[0]))
             for i, reason in errors.items():
                 self._fail(i, reason)
             if errors:
                 keep = ~self.done[alive]
-                alive, f_e, x, obs = alive[keep], f_e[keep], x[keep], obs[keep]
-            u_a = u[alive]
-            x_c = plants.x_r[alive] + u_a
-            for j in np.nonzero([i in self.guards for i in alive])[0] if self.guards else ():
-                i = int(alive[j])
-                x_c[j] = self.guards[i].command(float(obs[j]), float(x_c[j]), plants.last_command(i))
-            row = {"t": t, "f_e": f_e, "f_obs": obs, "f_d": f_d[alive], "k_e": k_e[alive], "x": x, "x_c": x_c, "u": u_a}
-            self.table[alive, k] = np.stack([np.broadcast_to(row[c], alive.shape) for c in self.columns], axis=1)
-            self.reached[alive] = k + 1
-            stop = self._check(alive, t, f_e, u_a, x)
-            last = k == self.steps[alive] - 1
-            self.done[alive[last]] = True
-            go = ~stop & ~last
-            if go.any():
-                commanded = alive[go]
-                for i in plants.command(commanded, x_c[go]):
-                    self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {t:.3f} s")
-                plants.advance(commanded[~self.done[commanded]])
+                alive, f_e, x, k_e = alive[keep], f_e[keep], x[keep], k_e[keep]
+            self.act(alive, u[alive], f_e, x, k_e)
             ended = alive[self.done[alive]]
             if ended.size:  # their strategies' lanes step on with a zero force error (not recorded)
-                f_obs[ended] = 0.0
-                f_d[ended] = 0.0
+                self.f_obs[ended] = 0.0
+                self.f_d[ended] = 0.0
                 alive = alive[~self.done[alive]]
             k += 1
-        plants.finish()
-        wall = (time.perf_counter() - self.start) / n
-        return [self._result(i, wall) for i in range(n)]
+        wall = (time.perf_counter() - self.start) / self.n
+        return [self._result(i, wall) for i in range(self.n)]
 
-    def _check(self, alive: np.ndarray, t: float, f: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
+    def observe(self, alive: np.ndarray):
+        """The observation of each world of ``alive`` at its period: ``(t, f_obs, f_e, x, k_e)``
+        (arrays in ``alive``'s order; ``f_obs`` and ``f_d`` also kept in :attr:`f_obs`, :attr:`f_d`
+        for every world)."""
+        k = self.k[alive]
+        t = k * self.period_s
+        refill = self.noisy[(self.k[self.noisy] % _BLOCK == 0) & ~self.done[self.noisy]]
+        for i in refill:
+            self.noise[i] = self.rngs[i].standard_normal(_BLOCK)
+        for law, idx in self.desired:
+            self.f_d[idx] = _law_values(law, self.k[idx] * self.period_s, True)
+        for law, idx in self.stiffness:
+            self.k_e[idx] = _law_values(law, self.k[idx] * self.period_s, False)
+        self.f_d[self.done] = 0.0  # a world that is done: a zero force error for its strategy's lanes
+        k_e = self.k_e[alive]
+        f_e, x, raw = self.plants.observe(alive)
+        obs = raw + self.noise_std[alive] * self.noise[alive, k % _BLOCK]
+        for j in np.nonzero([i in self.sensors for i in alive])[0] if self.sensors else ():
+            obs[j] = self.sensors[int(alive[j])].process(float(obs[j]), float(t[j]))
+        self.f_obs[alive] = obs
+        return t, obs, f_e, x, k_e
+
+    def act(self, alive: np.ndarray, u: np.ndarray, f_e: np.ndarray, x: np.ndarray, k_e: np.ndarray) -> None:
+        """Finish the period of each world of ``alive`` with its offset ``u`` [m] (what
+        :meth:`~fuzzy_foaic.bench.loop.Episode.step` does): the guard, the record, the checks, the
+        inner loop and the physics; a world that stops is :attr:`done`."""
+        plants = self.plants
+        k = self.k[alive]
+        t = k * self.period_s
+        obs = self.f_obs[alive]
+        x_c = plants.x_r[alive] + u
+        for j in np.nonzero([i in self.guards for i in alive])[0] if self.guards else ():
+            i = int(alive[j])
+            x_c[j] = self.guards[i].command(float(obs[j]), float(x_c[j]), plants.last_command(i))
+        row = {"t": t, "f_e": f_e, "f_obs": obs, "f_d": self.f_d[alive], "k_e": k_e, "x": x, "x_c": x_c, "u": u}
+        self.table[alive, k] = np.stack([row[c] for c in self.columns], axis=1)
+        self.reached[alive] = k + 1
+        stop = self._check(alive, t, f_e, u, x)
+        last = k == self.steps[alive] - 1
+        self.done[alive[last]] = True
+        go = ~stop & ~last
+        if go.any():
+            commanded = alive[go]
+            times = dict(zip(alive.tolist(), t.tolist()))
+            for i in plants.command(commanded, x_c[go]):
+                self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {times[i]:.3f} s")
+            plants.advance(commanded[~self.done[commanded]])
+        self.k[alive] = k + 1
+
+    def record_signals(self, i: int, signals: dict[str, float]) -> None:
+        """World ``i``'s signals of its current period (a driver's: ``strategies=False``)."""
+        k = int(self.k[i])
+        table = self.signal_tables[i]
+        for name, value in signals.items():
+            arr = table.get(name)
+            if arr is None:
+                arr = table[name] = np.full(int(self.steps[i]), np.nan)
+            arr[k] = value
+
+    def _check(self, alive: np.ndarray, t: np.ndarray, f: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The checks of :meth:`~fuzzy_foaic.bench.loop.Episode._divergence` on every world of
         ``alive`` at once; the flagged ones fail with its message. Returns the flags."""
         reset = self.plants.resets(alive)
@@ -187,25 +269,39 @@ class Lockstep:
         bad |= out & (lost * self.period_s > self.lost_limit[alive])
         for j in np.nonzero(bad)[0]:
             i = int(alive[j])
-            reason = stop_message(self.specs[i].scenario, t, float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]))
+            reason = stop_message(
+                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j])
+            )
             self._fail(i, reason)
         return bad
 
-    def _result(self, i: int, wall: float) -> RunResult:
+    def result(self, i: int, name: str = "", parameters: dict | None = None) -> RunResult:
+        """World ``i``'s result so far (a driver's run: its strategy's table name and parameters)."""
+        return self._result(i, (time.perf_counter() - self.start) / self.n, name, parameters)
+
+    def _result(self, i: int, wall: float, name: str = "", parameters: dict | None = None) -> RunResult:
         """World ``i``'s :class:`RunResult`, as :meth:`~fuzzy_foaic.bench.loop.Episode.result` builds it."""
         spec, reached = self.specs[i], int(self.reached[i])
         out = {name: np.ascontiguousarray(self.table[i, :reached, c]) for c, name in enumerate(self.columns)}
-        signals = self.groups.signals(i, reached) if self.traces else {}
+        signals = {}
+        if self.traces:
+            if self.groups is not None:
+                signals = self.groups.signals(i, reached)
+            else:
+                signals = {n: np.ascontiguousarray(a[:reached]) for n, a in self.signal_tables[i].items()}
         out.update(signals)
         timing = spec.scenario.timing
         stable = bool(self.stable[i])
         metrics = run_metrics(out, reached, timing, stable, wall)
         g = self.guards.get(i)
         metrics.update({"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0})
+        self.plants.finish(i)
         metrics.update(self.plants.path_metrics(i, out["t"], timing.contact_stage_s))
-        name, parameters = self.groups.identity(i)
+        if self.groups is not None:
+            name, parameters = self.groups.identity(i)
         return RunResult(
-            spec, out, metrics, self.plants.warnings(i), None, self.reasons[i], name or spec.strategy, parameters, tuple(signals)
+            spec, out, metrics, self.plants.warnings(i), None, self.reasons[i], name or spec.strategy, parameters or {},
+            tuple(signals),
         )
 
 

@@ -32,6 +32,7 @@ class PlantBatch:
 
     def __init__(self, scenarios: Sequence[Scenario], vectorise: bool = True) -> None:
         self.plants: list[Plant] = [make_plant(sc) for sc in scenarios]
+        self._vectorise = vectorise
         self.x_r = np.array([p.reference_position for p in self.plants])
         """Each world's reference ``x_r`` [m along its normal]."""
         keys: dict[tuple, list[int]] = {}
@@ -144,10 +145,25 @@ class PlantBatch:
             self.plants[int(worlds[pos])].advance()
         self._pending = {}
 
-    def finish(self) -> None:
-        """After the last period: what the plants' own metrics read (the arms' path logs)."""
-        for group in self.groups:
-            group.finish()
+    def finish(self, i: int) -> None:
+        """After world ``i``'s last period: what its plant's own metrics read (an arm's path log)."""
+        where = self._where.get(i)
+        if where is not None:
+            self.groups[where[0]].finish(where[1])
+
+    def replace(self, i: int, scenario: Scenario) -> None:
+        """World ``i`` takes a new plant for ``scenario`` (built as a single run builds it), at rest:
+        its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.vector.vector_key`)."""
+        plant = make_plant(scenario)
+        where = self._where.get(i)
+        if where is None:
+            if vector_key(plant) is not None and self._vectorise:
+                raise ValueError(f"world {i}: a {type(plant).__name__} cannot take the place of a world of another kind")
+            self.plants[i] = plant
+        else:
+            self.groups[where[0]].load(where[1], plant)
+            self.plants[i] = plant
+        self.x_r[i] = plant.reference_position
 
     def path_metrics(self, i: int, t: np.ndarray, contact_stage_s: float) -> dict:
         return self.plants[i].path_metrics(t, contact_stage_s)

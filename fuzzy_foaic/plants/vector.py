@@ -424,9 +424,8 @@ class VectorGroup:
         damping = np.stack([along, diagonal, across, diagonal], axis=1)
         return gear, damping, limit
 
-    def finish(self) -> None:
-        """Give each plant the path log the single run would have kept (for its path metrics)."""
+    def finish(self, j: int) -> None:
+        """Give world ``j``'s plant the path log the single run would have kept (for its path metrics)."""
         if self.arm and not self.curved:  # a workpiece's plant kept its own log
-            for j, p in enumerate(self.plants):
-                c = int(self.path_count[j])
-                p._path_log = [tuple(row) for row in self.path_log[j, :c].tolist()]
+            c = int(self.path_count[j])
+            self.plants[j]._path_log = [tuple(row) for row in self.path_log[j, :c].tolist()]
