@@ -123,6 +123,9 @@ class Lockstep:
         self.f_obs = np.zeros(n)
         self.f_d = np.zeros(n)
         self.k_e = np.zeros(n)
+        self.f_e = np.zeros(n)
+        self.x = np.zeros(n)
+        """The last observation of every world: observed, desired, true force [N], stiffness [N/m], tip [m]."""
 
     def _setup(self, i: int, spec: RunSpec) -> None:
         """World ``i``'s records, checks, noise, sensor stages and guard for ``spec`` (its plant at rest)."""
@@ -159,7 +162,6 @@ class Lockstep:
         """The worlds that share a force law and a surface (their ``f_d(t)``, ``k_e(t)`` computed once)."""
         self.desired = _shared([(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs])
         self.stiffness = _shared([s.scenario.surface for s in self.specs])
-        self.noisy = np.nonzero(self.noise_std)[0]
 
     def restart(self, i: int, spec: RunSpec) -> None:
         """World ``i`` starts ``spec`` (the same plant kind and control period) at ``t = 0``."""
@@ -203,7 +205,7 @@ class Lockstep:
         for every world)."""
         k = self.k[alive]
         t = k * self.period_s
-        refill = self.noisy[(self.k[self.noisy] % _BLOCK == 0) & ~self.done[self.noisy]]
+        refill = alive[(k % _BLOCK == 0) & (self.noise_std[alive] != 0.0)]  # each observed once a period
         for i in refill:
             self.noise[i] = self.rngs[i].standard_normal(_BLOCK)
         for law, idx in self.desired:
@@ -217,6 +219,8 @@ class Lockstep:
         for j in np.nonzero([i in self.sensors for i in alive])[0] if self.sensors else ():
             obs[j] = self.sensors[int(alive[j])].process(float(obs[j]), float(t[j]))
         self.f_obs[alive] = obs
+        self.f_e[alive] = f_e
+        self.x[alive] = x
         return t, obs, f_e, x, k_e
 
     def act(self, alive: np.ndarray, u: np.ndarray, f_e: np.ndarray, x: np.ndarray, k_e: np.ndarray) -> None:

@@ -8,17 +8,27 @@ entry points, so something must import it)::
 
     env = gymnasium.make("fuzzy_foaic/Polishing-v0", scenario="puma560-sine", action_mode="residual")
 
-or, without the import, ``gymnasium.make("fuzzy_foaic.gym:fuzzy_foaic/Polishing-v0", ...)``
+or, without the import, ``gymnasium.make("fuzzy_foaic.gym:fuzzy_foaic/Polishing-v0", ...)``.
+Many worlds in lockstep (:class:`PolishingVectorEnv`, the batched engine)::
+
+    envs = gymnasium.make_vec("fuzzy_foaic/Polishing-v0", num_envs=64, vectorization_mode="vector_entry_point")
+
 (Gymnasium imports the module named before the colon). See ``docs/gym.md``.
 """
 
 from gymnasium.envs.registration import register, registry
 
 from .env import PolishingEnv, RewardParams
+from .vector import PolishingVectorEnv
 
 ENV_ID = "fuzzy_foaic/Polishing-v0"
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="fuzzy_foaic.gym.env:PolishingEnv", disable_env_checker=False)
+    register(
+        id=ENV_ID,
+        entry_point="fuzzy_foaic.gym.env:PolishingEnv",
+        vector_entry_point="fuzzy_foaic.gym.vector:PolishingVectorEnv",
+        disable_env_checker=False,
+    )
 
-__all__ = ["ENV_ID", "PolishingEnv", "RewardParams"]
+__all__ = ["ENV_ID", "PolishingEnv", "PolishingVectorEnv", "RewardParams"]

@@ -199,34 +199,13 @@ class PolishingEnv(gym.Env):
         current = self._episode.scenario if self._episode is not None else None
         if current is not None and scenario == current and scenario.strategy_tables == current.strategy_tables:
             return
-        base = None
-        if self.action_mode != "offset":
-            base = build_strategy(self.base_name, scenario).strategy
-        self._controller = PolicyStrategy(
-            None,
-            self.action_mode,
-            base,
-            period_s=scenario.timing.period_s,
-            contact_stage_s=scenario.timing.contact_stage_s,
-            action_bounds=self.action_bounds,
-            observation_bounds=self.observation_bounds,
-            name=f"gym-{self.action_mode}",
+        self._controller = make_controller(
+            self.action_mode, self.base_name, scenario, self.action_bounds, self.observation_bounds
         )
         self._episode = Episode(scenario)
 
     def _draw_scenario(self, seed: int | None) -> Scenario:
-        rng = self.np_random
-        noise_seed = seed % SEED_MODULUS if seed is not None else int(rng.integers(SEED_MODULUS))
-        sc = self.scenario
-        self.conditions = {}
-        if self.study is not None:
-            u = rng.random(len(self.study.vary))
-            for j, dist in enumerate(self.study.vary):
-                value = dist.value(float(u[j]))
-                self.conditions[dist.key] = value
-                sc = with_override(sc, dist.key, value)
-        if sc.seed != noise_seed:
-            sc = dataclasses.replace(sc, seed=noise_seed)
+        sc, self.conditions = draw_scenario(self.scenario, self.study, self.np_random, seed)
         return sc
 
     @property
@@ -294,12 +273,54 @@ class PolishingEnv(gym.Env):
         return obs, float(reward), terminated, truncated, info
 
     def _cost(self, f_e: float, f_d: float, t: float) -> float:
-        rp, scale = self.reward_params, self._force_scale
-        err = f_e - f_d
-        cost = abs(err) / scale
-        if t < self._episode_scenario.timing.contact_stage_s and err > 0.0:
-            cost += rp.overshoot_weight * err / scale
-        return min(rp.cost_cap, cost) if math.isfinite(cost) else rp.cost_cap
+        return period_cost(self.reward_params, self._force_scale, self._episode_scenario, f_e, f_d, t)
+
+
+def make_controller(
+    action_mode: str, base_name: str, scenario: Scenario, action_bounds: ActionBounds, observation_bounds: ObservationBounds
+) -> PolicyStrategy:
+    """The :class:`~fuzzy_foaic.control.policy.PolicyStrategy` that turns actions into offsets for
+    ``scenario`` (its base strategy built by the bench from the scenario's tables)."""
+    base = None
+    if action_mode != "offset":
+        base = build_strategy(base_name, scenario).strategy
+    return PolicyStrategy(
+        None,
+        action_mode,
+        base,
+        period_s=scenario.timing.period_s,
+        contact_stage_s=scenario.timing.contact_stage_s,
+        action_bounds=action_bounds,
+        observation_bounds=observation_bounds,
+        name=f"gym-{action_mode}",
+    )
+
+
+def draw_scenario(scenario: Scenario, study, rng: np.random.Generator, seed: int | None) -> tuple[Scenario, dict]:
+    """An episode's scenario: ``scenario`` with the noise seed ``seed mod 2^32`` (drawn from ``rng``
+    without one) and, with a study, its varied keys drawn from ``rng``; and those keys' values."""
+    noise_seed = seed % SEED_MODULUS if seed is not None else int(rng.integers(SEED_MODULUS))
+    sc = scenario
+    conditions: dict[str, Any] = {}
+    if study is not None:
+        u = rng.random(len(study.vary))
+        for j, dist in enumerate(study.vary):
+            value = dist.value(float(u[j]))
+            conditions[dist.key] = value
+            sc = with_override(sc, dist.key, value)
+    if sc.seed != noise_seed:
+        sc = dataclasses.replace(sc, seed=noise_seed)
+    return sc, conditions
+
+
+def period_cost(rp: RewardParams, scale: float, scenario: Scenario, f_e: float, f_d: float, t: float) -> float:
+    """The cost of one period (module docstring): ``|f_e - f_d| / F`` plus the weighted overshoot in
+    the contact stage, capped at ``cost_cap``."""
+    err = f_e - f_d
+    cost = abs(err) / scale
+    if t < scenario.timing.contact_stage_s and err > 0.0:
+        cost += rp.overshoot_weight * err / scale
+    return min(rp.cost_cap, cost) if math.isfinite(cost) else rp.cost_cap
 
 
 __all__ = ["PolishingEnv", "RewardParams", "StrategyError", "ScenarioError"]
