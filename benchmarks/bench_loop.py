@@ -113,8 +113,8 @@ PARTS = (
 def parts_us(spec: RunSpec) -> dict[str, float]:
     """Microseconds per period of each part of the loop, timed inside one run of :func:`run`
     (the parts' methods wrapped on their classes for that run)."""
+    from fuzzy_foaic import plants
     from fuzzy_foaic.bench import loop
-    from fuzzy_foaic.plants import base
 
     spent: dict[str, float] = {}
     patched = []
@@ -132,7 +132,7 @@ def parts_us(spec: RunSpec) -> dict[str, float]:
         setattr(owner, attr, wrapper)
 
     strategy_class = type(loop.build_strategy(spec.strategy, spec.scenario).strategy)
-    owners = {"Episode": loop.Episode, "Plant": base.Plant, "ArmPlant": base.ArmPlant, "mujoco": mujoco}
+    owners = {"Episode": loop.Episode, "Plant": plants.Plant, "ArmPlant": plants.ArmPlant, "mujoco": mujoco}
     owners["strategy"] = strategy_class
     for owner, attr, key in PARTS:
         timed(owners[owner], attr, key)

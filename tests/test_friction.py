@@ -18,7 +18,7 @@ import pytest
 
 from fuzzy_foaic.assets import scenarios_dir
 from fuzzy_foaic.bench.loop import Episode, build_strategy
-from fuzzy_foaic.plants.base import OneDofPlant
+from fuzzy_foaic.plants import OneDofPlant
 from fuzzy_foaic.plants.friction import (
     ACTUATORS,
     OCTAGON_BOUND,

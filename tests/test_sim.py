@@ -161,12 +161,12 @@ def test_python_dash_m_is_the_cli():
 
 
 def test_missing_model_file_is_a_clear_error(monkeypatch, tmp_path):
-    from fuzzy_foaic.plants import base as plant_module
+    from fuzzy_foaic.plants import make_plant, models
     from fuzzy_foaic.scenario import ScenarioError
 
-    monkeypatch.setattr(plant_module, "models_dir", lambda: tmp_path)
+    monkeypatch.setattr(models, "models_dir", lambda: tmp_path)
     with pytest.raises(ScenarioError, match="plant.model: model file .*onedof.xml not found"):
-        plant_module.make_plant(load_scenario("scenarios/onedof-constant.toml"))
+        make_plant(load_scenario("scenarios/onedof-constant.toml"))
 
 
 def test_metrics_converge_at_first_order_in_the_physics_step():

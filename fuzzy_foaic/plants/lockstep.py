@@ -15,7 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..scenario import Scenario
-from .base import Plant, make_plant
+from .base import Plant
+from .kinds import make_plant
 from .vector import VectorGroup, vector_key
 
 MAX_VALUE = Plant.MAX_VALUE

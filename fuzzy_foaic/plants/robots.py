@@ -33,6 +33,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from .models import model_path
+
 
 @dataclass(frozen=True)
 class ArmDescription:
@@ -135,8 +137,6 @@ _PREFIX = "puma560_tool/"
 def tool_spec() -> mujoco.MjSpec:
     """``models/puma560.xml``, whose ``tool`` body (wrist F/T site, accelerometer site at the tool's
     centre of mass, shank and ball tip) every arm carries."""
-    from .base import model_path
-
     return mujoco.MjSpec.from_file(str(model_path("puma560.xml")))
 
 

@@ -22,9 +22,11 @@ import numpy as np
 import pinocchio as pin
 
 from . import dense
-from .base import ArmPlant, OneDofPlant, Plant
+from .arm import ArmPlant
+from .base import Plant
 from .friction import SHARE, SMOOTHING_M_S
 from .ik import damped_step
+from .onedof import OneDofPlant
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
 _R = math.sqrt(0.5)
@@ -45,7 +47,7 @@ def _gather(views: list[np.ndarray], rows: list[int]) -> np.ndarray:
 def vector_key(plant: Plant) -> tuple | None:
     """The group a plant's world can join (the 1-DOF; an arm on the flat wall, or on a workpiece,
     whose geometry each world then computes through its plant's own
-    :meth:`~fuzzy_foaic.plants.base.ArmPlant.workpiece_target`), or ``None`` (stepped through its
+    :meth:`~fuzzy_foaic.plants.arm.ArmPlant.workpiece_target`), or ``None`` (stepped through its
     plant's methods)."""
     if isinstance(plant, OneDofPlant):
         return (type(plant), plant.model.nv)

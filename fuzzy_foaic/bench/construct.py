@@ -1,0 +1,200 @@
+"""A run's strategy built from its scenario: the parameters validated, a plug-in's faults worded.
+
+:func:`strategy_kwargs` resolves a strategy name and validates its ``[strategy.<name>]`` table
+(over the shared groups); :func:`build_strategy` builds it with the scenario's period;
+:func:`check_strategy_tables` refuses, before any run, a table that names no strategy. A
+plug-in that raises or gives a non-number makes its run a failed one
+(:func:`strategy_error`); a built-in's exception is this package's bug (:func:`_reraise_if_ours`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import inspect
+import numbers
+import typing
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..control.interface import Strategy
+from ..control.params import build_params
+from ..control.registry import GROUP_NAMES, StrategyError, available, builtin_names, resolve
+from ..scenario import Scenario, ScenarioError
+
+TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
+"""Sampled signals of a run, one value per control period: time [s], true and observed
+normal force [N], desired force [N], surface stiffness [N/m], tip and commanded tip
+position along ``n`` relative to the true surface [m], offset ``u`` [m]. The strategy's
+own ``signals()`` (the built-ins: ``sigma``, ``rho`` [m/s]) are traces too."""
+_TRACE_SET = frozenset(TRACE_NAMES)
+
+
+@dataclass(frozen=True)
+class BuiltStrategy:
+    strategy: Strategy
+    name: str
+    parameters: dict
+
+
+def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]:
+    """Resolve ``spec`` and validate its parameters from ``scenario``.
+
+    Returns ``(table name, factory, keyword arguments, validated Params or None)``.
+    The keyword arguments come from ``[strategy.<name>]``; where the factory's
+    ``Params`` has a field named after a shared group (``impedance``, ...), the
+    shared ``[strategy.<group>]`` values are the base that table overrides.
+    """
+    resolved = resolve(spec)
+    name, factory = resolved.name, resolved.factory
+    table = scenario.strategy_tables.get(name, scenario.strategy_tables.get(spec, {}))
+    params_cls = getattr(factory, "Params", None)
+    if params_cls is None:
+        return name, factory, dict(table), None
+    if not dataclasses.is_dataclass(params_cls):
+        raise StrategyError(f"strategy {name!r}: its Params is not a dataclass")
+    hints = typing.get_type_hints(params_cls)
+    merged: dict[str, Any] = {}
+    for f in dataclasses.fields(params_cls):
+        shared = getattr(scenario.strategy, f.name, None) if f.name in GROUP_NAMES else None
+        if shared is not None and isinstance(shared, hints[f.name]):
+            group_table = table.get(f.name, {})
+            if not isinstance(group_table, Mapping):
+                raise ScenarioError(f"strategy.{name}.{f.name}: expected a table")
+            merged[f.name] = {**dataclasses.asdict(shared), **group_table}
+    for key, value in table.items():
+        if key not in merged:
+            merged[key] = value
+    try:
+        params = build_params(params_cls, merged, f"strategy.{name}")
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    kwargs = {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.init}
+    return name, factory, kwargs, params
+
+
+def build_strategy(spec: str, scenario: Scenario) -> BuiltStrategy:
+    """The strategy ``spec`` names, built with the scenario's period and parameters."""
+    name, factory, kwargs, params = strategy_kwargs(spec, scenario)
+    return _construct(name, factory, kwargs, params, scenario.timing.period_s)
+
+
+def _construct(name: str, factory: Any, kwargs: dict, params: Any, period_s: float) -> BuiltStrategy:
+    """``factory(period_s, **kwargs)``, checked: a :class:`ScenarioError` when a factory without
+    ``Params`` does not take the table's keys, a :class:`StrategyError` when the object made has no
+    ``step()`` and ``reset()``; whatever the factory raises goes on."""
+    try:
+        strategy = factory(period_s, **kwargs)
+    except TypeError as exc:
+        if params is None and kwargs:
+            raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
+        raise
+    if not callable(getattr(strategy, "step", None)) or not callable(getattr(strategy, "reset", None)):
+        raise StrategyError(f"strategy {name!r}: {factory!r} made {strategy!r}, which has no step() and reset()")
+    used = getattr(strategy, "params", None)
+    if used is None or not dataclasses.is_dataclass(used):
+        used = params
+    parameters = dataclasses.asdict(used) if used is not None else dict(kwargs)
+    return BuiltStrategy(strategy, name, parameters)
+
+
+def check_factory_takes(name: str, factory: Any, kwargs: dict, params: Any, period_s: float) -> None:
+    """Before any run: a factory without ``Params`` must accept its table's keys (as keyword
+    arguments after the period), else a :class:`ScenarioError` (the one :func:`build_strategy`
+    would raise in the run). Nothing is built; a factory whose signature cannot be read passes."""
+    if params is not None or not kwargs:
+        return
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return
+    try:
+        signature.bind(period_s, **kwargs)
+    except TypeError as exc:
+        raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
+
+
+def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> None:
+    """Before any run: every ``[strategy.<name>]`` table of ``scenario`` must belong to a strategy.
+
+    ``running``: the specs of the strategies run on ``scenario``; their tables (by spec or by
+    table name) are validated with their runs (:func:`strategy_kwargs`). Any other table must name a
+    built-in, whose table is validated as :func:`strategy_kwargs` would (so a bad key is
+    reported even when that built-in does not run), or an available strategy
+    (:func:`~fuzzy_foaic.control.registry.available`: registered ones and installed plug-ins,
+    not imported); else a :class:`ScenarioError` (a misspelled table would silently do nothing).
+    The shared groups (``[strategy.impedance]``, ...) are not in ``strategy_tables``.
+    """
+    tables = scenario.strategy_tables
+    if not tables:
+        return
+    running = {name for spec in running for name in (spec, resolve(spec).name)}
+    builtins = builtin_names()
+    known: list[str] | None = None
+    for key in tables:
+        if key in running or key in GROUP_NAMES or ":" in key:  # a module:attr plug-in's table: not imported
+            continue
+        if key in builtins:
+            strategy_kwargs(key, scenario)
+            continue
+        if known is None:
+            known = available()
+        if key in known:
+            continue
+        names = [*known, *(r for r in running if r not in known and ":" not in r)]
+        close = difflib.get_close_matches(key, [*names, *GROUP_NAMES], n=1, cutoff=0.6)
+        hint = (
+            f"; did you mean {close[0]}?"
+            if close
+            else '; a module:attr plug-in not run here takes its table as [strategy."module:attr"]'
+        )
+        raise ScenarioError(
+            f"strategy.{key}: no such strategy (available: {', '.join(names)}; "
+            f"or a group: {', '.join(GROUP_NAMES)}){hint}"
+        )
+
+
+# ----------------------------------------------------------------------------- a strategy's faults
+
+
+class SignalError(StrategyError):
+    """What a strategy's ``signals()`` gave cannot be recorded (not a mapping of names to numbers,
+    or a name taken by the loop's traces); raised by :meth:`Episode.step` before it changes anything."""
+
+
+_MESSAGE_MAX = 300
+"""At most this many characters of an exception's message in a ``strategy_error`` stop reason."""
+
+
+def strategy_error(exc: Exception, when: str) -> str:
+    """The ``stop_reason`` of a run whose strategy failed: ``"strategy_error: <type>: <message>
+    <when>"`` on one line (the message's whitespace collapsed, cut at :data:`_MESSAGE_MAX`
+    characters; the product's own :class:`StrategyError` checks without the type)."""
+    text = " ".join(str(exc).split())
+    if len(text) > _MESSAGE_MAX:
+        text = text[: _MESSAGE_MAX - 3] + "..."
+    what = text if isinstance(exc, StrategyError) else f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    return f"strategy_error: {what} {when}"
+
+
+def _reraise_if_ours(exc: Exception, name: str) -> None:
+    """Re-raise what is not a plug-in's fault: running out of memory, and an exception from a
+    built-in strategy other than the interface checks (a bug of this package: a traceback)."""
+    if isinstance(exc, MemoryError) or (name in builtin_names() and not isinstance(exc, StrategyError)):
+        raise exc
+
+
+def _short(value: Any) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _offset(u: Any) -> float:
+    """``step()``'s return value as the offset [m]: a real number (a Python or NumPy int or
+    float, not a bool), else a :class:`StrategyError`."""
+    if isinstance(u, numbers.Real) and not isinstance(u, (bool, np.bool_)):
+        return float(u)
+    raise StrategyError(f"step() returned {type(u).__name__} {_short(u)}, expected a number (the offset u [m])")

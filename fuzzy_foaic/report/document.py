@@ -1,0 +1,46 @@
+"""The report under construction: its markdown sections, its figures and the paper's claims with verdicts.
+
+Every section module adds to one :class:`Report` (text, figures, claims); the assembler
+(:mod:`.build`) puts them in order and writes ``REPORT.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass
+class Claim:
+    ref: str
+    text: str
+    measured: str
+    verdict: str  # holds / partly / does not hold
+    rule: str
+
+
+@dataclass
+class Report:
+    out_dir: Path
+    reduced: bool
+    sections: list[str] = field(default_factory=list)
+    claims: list[Claim] = field(default_factory=list)
+    figures: list[str] = field(default_factory=list)
+
+    def figure(self, fig, name: str, caption: str) -> None:
+        import matplotlib.pyplot as plt
+
+        path = self.out_dir / name
+        tmp = path.with_name(f".{name}.tmp.png")
+        fig.tight_layout(rect=(0, 0, 1, 0.96))
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        tmp.replace(path)
+        self.figures.append(name)
+        self.sections.append(f"![{caption}]({name})\n\n*{caption}*\n")
+
+    def text(self, markdown: str) -> None:
+        self.sections.append(markdown.rstrip() + "\n")
+
+    def claim(self, ref: str, text: str, measured: str, verdict: str, rule: str) -> None:
+        self.claims.append(Claim(ref, text, measured, verdict, rule))

@@ -1,0 +1,134 @@
+"""Scenario files: reading TOML within the document bounds, ``extends`` chains and merging tables."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from .bounds import ARRAY_MAX, EXTENDS_DEPTH_MAX, FILE_SIZE_MAX, INTEGER_MAX, KEY_MAX, NESTING_MAX, STRING_MAX
+from .errors import ScenarioError, _show, _show_key
+
+
+def _read_merged(path: Path, seen: tuple[Path, ...]) -> dict:
+    if len(seen) > EXTENDS_DEPTH_MAX:
+        raise ScenarioError(f"{path}: the scenario.extends chain is longer than {EXTENDS_DEPTH_MAX} files")
+    return _extend(path, _read_toml(path), seen)
+
+
+def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
+    """The tables ``data`` of the file ``path`` over those of the scenario it ``extends`` (if any)."""
+    head = data.get("scenario", {})
+    parent = head.get("extends") if isinstance(head, dict) else None
+    if parent is None:
+        return data
+    if not isinstance(parent, str):
+        raise ScenarioError(f"{path}: scenario.extends must be a file name (string)")
+    try:
+        parent_path = (path.parent / parent).resolve()
+    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
+        raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} is not a usable path ({exc})") from None
+    if parent_path in seen or parent_path == path.resolve():
+        raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} makes a cycle")
+    base = _read_merged(parent_path, (*seen, path.resolve()))
+    base.get("scenario", {}).pop("name", None)
+    base.get("scenario", {}).pop("description", None)
+    base.pop("sweep", None)
+    merged = _merge(base, data)
+    merged["scenario"].pop("extends", None)
+    return merged
+
+
+def _read_toml(path: Path) -> dict:
+    """One file, parsed, within :data:`FILE_SIZE_MAX` and :data:`NESTING_MAX`; errors name the file."""
+    try:
+        if not path.is_file():
+            raise ScenarioError(f"{path}: scenario file not found")
+        size = path.stat().st_size
+        if size > FILE_SIZE_MAX:
+            raise ScenarioError(f"{path}: {size} bytes; allowed: a scenario file of at most {FILE_SIZE_MAX} bytes")
+        with path.open("rb") as fh:
+            blob = fh.read(FILE_SIZE_MAX + 1)
+    except ScenarioError:
+        raise
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
+        raise ScenarioError(f"{path}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    if len(blob) > FILE_SIZE_MAX:
+        raise ScenarioError(f"{path}: allowed: a scenario file of at most {FILE_SIZE_MAX} bytes")
+    if blob.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ScenarioError(f"{path}: UTF-16 text (its byte-order mark); scenario files are UTF-8 TOML: save it as UTF-8")
+    try:
+        text = blob.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}); scenario files are UTF-8 TOML") from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark some editors write: not part of the TOML
+    try:
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(f"{path}: nested deeper than {NESTING_MAX} levels") from None
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # ValueError: an integer of over 4300 digits
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    if not data:
+        raise ScenarioError(f"{path}: an empty scenario file (no keys); expected at least a [scenario] table")
+    try:
+        _check_document(data, "", 0)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+    return data
+
+
+def _check_document(node: Any, where: str, depth: int) -> None:
+    """Bounds on a TOML value, iteratively: nesting, key and string lengths, array sizes, 64-bit
+    integers; no dates or times (a scenario has none)."""
+    stack = [(node, where, depth)]
+    while stack:
+        value, path, level = stack.pop()
+        if isinstance(value, dict | list) and level >= NESTING_MAX + 1:
+            raise ScenarioError(f"{path or 'scenario'}: nested deeper than {NESTING_MAX} levels; allowed: {NESTING_MAX}")
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if not isinstance(key, str) or len(key) > KEY_MAX or not key.isprintable():
+                    raise ScenarioError(
+                        f"{path + '.' if path else ''}{_show_key(key)}: a key is at most {KEY_MAX} printable characters"
+                    )
+                stack.append((item, f"{path}.{key}" if path else key, level + 1))
+        elif isinstance(value, list):
+            if len(value) > ARRAY_MAX:
+                raise ScenarioError(f"{path}: {len(value)} items; allowed: at most {ARRAY_MAX}")
+            stack.extend((item, f"{path}[{i}]", level + 1) for i, item in enumerate(value))
+        elif isinstance(value, str):
+            if len(value) > STRING_MAX:
+                raise ScenarioError(f"{path}: a string of {len(value)} characters; allowed: at most {STRING_MAX}")
+        elif isinstance(value, bool | float):
+            pass
+        elif isinstance(value, int):
+            if abs(value) > INTEGER_MAX:
+                raise ScenarioError(f"{path} = {_show(value)}: allowed: integers of 64 bits (|n| <= 2^63 - 1)")
+        else:
+            raise ScenarioError(f"{path} = {_show(value)}: a {type(value).__name__} is not a scenario value")
+
+
+def _merge(base: dict, top: dict) -> dict:
+    """A copy of ``base`` with the tables of ``top`` merged in, key by key (``extends``)."""
+    out = _deepcopy(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = _deepcopy(value)
+    return out
+
+
+def _deepcopy(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _deepcopy(v) for k, v in d.items()}
+    if isinstance(d, list):
+        return [_deepcopy(v) for v in d]
+    return d
+
+
+read_toml = _read_toml
+"""Public names of the file and table helpers, for readers of other TOML files built on scenarios
+(studies): the same bounds (file size, nesting, ``extends`` depth and cycles) and one-line errors."""
+extend_tables = _extend
+copy_tables = _deepcopy

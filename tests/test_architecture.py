@@ -1,0 +1,88 @@
+"""docs/architecture.md matches the tree: every package listed, every import between packages
+one its table allows (imports inside functions included), no module over 500 lines, and every
+module's docstring opening with the one job it does."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "fuzzy_foaic"
+FREE = {"__init__", "__main__"}
+"""Top-level modules that may import anything (re-exports, the entry)."""
+
+
+def _allowed() -> dict[str, set[str]]:
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    rows = re.findall(r"^\| `([a-z_]+)` \| [^|]+ \|([^|\n]*)\|$", text, flags=re.M)
+    return {name: set(re.findall(r"`([a-z_]+)`", allowed)) for name, allowed in rows}
+
+
+def _unit(path: Path) -> str:
+    """The package (or top-level module) a file belongs to."""
+    rel = path.relative_to(PACKAGE)
+    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+
+
+def _sources() -> list[Path]:
+    return [p for p in PACKAGE.rglob("*.py") if not {"models", "scenarios"} & set(p.relative_to(PACKAGE).parts)]
+
+
+def _imports(path: Path) -> set[str]:
+    """The ``fuzzy_foaic`` units a file imports, absolute or relative, anywhere in it."""
+    rel = path.relative_to(PACKAGE).with_suffix("")
+    module = ["fuzzy_foaic", *rel.parts]
+    package = module if path.name == "__init__.py" else module[:-1]
+    if path.name == "__init__.py":
+        package = module[:-1]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                targets = [".".join(base + ([node.module] if node.module else []))]
+                if not node.module:
+                    targets = [".".join(base + [alias.name]) for alias in node.names]
+            else:
+                targets = [node.module or ""]
+        elif isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        else:
+            continue
+        for target in targets:
+            parts = target.split(".")
+            if parts[0] == "fuzzy_foaic" and len(parts) > 1:
+                out.add(parts[1])
+    return out
+
+
+def test_every_package_is_listed_and_imports_only_what_its_row_allows():
+    allowed = _allowed()
+    units = {_unit(p) for p in _sources()} - FREE
+    assert units == set(allowed), f"listed but absent: {set(allowed) - units}; present but not listed: {units - set(allowed)}"
+    wrong = []
+    present = units | FREE
+    for path in _sources():
+        unit = _unit(path)
+        if unit in FREE:
+            continue
+        for target in {t for t in _imports(path) if t in present} - {unit}:  # else a name of the root (__version__)
+            if target not in allowed[unit]:
+                wrong.append(f"{path.relative_to(ROOT)} imports fuzzy_foaic.{target}")
+    assert not wrong, "imports docs/architecture.md does not allow:\n" + "\n".join(sorted(wrong))
+
+
+def test_the_rule_can_fail():
+    """The parser sees the relative imports it must judge (one that the table forbids is found)."""
+    plants = _imports(PACKAGE / "plants" / "lockstep.py")
+    assert "scenario" in plants and "plants" in plants
+    assert "bench" not in _allowed()["plants"] and "plants" in _allowed()["bench"]
+
+
+def test_modules_are_short_and_say_their_job():
+    long = [f"{p.relative_to(ROOT)}: {n} lines" for p in _sources() if (n := len(p.read_text().splitlines())) > 500]
+    assert not long, long
+    silent = [str(p.relative_to(ROOT)) for p in _sources() if p.name != "__main__.py" and not ast.get_docstring(ast.parse(p.read_text()))]
+    assert not silent, f"modules without a docstring saying their job: {silent}"
