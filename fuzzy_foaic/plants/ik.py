@@ -29,6 +29,20 @@ import numpy as np
 import pinocchio as pin
 
 
+def axis_task_error(r, dx, dy, dz, ax, ay, az):
+    """The 5-D task's error in the tool frame, ``e = [R^T d; (e_z x R^T a)_xy]`` with ``e_z x v =
+    (-v_y, v_x, 0)``: returns ``(e0, e1, e2, d0, d1)`` (the error is ``(e0, e1, e2, -d1, d0)``) for
+    ``R`` as its 9 entries row by row, ``d = p_d - p`` [m] and the tool axis ``a``, all in the world
+    frame. Plain arithmetic: floats for one world, arrays (one lane per world) for a batch."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    e0 = r00 * dx + r10 * dy + r20 * dz
+    e1 = r01 * dx + r11 * dy + r21 * dz
+    e2 = r02 * dx + r12 * dy + r22 * dz
+    d0 = r00 * ax + r10 * ay + r20 * az
+    d1 = r01 * ax + r11 * ay + r21 * az
+    return e0, e1, e2, d0, d1
+
+
 def damped_step(jac: np.ndarray, err: np.ndarray, damping_eye: np.ndarray, gram: np.ndarray, x: np.ndarray,
                 dq: np.ndarray) -> None:  # fmt: skip
     """``dq = J^T (J J^T + lambda^2 I)^-1 e`` in MuJoCo's small dense routines (``mju_*``): ``jac``
@@ -121,13 +135,9 @@ class DampedLeastSquaresIK:
             current = pin.updateFramePlacement(model, data, fid)
             (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = current.rotation.tolist()
             tx, ty, tz = current.translation.tolist()
-            dx, dy, dz = px - tx, py - ty, pz - tz
-            # e = [R^T (p_d - p); (e_z x R^T z_d)_xy], e_z x d = (-d_y, d_x, 0)
-            e0 = r00 * dx + r10 * dy + r20 * dz
-            e1 = r01 * dx + r11 * dy + r21 * dz
-            e2 = r02 * dx + r12 * dy + r22 * dz
-            d0 = r00 * ax + r10 * ay + r20 * az
-            d1 = r01 * ax + r11 * ay + r21 * az
+            e0, e1, e2, d0, d1 = axis_task_error(
+                (r00, r01, r02, r10, r11, r12, r20, r21, r22), px - tx, py - ty, pz - tz, ax, ay, az
+            )
             self.last_error = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
             if self.last_error < self.tolerance:
                 break

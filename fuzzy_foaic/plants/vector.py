@@ -25,7 +25,7 @@ from . import dense
 from .arm import ArmPlant
 from .base import Plant
 from .friction import SHARE, SMOOTHING_M_S
-from .ik import damped_step
+from .ik import axis_task_error, damped_step
 from .onedof import OneDofPlant
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
@@ -302,16 +302,9 @@ class VectorGroup:
         jac = jac6[:, :5]
         rot = pose[:, :3, :3]
         trans = pose[:, :3, 3]
-        r = rot.reshape(count, 9).T
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
         tx, ty, tz = trans.T
         ax, ay, az = axis.T
-        dx, dy, dz = px - tx, py - ty, pz - tz
-        e0 = r00 * dx + r10 * dy + r20 * dz
-        e1 = r01 * dx + r11 * dy + r21 * dz
-        e2 = r02 * dx + r12 * dy + r22 * dz
-        d0 = r00 * ax + r10 * ay + r20 * az
-        d1 = r01 * ax + r11 * ay + r21 * az
+        e0, e1, e2, d0, d1 = axis_task_error(rot.reshape(count, 9).T, px - tx, py - ty, pz - tz, ax, ay, az)
         error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
         err = np.stack([e0, e1, e2, -d1, d0], axis=1)
         if count >= DENSE_LANES_MIN:
