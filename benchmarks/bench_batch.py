@@ -113,7 +113,9 @@ def full_us(specs: list[RunSpec]) -> float:
 def step_figures(checks: targets.Checks, args) -> None:
     print(f"per world and period ({args.duration:g} s runs, fuzzy-fo-aic, best of {args.repeat}):")
     print(f"  {'scenario':<26} {'N':>5} {'full [us]':>10} {'bare [us]':>10} {'ratio':>7}")
-    for name, key in (("puma560-constant", "flat"), ("puma560-cylinder-constant", "cylinder")):
+    shapes = {"flat": "puma560-constant", "cylinder": "puma560-cylinder-constant"}
+    for key in args.shapes:
+        name = shapes[key]
         for n in args.sizes:
             specs = worlds(name, n, args.duration)
             with Recorder() as rec:
@@ -214,6 +216,8 @@ def main() -> int:
     parser.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",")], default=[1, 16, 64, 256])
     parser.add_argument("--duration", type=float, default=2.0, help="simulated time [s] of the speed runs")
     parser.add_argument("--repeat", type=int, default=2, help="runs timed, interleaved with the bare physics (best of)")
+    parser.add_argument("--shapes", type=lambda s: s.split(","), default=["flat", "cylinder"],
+                        help="the workpieces of the speed runs: flat, cylinder (comma-separated)")  # fmt: skip
     parser.add_argument("--jobs", type=int, default=2, help="workers of the study comparison")
     parser.add_argument("--puma-runs", type=int, default=1002, help="runs of the PUMA study comparison")
     parser.add_argument("--memory-periods", type=int, default=25, help="periods stepped in the memory measurement")

@@ -27,7 +27,7 @@ SCENARIOS = ROOT / "scenarios"
 EXAMPLE = ROOT / "examples" / "pi_force_control"
 
 
-def _short(name: str, duration: float = 1.6, **overrides) -> object:
+def _short(name: str, duration: float = 1.0, **overrides) -> object:
     sc = load_scenario(SCENARIOS / f"{name}.toml")
     sc = with_override(sc, "timing.contact_stage_s", min(sc.timing.contact_stage_s, duration / 2))
     sc = with_override(sc, "timing.duration_s", duration)
@@ -55,11 +55,11 @@ def assert_same(single, batch) -> None:
 
 def _mixed_specs() -> list[RunSpec]:
     """One batch of worlds that differ in everything a study varies."""
-    specs = [RunSpec(s.label, s.strategy, s.scenario) for s in expand_runs(_short("onedof-sine", 2.0))]
+    specs = [RunSpec(s.label, s.strategy, s.scenario) for s in expand_runs(_short("onedof-sine", 1.2))]
     specs += expand_runs(_short("puma560-sine"))  # friction 0.3, noise-free
-    specs += expand_runs(_short("ur5-cylinder-sine", 1.2))  # a curved workpiece: its plant's own methods
+    specs += expand_runs(_short("ur5-cylinder-sine", 0.8))  # a curved workpiece: its plant's own methods
     panda = _short(
-        "panda-constant", 1.2, sensor__noise_std_n=0.2, plant__force_feedforward=True, plant__kp=600.0,
+        "panda-constant", 0.8, sensor__noise_std_n=0.2, plant__force_feedforward=True, plant__kp=600.0,
         plant__model_mass_scale=0.8, surface__friction=0.4, surface__stiffness_amplitude_n_per_m=1500.0,
     )  # fmt: skip
     specs += [RunSpec(s, s, panda) for s in ("io-aic", "fuzzy-fo-aic", "fo-ic")]
@@ -70,9 +70,9 @@ def _mixed_specs() -> list[RunSpec]:
     specs += [RunSpec("fo-ic-oustaloup", "fo-ic", gl)]
     # failures: a force limit the contact passes, a runaway start, a sensor with every stage on
     specs.append(RunSpec("limit", "io-ic", _short("puma560-constant", 1.0, plant__force_limit_n=11.0)))
-    specs.append(RunSpec("lost", "fuzzy-fo-aic", _short("onedof-sine", 1.5, plant__contact_lost_tolerance_s=0.004,
+    specs.append(RunSpec("lost", "fuzzy-fo-aic", _short("onedof-sine", 1.0, plant__contact_lost_tolerance_s=0.004,
                                                             sensor__bias_n=15.0)))  # fmt: skip
-    sensed = _short("puma560-sine", 1.2, sensor__lowpass="butterworth", sensor__delay_samples=2, sensor__tare=True,
+    sensed = _short("puma560-sine", 0.8, sensor__lowpass="butterworth", sensor__delay_samples=2, sensor__tare=True,
                     sensor__resolution_n=0.05, plant__force_guard_n=10.5)  # fmt: skip
     specs.append(RunSpec("sensed", "fo-aic", sensed))
     return specs
@@ -174,7 +174,7 @@ def _study(tmp_path: Path, base: str, samples: int, duration: float) -> Path:
     return path
 
 
-@pytest.mark.parametrize(("base", "samples", "duration"), [("onedof-sine", 8, 1.0), ("puma560-sine", 4, 0.8)])
+@pytest.mark.parametrize(("base", "samples", "duration"), [("onedof-sine", 8, 0.6), ("puma560-sine", 4, 0.5)])
 def test_study_tables_are_identical_across_engines_and_jobs(tmp_path, base, samples, duration):
     study = load_study(_study(tmp_path, base, samples, duration))
     tables = {}

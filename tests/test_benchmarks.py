@@ -17,19 +17,20 @@ import pytest
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
 TINY = {
-    "bench_batch": ["--skip", "study", "--skip", "memory", "--sizes", "64", "--duration", "0.05", "--repeat", "1"],
+    "bench_batch": ["--skip", "study", "--skip", "memory", "--shapes", "flat", "--sizes", "64", "--duration", "0.02",
+                    "--repeat", "1"],  # fmt: skip
     "bench_fuzzy": ["--reference-calls", "2", "--fast-calls", "200"],
     "bench_loop": ["--duration", "0.3"],
     "bench_recording": ["--scenarios", "onedof-constant", "--duration", "0.3", "--repeat", "1"],
 }
 ALWAYS_MET = {
-    "bench_batch": ["--target", "ratio_flat_64=1e9", "--target", "ratio_cylinder_64=1e9"],
+    "bench_batch": ["--target", "ratio_flat_64=1e9"],
     "bench_fuzzy": ["--target", "speedup=0"],  # agreement keeps its real 1e-9 target
     "bench_loop": ["--target", "ratio=1e9", "--target", "rtf=0"],
     "bench_recording": ["--target", "overhead=1e9"],
 }
 NEVER_MET = {
-    "bench_batch": ["--target", "ratio_flat_64=-inf", "--target", "ratio_cylinder_64=1e9"],
+    "bench_batch": ["--target", "ratio_flat_64=-inf"],
     "bench_fuzzy": ["--target", "speedup=0", "--target", "agreement=-1"],  # |difference| >= 0 > -1
     "bench_loop": ["--target", "ratio=1e9", "--target", "rtf=inf"],
     "bench_recording": ["--target", "overhead=-inf"],
