@@ -84,5 +84,57 @@ def test_the_rule_can_fail():
 def test_modules_are_short_and_say_their_job():
     long = [f"{p.relative_to(ROOT)}: {n} lines" for p in _sources() if (n := len(p.read_text().splitlines())) > 500]
     assert not long, long
-    silent = [str(p.relative_to(ROOT)) for p in _sources() if p.name != "__main__.py" and not ast.get_docstring(ast.parse(p.read_text()))]
+    silent = [str(p.relative_to(ROOT)) for p in _sources() if not ast.get_docstring(ast.parse(p.read_text()))]
     assert not silent, f"modules without a docstring saying their job: {silent}"
+
+
+def _module_imports(path: Path) -> set[str]:
+    """The ``fuzzy_foaic`` modules a file imports, at its top level or inside a function."""
+    rel = path.relative_to(PACKAGE).with_suffix("")
+    module = ["fuzzy_foaic", *rel.parts]
+    package = module[:-1]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            head = base + (node.module.split(".") if node.module else [])
+            targets = [".".join(head)] + [".".join([*head, alias.name]) for alias in node.names]
+        elif isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        else:
+            continue
+        out.update(t for t in targets if t.startswith("fuzzy_foaic"))
+    return out
+
+
+def test_no_import_cycle_between_modules():
+    """The imports between the package's modules (inside functions too) form no cycle; a
+    package's ``__init__`` re-exporting its own modules, and the root's, apart."""
+    names = {}
+    for p in _sources():
+        rel = p.relative_to(PACKAGE).with_suffix("")
+        parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+        names[".".join(["fuzzy_foaic", *parts])] = p
+    graph = {}
+    for name, path in names.items():
+        if name == "fuzzy_foaic":  # the root re-exports lazily; nothing imports it but for metadata
+            graph[name] = set()
+            continue
+        deps = {t for t in _module_imports(path) if t in names and t not in (name, "fuzzy_foaic")}
+        if path.name == "__init__.py":
+            deps = {t for t in deps if not t.startswith(name + ".")}
+        graph[name] = {d for d in deps if not (names[d].name == "__init__.py" and name.startswith(d + "."))}
+    state: dict[str, int] = {}
+
+    def visit(node, trail):
+        state[node] = 1
+        for dep in graph[node]:
+            if state.get(dep) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*trail[trail.index(dep):], dep]))
+            if dep not in state:
+                visit(dep, [*trail, dep])
+        state[node] = 2
+
+    for node in graph:
+        if node not in state:
+            visit(node, [node])
