@@ -255,3 +255,48 @@ def test_dense_routines_over_lanes_are_mujocos(nv):
         mujoco.mju_cholSolve(x, g, err[k])
         mujoco.mju_mulMatTVec(d, jac[k], x)
         assert np.array_equal(d, dq[k])
+
+
+class _BatchedPI:
+    """A plug-in with both forms, one arithmetic: floats for one world, arrays for ``batch()``."""
+
+    name = "batched-pi"
+
+    def __init__(self, period_s, kp=2e-6, ki=2e-4, fail_after_s=0.0):
+        self.period_s, self.kp, self.ki, self.fail_after_s = period_s, kp, ki, fail_after_s
+
+    @classmethod
+    def batch(cls, period_s, parameters):
+        pick = lambda key, default: np.array([p.get(key, default) for p in parameters], dtype=float)  # noqa: E731
+        return cls(period_s, pick("kp", 2e-6), pick("ki", 2e-4), float(max(p.get("fail_after_s", 0.0) for p in parameters)))
+
+    def reset(self):
+        self.k, self.integral = 0, 0.0 * self.kp
+
+    def step(self, f_e, f_d):
+        self.k += 1
+        if self.fail_after_s and self.k * self.period_s > self.fail_after_s:
+            raise RuntimeError("saturated")
+        c = f_d - f_e
+        self.integral = self.integral + c * self.period_s
+        return self.kp * c + self.ki * self.integral
+
+    def signals(self):
+        return {"integral_n_s": self.integral}
+
+
+def test_a_plug_in_s_own_batched_form_gives_its_single_runs(monkeypatch):
+    module = type(sys)("ff_batched")
+    module.BatchedPI = _BatchedPI
+    monkeypatch.setitem(sys.modules, "ff_batched", module)
+    base = _short("onedof-sine", 0.6)
+    tuned = dataclasses.replace(base, strategy_tables={"ff_batched:BatchedPI": {"kp": 4e-6}})
+    specs = [RunSpec("a", "ff_batched:BatchedPI", base), RunSpec("b", "ff_batched:BatchedPI", tuned),
+             RunSpec("io-aic", "io-aic", base)]  # fmt: skip
+    for spec, result in zip(specs, run_lockstep(specs)):
+        assert_same(run(spec), result)
+    assert run_lockstep(specs)[0].signal_names == ("integral_n_s",)
+    failing = dataclasses.replace(base, strategy_tables={"ff_batched:BatchedPI": {"fail_after_s": 0.2}})
+    results = run_lockstep([RunSpec("f", "ff_batched:BatchedPI", failing), RunSpec("io-aic", "io-aic", base)])
+    assert results[0].stop_reason.startswith("strategy_error: RuntimeError: saturated at t = 0.2")
+    assert_same(run(RunSpec("io-aic", "io-aic", base)), results[1])

@@ -6,6 +6,8 @@
 * the built-ins of one :meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.structure` become
   one batched strategy (:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`): one
   ``step(f_e[n], f_d[n])`` call a period for all its worlds;
+* a plug-in whose factory offers ``batch(period_s, parameters)`` runs in its own batched form
+  (:class:`PluginBatch`), one call a period for its worlds;
 * any other strategy (a plug-in with the scalar interface) runs in a :class:`ScalarAdapter`: its
   ``n`` instances stepped one after the other, each checked as the single run checks it, so that
   a plug-in that raises or returns a non-number fails its own world only.
@@ -57,6 +59,60 @@ class BuiltinGroup:
 
     def signals(self, row: int, reached: int) -> dict[str, np.ndarray]:
         return {name: np.ascontiguousarray(self.tables[name][row, :reached]) for name in self.names}
+
+
+class PluginBatch:
+    """Worlds of a plug-in that offers a batched form: ``Factory.batch(period_s, parameters)``,
+    ``parameters`` one keyword dict per world (what the factory would take), returning an object
+    with ``reset()``, ``step(f_e, f_d) -> u`` on arrays of one lane per world and optionally
+    ``signals()`` giving ``{name: array}``. If it raises, or gives something other than
+    ``len(worlds)`` real numbers, every world of the group stops with that ``strategy_error``."""
+
+    def __init__(self, worlds: list[int], factory, period_s: float, parameters: list[dict], name: str,
+                 steps: int) -> None:  # fmt: skip
+        self.worlds = np.array(worlds, dtype=np.intp)
+        self.name = name
+        self.steps = steps
+        self.error: str | None = None
+        self.tables: dict[str, np.ndarray] = {}
+        try:
+            self.batch = factory.batch(period_s, parameters)
+            self.batch.reset()
+            fn = getattr(self.batch, "signals", None)
+            self.signal_call = fn if callable(fn) else None
+        except Exception as exc:
+            _reraise_if_ours(exc, name)
+            self.error = strategy_error(exc, "in batch() or reset(), before t = 0")
+
+    def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
+        if self.error is not None:
+            return
+        idx = self.worlds
+        try:
+            out = np.asarray(self.batch.step(f_obs[idx].copy(), f_d[idx].copy()))
+            if out.shape != idx.shape or out.dtype.kind not in "fiu":
+                raise SignalError(f"batch step() returned {out.dtype} of shape {out.shape}, expected {idx.size} numbers")
+            signals = self.signal_call() if self.signal_call is not None else None
+            if signals is not None:
+                signals = {str(n): np.asarray(v, dtype=float) for n, v in signals.items()}
+                for n, v in signals.items():
+                    if v.shape != idx.shape or not n or n in TRACE_SET:
+                        raise SignalError(f"batch signals()[{n!r}]: expected {idx.size} numbers under a free name")
+        except Exception as exc:
+            _reraise_if_ours(exc, self.name)
+            self.error = strategy_error(exc, f"at t = {t:.3f} s")
+            for i in idx.tolist():
+                errors[i] = self.error
+            return
+        u[idx] = out
+        for n, v in (signals or {}).items():
+            table = self.tables.get(n)
+            if table is None:
+                table = self.tables[n] = np.full((idx.size, self.steps), np.nan)
+            table[:, k] = v
+
+    def signals(self, row: int, reached: int) -> dict[str, np.ndarray]:
+        return {n: np.ascontiguousarray(table[row, :reached]) for n, table in self.tables.items()}
 
 
 class ScalarAdapter:
@@ -140,6 +196,8 @@ class StrategyGroups:
         self._identity: list[tuple[str, dict]] = []
         stacked: dict[tuple, list[tuple[int, AdmittanceStrategy]]] = {}
         scalar: list[tuple[int, object, str]] = []
+        plugins: dict[tuple, list[tuple[int, dict]]] = {}
+        factories: dict[tuple, tuple] = {}
         for i, spec in enumerate(specs):
             name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
             when = "in the constructor, before t = 0"
@@ -159,11 +217,22 @@ class StrategyGroups:
             strategy = built.strategy
             if spec.strategy in builtins and type(strategy) is AdmittanceStrategy:
                 stacked.setdefault(strategy.structure(), []).append((i, strategy))
+            elif callable(getattr(factory, "batch", None)):  # a plug-in's own batched form
+                key = (spec.strategy, spec.scenario.timing.period_s)
+                plugins.setdefault(key, []).append((i, kwargs))
+                factories[key] = (factory, name)
             else:
                 scalar.append((i, strategy, name))
-        self.groups: list[BuiltinGroup | ScalarAdapter] = [
+        self.groups: list[BuiltinGroup | PluginBatch | ScalarAdapter] = [
             BuiltinGroup([i for i, _ in members], [s for _, s in members], builtin_steps) for members in stacked.values()
         ]
+        for key, members in plugins.items():
+            factory, name = factories[key]
+            group = PluginBatch([i for i, _ in members], factory, key[1], [kw for _, kw in members], name, steps)
+            for i, _ in members:
+                if group.error is not None:
+                    self.failed[i] = group.error
+            self.groups.append(group)
         if scalar:
             self.groups.append(ScalarAdapter([i for i, _, _ in scalar], [s for _, s, _ in scalar],
                                              [n for _, _, n in scalar], steps))

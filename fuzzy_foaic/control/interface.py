@@ -22,7 +22,10 @@ and may offer:
   passed to the factory as keyword arguments;
 * ``Factory.name`` (the table name, else the attribute name) and ``Factory.title``;
 * ``strategy.params``: the parameters actually used (with anything resolved at
-  construction), written to the run records; else the validated ``Params``.
+  construction), written to the run records; else the validated ``Params``;
+* ``Factory.batch(period_s, parameters) -> batch``: its batched form for the batched
+  engine (``docs/batch.md``), ``parameters`` one keyword dict per world; ``batch.reset()``,
+  ``batch.step(f_e, f_d) -> u`` and ``batch.signals()`` on arrays of one lane per world.
 
 A strategy holds no simulator handle: it sees only the two forces.
 """
