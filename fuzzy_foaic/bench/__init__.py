@@ -1,5 +1,6 @@
-"""The bench layer: the simulation loop, metrics, the process pool and the result files."""
+"""The bench layer: the simulation loop, the batched engine, metrics, the process pool and the result files."""
 
+from .batch import Lockstep, run_lockstep
 from .loop import Episode, Observation, RunResult, RunSpec, build_strategy, expand_runs, run
 from .metrics import METRIC_NAMES, compute_metrics
 from .runner import default_jobs, default_scenarios, plan, resolve_scenario, run_bench, run_many
@@ -7,6 +8,7 @@ from .runner import default_jobs, default_scenarios, plan, resolve_scenario, run
 __all__ = [
     "METRIC_NAMES",
     "Episode",
+    "Lockstep",
     "Observation",
     "RunResult",
     "RunSpec",
@@ -19,5 +21,6 @@ __all__ = [
     "resolve_scenario",
     "run",
     "run_bench",
+    "run_lockstep",
     "run_many",
 ]
