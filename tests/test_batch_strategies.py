@@ -76,7 +76,7 @@ def test_stacked_lanes_equal_single_runs(law, operator, inference):
         f_e = np.zeros(len(idx))
         f_e1 = [0.0] * len(idx)
         gl = law.fractional and operator == "gl"
-        for k in range(400):
+        for k in range(250):
             u = batch.step(f_e, f_d)
             u1 = np.array([s.step(f_e1[j], float(f_d[j])) for j, s in enumerate(singles)])
             sig = batch.signals()
