@@ -24,12 +24,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..control.registry import builtin_names
 from ..plants.guard import ForceGuard
 from ..plants.lockstep import PlantBatch
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .loop import TRACE_NAMES, RunResult, RunSpec, run_metrics, stop_message
+from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, run_metrics, stop_message
 from .strategies import StrategyGroups
 
 BATCH_MAX = 1024
@@ -192,8 +191,7 @@ class Lockstep:
             self.act(alive, u[alive], f_e, x, k_e)
             ended = alive[self.done[alive]]
             if ended.size:  # their strategies' lanes step on with a zero force error (not recorded)
-                self.f_obs[ended] = 0.0
-                self.f_d[ended] = 0.0
+                self.f_obs[ended] = 0.0  # (observe gives them f_d = 0)
                 alive = alive[~self.done[alive]]
             k += 1
         wall = (time.perf_counter() - self.start) / self.n
@@ -286,7 +284,7 @@ class Lockstep:
     def _result(self, i: int, wall: float, name: str = "", parameters: dict | None = None) -> RunResult:
         """World ``i``'s :class:`RunResult`, as :meth:`~fuzzy_foaic.bench.loop.Episode.result` builds it."""
         spec, reached = self.specs[i], int(self.reached[i])
-        out = {name: np.ascontiguousarray(self.table[i, :reached, c]) for c, name in enumerate(self.columns)}
+        out = {col: np.ascontiguousarray(self.table[i, :reached, c]) for c, col in enumerate(self.columns)}
         signals = {}
         if self.traces:
             if self.groups is not None:
@@ -297,8 +295,7 @@ class Lockstep:
         timing = spec.scenario.timing
         stable = bool(self.stable[i])
         metrics = run_metrics(out, reached, timing, stable, wall)
-        g = self.guards.get(i)
-        metrics.update({"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0})
+        metrics.update(guard_metrics(self.guards.get(i)))
         self.plants.finish(i)
         metrics.update(self.plants.path_metrics(i, out["t"], timing.contact_stage_s))
         if self.groups is not None:
@@ -307,9 +304,3 @@ class Lockstep:
             spec, out, metrics, self.plants.warnings(i), None, self.reasons[i], name or spec.strategy, parameters or {},
             tuple(signals),
         )
-
-
-def builtin_only(specs: Sequence[RunSpec]) -> bool:
-    """Every run's strategy is a built-in (what batches best)."""
-    names = set(builtin_names())
-    return all(s.strategy in names for s in specs)

@@ -192,6 +192,26 @@ def _short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def checked_signals(signals: Any) -> list[tuple[str, float]]:
+    """What a strategy's ``signals()`` gave, as ``(name, value)`` pairs: real numbers (bools
+    too) under names that are non-empty strings and none of :data:`TRACE_NAMES`, else a
+    :class:`SignalError` (checked before anything is recorded)."""
+    if type(signals) is not dict and not isinstance(signals, Mapping):
+        raise SignalError(
+            f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
+        )
+    out = []
+    for name, value in signals.items():
+        if type(value) is not float:
+            if not isinstance(value, (numbers.Real, np.bool_)):
+                raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number")
+            value = float(value)
+        if name in _TRACE_SET or not isinstance(name, str) or not name:
+            raise SignalError(f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces")
+        out.append((name, value))
+    return out
+
+
 def _offset(u: Any) -> float:
     """``step()``'s return value as the offset [m]: a real number (a Python or NumPy int or
     float, not a bool), else a :class:`StrategyError`."""

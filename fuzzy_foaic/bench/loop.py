@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -47,6 +46,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     build_strategy,
     check_factory_takes,
     check_strategy_tables,
+    checked_signals,
     strategy_error,
     strategy_kwargs,
 )
@@ -266,32 +266,17 @@ class Episode:
     def _polishing_metrics(self, traces: dict[str, np.ndarray]) -> dict:
         """Issue 15's metrics: the force guard's (``guard_trips``, ``guarded_s``) and the
         plant's path metrics (``path_error_rms_m``, ``tool_axis_error_rms_deg``; none for the 1-DOF)."""
-        g = self._guard
-        out = {"guard_trips": g.trips if g else 0, "guarded_s": g.guarded_s if g else 0.0}
+        out = guard_metrics(self._guard)
         out.update(self.plant.path_metrics(traces["t"], self.scenario.timing.contact_stage_s))
         return out
 
     def _record_signals(self, k: int, signals: Mapping[str, float]) -> None:
-        """Row ``k`` of the strategy's signals: real numbers (bools too) under names that are
-        non-empty strings and none of :data:`TRACE_NAMES`, else a :class:`SignalError`."""
-        if type(signals) is not dict and not isinstance(signals, Mapping):
-            raise SignalError(
-                f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
-            )
+        """Row ``k`` of the strategy's signals (:func:`~fuzzy_foaic.bench.construct.checked_signals`:
+        a :class:`SignalError` before anything is written)."""
         traces = self.traces
-        for name, value in signals.items():
-            if type(value) is not float:
-                if not isinstance(value, (numbers.Real, np.bool_)):
-                    raise SignalError(
-                        f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number"
-                    )
-                value = float(value)
+        for name, value in checked_signals(signals):
             arr = traces.get(name)
-            if arr is None or name in _TRACE_SET:
-                if name in _TRACE_SET or not isinstance(name, str) or not name:
-                    raise SignalError(
-                        f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces"
-                    )
+            if arr is None:
                 arr = traces[name] = np.full(self.n, np.nan)
                 self.signal_names = (*self.signal_names, name)
             arr[k] = value
@@ -345,6 +330,11 @@ def stop_message(sc: Scenario, t: float, f: float, u: float, x: float, reset: bo
         f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
         f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
     )
+
+
+def guard_metrics(guard: ForceGuard | None) -> dict:
+    """The force guard's metrics: ``guard_trips`` and ``guarded_s`` [s] (0 without a guard)."""
+    return {"guard_trips": guard.trips if guard else 0, "guarded_s": guard.guarded_s if guard else 0.0}
 
 
 def run_metrics(traces: Mapping[str, np.ndarray], reached: int, timing, stable: bool, wall_s: float) -> dict:

@@ -18,25 +18,24 @@ The signals are recorded here, one table per group and signal name.
 from __future__ import annotations
 
 import dataclasses
-import numbers
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..control.registry import builtin_names
 from ..control.strategies import AdmittanceStrategy
 from ..scenario import ScenarioError
-from .loop import _TRACE_SET as TRACE_SET
-from .loop import (
-    RunSpec,
+from .construct import _TRACE_SET as TRACE_SET
+from .construct import (
     SignalError,
     _construct,
     _offset,
     _reraise_if_ours,
-    _short,
+    checked_signals,
     strategy_error,
     strategy_kwargs,
 )
+from .loop import RunSpec
 
 
 class BuiltinGroup:
@@ -128,7 +127,6 @@ class ScalarAdapter:
             fn if callable(fn := getattr(s, "signals", None)) else None for s in strategies
         ]
         self.tables: list[dict[str, np.ndarray]] = [{} for _ in worlds]
-        self.order: list[tuple[str, ...]] = [() for _ in worlds]
         self.dead: set[int] = set()
 
     def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
@@ -157,31 +155,17 @@ class ScalarAdapter:
             u[i] = value
 
     def _record(self, row: int, k: int, signals) -> None:
-        """Row ``k`` of the signals, checked as :meth:`~fuzzy_foaic.bench.loop.Episode._record_signals`
-        checks them (all of them before any is written)."""
-        if type(signals) is not dict and not isinstance(signals, Mapping):
-            raise SignalError(
-                f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
-            )
-        values = []
-        for name, value in signals.items():
-            if type(value) is not float:
-                if not isinstance(value, (numbers.Real, np.bool_)):
-                    raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number")
-                value = float(value)
-            if name in TRACE_SET or not isinstance(name, str) or not name:
-                raise SignalError(f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces")
-            values.append((name, value))
+        """Row ``k`` of the signals (:func:`~fuzzy_foaic.bench.construct.checked_signals`)."""
+        values = checked_signals(signals)
         table = self.tables[row]
         for name, value in values:
             arr = table.get(name)
             if arr is None:
                 arr = table[name] = np.full(self.steps, np.nan)
-                self.order[row] = (*self.order[row], name)
             arr[k] = value
 
     def signals(self, row: int, reached: int) -> dict[str, np.ndarray]:
-        return {name: np.ascontiguousarray(self.tables[row][name][:reached]) for name in self.order[row]}
+        return {name: np.ascontiguousarray(arr[:reached]) for name, arr in self.tables[row].items()}  # first-seen order
 
 
 class StrategyGroups:

@@ -3,9 +3,9 @@
 A law's arithmetic is written once (``docs/batch.md``). Its coefficients and state are
 plain floats for one world, or 1-D NumPy arrays with one *lane* per world for a batch
 (:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`); ``+ - * /`` need
-nothing more, and every other operation goes through a helper here, which is a plain
-Python expression for a float (the single-run loop stays as fast as before) and the
-array operation for lanes. Each array form performs the same IEEE operations as the
+nothing more, and every other operation goes through a helper of ``ops`` (:data:`FLOAT_OPS`
+for one world: a plain Python expression, which :func:`kernel` inlines; :data:`LANE_OPS` for
+lanes: the array operation). Each array form performs the same IEEE operations as the
 float form, lane by lane, so a batch gives the single runs' numbers bit for bit, except
 where noted (:func:`rowdot`).
 """
@@ -21,23 +21,6 @@ from typing import Any
 
 import numpy as np
 
-Lanes = Any
-"""A float (one world) or a 1-D float array (one lane per world)."""
-
-
-def select(cond: Any, a: Any, b: Any) -> Any:
-    """``a if cond else b``, lane by lane for an array ``cond``."""
-    if isinstance(cond, np.ndarray):
-        return np.where(cond, a, b)
-    return a if cond else b
-
-
-def less(a: Any, b: Any) -> Any:
-    """``a if a < b else b`` (not ``min``: the same operand wins a tie), lane by lane."""
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.where(a < b, a, b)
-    return a if a < b else b
-
 
 def anywhere(cond: Any) -> bool:
     """``cond`` for a bool, whether any lane holds it for an array (a law skips work no lane needs)."""
@@ -46,46 +29,9 @@ def anywhere(cond: Any) -> bool:
     return bool(cond)
 
 
-def floor(x: Any) -> Any:
-    """``floor(x)``: an int for a float, a float array (of whole numbers) for lanes."""
-    if isinstance(x, np.ndarray):
-        return np.floor(x)
-    return math.floor(x)
-
-
-def negate(cond: Any) -> Any:
-    """``not cond``, lane by lane for an array."""
-    if isinstance(cond, np.ndarray):
-        return ~cond
-    return not cond
-
-
-def take(table: Sequence, index: Any) -> Any:
-    """``table[index]`` for an int index; for lanes, the entries of each lane's row, the row's
-    entries along the first axis (so that ``a, b = take(table, index)`` unpacks either)."""
-    if isinstance(index, np.ndarray):
-        return np.asarray(table)[index.astype(np.intp)].T
-    return table[index]
-
-
 def slots(count: int, lanes: int | None) -> Any:
-    """``count`` zeros to fill by :func:`put`: a list for one world, a (count, lanes) array."""
+    """``count`` zeros to fill by ``ops.put``: a list for one world, a (count, lanes) array."""
     return [0.0] * count if lanes is None else np.zeros((count, lanes))
-
-
-def at(slots_: Any, index: Any) -> Any:
-    """``slots_[index]`` with one index per lane (each lane reads its own slot)."""
-    if isinstance(index, np.ndarray):
-        return slots_[index.astype(np.intp), np.arange(index.shape[0])]
-    return slots_[index]
-
-
-def put(slots_: Any, index: Any, value: Any) -> None:
-    """``slots_[index] = value`` with one index per lane."""
-    if isinstance(index, np.ndarray):
-        slots_[index.astype(np.intp), np.arange(index.shape[0])] = value
-    else:
-        slots_[index] = value
 
 
 def rowdot(a: np.ndarray, b: np.ndarray) -> Any:
@@ -123,14 +69,16 @@ def same(parts: Sequence[Any], *attrs: str) -> None:
 
 
 class _FloatOps:
-    """The helpers for one world, without the type test (a law that knows its mode binds these)."""
+    """The helpers for one world: plain Python expressions (:func:`kernel` inlines most of them)."""
 
     @staticmethod
     def select(cond, a, b):
+        """``a if cond else b``."""
         return a if cond else b
 
     @staticmethod
     def less(a, b):
+        """``a if a < b else b`` (not ``min``: the same operand wins a tie)."""
         return a if a < b else b
 
     anywhere = staticmethod(bool)
@@ -139,19 +87,22 @@ class _FloatOps:
 
     @staticmethod
     def take(table, index):
+        """``table[index]``."""
         return table[index]
 
     @staticmethod
     def at(slots_, index):
+        """``slots_[index]``."""
         return slots_[index]
 
     @staticmethod
     def put(slots_, index, value):
+        """``slots_[index] = value``."""
         slots_[index] = value
 
 
 class _LaneOps:
-    """The helpers for lanes, without the type test."""
+    """The same helpers for lanes: the NumPy operations, lane by lane."""
 
     @staticmethod
     def select(cond, a, b):
@@ -167,18 +118,26 @@ class _LaneOps:
 
     negate = staticmethod(np.logical_not)
     floor = staticmethod(np.floor)
-    take = staticmethod(take)
-    at = staticmethod(at)
-    put = staticmethod(put)
+
+    @staticmethod
+    def take(table, index):
+        """Each lane's row of ``table``, the row's entries along the first axis (so that
+        ``a, b = ops.take(table, index)`` unpacks as it does for one world)."""
+        return np.asarray(table)[index.astype(np.intp)].T
+
+    @staticmethod
+    def at(slots_, index):
+        """``slots_[index]`` with one index per lane (each lane reads its own slot)."""
+        return slots_[index.astype(np.intp), np.arange(index.shape[0])]
+
+    @staticmethod
+    def put(slots_, index, value):
+        """``slots_[index] = value`` with one index per lane."""
+        slots_[index.astype(np.intp), np.arange(index.shape[0])] = value
 
 
 FLOAT_OPS = _FloatOps()
 LANE_OPS = _LaneOps()
-
-
-def ops(lanes: int | None):
-    """:data:`FLOAT_OPS` for one world (``lanes is None``), :data:`LANE_OPS` for a batch."""
-    return FLOAT_OPS if lanes is None else LANE_OPS
 
 
 # ----------------------------------------------------------------------------- kernels

@@ -37,24 +37,24 @@ class PlantBatch:
         self.x_r = np.array([p.reference_position for p in self.plants])
         """Each world's reference ``x_r`` [m along its normal]."""
         keys: dict[tuple, list[int]] = {}
-        self._scalar: list[int] = []
         for i, p in enumerate(self.plants):
             key = vector_key(p) if vectorise else None
-            if key is None:
-                self._scalar.append(i)
-            else:
+            if key is not None:  # else stepped through its plant's own methods
                 keys.setdefault(key, []).append(i)
         self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]
-        self._where = {}
         self._group_of = np.full(len(self.plants), -1, dtype=np.intp)
         """Each world's group (-1: stepped through its plant's methods)."""
         self._row_of = np.zeros(len(self.plants), dtype=np.intp)
         for g, members in enumerate(keys.values()):
             for row, i in enumerate(members):
-                self._where[i] = (g, row)
                 self._group_of[i] = g
                 self._row_of[i] = row
         self._pending: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _place(self, i: int) -> tuple[int, int] | None:
+        """World ``i``'s ``(group, row)``, or ``None`` for a world stepped through its plant."""
+        g = int(self._group_of[i])
+        return None if g < 0 else (g, int(self._row_of[i]))
 
     def __len__(self) -> int:
         return len(self.plants)
@@ -77,7 +77,7 @@ class PlantBatch:
 
     def last_command(self, i: int) -> float:
         """The tip command world ``i`` was sent last [m along n] (its ``x_r`` before the first)."""
-        where = self._where.get(i)
+        where = self._place(i)
         if where is None:
             return self.plants[i].x_c
         return float(self.groups[where[0]].x_c[where[1]])
@@ -100,7 +100,7 @@ class PlantBatch:
 
     def diverged(self, i: int) -> bool:
         """MuJoCo reset world ``i``'s state (an instability it detected)."""
-        where = self._where.get(i)
+        where = self._place(i)
         if where is None:
             return self.plants[i].diverged()
         return bool(self.groups[where[0]].reset_flag[where[1]])
@@ -148,7 +148,7 @@ class PlantBatch:
 
     def finish(self, i: int) -> None:
         """After world ``i``'s last period: what its plant's own metrics read (an arm's path log)."""
-        where = self._where.get(i)
+        where = self._place(i)
         if where is not None:
             self.groups[where[0]].finish(where[1])
 
@@ -156,7 +156,7 @@ class PlantBatch:
         """World ``i`` takes a new plant for ``scenario`` (built as a single run builds it), at rest:
         its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.vector.vector_key`)."""
         plant = make_plant(scenario)
-        where = self._where.get(i)
+        where = self._place(i)
         if where is None:
             if vector_key(plant) is not None and self._vectorise:
                 raise ValueError(f"world {i}: a {type(plant).__name__} cannot take the place of a world of another kind")

@@ -57,8 +57,8 @@ def vector_key(plant: Plant) -> tuple | None:
 
 
 _ROW_LISTS = (
-    "plants", "models", "datas", "substeps", "sensor_views", "xmat_views", "tip_views", "tip_xmat_views",
-    "qpos_views", "qvel_views", "ctrl_views", "force_views", "gear_views", "bias_views", "range_views", "tip_ids",
+    "plants", "models", "datas", "sensor_views", "xmat_views", "tip_views", "tip_xmat_views",
+    "qpos_views", "qvel_views", "force_views", "gear_views", "bias_views", "range_views", "tip_ids",
     "half_span", "solref_scales", "solref_damping", "keep_directions", "step_handles", "surface_of", "stiffness",
     "ct_handles", "pin_pairs", "damping_eye",
 )  # fmt: skip
@@ -113,7 +113,6 @@ class VectorGroup:
             raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
         self.plants[j] = p
         self.models[j], self.datas[j] = p.model, p.data
-        self.substeps[j] = p.substeps
         self.dt[j] = p.model.opt.timestep
         self.kp[j], self.kd[j] = p.kp, p.kd
         self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0
@@ -132,7 +131,6 @@ class VectorGroup:
         self.tip_views[j] = p._tip_xpos
         self.tip_xmat_views[j] = p.data.site_xmat[p._tip_id]
         self.qpos_views[j], self.qvel_views[j] = p._qpos, p._qvel
-        self.ctrl_views[j] = p._motor_ctrl
         self.force_views[j] = p.data.actuator_force[f._rows] if f is not None else _NO_FORCE
         self.gear_views[j] = f._gear if f is not None else None
         self.bias_views[j] = f._damping if f is not None else None
