@@ -4,7 +4,7 @@
     fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
                       [--rerun DIR|spawn]
-    fuzzy-foaic report [--out DIR] [--reduced] [--jobs N]
+    fuzzy-foaic report [--out DIR] [--reduced] [--jobs N] [--fresh] [--quiet]
     fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]
     fuzzy-foaic tune --strategy NAME ... --train SET ... --test SET ... --budget N [--objective EXPR] [--seed S] [--out DIR]
 
@@ -269,6 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
     p_report.add_argument(
         "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
+    p_report.add_argument(
+        "--fresh", action="store_true",
+        help="recompute every study and tuning (default: reuse those in --out whose inputs and code are unchanged)",
+    )  # fmt: skip
+    p_report.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p_report.set_defaults(func=_report)
 
     from .study.cli import add_study_parser  # fuzzy-foaic study FILE ... (Monte Carlo / Sobol studies)
@@ -280,11 +285,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _report(args: argparse.Namespace) -> int:
     from .report import build_report
+    from .report.progress import Progress
 
     out = ensure_writable(Path(args.out))
     with lock_output(out):
         try:
-            path = build_report(out, reduced=args.reduced, jobs=args.jobs)
+            progress = Progress(enabled=not args.quiet)
+            path = build_report(out, reduced=args.reduced, jobs=args.jobs, fresh=args.fresh, progress=progress)
+            progress.finish(path)
         except OSError as exc:
             name = exc.filename
             if name is None or not Path(name).resolve().is_relative_to(out.resolve()):

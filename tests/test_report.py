@@ -75,3 +75,30 @@ def test_the_equal_budget_section_ranks_every_builtin_before_and_after(report):
     for name in ("io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"):
         assert name in section
     assert "held-out" in section or "test" in section
+
+
+def test_a_second_report_reuses_its_studies_and_tuning_and_says_so(report):
+    """Run last (it rebuilds in the same folder): the studies and the tuning whose recorded inputs
+    are unchanged are read back, the document is the same byte for byte, and a study whose record
+    differs (an edited input or code) is recomputed."""
+    import io
+    import json
+
+    from fuzzy_foaic.report.progress import Progress
+    from fuzzy_foaic.report.reuse import INPUTS_NAME, reusable
+
+    out, text = report
+    record = out / "study-onedof-paper-choices" / INPUTS_NAME
+    doc = json.loads(record.read_text())
+    assert reusable(record.parent, doc, fresh=False) and not reusable(record.parent, doc, fresh=True)
+    doc["code_sha256"] = "0" * 64  # as after an edit of the code
+    record.write_text(json.dumps(doc))
+    log = io.StringIO()
+    again = build_report(out, reduced=True, jobs=2, progress=Progress(stream=log)).read_text()
+    assert again == text
+    lines = log.getvalue().splitlines()
+    stages = [ln for ln in lines if ln.startswith("report [")]
+    assert len(stages) == 7 and all(f"[{i}/7]" in ln for i, ln in enumerate(stages, 1)), lines
+    assert sum("(reused)" in ln for ln in stages) == 2, lines  # the PUMA study and the tuning
+    assert not any("onedof-paper-choices" in ln and "reused" in ln for ln in stages), lines
+    assert json.loads(record.read_text())["code_sha256"] != "0" * 64  # recorded again after the rerun

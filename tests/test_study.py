@@ -230,6 +230,18 @@ def test_sobol_indices_of_the_ishigami_function():
     assert sobol_indices(keys, [None, *y[1:].tolist()]) is None
 
 
+def test_sobol_intervals_are_the_same_for_the_same_seed_zero_included():
+    """The bootstrap intervals are seeded: seed 0 (SALib's "unseeded" for an int) repeats, and
+    another seed gives other resamples (so the check can tell)."""
+    keys = ("x1", "x2")
+    u = unit_samples(64, 2, "saltelli", seed=1)
+    y = (u[:, 0] + 0.3 * u[:, 1] ** 2).tolist()
+    first, again, other = (sobol_indices(keys, y, seed=s) for s in (0, 0, 5))
+    assert first == again
+    assert first["x1"]["S1"] == other["x1"]["S1"]  # the estimate does not depend on the seed
+    assert first["x1"]["ST_conf"] != other["x1"]["ST_conf"]
+
+
 # ----------------------------------------------------------------------------- running
 
 

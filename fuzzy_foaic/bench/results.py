@@ -173,6 +173,25 @@ def git_revision() -> dict | None:
     return {"commit": top[1], "dirty": bool(dirty)}
 
 
+SOURCE_SUFFIXES = (".py", ".xml", ".toml", ".md", ".lock", ".stl", ".obj")
+
+
+def source_digest() -> str:
+    """sha256 of the code that runs: every file of the installed ``fuzzy_foaic`` package (its
+    modules, models, scenarios and lock), by relative path and content. Equal digests mean the same
+    code and the same shipped inputs, in a checkout (committed or not) and in a wheel alike."""
+    root = Path(str(resources.files("fuzzy_foaic"))).resolve()
+    files = []
+    for folder, dirs, names in os.walk(root, followlinks=True):  # models/ and scenarios/ are links in a checkout
+        dirs[:] = [d for d in dirs if d != "__pycache__"]
+        files += [Path(folder) / n for n in names if Path(n).suffix in SOURCE_SUFFIXES]
+    h = hashlib.sha256()
+    for path in sorted(files, key=lambda p: p.relative_to(root).as_posix()):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()
+
+
 def format_value(value, digits: int = 4) -> str:
     """One cell of a table: ``-`` for none, ``yes``/``NO``, floats to ``digits`` significant digits."""
     if value is None:

@@ -273,12 +273,23 @@ def run_bench(
     return [done[k] for k in sorted(done)]
 
 
-def run_many(specs: list[RunSpec], jobs: int) -> list[RunResult]:
-    """Run ``specs`` (in a pool when ``jobs > 1``); the results with their traces, in order."""
+def run_many(specs: list[RunSpec], jobs: int, on_result: Callable[[RunResult], None] | None = None) -> list[RunResult]:
+    """Run ``specs`` (in a pool when ``jobs > 1``); the results with their traces, in order.
+    ``on_result`` is called with each result as it comes back (in order), e.g. for a progress bar."""
+    out = []
     if jobs <= 1 or len(specs) <= 1:
-        return [run(spec) for spec in specs]
+        results = map(run, specs)
+        for result in results:
+            out.append(result)
+            if on_result is not None:
+                on_result(result)
+        return out
     with _pool(min(jobs, len(specs))) as pool:
-        return list(pool.map(run, specs))
+        for result in pool.map(run, specs):
+            out.append(result)
+            if on_result is not None:
+                on_result(result)
+    return out
 
 
 def _progress_bar(total: int, enabled: bool):

@@ -40,6 +40,7 @@ from .plotting import OVERLAP_FRACTION as OVERLAP_FRACTION
 from .plotting import OVERLAP_SHARE as OVERLAP_SHARE
 from .plotting import OVERLAY_STYLES as OVERLAY_STYLES
 from .plotting import overlapping as overlapping
+from .progress import Progress
 from .provenance import provenance
 from .runs import ALPHAS, BETA_SWEEP, KP_SWEEP, PROFILES, SIGMA_SWEEP, Runs
 from .stability import BOUND_GRID as BOUND_GRID
@@ -60,10 +61,13 @@ def _variant(sc: Scenario, **keys) -> Scenario:
     return sc
 
 
-def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2) -> Path:
-    """Run everything, write the figures and ``REPORT.md`` into ``out_dir``; return its path."""
+def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2, fresh: bool = False,
+                 progress: Progress | None = None) -> Path:
+    """Run everything, write the figures and ``REPORT.md`` into ``out_dir``; return its path.
+    Studies and tuning already in ``out_dir`` with the same inputs are reused unless ``fresh``
+    (:mod:`.reuse`); ``progress`` shows the stages (default: silent)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    rep = Report(out_dir, reduced)
+    rep = Report(out_dir, reduced, fresh, progress or Progress(enabled=False))
     runs = Runs()
     names = [b.name for b in BUILTINS]
 
@@ -94,24 +98,28 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2) -> Path:
         runs.add(("sigma", s), "fo-aic", _variant(base, strategy__adaptive__sigma_fraction=s), f"sigma={s:g} B")
     for b in BETA_SWEEP:
         runs.add(("beta", b), "fuzzy-fo-aic", _variant(base, strategy__fractional__alpha=1.0 + b), f"beta={b:g}")
-    runs.execute(jobs)
+    with rep.progress.stage("runs of the figures and sweeps", len(runs.specs)) as stage:
+        runs.execute(jobs, lambda _: stage.advance())
 
     rep.text(_header(reduced))
-    comparisons_section(rep, runs, onedof, puma, names)
-    alpha_section(rep, runs, onedof)
-    bode_section(rep, base)
-    ioa_section(rep, runs, onedof)
-    fig6_section(rep, base)
-    fuzzy_section(rep, runs, onedof)
-    tab2_section(rep, runs, base)
-    bound_section(rep, base, reduced)
+    with rep.progress.stage("figures and tables of the runs"):
+        comparisons_section(rep, runs, onedof, puma, names)
+        alpha_section(rep, runs, onedof)
+        bode_section(rep, base)
+        ioa_section(rep, runs, onedof)
+        fig6_section(rep, base)
+        fuzzy_section(rep, runs, onedof)
+        tab2_section(rep, runs, base)
+    with rep.progress.stage("stability boundary of sigma"):
+        bound_section(rep, base, reduced)
     from .uncertainty import uncertainty_section  # the comparative claims over the paper-choices study
 
     uncertainty_section(rep, reduced, jobs)
     from .tuning import tuning_section  # every built-in tuned with the same budget, judged on held-out scenarios
 
     tuning_section(rep, reduced, jobs)
-    _write(rep, onedof, puma)
+    with rep.progress.stage("REPORT.md"):
+        _write(rep, onedof, puma)
     return out_dir / "REPORT.md"
 
 

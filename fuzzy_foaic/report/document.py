@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .progress import Progress
+
 
 @dataclass
 class Claim:
@@ -23,6 +25,10 @@ class Claim:
 class Report:
     out_dir: Path
     reduced: bool
+    fresh: bool = False
+    """Recompute every study and tuning (:mod:`.reuse`) even where its recorded inputs match."""
+    progress: Progress = field(default_factory=lambda: Progress(enabled=False))
+    """Where the stages are shown (:mod:`.progress`); silent by default."""
     sections: list[str] = field(default_factory=list)
     claims: list[Claim] = field(default_factory=list)
     figures: list[str] = field(default_factory=list)

@@ -23,9 +23,10 @@ class Runs:
     def add(self, key: tuple, strategy: str, scenario: Scenario, label: str | None = None) -> None:
         self.specs[key] = RunSpec(label or strategy, strategy, scenario)
 
-    def execute(self, jobs: int) -> None:
+    def execute(self, jobs: int, on_result=None) -> None:
+        """Run every spec (``on_result(result)`` after each, for the progress)."""
         keys = list(self.specs)
-        for key, result in zip(keys, run_many([self.specs[k] for k in keys], jobs)):
+        for key, result in zip(keys, run_many([self.specs[k] for k in keys], jobs, on_result)):
             self.results[key] = result
 
     def __getitem__(self, key: tuple) -> RunResult:

@@ -5,18 +5,23 @@ reduced Optuna budget on ``scenarios/tuning/train`` and judged against its defau
 ``make report`` uses :data:`REPORT_BUDGET` trials per strategy (a few minutes on 2 cores); the
 full budget is a command of its own (``fuzzy-foaic tune ... --budget 200``, on Ray for a cluster).
 The tuning's own files (``tuning.json``, ``comparison.md``, the fragments and figures) are kept
-in ``<report>/tuning/``; the folder is emptied first, so the section never reuses stale trials.
+in ``<report>/tuning/``. A folder whose recorded inputs (:mod:`.reuse`) equal today's is read back;
+otherwise it is emptied first and the tuning runs again, so the section never mixes in stale trials.
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
 from ..control.strategies import BUILTINS
 from ..tune.objective import DEFAULT_OBJECTIVE, PENALTY, parse_objective
 from ..tune.pipeline import run_tuning
-from ..tune.tuner import Settings
+from ..tune.tuner import RESULTS_NAME, Settings
+from .reuse import inputs_record, remember, reusable
+
+TUNING_FIGURES = ("convergence.png", "test_paired.png")
 
 TRAIN = "tuning/train"
 TEST = "tuning/test"
@@ -32,14 +37,24 @@ def tuning_section(rep, reduced: bool, jobs: int) -> None:
     budget = REDUCED_BUDGET if reduced else REPORT_BUDGET
     overrides = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5} if reduced else None
     out = Path(rep.out_dir) / "tuning"
-    if out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True)
     names = [b.name for b in BUILTINS]
     settings = Settings(parse_objective(DEFAULT_OBJECTIVE), budget, seed=0, batch_size=4,
                         startup_trials=min(8, budget))
-    outcome = run_tuning(names, [TRAIN], [TEST], settings, out, jobs=jobs, overrides=overrides)
-    doc = outcome.doc
+    inputs = inputs_record(
+        "tuning", strategies=names, train=[TRAIN], test=[TEST], overrides=overrides,
+        settings={"objective": DEFAULT_OBJECTIVE, "budget": budget, "seed": settings.seed,
+                  "batch_size": settings.batch_size, "startup_trials": settings.startup_trials},
+    )  # fmt: skip
+    with rep.progress.stage("tuning of the six built-ins", budget * len(names), "trial") as stage:
+        if reusable(out, inputs, rep.fresh, needs=(RESULTS_NAME, *TUNING_FIGURES)):
+            doc = json.loads((out / RESULTS_NAME).read_text(encoding="utf-8"))
+            stage.note = "reused"
+        else:
+            if out.exists():
+                shutil.rmtree(out)  # never a stale trial of another tuning
+            out.mkdir(parents=True)
+            doc = run_tuning(names, [TRAIN], [TEST], settings, out, jobs=jobs, overrides=overrides).doc
+            remember(out, inputs)
     stats = doc["test"]["stats"]
     rk = stats["ranking"]
 

@@ -24,11 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from ..assets import scenarios_dir
-from ..study import load_study, run_study, write_summary
+from ..study import load_study, write_summary
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
 from ..study.spec import toml_repr
 from ..study.stats import ranked_value, wilson_interval
+from .reuse import study_stage
 
 STUDY_FILE = "studies/onedof-paper-choices.toml"
 REPORT_SAMPLES = 32
@@ -278,7 +279,7 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
     full = load_study(path)
     out = Path(rep.out_dir) / f"study-{study.name}"
     out.mkdir(parents=True, exist_ok=True)
-    plan, table = run_study(study, out, jobs=jobs)
+    plan, table = study_stage(rep, study, out, jobs)
     summary = write_summary(out, plan, table)
     rows = table.to_pylist()
     names = list(plan.strategies)

@@ -20,7 +20,9 @@ from .sampler import unit_problem
 def sobol_indices(names: tuple[str, ...], y, seed: int = 0, num_resamples: int = 200) -> dict | None:
     """First-order and total indices of ``y`` (in the order of SALib's Saltelli design for
     ``len(names)`` variables, without second-order terms); ``None`` if ``y`` has a missing or
-    non-finite value or no variance over the base rows A and B (the indices are then undefined)."""
+    non-finite value or no variance over the base rows A and B (the indices are then undefined).
+    The bootstrap intervals are drawn from ``numpy.random.default_rng(seed)``: the same ``y`` and
+    seed give the same intervals, seed 0 included."""
     from SALib.analyze import sobol as salib_sobol
 
     y = np.asarray([math.nan if v is None else float(v) for v in y], dtype=float)
@@ -35,7 +37,8 @@ def sobol_indices(names: tuple[str, ...], y, seed: int = 0, num_resamples: int =
     with warnings.catch_warnings():  # SALib warns when a bootstrap resample is constant (a 0/1 outcome)
         warnings.simplefilter("ignore", UserWarning)
         res = salib_sobol.analyze(
-            unit_problem(d, names), y, calc_second_order=False, num_resamples=num_resamples, seed=seed
+            unit_problem(d, names), y, calc_second_order=False, num_resamples=num_resamples,
+            seed=np.random.default_rng(seed),  # a Generator: SALib takes an int seed of 0 for "unseeded"
         )
     return {
         name: {
