@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test bench record report view speed venv clean
+.PHONY: test test-all bench record report view speed venv clean
 
 venv: $(STAMP)
 
@@ -17,6 +17,10 @@ $(STAMP): pyproject.toml requirements.lock
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# The default run and the full-size variants marked slow (see tests/conftest.py)
+test-all: $(STAMP)
+	$(PY) -m pytest -q -m "slow or not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic bench

@@ -14,6 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from conftest import SAFETY_S
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
 TINY = {
@@ -38,7 +39,7 @@ NEVER_MET = {
 
 
 def _run(script: str, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(BENCH / f"{script}.py"), *args], capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
+    return subprocess.run([sys.executable, str(BENCH / f"{script}.py"), *args], capture_output=True, text=True, cwd=BENCH.parent, timeout=SAFETY_S)
 
 
 def _result(proc: subprocess.CompletedProcess) -> dict:
@@ -74,7 +75,7 @@ def test_an_unknown_target_is_one_error_line():
 def test_run_all_prints_one_summary_and_honours_check():
     """Without --check a miss is reported (exit 0); with it, exit 1."""
     cmd = [sys.executable, str(BENCH / "run_all.py"), "--quiet", "--only", "bench_loop", "--", *TINY["bench_loop"], *NEVER_MET["bench_loop"]]
-    summary = subprocess.run(cmd, capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
+    summary = subprocess.run(cmd, capture_output=True, text=True, cwd=BENCH.parent, timeout=SAFETY_S)
     assert summary.returncode == 0, summary.stdout + summary.stderr
     lines = summary.stdout.splitlines()
     header = next(i for i, line in enumerate(lines) if line.startswith("script"))
@@ -82,7 +83,7 @@ def test_run_all_prints_one_summary_and_honours_check():
     rows = [line for line in lines[header + 2 :] if line.startswith("bench_loop")]
     assert len(rows) == 2 and any(r.rstrip().endswith("NOT met") for r in rows) and any(r.rstrip().endswith(" met") and "NOT" not in r for r in rows)
     assert "1 of 2 targets met" in summary.stdout
-    checked = subprocess.run(cmd[:2] + ["--check"] + cmd[2:], capture_output=True, text=True, cwd=BENCH.parent, timeout=300)
+    checked = subprocess.run(cmd[:2] + ["--check"] + cmd[2:], capture_output=True, text=True, cwd=BENCH.parent, timeout=SAFETY_S)
     assert checked.returncode == 1
 
 

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.bench.runner import resolve_scenario, scenario_names
 from fuzzy_foaic.cli import main
@@ -72,14 +73,14 @@ def test_list_into_a_closed_pipe_ends_quietly():
     )
     proc.stdout.close()  # the reader is gone before the first line (`| head -0`)
     err = proc.stderr.read().decode()
-    proc.wait(timeout=120)
+    proc.wait(timeout=SAFETY_S)
     assert "Traceback" not in err and "BrokenPipeError" not in err and err == ""
     assert proc.returncode == 141  # 128 + SIGPIPE, as Unix tools end
 
 
 def test_list_into_head_gives_its_first_line():
     proc = subprocess.run(
-        f"{sys.executable} -m fuzzy_foaic list | head -1", shell=True, capture_output=True, text=True, timeout=120
+        f"{sys.executable} -m fuzzy_foaic list | head -1", shell=True, capture_output=True, text=True, timeout=SAFETY_S
     )
     assert proc.stdout == "strategies:\n" and proc.stderr == ""
 

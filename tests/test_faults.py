@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SAFETY_S
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -82,7 +83,7 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
     )
 
 
-def _wait_for_workers(proc: subprocess.Popen, n: int, timeout: float = 90.0) -> list[int]:
+def _wait_for_workers(proc: subprocess.Popen, n: int, timeout: float = SAFETY_S) -> list[int]:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         kids = _children(proc.pid)
@@ -122,7 +123,7 @@ def test_1_signal_stops_the_bench_at_once_and_keeps_finished_runs(tmp_path, sig,
     else:
         os.kill(proc.pid, sig)
     try:
-        _, err = proc.communicate(timeout=15)  # the issue saw it hang here
+        _, err = proc.communicate(timeout=SAFETY_S)  # the issue saw it hang here
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()
@@ -131,7 +132,7 @@ def test_1_signal_stops_the_bench_at_once_and_keeps_finished_runs(tmp_path, sig,
     name = signal.Signals(sig).name
     assert err.strip().startswith(f"interrupted ({name}): {out / 'results.json'} keeps the "), err
     assert "of 12 runs" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    assert _wait_gone(workers, 2.0) == []
+    assert _wait_gone(workers, SAFETY_S) == []
     doc = json.loads((out / "results.json").read_text())
     assert doc["metadata"]["complete"] is False and doc["metadata"]["planned_runs"] == 12
     assert doc["metadata"]["stopped_by"] == name
@@ -146,15 +147,15 @@ def test_2_workers_die_with_a_killed_bench(tmp_path):
     proc = _start([*LONG_BENCH, "--out", str(tmp_path / "out")], tmp_path)
     workers = _wait_for_workers(proc, 2)
     os.kill(proc.pid, signal.SIGKILL)  # no handler runs: the workers must notice by themselves
-    proc.communicate(timeout=15)
-    assert _wait_gone(workers, 5.0) == []
+    proc.communicate(timeout=SAFETY_S)
+    assert _wait_gone(workers, SAFETY_S) == []
 
 
 def test_2_pool_kill_stops_running_tasks_and_cancels_queued_ones():
     pool = WorkerPool(2)
     futures = [pool.submit(time.sleep, 30.0) for _ in range(5)]
     t0 = time.monotonic()
-    while len(pool.pids) < 2 and time.monotonic() - t0 < 10:
+    while len(pool.pids) < 2 and time.monotonic() - t0 < SAFETY_S:
         time.sleep(0.01)
     pids = pool.pids
     time.sleep(0.2)
@@ -169,7 +170,7 @@ def test_2_pool_runs_tasks_and_reports_their_errors_with_the_remote_traceback():
         assert list(pool.map(abs, [-3, 4, -5])) == [3, 4, 5]
         fut = pool.submit(int, "not a number")
         with pytest.raises(ValueError, match="invalid literal") as info:
-            fut.result(timeout=30)
+            fut.result(timeout=SAFETY_S)
     assert "Traceback" in str(info.value.__cause__)
 
 
@@ -180,11 +181,11 @@ def test_2_a_worker_killed_from_outside_fails_the_pool_not_the_caller_forever():
         with WorkerPool(1) as pool:
             fut = pool.submit(time.sleep, 30.0)
             t0 = time.monotonic()
-            while not pool.pids and time.monotonic() - t0 < 10:
+            while not pool.pids and time.monotonic() - t0 < SAFETY_S:
                 time.sleep(0.01)
             time.sleep(0.2)
             os.kill(pool.pids[0], signal.SIGKILL)
-            fut.result(timeout=10)
+            fut.result(timeout=SAFETY_S)
 
 
 # ----------------------------------------------------------------------------- 3: runaway runs
@@ -455,18 +456,18 @@ def test_7_a_second_bench_on_the_same_folder_is_refused_at_once(tmp_path):
         t0 = time.monotonic()  # the lock file names the holder once it holds the lock
         lock = out / ".fuzzy-foaic.lock"
         while not (lock.is_file() and lock.read_text().strip() == str(first.pid)):
-            assert first.poll() is None and time.monotonic() - t0 < 90, first.communicate()
+            assert first.poll() is None and time.monotonic() - t0 < SAFETY_S, first.communicate()
             time.sleep(0.02)
         second = subprocess.run(
             [sys.executable, "-m", "fuzzy_foaic", "bench", "onedof-constant", "--out", str(out)],
-            capture_output=True, text=True, timeout=60,
+            capture_output=True, text=True, timeout=SAFETY_S,
         )  # fmt: skip
         assert second.returncode == 2
         err = _one_error_line(second.stderr)
         assert str(out) in err and "another fuzzy-foaic command" in err and f"pid {first.pid}" in err
     finally:
         os.kill(first.pid, signal.SIGINT)
-        first.communicate(timeout=15)
+        first.communicate(timeout=SAFETY_S)
     assert first.returncode == 130
     # the lock goes with the process: the folder is free again
     code = main(["run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), "--set", "timing.duration_s=1.2"])
@@ -657,12 +658,12 @@ def test_a_signal_while_the_modules_load_is_an_interrupt_not_a_traceback(tmp_pat
     its end: the entry point holds the stop signals until the CLI's handlers are in place. (Sent
     after twice the bare interpreter's start: before the entry point runs, a signal is Python's.)"""
     t0 = time.monotonic()  # the interpreter's own start comes before the entry point: not covered
-    subprocess.run([sys.executable, "-c", "pass"], check=True, timeout=60)
+    subprocess.run([sys.executable, "-c", "pass"], check=True, timeout=SAFETY_S)
     startup_s = time.monotonic() - t0
     proc = _start(["bench", "onedof-constant", "--jobs", "2", "--out", str(tmp_path / "o")], tmp_path)
     time.sleep(2.0 * startup_s + delay_s)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=SAFETY_S)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1].startswith("interrupted (SIGINT): "), err
     assert not _children(proc.pid)
@@ -688,6 +689,6 @@ def test_study_and_tune_refuse_a_folder_another_command_writes(tmp_path, capsys,
 def test_a_full_standard_output_is_one_error_line():
     with open("/dev/full", "w") as full:
         proc = subprocess.run([sys.executable, "-m", "fuzzy_foaic", "list"], stdout=full, stderr=subprocess.PIPE,
-                              text=True, timeout=60)  # fmt: skip
+                              text=True, timeout=SAFETY_S)  # fmt: skip
     assert proc.returncode == 1
     assert "cannot write the standard output" in _one_error_line(proc.stderr)

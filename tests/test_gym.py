@@ -14,6 +14,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import SAFETY_S
 from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
 
@@ -101,7 +102,7 @@ def test_the_module_prefixed_id_makes_the_env_in_a_fresh_interpreter():
         "print(type(env.unwrapped).__name__, env.unwrapped.scenario.name, env.unwrapped.scenario.timing.steps)\n"
         "assert 'fuzzy_foaic.gym' in sys.modules\n"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=SAFETY_S, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["PolishingEnv", "onedof-constant", "50"]
 

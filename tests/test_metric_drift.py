@@ -5,7 +5,10 @@ The table's ``about`` says where each part comes from: the 1-DOF runs from the l
 reproduction (k_e updated every physics substep); the arm runs recomputed when the polishing
 friction moved into MuJoCo (``docs/open-points.md``, 19), the curved-workpiece runs added then. ``python tests/test_metric_drift.py
 --update PREFIX...`` recomputes the runs of the scenarios whose names start with a prefix
-(only for a change of the physics, explained in the table's ``about``)."""
+(only for a change of the physics, explained in the table's ``about``).
+
+The default run checks :data:`DEFAULT_SET` (every plant, workpiece and force profile at least
+once); the other scenarios' runs are marked ``slow`` (``make test-all``)."""
 
 import argparse
 import json
@@ -26,6 +29,13 @@ FORCE_METRICS = ("peak_force_n", "rms_error_n", "max_abs_error_n")
 PCT_METRICS = ("overshoot_pct", "rms_error_pct", "max_error_pct")
 KEPT = ("contact_time_s", *FORCE_METRICS, *PCT_METRICS, "settling_time_s", "stable")
 """The metrics the table keeps for each run."""
+DEFAULT_SET = frozenset({
+    "onedof-constant", "onedof-slope", "onedof-sine",  # the 1-DOF, every profile (cheap)
+    "puma560-sine", "puma560-slope",  # the flat wall, sine and slope
+    "ur5-cylinder-sine",  # the cylinder
+    "panda-freeform-constant",  # the freeform patch, constant force
+})  # fmt: skip
+"""The scenarios of the default run: each plant, workpiece (wall, cylinder, freeform) and profile."""
 
 
 def run_reference_scenarios(names: set[str]) -> dict[tuple[str, str], dict]:
@@ -36,19 +46,42 @@ def run_reference_scenarios(names: set[str]) -> dict[tuple[str, str], dict]:
     return {(s.scenario.name, s.label): r.metrics for s, r in zip(specs, run_many(specs, jobs=2))}
 
 
+class Current:
+    """The current metrics, computed once per scenario when a test first asks for it (all the
+    default set's scenarios at once, so that they share the pool)."""
+
+    def __init__(self) -> None:
+        self.metrics: dict[tuple[str, str], dict] = {}
+
+    def __call__(self, scenario: str) -> dict[tuple[str, str], dict]:
+        if not any(key[0] == scenario for key in self.metrics):
+            names = set(DEFAULT_SET) if scenario in DEFAULT_SET else {scenario}
+            self.metrics.update(run_reference_scenarios(names))
+        return {k: v for k, v in self.metrics.items() if k[0] == scenario}
+
+
 @pytest.fixture(scope="module")
 def current():
-    return run_reference_scenarios({r["scenario"] for r in REFERENCE})
+    return Current()
 
 
-def test_every_reference_run_still_runs(current):
+def _marked(names):
+    return [n if n in DEFAULT_SET else pytest.param(n, marks=pytest.mark.slow) for n in sorted(names)]
+
+
+@pytest.mark.parametrize("scenario", _marked({r["scenario"] for r in REFERENCE}))
+def test_every_reference_run_still_runs(current, scenario):
     """Scenarios added since have no former metrics; every one that had them runs as before."""
-    assert set(current) == {(r["scenario"], r["label"]) for r in REFERENCE}
+    assert set(current(scenario)) == {(r["scenario"], r["label"]) for r in REFERENCE if r["scenario"] == scenario}
 
 
-@pytest.mark.parametrize("ref", REFERENCE, ids=lambda r: f"{r['scenario']}/{r['label']}")
+@pytest.mark.parametrize(
+    "ref",
+    [r if r["scenario"] in DEFAULT_SET else pytest.param(r, marks=pytest.mark.slow) for r in REFERENCE],
+    ids=lambda r: f"{r['scenario']}/{r['label']}",
+)
 def test_metrics_within_a_tenth_of_a_percent_of_f_d(current, ref):
-    now, before = current[(ref["scenario"], ref["label"])], ref["metrics"]
+    now, before = current(ref["scenario"])[(ref["scenario"], ref["label"])], ref["metrics"]
     assert now["stable"] == before["stable"]
     for name in FORCE_METRICS:
         assert now[name] == pytest.approx(before[name], abs=FORCE_TOL_N), name

@@ -9,6 +9,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest import SAFETY_S
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -23,7 +24,7 @@ def wheel_site(tmp_path_factory):
         ".venv", ".git", "build", "*.egg-info", "__pycache__", "results", "recordings", "report"))  # fmt: skip
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(src)],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=SAFETY_S,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     (wheel,) = out.glob("fuzzy_foaic-*.whl")
@@ -47,7 +48,7 @@ def test_wheel_holds_models_scenarios_and_lock(wheel_site):
 def _from_wheel(site: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(site)}
     return subprocess.run(
-        [sys.executable, "-m", "fuzzy_foaic", *args], capture_output=True, text=True, timeout=300, cwd=cwd, env=env
+        [sys.executable, "-m", "fuzzy_foaic", *args], capture_output=True, text=True, timeout=SAFETY_S, cwd=cwd, env=env
     )
 
 
@@ -76,5 +77,5 @@ def test_control_layer_imports_no_simulator():
         "bad = [m for m in ('mujoco', 'pinocchio', 'rerun') if m in sys.modules];"
         "print(','.join(bad)); sys.exit(1 if bad else 0)"
     )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=SAFETY_S)
     assert proc.returncode == 0, f"fuzzy_foaic.control imported {proc.stdout.strip()}"

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.bench.loop import RunSpec, build_strategy, run
 from fuzzy_foaic.control.registry import StrategyError, builtin_names, resolve
@@ -27,13 +28,13 @@ def example_site(tmp_path_factory):
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
          "--target", str(target), str(EXAMPLE)],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=SAFETY_S,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return target
 
 
-def _cli(*args, cwd=None, extra_path=None, start_method=None, timeout=600):
+def _cli(*args, cwd=None, extra_path=None, start_method=None, timeout=SAFETY_S):
     env = dict(os.environ)
     if extra_path:
         env["PYTHONPATH"] = os.pathsep.join([str(extra_path), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)

@@ -8,6 +8,8 @@ import sys
 import typing
 from pathlib import Path
 
+from conftest import SAFETY_S
+
 from fuzzy_foaic.control.strategies import StrategyConfig
 from fuzzy_foaic.scenario.schema import _TABLES
 
@@ -20,7 +22,7 @@ def test_records_hold_every_resolved_parameter(tmp_path):
         [sys.executable, "-m", "fuzzy_foaic", "bench", "onedof-constant", "--strategy", "fuzzy-fo-aic",
          "--strategy", "io-ic", "--set", "timing.duration_s=0.5", "--set", "timing.contact_stage_s=0.25",
          "--set", "strategy.fuzzy.rate_range_n_per_s=200", "--jobs", "1", "--out", str(out)],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        capture_output=True, text=True, timeout=SAFETY_S, cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "results.json").read_text())
@@ -49,5 +51,5 @@ def test_records_hold_every_resolved_parameter(tmp_path):
 def test_git_revision_is_none_outside_a_checkout(tmp_path):
     code = "from fuzzy_foaic.bench.results import git_revision; print(git_revision())"
     env = {**os.environ, "GIT_DIR": str(tmp_path / "no-such-repo")}
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=SAFETY_S)
     assert proc.stdout.strip() == "None"

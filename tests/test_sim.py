@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.bench.loop import RunSpec, run
 from fuzzy_foaic.bench.metrics import compute_metrics
@@ -156,7 +157,7 @@ def test_python_dash_m_is_the_cli():
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-m", "fuzzy_foaic", "list"], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-m", "fuzzy_foaic", "list"], capture_output=True, text=True, timeout=SAFETY_S)
     assert proc.returncode == 0 and "fuzzy-fo-aic" in proc.stdout
 
 

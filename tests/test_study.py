@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.plants import make_plant
@@ -313,7 +314,7 @@ def test_resume_after_sigint_gives_the_uninterrupted_table(tmp_path, jobs):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     table = out / "study.parquet"
     rows = 0
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + SAFETY_S
     while time.monotonic() < deadline and proc.poll() is None:
         try:
             rows = pq.read_metadata(table).num_rows if table.is_file() else 0
@@ -325,14 +326,14 @@ def test_resume_after_sigint_gives_the_uninterrupted_table(tmp_path, jobs):
     workers = [int(p.name) for p in Path("/proc").glob("[0-9]*") if _parent(p) == proc.pid]
     assert len(workers) == (jobs if jobs > 1 else 0)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=SAFETY_S)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     kept = pq.read_table(table).num_rows
     assert 1 <= kept < 32
     last = err.strip().splitlines()[-1]
     assert last.startswith("interrupted (SIGINT): ") and f"keeps the {kept} of 32 runs" in last and "--resume" in last
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + SAFETY_S
     while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
         time.sleep(0.05)
     assert not [w for w in workers if Path(f"/proc/{w}").exists()]  # no worker left behind

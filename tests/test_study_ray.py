@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from conftest import SAFETY_S
 
 ray = pytest.importorskip("ray")
 
@@ -56,7 +57,7 @@ def test_cli_joins_an_existing_instance_with_address(tmp_path, ray_instance):
     address = ray_instance.address_info["gcs_address"]
     cmd = [sys.executable, "-m", "fuzzy_foaic", "study", str(tiny(tmp_path)), "--executor", "ray",
            "--address", address, "--out", str(out)]  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=SAFETY_S)
     assert proc.returncode == 0, proc.stderr
     assert pq.read_table(out / "study.parquet").num_rows == 8
     assert (out / "summary.md").is_file()
@@ -68,7 +69,7 @@ def test_cli_joins_an_existing_instance_with_address(tmp_path, ray_instance):
 def test_unreachable_address_is_one_error_line(tmp_path):
     cmd = [sys.executable, "-m", "fuzzy_foaic", "study", str(tiny(tmp_path)), "--executor", "ray",
            "--address", "ray://127.0.0.1:1", "--out", str(tmp_path / "x")]  # fmt: skip
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=SAFETY_S)
     lines = proc.stderr.strip().splitlines()
     assert proc.returncode == 1 and lines[-1].startswith("error: --executor ray: cannot start or join --address")
     assert "Traceback" not in proc.stderr

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.control import Validated, param
@@ -235,14 +236,14 @@ def test_resume_after_sigint_gives_the_trials_of_an_uninterrupted_run(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "fuzzy_foaic", *args], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + SAFETY_S
         while not (out / "tuning.json").exists():  # written after the first batch is told
             if proc.poll() is not None:
                 pytest.fail(f"tune ended (status {proc.returncode}) before its first batch: {proc.communicate()[1]}")
             assert time.monotonic() < deadline
             time.sleep(0.005)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
+        _, err = proc.communicate(timeout=SAFETY_S)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.bench.loop import RunSpec, run
 from fuzzy_foaic.scenario import load_scenario
@@ -50,7 +51,7 @@ def test_viewer_is_the_script_beside_the_interpreter():
     else:
         assert cmd == [sys.executable, "-m", "rerun"]
     # it runs as given, without PATH (an empty PATH cannot find a `rerun`)
-    proc = subprocess.run(cmd + ["--version"], capture_output=True, text=True, env={"PATH": ""}, timeout=60)
+    proc = subprocess.run(cmd + ["--version"], capture_output=True, text=True, env={"PATH": ""}, timeout=SAFETY_S)
     assert proc.returncode == 0 and "rerun" in proc.stdout.lower()
 
 
@@ -60,7 +61,7 @@ def test_viewer_falls_back_to_the_module_when_no_script_is_beside(tmp_path):
     python.symlink_to(sys.executable)
     cmd = viewer_command(str(python))
     assert cmd == [str(python), "-m", "rerun"]
-    proc = subprocess.run([sys.executable, *cmd[1:], "--version"], capture_output=True, text=True, env={"PATH": ""}, timeout=60)
+    proc = subprocess.run([sys.executable, *cmd[1:], "--version"], capture_output=True, text=True, env={"PATH": ""}, timeout=SAFETY_S)
     assert proc.returncode == 0 and "rerun" in proc.stdout.lower()
 
 

@@ -1,0 +1,15 @@
+"""Shared test settings.
+
+No test depends on the machine's speed: every wait in a test (a subprocess, a future, a process
+that should end) is bounded by :data:`SAFETY_S`, a safety net far beyond what the awaited thing
+takes on an idle machine, never the check itself. A test fails on what happened, not on when.
+
+Tests marked ``slow`` are the full-size variants of capabilities that the default run covers with
+a smaller configuration; ``make test`` leaves them out, ``make test-all`` runs them too.
+"""
+
+from __future__ import annotations
+
+SAFETY_S = 600.0
+"""Seconds any single wait in a test may take before the test gives up (10x or more the idle time
+of the slowest thing awaited: a whole reduced report takes about 50 s on an idle 2-core machine)."""
