@@ -250,7 +250,7 @@ def test_resume_after_sigint_gives_the_trials_of_an_uninterrupted_run(tmp_path):
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("interrupted:")
     if Path("/proc").is_dir():
-        assert _processes_naming(out, within_s=10.0) == []  # the pool's workers ended with it
+        assert _processes_naming(out, within_s=SAFETY_S) == []  # the pool's workers ended with it
     partial = json.loads((out / "tuning.json").read_text())
     told = partial["strategies"]["io-aic"]["trials_done"]
     assert 2 <= told < budget  # interrupted mid-tuning
