@@ -128,6 +128,29 @@ def test_metrics_on_a_known_signal():
     assert never["settling_time_s"] is None and never["overshoot_pct"] == 0.0
 
 
+def test_overshoot_settled_pct_on_a_hand_computed_trace():
+    """The contact stage's peak over the force it settles to: the mean f_e over its last 0.2 s."""
+    k = np.arange(500)
+    t = k * 0.004  # contact stage: k < 250 (t < 1 s); the settled window: 200 <= k < 250
+    f_d = np.full(t.size, 10.0)
+    f_e = np.where(k < 25, 0.0, 8.0)
+    f_e[50] = 12.0  # the peak
+    f_e[225:] = 8.5  # the window: 25 samples of 8 N, 25 of 8.5 N: f_s = 8.25 N
+    m = compute_metrics(t, f_e, f_d, contact_stage_s=1.0, stable=True, wall_time_s=1.0, duration_s=2.0)
+    assert m["overshoot_pct"] == pytest.approx(20.0)  # (12 - 10) / 10
+    assert m["overshoot_settled_pct"] == pytest.approx(100.0 * (12.0 - 8.25) / 8.25, rel=1e-12)
+    below = np.where(k < 25, 0.0, 8.0 - 4.0 * np.exp(-(k - 25) / 10.0))  # a rise from below to 8 N
+    assert 7.999 < below[200] < 8.0 and np.all(np.diff(below[25:250]) > 0.0)  # its peak: the stage's last sample
+    rise = compute_metrics(t, below, f_d, 1.0, True, 1.0, 2.0)["overshoot_settled_pct"]
+    assert rise == pytest.approx(100.0 * (below[249] - below[200:250].mean()) / below[200:250].mean(), rel=1e-12)
+    assert 0.0 < rise < 1e-6  # an overdamped rise: no overshoot over the settled force
+    lost = f_e.copy()
+    lost[200:250] = 0.0  # no contact force at the stage's end: no settled force
+    assert compute_metrics(t, lost, f_d, 1.0, True, 1.0, 2.0)["overshoot_settled_pct"] is None
+    # a run that stopped inside the contact stage has no settled force either
+    assert compute_metrics(t[:240], f_e[:240], f_d[:240], 1.0, False, 1.0, 2.0)["overshoot_settled_pct"] is None
+
+
 def test_cli_reports_divergence_in_one_line_and_keeps_the_files(tmp_path, capsys):
     from fuzzy_foaic.cli import main
 

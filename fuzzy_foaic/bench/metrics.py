@@ -14,6 +14,7 @@ METRIC_NAMES = (
     "contact_time_s",
     "peak_force_n",
     "overshoot_pct",
+    "overshoot_settled_pct",
     "settling_time_s",
     "rms_error_n",
     "max_abs_error_n",
@@ -31,6 +32,9 @@ METRIC_NAMES = (
 
 SETTLING_BAND = 0.02
 """Settling: ``|f_e - f_d| <= 2 % f_d`` from then on."""
+SETTLED_WINDOW_S = 0.2
+"""``overshoot_settled_pct``'s settled force: the mean ``f_e`` over the contact stage's last this
+many seconds [s] (the whole stage when it is shorter)."""
 
 
 def compute_metrics(
@@ -48,6 +52,11 @@ def compute_metrics(
     * ``contact_time_s``: first sample with ``f_e > 0`` (null if none).
     * ``peak_force_n``: max ``f_e`` in the contact stage ``t < contact_stage_s``.
     * ``overshoot_pct``: max of ``100 (f_e - f_d) / f_d`` in the contact stage, floored at 0.
+    * ``overshoot_settled_pct``: max of ``100 (f_e - f_s) / f_s`` in the contact stage, floored at
+      0, where ``f_s`` is the force the run settles to: the mean ``f_e`` over the samples of the
+      stage's last :data:`SETTLED_WINDOW_S` (``contact_stage_s - 0.2 <= t < contact_stage_s``; the
+      whole stage when shorter). Null when ``f_s <= 0`` (no contact at the stage's end) or the run
+      stopped before the stage's end.
     * ``settling_time_s``: first time after which ``|f_e - f_d| <= 2 % f_d`` holds to the end (null if never).
     * ``rms_error_n``, ``max_abs_error_n``: over the tracking stage ``t >= contact_stage_s``;
       ``rms_error_pct`` and ``max_error_pct`` are those over the mean ``f_d`` of that stage, in %.
@@ -68,6 +77,7 @@ def compute_metrics(
     if contact.any():
         out["peak_force_n"] = float(np.max(f_e[contact]))
         out["overshoot_pct"] = max(0.0, float(np.max(100.0 * err[contact] / f_d[contact])))
+        out["overshoot_settled_pct"] = overshoot_settled_pct(t, f_e, contact_stage_s)
     outside = np.nonzero(np.abs(err) > SETTLING_BAND * np.abs(f_d))[0]
     if not outside.size:
         out["settling_time_s"] = float(t[0])
@@ -89,3 +99,16 @@ def compute_metrics(
     out["wall_time_s"] = float(wall_time_s)
     out["real_time_factor"] = float(duration_s / wall_time_s) if wall_time_s > 0 else math.inf
     return out
+
+
+def overshoot_settled_pct(t: np.ndarray, f_e: np.ndarray, contact_stage_s: float) -> float | None:
+    """The contact stage's peak over the force it settles to, in % (``compute_metrics``' definition;
+    null without a settled contact force)."""
+    contact = t < contact_stage_s
+    window = contact & (t >= contact_stage_s - SETTLED_WINDOW_S - 1e-9)  # (1e-9 s: t = k T rounds)
+    if not window.any() or t[-1] < contact_stage_s:  # stopped before the stage's end
+        return None
+    settled = float(np.mean(f_e[window]))
+    if settled <= 0.0:
+        return None
+    return max(0.0, 100.0 * (float(np.max(f_e[contact])) - settled) / settled)
