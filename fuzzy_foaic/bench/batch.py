@@ -229,7 +229,7 @@ class Lockstep:
         k = self.k[alive]
         t = k * self.period_s
         obs = self.f_obs[alive]
-        x_c = plants.x_r[alive] + u
+        x_c = plants.references(alive, t) + u
         for j in np.nonzero([i in self.guards for i in alive])[0] if self.guards else ():
             i = int(alive[j])
             x_c[j] = self.guards[i].command(float(obs[j]), float(x_c[j]), plants.last_command(i))

@@ -3,7 +3,8 @@
 Per control period ``k`` (``t = k T``):
 
 1. observe the wrist force along ``n`` (plus seeded sensor noise) and ``f_d(t)``;
-2. ``u = strategy.step(f_obs, f_d)``; commanded tip ``x_c = x_r + u``;
+2. ``u = strategy.step(f_obs, f_d)``; commanded tip ``x_c = x_r + u`` (on a ``ramp`` approach,
+   ``x_r`` less the distance the reference still has to go: ``plant.approach``);
 3. inner loop: computed torque + PD towards ``x_c`` (torque held for ``T``);
 4. physics substeps, the surface stiffness following ``k_e(t)``.
 
@@ -202,7 +203,7 @@ class Episode:
         k, plant = self.k, self.plant
         if signals is not None:  # first: a SignalError leaves the period as it was
             self._record_signals(k, signals)
-        x_c = self.x_r + u
+        x_c = plant.reference_at(obs.t) + u
         if self._guard is not None:  # the force guard's reflex may override the command
             x_c = self._guard.command(obs.f_obs, x_c, plant.x_c)
         t = obs.t  # the row in TRACE_NAMES order

@@ -155,10 +155,20 @@ class Plant(ABC):
         """``x_r``: the estimated surface along the normal [m] (true surface at 0)."""
         return self.scenario.surface.location_error_m
 
+    @property
+    def start_position(self) -> float:
+        """Where the tip starts, at rest, along the normal [m]: ``x_r - plant.start_offset_m``."""
+        return self.reference_position - self.scenario.plant.start_offset_m
+
+    def reference_at(self, t: float) -> float:
+        """The reference the strategy's offset adds to at ``t`` [s] [m along n]: ``x_r``, or on a
+        ``ramp`` approach ``x_r`` less the distance still to go (:meth:`PlantParams.approach_left_m`)."""
+        return self.reference_position - self.scenario.plant.approach_left_m(t)
+
     def reset(self) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[:] = self.initial_qpos(self.reference_position)
+        d.qpos[:] = self.initial_qpos(self.start_position)
         d.qvel[:] = 0.0
         self.surface.set(self.scenario.surface.stiffness(0.0), self.scenario.surface.damping_n_s_per_m)
         if self._friction is not None:
@@ -180,7 +190,7 @@ class Plant(ABC):
         self._fn = 0.0
         self._q_ref_prev: list[float] | None = None
         self._v_ref_prev = [0.0] * m.nv
-        self.x_c = self.reference_position
+        self.x_c = self.start_position
 
     def tip_normal_position(self) -> float:
         """Tip coordinate along ``n`` relative to the true surface [m] (> 0: penetrating)."""

@@ -36,6 +36,10 @@ class PlantBatch:
         self._vectorise = vectorise
         self.x_r = np.array([p.reference_position for p in self.plants])
         """Each world's reference ``x_r`` [m along its normal]."""
+        self._ramp = np.zeros((len(self.plants), 2))
+        """Each world's ramp approach: ``(start_offset_m, approach_speed_m_s)``, zeros for a step."""
+        for i, p in enumerate(self.plants):
+            self._set_approach(i, p)
         keys: dict[tuple, list[int]] = {}
         for i, p in enumerate(self.plants):
             key = vector_key(p) if vectorise else None
@@ -76,7 +80,7 @@ class PlantBatch:
         return self.plants[i].observed_force()
 
     def last_command(self, i: int) -> float:
-        """The tip command world ``i`` was sent last [m along n] (its ``x_r`` before the first)."""
+        """The tip command world ``i`` was sent last [m along n] (its start, ``x_r - plant.start_offset_m``, before the first)."""
         where = self._place(i)
         if where is None:
             return self.plants[i].x_c
@@ -165,6 +169,20 @@ class PlantBatch:
             self.groups[where[0]].load(where[1], plant)
             self.plants[i] = plant
         self.x_r[i] = plant.reference_position
+        self._set_approach(i, plant)
+
+    def _set_approach(self, i: int, plant: Plant) -> None:
+        pp = plant.scenario.plant
+        self._ramp[i] = (pp.start_offset_m, pp.approach_speed_m_s) if pp.ramped else (0.0, 0.0)
+
+    def references(self, worlds: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """The references of ``worlds`` at their times ``t`` [s] that the strategies' offsets add to
+        [m along n]: :meth:`Plant.reference_at` of each (the same float operations, bit for bit)."""
+        x_r = self.x_r[worlds]
+        ramp = self._ramp[worlds]
+        if not ramp[:, 0].any():
+            return x_r
+        return x_r - np.maximum(0.0, ramp[:, 0] - ramp[:, 1] * t)
 
     def path_metrics(self, i: int, t: np.ndarray, contact_stage_s: float) -> dict:
         return self.plants[i].path_metrics(t, contact_stage_s)

@@ -72,11 +72,11 @@ def _check_consistency(sc: Scenario) -> None:
             f"force.slope_n_per_s = {force.slope_n_per_s:g}: the desired force falls to {lo:g} N by the end of the run; "
             "allowed: staying above 0 N (a contact pushes)"
         )
-    start = -surface.location_error_m
+    start = -surface.location_error_m + plant.start_offset_m
     if start >= plant.max_excursion_m:
         raise ScenarioError(
             f"plant.max_excursion_m = {plant.max_excursion_m:g}: the tip starts {start:g} m from the surface "
-            "(surface.location_error_m); allowed: beyond that"
+            "(plant.start_offset_m - surface.location_error_m); allowed: beyond that"
         )
     depth = hi / (surface.stiffness_n_per_m - surface.stiffness_amplitude_n_per_m)
     if depth >= plant.max_excursion_m:

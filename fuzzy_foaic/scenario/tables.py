@@ -193,6 +193,8 @@ class ForceParams:
 
 
 PLANTS = ("onedof", "puma560", "ur5", "panda")
+APPROACHES = ("step", "ramp")
+"""``plant.approach``: how the reference gets from the start to ``x_r``."""
 
 
 @dataclass(frozen=True)
@@ -234,6 +236,15 @@ class PlantParams:
     """The guard releases below this fraction of ``force_guard_n``."""
     force_guard_retract_m_s: float = 0.02
     """Speed [m/s] at which the guarded command retracts (and later returns to the strategy's)."""
+    start_offset_m: float = 0.0
+    """Start condition: the tool starts at rest this far [m] behind ``x_r`` (the estimated surface)
+    along the normal, i.e. at ``x_r - start_offset_m``; 0: at ``x_r`` (the paper's runs as read here)."""
+    approach: str = "step"
+    """How the reference gets from the start to ``x_r``: ``step`` (it is ``x_r`` from ``t = 0``; the
+    inner loop's step response carries the tool in) or ``ramp`` (it moves from the start towards the
+    surface at ``approach_speed_m_s`` until it reaches ``x_r``). The strategy's offset adds to it."""
+    approach_speed_m_s: float = 0.01
+    """The ``ramp``'s speed [m/s] (unused by ``step``)."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.force_feedforward, bool):
@@ -249,6 +260,21 @@ class PlantParams:
         check_range("force_guard_n", self.force_guard_n, 0.0, self.force_limit_n, lo_open=False)
         check_range("force_guard_release_fraction", self.force_guard_release_fraction, 0.0, 1.0)
         check_range("force_guard_retract_m_s", self.force_guard_retract_m_s, 0.0, 10.0)
+        check_range("start_offset_m", self.start_offset_m, 0.0, 0.1, lo_open=False, hi_open=False)
+        check_choice("approach", self.approach, APPROACHES)
+        check_range("approach_speed_m_s", self.approach_speed_m_s, 0.0, 1.0, hi_open=False)
+
+    @property
+    def ramped(self) -> bool:
+        """The reference ramps in (``approach = "ramp"`` from a start behind ``x_r``)."""
+        return self.approach == "ramp" and self.start_offset_m > 0.0
+
+    def approach_left_m(self, t: float) -> float:
+        """How far [m] the reference is still behind ``x_r`` at ``t`` [s]: ``max(0, d - v t)`` for a
+        ramp (``d = start_offset_m``, ``v = approach_speed_m_s``), 0 for a step."""
+        if not self.ramped:
+            return 0.0
+        return max(0.0, self.start_offset_m - self.approach_speed_m_s * t)
 
 
 @dataclass(frozen=True)
