@@ -25,10 +25,21 @@ import numpy as np
 
 from ..assets import scenarios_dir
 from ..study import load_study, run_study, write_summary
+from ..study.execute import Row, run_row
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
 from ..study.spec import toml_repr
 from ..study.stats import ranked_value, wilson_interval
+from .readings import (
+    READINGS,
+    counterfactual,
+    counterfactual_line,
+    decided,
+    fraction_cells,
+    holds_at_defaults,
+    outcomes_by_reading,
+    steady_state_lead,
+)
 
 STUDY_FILE = "studies/onedof-paper-choices.toml"
 REPORT_SAMPLES = 32
@@ -146,11 +157,14 @@ def outcomes(claim: ComparativeClaim, costs: list[Costs]) -> np.ndarray:
 
 
 def _top_key(indices: dict | None) -> str:
-    finite = {k: v for k, v in (indices or {}).items() if math.isfinite(v["ST"])}
-    if not finite:
-        return "n/a"
-    key = max(finite, key=lambda k: finite[k]["ST"])
-    return f"`{key}` (ST {indices[key]['ST']:.2f} +- {indices[key]['ST_conf']:.2f})"
+    """The key with the largest total index, its ST and 95 % half-width, and "ordering undecided"
+    where the half-width is 0.1 or more or the runner-up's interval reaches it."""
+    return decided(indices, lambda key, i: f"`{key}` (ST {i['ST']:.2f} +- {i['ST_conf']:.2f})")
+
+
+def _fraction(held: np.ndarray) -> tuple[float, float, float]:
+    lo, hi = wilson_interval(float(held.sum()), len(held))
+    return float(held.mean()), lo, hi
 
 
 def readings(study, samples_values: list[dict], held: np.ndarray) -> list[tuple[str, str, float, tuple, int]]:
@@ -282,26 +296,38 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
     summary = write_summary(out, plan, table)
     rows = table.to_pylist()
     names = list(plan.strategies)
-    metrics = tuple(sorted({c.metric for c in (*sc.claims, sc.headline)}))
+    metrics = tuple(sorted({c.metric for c in (*sc.claims, sc.headline)} | set(READINGS)))
     costs = sample_costs(rows, names, metrics)
     base = independent_rows(study.params.sampler, len(costs), len(study.vary))
     n = len(base)
     values = [plan.samples[i].values for i in base]
     full_runs = full.params.samples * (len(full.vary) + 2) * len(names)
+    defaults = sample_costs(
+        [run_row(Row(0, name, spec, study.scenario)) for name, spec in zip(plan.strategies, plan.specs)], names, metrics
+    )[0]  # the base scenario's runs: the defaults a failing claim's counterfactual moves from
+    independent = [costs[i] for i in base]
 
     lines = [
         f"### {sc.plant}: `scenarios/{sc.file}`\n",
         f"Base sample {samples}, {len(study.vary)} varied keys, {len(costs)} samples, {n} of them independent. "
         f"Full study: `fuzzy-foaic study {study.name}` (base sample {full.params.samples}, {full_runs} runs). "
         f"This study's summary (every statistic, P(first), win rates, profiles, Sobol bar charts): "
-        f"[`{out.name}/summary.md`]({out.name}/summary.md).\n",
-        "| section | claim | holds in | 95 % Wilson | decides the outcome (ST) | decides the metric (ST) | rule |",
-        "|---|---|---:|---|---|---|---|",
+        f"[`{out.name}/summary.md`]({out.name}/summary.md). Varied: "
+        + ", ".join(f"`{d.key}`" for d in study.vary)
+        + ".\n",
+        "An overshoot claim is checked under both readings, side by side: the peak over f_d (`overshoot_pct`, the "
+        "paper's) and the peak over the force the run settles to at the contact stage's end "
+        "(`overshoot_settled_pct`). \"at defaults\": on the base scenario's runs.\n",
+        "| section | claim | holds in (peak over f_d) | 95 % Wilson | holds in (peak over settled) | 95 % Wilson "
+        "| at defaults | decides the outcome (ST) | decides the metric (ST) | rule |",
+        "|---|---|---:|---|---:|---|---|---|---|---|",
     ]
     fractions = []
+    failing = []
     headline_idx = None
     for claim in (*sc.claims, sc.headline):
-        every = outcomes(claim, costs)
+        by = outcomes_by_reading(claim, costs)
+        every = by["overshoot_pct"]
         held = every[base]
         lo, hi = wilson_interval(float(held.sum()), n)
         fractions.append((claim, float(held.mean()), lo, hi, n))
@@ -313,24 +339,42 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
             decides = _top_key(outcome_idx)
         else:
             decides = "n/a (never holds)" if every.sum() == 0 else ("n/a (always holds)" if every.all() else "n/a")
+        settled = by.get("overshoot_settled_pct")
+        second = fraction_cells(settled[base]) if settled is not None else ("-", "(not an overshoot claim)")
+        at = holds_at_defaults(claim, defaults)
+        at_cell = " / ".join("holds" if at[r] else "fails" for r in READINGS if r in at)
+        failing += [(claim, r, by[r][base]) for r in at if not at[r]]
         lines.append(
-            f"| {claim.ref} | {claim.text} | {held.mean():.0%} | [{lo:.0%}, {hi:.0%}] | {decides} "
-            f"| {claim.metric} of {claim.strategy}: {_top_key(metric_idx)} | {claim.rule} |"
+            f"| {claim.ref} | {claim.text} | {held.mean():.0%} | [{lo:.0%}, {hi:.0%}] | {second[0]} | {second[1]} "
+            f"| {at_cell} | {decides} | {claim.metric} of {claim.strategy}: {_top_key(metric_idx)} | {claim.rule} |"
         )
-    headline = outcomes(sc.headline, costs)[base]
-    fr, lo, hi = fractions[-1][1:4]
     lines.append("")
     lines.append(
-        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best ({sc.plant.split(',')[0]})?** It has the smallest "
-        f"overshoot of the six in {fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}). By reading "
-        "of the paper (the hold fraction within each value, or half of the range, of each varied key):\n"
+        "**Counterfactuals** (each claim that fails at the defaults, under each reading: the smallest change of the "
+        "paper's open choices, one key moved away from its default's reading, else two, under which it holds in at "
+        "least half of the samples):\n"
     )
+    lines += [counterfactual_line(c, r, counterfactual(study, values, h)) for c, r, h in failing] or ["- none fails."]
+    lines.append("")
+    headline = outcomes_by_reading(sc.headline, costs)
+    fr, lo, hi = fractions[-1][1:4]
+    sfr, slo, shi = _fraction(headline["overshoot_settled_pct"][base])
+    lines.append(
+        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best ({sc.plant.split(',')[0]})?** It has the smallest "
+        f"peak over f_d of the six in {fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}), and the "
+        f"smallest peak over its settled force in {sfr:.0%} ({slo:.0%}-{shi:.0%}). By reading "
+        "of the paper (the hold fraction within each value, or half of the range, of each varied key; both readings):\n"
+    )
+    headline = headline["overshoot_pct"][base]
     table_rows = readings(study, values, headline)
-    lines.append("| varied key | reading | holds in | 95 % Wilson | samples |\n|---|---|---:|---|---:|")
-    for key, label, frac, (wlo, whi), cnt in table_rows:
-        cell = "-" if math.isnan(frac) else f"{frac:.0%}"
-        ci = "-" if math.isnan(wlo) else f"[{wlo:.0%}, {whi:.0%}]"
-        lines.append(f"| `{key}` | {label} | {cell} | {ci} | {cnt} |")
+    settled_rows = readings(study, values, outcomes_by_reading(sc.headline, costs)["overshoot_settled_pct"][base])
+    lines.append(
+        "| varied key | reading | holds in (peak over f_d) | 95 % Wilson | holds in (peak over settled) | 95 % Wilson "
+        "| samples |\n|---|---|---:|---|---:|---|---:|"
+    )
+    for (key, label, frac, (wlo, whi), cnt), (_, _, sf, (sl, sh), _) in zip(table_rows, settled_rows):
+        cells = [("-", "-") if math.isnan(f) else (f"{f:.0%}", f"[{a:.0%}, {b:.0%}]") for f, a, b in ((frac, wlo, whi), (sf, sl, sh))]
+        lines.append(f"| `{key}` | {label} | {cells[0][0]} | {cells[0][1]} | {cells[1][0]} | {cells[1][1]} | {cnt} |")
     ranked = sorted((r for r in table_rows if not math.isnan(r[2])), key=lambda r: -r[2])
     first = summary["ranking"][sc.headline.metric]["first"]
     order = sorted(names, key=lambda s: -first[s]["p"])
@@ -355,6 +399,15 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
             + _decider_sentence(headline_idx)
             + f" The smallest {sc.headline.metric} of the six belongs to (P(first), ties shared): {winners}.\n"
         )
+    settled_first = summary["ranking"].get("overshoot_settled_pct", {}).get("first")
+    if settled_first:
+        lines.append(
+            "The smallest peak over the settled force belongs to (P(first), ties shared): "
+            + ", ".join(f"{s} {settled_first[s]['p']:.0%}" for s in sorted(names, key=lambda s: -settled_first[s]["p"])
+                        if settled_first[s]["p"] > 0)
+            + ".\n"
+        )  # fmt: skip
+    lines.append(steady_state_lead(study, values, independent))
     failures = summary["failures"]
     lines.append(
         "Failed runs (unstable, no contact, or contact lost in tracking) rank last on every metric: "

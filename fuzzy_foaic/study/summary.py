@@ -28,7 +28,7 @@ from .stats import (
     win_rates,
 )
 
-RANK_METRICS = ("overshoot_pct", "settling_time_s", "rms_error_pct", "max_error_pct")
+RANK_METRICS = ("overshoot_pct", "overshoot_settled_pct", "settling_time_s", "rms_error_pct", "max_error_pct")
 """The metrics that rank the strategies (lower is better; a missing value is the worst)."""
 
 
