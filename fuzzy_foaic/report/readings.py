@@ -180,6 +180,8 @@ def steady_state_lead(study, values: Sequence[dict], costs: list[dict], who: str
             k = float(from_error[mask].sum())
             lo, hi = wilson_interval(k, m)
             rows.append((k / m, lo, hi, m, key, label))
+    if not rows:
+        return text + f" (No reading of the open choices has {min_samples} samples to say where.)\n"
     rows.sort(key=lambda r: (-r[1], -r[0]))
     top = "; ".join(f"`{key}` {label}: {f:.0%} [{lo:.0%}, {hi:.0%}] of {m}" for f, lo, hi, m, key, label in rows[:3])
     return text + f" It happens most often with {top}.\n"

@@ -270,7 +270,13 @@ def uncertainty_section(rep, reduced: bool, jobs: int) -> None:
         "key with the largest total Sobol index (ST, with its bootstrap 95 % half-width) of the claim's 0/1 outcome "
         "(what decides whether it holds) and of its deciding metric's ranks. `make report` runs reduced base "
         "samples, so the indices carry wide intervals (an ST above 1 is noise; the ordering of the keys is what "
-        "they tell); the full studies narrow them."
+        "they tell); the full studies narrow them. Where the top key's half-width is 0.1 or more, or the "
+        "runner-up's interval reaches its, the table says the ordering is undecided. Every overshoot claim is "
+        "checked under both readings of the overshoot, side by side (`docs/conventions.md`): the peak over f_d "
+        "(`overshoot_pct`, the paper's) and the peak over the force the run settles to at the contact stage's "
+        "end (`overshoot_settled_pct`); each claim that fails at the defaults gets its counterfactual. The "
+        "start condition (`plant.start_offset_m`, `plant.approach`, `plant.approach_speed_m_s`) is among the "
+        "varied keys."
         + (" **Reduced report**: a few samples of short runs, a smoke test; these fractions are not the "
            "studies'." if reduced else "")
         + "\n"
@@ -382,7 +388,8 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
     lines.append("")
     if not headline.any():
         lines.append(
-            f"It holds in none of the {n} samples, under every reading. The smallest {sc.headline.metric} of the six "
+            f"On the peak over f_d it holds in none of the {n} samples, under every reading of the open choices. "
+            f"The smallest {sc.headline.metric} of the six "
             f"belongs to (P(first), ties shared): {winners}.\n"
         )
     else:
