@@ -141,3 +141,28 @@ def test_an_ordering_is_undecided_where_the_half_width_reaches_a_tenth():
     close = {"a": {"ST": 0.5, "ST_conf": 0.05}, "b": {"ST": 0.45, "ST_conf": 0.05}}
     assert decided(close, fmt).endswith("ordering undecided")
     assert decided({"a": {"ST": math.nan, "ST_conf": 0.0}}, fmt) == "n/a"
+
+
+def test_the_default_runs_overshoot_claims_give_both_readings_side_by_side(tmp_path):
+    """Section 1's claims (the default runs): the verdict is the paper's reading's; the measured
+    figure has the peak over the settled force and its own verdict beside it."""
+    from fuzzy_foaic.report.comparisons import OVERSHOOT_CLAIMS_42, _overshoot_claim
+    from fuzzy_foaic.report.document import Report
+
+    ov = {"io-ic": 14.0, "io-aic": 90.0, "fuzzy-io-aic": 55.0, "fo-ic": 0.0, "fo-aic": 40.0, "fuzzy-fo-aic": 2.0}
+    settled = {**ov, "fo-ic": 25.0, "io-ic": 40.0}
+    res = {n: {"overshoot_pct": ov[n], "overshoot_settled_pct": settled[n]} for n in NAMES}
+    rep = Report(tmp_path, reduced=True)
+    text, judge, rule = next(c for c in OVERSHOOT_CLAIMS_42 if c[0] == "FO tools suppress vibration better than IO (lateral comparison)")
+    _overshoot_claim(rep, "4.2 (constant)", text, judge, rule, res, NAMES)
+    claim = rep.claims[0]
+    assert claim.verdict == "holds"  # fo-ic 0 < io-ic 14, fo-aic 40 < 90, fuzzy-fo-aic 2 < 55
+    assert claim.measured.startswith("peak over f_d: fo-ic 0.0 % vs io-ic 14.0 %")
+    assert "peak over the settled force: fo-ic 25.0 % vs io-ic 40.0 %" in claim.measured
+    assert claim.measured.endswith(": holds")
+    res["fo-ic"]["overshoot_settled_pct"] = 60.0  # now fo-ic overshoots its settled force more than io-ic
+    _overshoot_claim(rep, "4.2 (constant)", text, judge, rule, res, NAMES)
+    assert rep.claims[1].verdict == "holds" and rep.claims[1].measured.endswith(": partly")
+    res["fo-ic"]["overshoot_settled_pct"] = None
+    _overshoot_claim(rep, "4.2 (constant)", text, judge, rule, res, NAMES)
+    assert "n/a" in rep.claims[2].measured

@@ -50,28 +50,13 @@ def comparisons_section(rep: Report, runs: Runs, onedof, puma, names) -> None:
         "(`plant.coulomb_friction_scale = 0`), other parameters unchanged:\n\n" + "\n".join(lines) + "\n"
     )
 
-    # claims of section 4.2 (1-DOF) and 4.3 (PUMA)
+    # claims of section 4.2 (1-DOF) and 4.3 (PUMA); each overshoot claim under both readings, side by
+    # side: the peak over f_d (overshoot_pct, the paper's: its verdict) and the peak over the settled force
     for p in ("constant", "sine"):
         res = {n: runs[("onedof", p, n)].metrics for n in names}
-        ov = {n: res[n]["overshoot_pct"] for n in names}
         rms = {n: res[n]["rms_error_pct"] for n in names}
-        top = max(ov, key=ov.get)
-        rep.claim(
-            f"4.2 ({p})",
-            "IO-AIC shows the strongest vibration and force overshoot at contact",
-            f"largest overshoot: {top} {ov[top]:.1f} %; io-aic {ov['io-aic']:.1f} %",
-            "holds" if top == "io-aic" else "does not hold",
-            "holds if io-aic has the largest overshoot_pct of the six",
-        )
-        best2 = sorted(ov, key=ov.get)[:2]
-        both = set(best2) == {"fo-ic", "fuzzy-fo-aic"}
-        rep.claim(
-            f"4.2 ({p})",
-            "FO-IC and Fuzzy-FO-AIC suppress the overshoot best",
-            "two smallest overshoots: " + ", ".join(f"{n} {ov[n]:.1f} %" for n in best2),
-            "holds" if both else ("partly" if {"fo-ic", "fuzzy-fo-aic"} & set(best2) else "does not hold"),
-            "holds if the two smallest overshoot_pct are fo-ic and fuzzy-fo-aic; partly if one of them",
-        )
+        for text, judge, rule in OVERSHOOT_CLAIMS_42:
+            _overshoot_claim(rep, f"4.2 ({p})", text, judge, rule, res, names)
         worst2 = sorted(rms, key=rms.get)[-2:]
         rep.claim(
             f"4.2 ({p})",
@@ -80,42 +65,17 @@ def comparisons_section(rep: Report, runs: Runs, onedof, puma, names) -> None:
             "holds" if set(worst2) == {"io-ic", "fo-ic"} else "does not hold",
             "holds if the two largest rms_error_pct are io-ic and fo-ic",
         )
-        adaptive = ["io-aic", "fuzzy-io-aic", "fo-aic", "fuzzy-fo-aic"]
-        ok = all(rms[a] < min(rms["io-ic"], rms["fo-ic"]) for a in adaptive)
+        ok = all(rms[a] < min(rms["io-ic"], rms["fo-ic"]) for a in ADAPTIVE)
         rep.claim(
             f"4.2 ({p})",
             "the adaptive strategies track best",
-            ", ".join(f"{a} {rms[a]:.2f} %" for a in adaptive) + f" vs io-ic {rms['io-ic']:.2f} %, fo-ic {rms['fo-ic']:.2f} %",
+            ", ".join(f"{a} {rms[a]:.2f} %" for a in ADAPTIVE) + f" vs io-ic {rms['io-ic']:.2f} %, fo-ic {rms['fo-ic']:.2f} %",
             "holds" if ok else "does not hold",
             "holds if every adaptive rms_error_pct is below both impedance controllers'",
         )
-        pairs = [("io-ic", "fo-ic"), ("io-aic", "fo-aic"), ("fuzzy-io-aic", "fuzzy-fo-aic")]
-        wins = [ov[f] < ov[i] for i, f in pairs]
-        rep.claim(
-            f"4.2 ({p})",
-            "FO tools suppress vibration better than IO (lateral comparison)",
-            "; ".join(f"{f} {ov[f]:.1f} % vs {i} {ov[i]:.1f} %" for i, f in pairs),
-            "holds" if all(wins) else ("partly" if any(wins) else "does not hold"),
-            "holds if each FO law overshoots less than its IO twin; partly if some do",
-        )
-        fuzzy_best = ov["fuzzy-fo-aic"] <= min(ov[a] for a in adaptive)
-        rep.claim(
-            f"4.2 ({p})",
-            "Fuzzy-FO-AIC has the best overshoot suppression of the adaptive laws ('double damping')",
-            f"fuzzy-fo-aic {ov['fuzzy-fo-aic']:.1f} %; smallest adaptive {min(ov[a] for a in adaptive):.1f} %",
-            "holds" if fuzzy_best else "does not hold",
-            "holds if fuzzy-fo-aic has the smallest overshoot_pct of the four adaptive laws",
-        )
     res = {n: runs[("puma", "constant", n)].metrics for n in names}
-    ov = {n: res[n]["overshoot_pct"] for n in names}
     rms = {n: res[n]["rms_error_pct"] for n in names}
-    rep.claim(
-        "4.3",
-        "IO-AIC overshoots strongly; Fuzzy-FO-AIC almost not at all (PUMA, contact phase)",
-        f"io-aic {ov['io-aic']:.1f} %, fuzzy-fo-aic {ov['fuzzy-fo-aic']:.1f} %",
-        "holds" if ov["io-aic"] > 20 and ov["fuzzy-fo-aic"] < 5 else ("partly" if ov["io-aic"] > ov["fuzzy-fo-aic"] else "does not hold"),
-        "holds if io-aic > 20 % and fuzzy-fo-aic < 5 %; partly if only io-aic > fuzzy-fo-aic",
-    )
+    _overshoot_claim(rep, "4.3", *PUMA_OVERSHOOT_CLAIM, res, names)
     adaptive = ["io-aic", "fuzzy-io-aic", "fuzzy-fo-aic"]
     in_band = 7.0 <= rms["io-ic"] <= 14.0 and all(4.5 <= rms[a] <= 9.5 for a in adaptive)
     ordered = all(rms[a] < rms["io-ic"] for a in adaptive)
@@ -127,3 +87,71 @@ def comparisons_section(rep: Report, runs: Runs, onedof, puma, names) -> None:
         "holds if io-ic is in [7, 14] % and the adaptive ones in [4.5, 9.5] %; partly if only the order holds "
         "(rms_error_pct, constant force)",
     )
+
+
+ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fo-aic", "fuzzy-fo-aic")
+TWINS = (("io-ic", "fo-ic"), ("io-aic", "fo-aic"), ("fuzzy-io-aic", "fuzzy-fo-aic"))
+SETTLED = "overshoot_settled_pct"
+"""The second overshoot reading: the peak over the force the run settles to (``docs/conventions.md``)."""
+
+
+def _largest_io_aic(ov: dict) -> tuple[str, str]:
+    top = max(ov, key=ov.get)
+    return f"largest: {top} {ov[top]:.1f} %; io-aic {ov['io-aic']:.1f} %", "holds" if top == "io-aic" else "does not hold"
+
+
+def _two_smallest(ov: dict) -> tuple[str, str]:
+    best2 = sorted(ov, key=ov.get)[:2]
+    found = {"fo-ic", "fuzzy-fo-aic"} & set(best2)
+    verdict = "holds" if len(found) == 2 else ("partly" if found else "does not hold")
+    return "two smallest: " + ", ".join(f"{n} {ov[n]:.1f} %" for n in best2), verdict
+
+
+def _twins(ov: dict) -> tuple[str, str]:
+    wins = [ov[f] < ov[i] for i, f in TWINS]
+    verdict = "holds" if all(wins) else ("partly" if any(wins) else "does not hold")
+    return "; ".join(f"{f} {ov[f]:.1f} % vs {i} {ov[i]:.1f} %" for i, f in TWINS), verdict
+
+
+def _fuzzy_best_adaptive(ov: dict) -> tuple[str, str]:
+    low = min(ov[a] for a in ADAPTIVE)
+    verdict = "holds" if ov["fuzzy-fo-aic"] <= low else "does not hold"
+    return f"fuzzy-fo-aic {ov['fuzzy-fo-aic']:.1f} %; smallest adaptive {low:.1f} %", verdict
+
+
+def _puma_strong(ov: dict) -> tuple[str, str]:
+    strong = ov["io-aic"] > 20 and ov["fuzzy-fo-aic"] < 5
+    verdict = "holds" if strong else ("partly" if ov["io-aic"] > ov["fuzzy-fo-aic"] else "does not hold")
+    return f"io-aic {ov['io-aic']:.1f} %, fuzzy-fo-aic {ov['fuzzy-fo-aic']:.1f} %", verdict
+
+
+OVERSHOOT_CLAIMS_42 = (
+    ("IO-AIC shows the strongest vibration and force overshoot at contact", _largest_io_aic,
+     "holds if io-aic has the largest overshoot of the six"),
+    ("FO-IC and Fuzzy-FO-AIC suppress the overshoot best", _two_smallest,
+     "holds if the two smallest overshoots are fo-ic and fuzzy-fo-aic; partly if one of them"),
+    ("FO tools suppress vibration better than IO (lateral comparison)", _twins,
+     "holds if each FO law overshoots less than its IO twin; partly if some do"),
+    ("Fuzzy-FO-AIC has the best overshoot suppression of the adaptive laws ('double damping')", _fuzzy_best_adaptive,
+     "holds if fuzzy-fo-aic has the smallest overshoot of the four adaptive laws"),
+)  # fmt: skip
+PUMA_OVERSHOOT_CLAIM = (
+    "IO-AIC overshoots strongly; Fuzzy-FO-AIC almost not at all (PUMA, contact phase)", _puma_strong,
+    "holds if io-aic > 20 % and fuzzy-fo-aic < 5 %; partly if only io-aic > fuzzy-fo-aic",
+)  # fmt: skip
+
+
+def _overshoot_claim(rep: Report, ref: str, text: str, judge, rule: str, res: dict, names) -> None:
+    """One overshoot claim under both readings side by side; the verdict is the paper's reading's
+    (the peak over f_d), the other reading's in the measured figure."""
+    paper, verdict = judge({n: res[n]["overshoot_pct"] for n in names})
+    settled = {n: res[n][SETTLED] for n in names}
+    if any(v is None for v in settled.values()):
+        other = "n/a (a run without a settled contact force)"
+    else:
+        figure, second = judge(settled)
+        other = f"{figure}: {second}"
+    rep.claim(
+        ref, text, f"peak over f_d: {paper}; peak over the settled force: {other}", verdict,
+        rule + " (verdict: overshoot_pct, the peak over f_d; overshoot_settled_pct's beside it)",
+    )  # fmt: skip
