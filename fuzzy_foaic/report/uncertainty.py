@@ -43,8 +43,10 @@ from .readings import (
 
 STUDY_FILE = "studies/onedof-paper-choices.toml"
 REPORT_SAMPLES = 32
-"""Base sample of the Saltelli design in ``make report``: 32 x 13 = 416 samples x 6 strategies
-(64 of them independent: the A and B rows)."""
+"""Base sample of the Saltelli design in ``make report``: 32 x 16 = 512 samples x 6 strategies
+(64 of them independent: the A and B rows). Kept at 32 (issue 25): the full-size studies (256
+independent samples each) would take about an hour on an idle 2-core machine with the batched
+engine (README, "The reproduction report"), far over the report's 15 minutes."""
 REDUCED_SAMPLES = 2
 """... and in ``fuzzy-foaic report --reduced`` (a smoke test: 26 samples of short runs)."""
 ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fo-aic", "fuzzy-fo-aic")
@@ -117,7 +119,8 @@ HEADLINE = ComparativeClaim(
 
 PUMA_STUDY_FILE = "studies/puma560-paper-choices.toml"
 PUMA_REPORT_SAMPLES = 16
-"""Base sample of the PUMA study in ``make report``: 16 x 12 = 192 samples x 6 strategies."""
+"""Base sample of the PUMA study in ``make report``: 16 x 15 = 240 samples x 6 strategies (kept, as
+:data:`REPORT_SAMPLES`)."""
 PUMA_ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fuzzy-fo-aic")
 PUMA_CLAIMS = (
     ComparativeClaim(
