@@ -22,15 +22,18 @@ def alpha_section(rep: Report, runs: Runs, onedof) -> None:
         axes[row, 0].set_title(f"{p}: contact stage")
         axes[row, 1].set_title(f"{p}: tracking stage")
         ov = [runs[("alpha", p, a)].metrics["overshoot_pct"] for a in ALPHAS]
+        ovs = [runs[("alpha", p, a)].metrics["overshoot_settled_pct"] for a in ALPHAS]
         rms = [runs[("alpha", p, a)].metrics["rms_error_pct"] for a in ALPHAS]
-        rows.append((p, ov, rms))
-        falls = all(ov[i] >= ov[i + 1] - 1e-9 for i in range(len(ov) - 1))
+        rows.append((p, ov, ovs, rms))
+        figure, verdict = _falls(ov)
+        second = "n/a (a run without a settled force)" if None in ovs else ": ".join(_falls(ovs))
         rep.claim(
             f"4.1 ({p})",
             "overshoot falls as alpha falls (FO-AIC)",
-            f"overshoot at alpha 1.9 .. 1.1: {ov[0]:.1f} .. {ov[-1]:.1f} % ({'monotone' if falls else 'not monotone'})",
-            "holds" if falls and ov[-1] < ov[0] else ("partly" if ov[-1] < ov[0] else "does not hold"),
-            "holds if overshoot_pct does not rise as alpha falls and ends lower; partly if it only ends lower",
+            f"peak over f_d at alpha 1.9 .. 1.1: {figure}; peak over the settled force: {second}",
+            verdict,
+            "holds if overshoot_pct does not rise as alpha falls and ends lower; partly if it only ends lower "
+            "(overshoot_settled_pct's beside it)",
         )
         spread = max(rms) / max(min(rms), 1e-12)
         rep.claim(
@@ -44,7 +47,16 @@ def alpha_section(rep: Report, runs: Runs, onedof) -> None:
     fig.suptitle("Fig. 10: FO-AIC for alpha = 1.9 .. 1.1 and IO-AIC, 1-DOF")
     rep.figure(fig, "fig10_alpha_sweep.png", "Fig. 10: FO-AIC alpha sweep against IO-AIC (constant, slope, sine)." + coincidence_note(found))
     lines = ["| profile | " + " | ".join(f"a={a:g}" for a in ALPHAS) + " |", "|---|" + "---:|" * len(ALPHAS)]
-    for p, ov, rms in rows:
-        lines.append(f"| {p} overshoot % | " + " | ".join(f"{v:.1f}" for v in ov) + " |")
+    for p, ov, ovs, rms in rows:
+        lines.append(f"| {p} overshoot % (peak over f_d) | " + " | ".join(f"{v:.1f}" for v in ov) + " |")
+        lines.append(f"| {p} overshoot % (peak over settled) | " + " | ".join("-" if v is None else f"{v:.1f}" for v in ovs) + " |")
         lines.append(f"| {p} rms error % | " + " | ".join(f"{v:.2f}" for v in rms) + " |")
     rep.text("\n".join(lines) + "\n")
+
+
+def _falls(ov: list[float]) -> tuple[str, str]:
+    """The sweep's overshoot from alpha 1.9 to 1.1 and the verdict: holds if it never rises and ends
+    lower, partly if it only ends lower."""
+    falls = all(ov[i] >= ov[i + 1] - 1e-9 for i in range(len(ov) - 1))
+    verdict = "holds" if falls and ov[-1] < ov[0] else ("partly" if ov[-1] < ov[0] else "does not hold")
+    return f"{ov[0]:.1f} .. {ov[-1]:.1f} % ({'monotone' if falls else 'not monotone'})", verdict

@@ -43,12 +43,14 @@ def fuzzy_section(rep: Report, runs: Runs, onedof) -> None:
     axes[0, 1].legend(fontsize=8)
     fig.suptitle("sigma output maps: paper (eq. 23-24, sigma in [-B, B], solid) and affine ([0, B], dotted)")
     rep.figure(fig, "fig_output_maps.png", "The two sigma output maps on the 1-DOF")
-    lines = ["| run | overshoot % | rms error % |", "|---|---:|---:|"]
+    lines = ["| run | overshoot % (peak over f_d) | overshoot % (peak over settled) | rms error % |", "|---|---:|---:|---:|"]
     for p in ("constant", "sine"):
         for n in ("fuzzy-io-aic", "fuzzy-fo-aic"):
             for key, name in (((("onedof", p, n)), "paper"), ((("affine", p, n)), "affine")):
                 m = runs[key].metrics
-                lines.append(f"| {p} {n} {name} | {format_value(m['overshoot_pct'], 3)} | {format_value(m['rms_error_pct'], 3)} |")
+                lines.append(f"| {p} {n} {name} | {format_value(m['overshoot_pct'], 3)} | {format_value(m['overshoot_settled_pct'], 3)} "
+                             f"| {format_value(m['rms_error_pct'], 3)} |")
         r = runs[("fuzzy-parallel", p)].metrics
-        lines.append(f"| {p} fuzzy-fo-aic paper, IOA eq. 6 instead of eq. 9 | {format_value(r['overshoot_pct'], 3)} | {format_value(r['rms_error_pct'], 3)} |")
+        lines.append(f"| {p} fuzzy-fo-aic paper, IOA eq. 6 instead of eq. 9 | {format_value(r['overshoot_pct'], 3)} "
+                     f"| {format_value(r['overshoot_settled_pct'], 3)} | {format_value(r['rms_error_pct'], 3)} |")
     rep.text("\n".join(lines) + "\n")

@@ -26,6 +26,7 @@ def tab2_section(rep: Report, runs: Runs, base: Scenario) -> None:
         res = [runs[(key, v)] for v in values]
         times = [_rise_time(r) for r in res]
         ov = [r.metrics["overshoot_pct"] for r in res]
+        ovs = [r.metrics["overshoot_settled_pct"] for r in res]
         err = [r.metrics["rms_error_pct"] for r in res]
         for r in res:
             ax.plot(r.traces["t"], r.traces["f_e"], lw=1, label=r.spec.label)
@@ -42,10 +43,15 @@ def tab2_section(rep: Report, runs: Runs, base: Scenario) -> None:
             d = _direction(series)
             want = expected[what]
             label = {"time": "response time", "overshoot": "overshoot", "error": "tracking error"}[what]
+            trend = {1: "rises", -1: "falls", 0: "no clear trend"}
+            measured = f"{label}: " + ", ".join(format_value(x, 3) for x in series) + f" -> {trend[d]}"
+            if what == "overshoot":  # both readings side by side: the verdict the peak over f_d's
+                second = "n/a" if None in ovs else trend[_direction(ovs)]
+                measured += "; peak over the settled force: " + ", ".join(format_value(x, 3) for x in ovs) + f" -> {second}"
             rep.claim(
                 "3.4 Tab. 2",
                 f"{title}: {label} {'rises' if want > 0 else 'falls'}",
-                f"{label}: " + ", ".join(format_value(x, 3) for x in series) + f" -> {({1: 'rises', -1: 'falls', 0: 'no clear trend'})[d]}",
+                measured,
                 "holds" if d == want else ("partly" if d == 0 else "does not hold"),
                 "trend = sign of last minus first, when every step moves that way or stays (else 'no clear trend': partly)",
             )

@@ -50,6 +50,8 @@ engine (README, "The reproduction report"), far over the report's 15 minutes."""
 REDUCED_SAMPLES = 2
 """... and in ``fuzzy-foaic report --reduced`` (a smoke test: 26 samples of short runs)."""
 ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fo-aic", "fuzzy-fo-aic")
+START_KEYS = ("plant.start_offset_m", "plant.approach", "plant.approach_speed_m_s")
+"""The start condition's keys (``docs/conventions.md``, "The start"), varied by both studies."""
 TWINS = (("io-ic", "fo-ic"), ("io-aic", "fo-aic"), ("fuzzy-io-aic", "fuzzy-fo-aic"))
 
 Costs = dict[str, dict[str, float]]
@@ -384,6 +386,13 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
     for (key, label, frac, (wlo, whi), cnt), (_, _, sf, (sl, sh), _) in zip(table_rows, settled_rows):
         cells = [("-", "-") if math.isnan(f) else (f"{f:.0%}", f"[{a:.0%}, {b:.0%}]") for f, a, b in ((frac, wlo, whi), (sf, sl, sh))]
         lines.append(f"| `{key}` | {label} | {cells[0][0]} | {cells[0][1]} | {cells[1][0]} | {cells[1][1]} | {cnt} |")
+    start = [(a, b) for a, b in zip(table_rows, settled_rows) if a[0] in START_KEYS and not math.isnan(a[2])]
+    if start:
+        lines.append(
+            "\nWhat the start condition does to the headline (peak over f_d / peak over the settled force): "
+            + "; ".join(f"`{a[0]}` {a[1]}: {a[2]:.0%} / {b[2]:.0%} ({a[4]} samples)" for a, b in start)
+            + ".\n"
+        )
     ranked = sorted((r for r in table_rows if not math.isnan(r[2])), key=lambda r: -r[2])
     first = summary["ranking"][sc.headline.metric]["first"]
     order = sorted(names, key=lambda s: -first[s]["p"])
