@@ -170,6 +170,8 @@ def _study(tmp_path: Path, base: str, samples: int, duration: float) -> Path:
         '"surface.location_error_m" = { uniform = [-0.004, -0.001] }\n'
         '"sensor.noise_std_n" = { uniform = [0.0, 0.2] }\n"plant.model_mass_scale" = { uniform = [0.8, 1.0] }\n'
         '"plant.force_feedforward" = { choice = [false, true] }\n"strategy.impedance.damping" = { uniform = [30, 130] }\n'
+        '"plant.start_offset_m" = { uniform = [0.0, 0.005] }\n"plant.approach" = { choice = ["step", "ramp"] }\n'
+        '"plant.approach_speed_m_s" = { loguniform = [0.005, 0.05] }\n'
     )
     return path
 
