@@ -67,6 +67,14 @@ def test_claims_under_uncertainty_give_a_fraction_with_an_interval_per_claim(rep
     for value, lo, hi in ((float(a), float(b), float(c)) for a, b, c in fractions):
         assert 0.0 <= lo <= value <= hi <= 100.0
     assert "fig_claims_uncertainty.png" in section and (out / "fig_claims_uncertainty.png").is_file()
+    # issue 25: both overshoot readings side by side, the start among the varied keys, the
+    # counterfactuals of the failing claims, FO-IC's steady-state lead
+    assert section.count("holds in (peak over f_d) | 95 % Wilson | holds in (peak over settled)") >= 4
+    assert "`plant.start_offset_m`" in section and "`plant.approach` = \"ramp\"" in section
+    assert "What the start condition does to the headline" in section
+    assert section.count("**Counterfactuals**") == 2 and "fails at the defaults" in section
+    assert section.count("lead is its steady-state error") == 2
+    assert "and the smallest peak over its settled force in" in section
 
 
 def test_the_equal_budget_section_ranks_every_builtin_before_and_after(report):
