@@ -25,19 +25,34 @@ import numpy as np
 
 from ..assets import scenarios_dir
 from ..study import load_study, write_summary
+from ..study.execute import Row, run_row
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
 from ..study.spec import toml_repr
 from ..study.stats import ranked_value, wilson_interval
+from .readings import (
+    READINGS,
+    counterfactual,
+    counterfactual_line,
+    decided,
+    fraction_cells,
+    holds_at_defaults,
+    outcomes_by_reading,
+    steady_state_lead,
+)
 from .reuse import study_stage
 
 STUDY_FILE = "studies/onedof-paper-choices.toml"
 REPORT_SAMPLES = 32
-"""Base sample of the Saltelli design in ``make report``: 32 x 13 = 416 samples x 6 strategies
-(64 of them independent: the A and B rows)."""
+"""Base sample of the Saltelli design in ``make report``: 32 x 16 = 512 samples x 6 strategies
+(64 of them independent: the A and B rows). Kept at 32 (issue 25): the full-size studies (256
+independent samples each) would take about an hour on an idle 2-core machine with the batched
+engine (README, "The reproduction report"), far over the report's 15 minutes."""
 REDUCED_SAMPLES = 2
 """... and in ``fuzzy-foaic report --reduced`` (a smoke test: 26 samples of short runs)."""
 ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fo-aic", "fuzzy-fo-aic")
+START_KEYS = ("plant.start_offset_m", "plant.approach", "plant.approach_speed_m_s")
+"""The start condition's keys (``docs/conventions.md``, "The start"), varied by both studies."""
 TWINS = (("io-ic", "fo-ic"), ("io-aic", "fo-aic"), ("fuzzy-io-aic", "fuzzy-fo-aic"))
 
 Costs = dict[str, dict[str, float]]
@@ -107,7 +122,8 @@ HEADLINE = ComparativeClaim(
 
 PUMA_STUDY_FILE = "studies/puma560-paper-choices.toml"
 PUMA_REPORT_SAMPLES = 16
-"""Base sample of the PUMA study in ``make report``: 16 x 12 = 192 samples x 6 strategies."""
+"""Base sample of the PUMA study in ``make report``: 16 x 15 = 240 samples x 6 strategies (kept, as
+:data:`REPORT_SAMPLES`)."""
 PUMA_ADAPTIVE = ("io-aic", "fuzzy-io-aic", "fuzzy-fo-aic")
 PUMA_CLAIMS = (
     ComparativeClaim(
@@ -147,11 +163,14 @@ def outcomes(claim: ComparativeClaim, costs: list[Costs]) -> np.ndarray:
 
 
 def _top_key(indices: dict | None) -> str:
-    finite = {k: v for k, v in (indices or {}).items() if math.isfinite(v["ST"])}
-    if not finite:
-        return "n/a"
-    key = max(finite, key=lambda k: finite[k]["ST"])
-    return f"`{key}` (ST {indices[key]['ST']:.2f} +- {indices[key]['ST_conf']:.2f})"
+    """The key with the largest total index, its ST and 95 % half-width, and "ordering undecided"
+    where the half-width is 0.1 or more or the runner-up's interval reaches it."""
+    return decided(indices, lambda key, i: f"`{key}` (ST {i['ST']:.2f} +- {i['ST_conf']:.2f})")
+
+
+def _fraction(held: np.ndarray) -> tuple[float, float, float]:
+    lo, hi = wilson_interval(float(held.sum()), len(held))
+    return float(held.mean()), lo, hi
 
 
 def readings(study, samples_values: list[dict], held: np.ndarray) -> list[tuple[str, str, float, tuple, int]]:
@@ -257,7 +276,13 @@ def uncertainty_section(rep, reduced: bool, jobs: int) -> None:
         "key with the largest total Sobol index (ST, with its bootstrap 95 % half-width) of the claim's 0/1 outcome "
         "(what decides whether it holds) and of its deciding metric's ranks. `make report` runs reduced base "
         "samples, so the indices carry wide intervals (an ST above 1 is noise; the ordering of the keys is what "
-        "they tell); the full studies narrow them."
+        "they tell); the full studies narrow them. Where the top key's half-width is 0.1 or more, or the "
+        "runner-up's interval reaches its, the table says the ordering is undecided. Every overshoot claim is "
+        "checked under both readings of the overshoot, side by side (`docs/conventions.md`): the peak over f_d "
+        "(`overshoot_pct`, the paper's) and the peak over the force the run settles to at the contact stage's "
+        "end (`overshoot_settled_pct`); each claim that fails at the defaults gets its counterfactual. The "
+        "start condition (`plant.start_offset_m`, `plant.approach`, `plant.approach_speed_m_s`) is among the "
+        "varied keys."
         + (" **Reduced report**: a few samples of short runs, a smoke test; these fractions are not the "
            "studies'." if reduced else "")
         + "\n"
@@ -283,26 +308,38 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
     summary = write_summary(out, plan, table)
     rows = table.to_pylist()
     names = list(plan.strategies)
-    metrics = tuple(sorted({c.metric for c in (*sc.claims, sc.headline)}))
+    metrics = tuple(sorted({c.metric for c in (*sc.claims, sc.headline)} | set(READINGS)))
     costs = sample_costs(rows, names, metrics)
     base = independent_rows(study.params.sampler, len(costs), len(study.vary))
     n = len(base)
     values = [plan.samples[i].values for i in base]
     full_runs = full.params.samples * (len(full.vary) + 2) * len(names)
+    defaults = sample_costs(
+        [run_row(Row(0, name, spec, study.scenario)) for name, spec in zip(plan.strategies, plan.specs)], names, metrics
+    )[0]  # the base scenario's runs: the defaults a failing claim's counterfactual moves from
+    independent = [costs[i] for i in base]
 
     lines = [
         f"### {sc.plant}: `scenarios/{sc.file}`\n",
         f"Base sample {samples}, {len(study.vary)} varied keys, {len(costs)} samples, {n} of them independent. "
         f"Full study: `fuzzy-foaic study {study.name}` (base sample {full.params.samples}, {full_runs} runs). "
         f"This study's summary (every statistic, P(first), win rates, profiles, Sobol bar charts): "
-        f"[`{out.name}/summary.md`]({out.name}/summary.md).\n",
-        "| section | claim | holds in | 95 % Wilson | decides the outcome (ST) | decides the metric (ST) | rule |",
-        "|---|---|---:|---|---|---|---|",
+        f"[`{out.name}/summary.md`]({out.name}/summary.md). Varied: "
+        + ", ".join(f"`{d.key}`" for d in study.vary)
+        + ".\n",
+        "An overshoot claim is checked under both readings, side by side: the peak over f_d (`overshoot_pct`, the "
+        "paper's) and the peak over the force the run settles to at the contact stage's end "
+        "(`overshoot_settled_pct`). \"at defaults\": on the base scenario's runs.\n",
+        "| section | claim | holds in (peak over f_d) | 95 % Wilson | holds in (peak over settled) | 95 % Wilson "
+        "| at defaults | decides the outcome (ST) | decides the metric (ST) | rule |",
+        "|---|---|---:|---|---:|---|---|---|---|---|",
     ]
     fractions = []
+    failing = []
     headline_idx = None
     for claim in (*sc.claims, sc.headline):
-        every = outcomes(claim, costs)
+        by = outcomes_by_reading(claim, costs)
+        every = by["overshoot_pct"]
         held = every[base]
         lo, hi = wilson_interval(float(held.sum()), n)
         fractions.append((claim, float(held.mean()), lo, hi, n))
@@ -314,24 +351,49 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
             decides = _top_key(outcome_idx)
         else:
             decides = "n/a (never holds)" if every.sum() == 0 else ("n/a (always holds)" if every.all() else "n/a")
+        settled = by.get("overshoot_settled_pct")
+        second = fraction_cells(settled[base]) if settled is not None else ("-", "(not an overshoot claim)")
+        at = holds_at_defaults(claim, defaults)
+        at_cell = " / ".join("holds" if at[r] else "fails" for r in READINGS if r in at)
+        failing += [(claim, r, by[r][base]) for r in at if not at[r]]
         lines.append(
-            f"| {claim.ref} | {claim.text} | {held.mean():.0%} | [{lo:.0%}, {hi:.0%}] | {decides} "
-            f"| {claim.metric} of {claim.strategy}: {_top_key(metric_idx)} | {claim.rule} |"
+            f"| {claim.ref} | {claim.text} | {held.mean():.0%} | [{lo:.0%}, {hi:.0%}] | {second[0]} | {second[1]} "
+            f"| {at_cell} | {decides} | {claim.metric} of {claim.strategy}: {_top_key(metric_idx)} | {claim.rule} |"
         )
-    headline = outcomes(sc.headline, costs)[base]
-    fr, lo, hi = fractions[-1][1:4]
     lines.append("")
     lines.append(
-        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best ({sc.plant.split(',')[0]})?** It has the smallest "
-        f"overshoot of the six in {fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}). By reading "
-        "of the paper (the hold fraction within each value, or half of the range, of each varied key):\n"
+        "**Counterfactuals** (each claim that fails at the defaults, under each reading: the smallest change of the "
+        "paper's open choices, one key moved away from its default's reading, else two, under which it holds in at "
+        "least half of the samples):\n"
     )
+    lines += [counterfactual_line(c, r, counterfactual(study, values, h)) for c, r, h in failing] or ["- none fails."]
+    lines.append("")
+    headline = outcomes_by_reading(sc.headline, costs)
+    fr, lo, hi = fractions[-1][1:4]
+    sfr, slo, shi = _fraction(headline["overshoot_settled_pct"][base])
+    lines.append(
+        f"**Does Fuzzy-FO-AIC suppress the contact overshoot best ({sc.plant.split(',')[0]})?** It has the smallest "
+        f"peak over f_d of the six in {fr:.0%} of the samples (95 % Wilson interval {lo:.0%}-{hi:.0%}), and the "
+        f"smallest peak over its settled force in {sfr:.0%} ({slo:.0%}-{shi:.0%}). By reading "
+        "of the paper (the hold fraction within each value, or half of the range, of each varied key; both readings):\n"
+    )
+    headline = headline["overshoot_pct"][base]
     table_rows = readings(study, values, headline)
-    lines.append("| varied key | reading | holds in | 95 % Wilson | samples |\n|---|---|---:|---|---:|")
-    for key, label, frac, (wlo, whi), cnt in table_rows:
-        cell = "-" if math.isnan(frac) else f"{frac:.0%}"
-        ci = "-" if math.isnan(wlo) else f"[{wlo:.0%}, {whi:.0%}]"
-        lines.append(f"| `{key}` | {label} | {cell} | {ci} | {cnt} |")
+    settled_rows = readings(study, values, outcomes_by_reading(sc.headline, costs)["overshoot_settled_pct"][base])
+    lines.append(
+        "| varied key | reading | holds in (peak over f_d) | 95 % Wilson | holds in (peak over settled) | 95 % Wilson "
+        "| samples |\n|---|---|---:|---|---:|---|---:|"
+    )
+    for (key, label, frac, (wlo, whi), cnt), (_, _, sf, (sl, sh), _) in zip(table_rows, settled_rows):
+        cells = [("-", "-") if math.isnan(f) else (f"{f:.0%}", f"[{a:.0%}, {b:.0%}]") for f, a, b in ((frac, wlo, whi), (sf, sl, sh))]
+        lines.append(f"| `{key}` | {label} | {cells[0][0]} | {cells[0][1]} | {cells[1][0]} | {cells[1][1]} | {cnt} |")
+    start = [(a, b) for a, b in zip(table_rows, settled_rows) if a[0] in START_KEYS and not math.isnan(a[2])]
+    if start:
+        lines.append(
+            "\nWhat the start condition does to the headline (peak over f_d / peak over the settled force): "
+            + "; ".join(f"`{a[0]}` {a[1]}: {a[2]:.0%} / {b[2]:.0%} ({a[4]} samples)" for a, b in start)
+            + ".\n"
+        )
     ranked = sorted((r for r in table_rows if not math.isnan(r[2])), key=lambda r: -r[2])
     first = summary["ranking"][sc.headline.metric]["first"]
     order = sorted(names, key=lambda s: -first[s]["p"])
@@ -339,7 +401,8 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
     lines.append("")
     if not headline.any():
         lines.append(
-            f"It holds in none of the {n} samples, under every reading. The smallest {sc.headline.metric} of the six "
+            f"On the peak over f_d it holds in none of the {n} samples, under every reading of the open choices. "
+            f"The smallest {sc.headline.metric} of the six "
             f"belongs to (P(first), ties shared): {winners}.\n"
         )
     else:
@@ -356,6 +419,15 @@ def _study_block(rep, sc: StudyClaims, reduced: bool, jobs: int) -> list[tuple]:
             + _decider_sentence(headline_idx)
             + f" The smallest {sc.headline.metric} of the six belongs to (P(first), ties shared): {winners}.\n"
         )
+    settled_first = summary["ranking"].get("overshoot_settled_pct", {}).get("first")
+    if settled_first:
+        lines.append(
+            "The smallest peak over the settled force belongs to (P(first), ties shared): "
+            + ", ".join(f"{s} {settled_first[s]['p']:.0%}" for s in sorted(names, key=lambda s: -settled_first[s]["p"])
+                        if settled_first[s]["p"] > 0)
+            + ".\n"
+        )  # fmt: skip
+    lines.append(steady_state_lead(study, values, independent))
     failures = summary["failures"]
     lines.append(
         "Failed runs (unstable, no contact, or contact lost in tracking) rank last on every metric: "
