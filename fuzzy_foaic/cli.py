@@ -7,6 +7,8 @@
     fuzzy-foaic report [--out DIR] [--reduced] [--jobs N]
     fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]
     fuzzy-foaic tune --strategy NAME ... --train SET ... --test SET ... --budget N [--objective EXPR] [--seed S] [--out DIR]
+    fuzzy-foaic evaluate STRATEGY ... [--protocol NAME] [--builtins] [--baseline DIR] [--executor local|ray] [--out DIR]
+    fuzzy-foaic leaderboard DIR [DIR ...] [--out DIR]
 
 Bad input (a malformed scenario, an unknown strategy, a bad option, an unwritable
 --out, a folder another bench is writing) prints one line ``error: ...`` and exits
@@ -71,6 +73,9 @@ def _list(args: argparse.Namespace) -> int:
     from .tune.cli import list_tuning_sets  # the shipped tuning sets (fuzzy-foaic tune --train/--test)
 
     list_tuning_sets()
+    from .evaluate.cli import list_protocols  # the shipped protocols (fuzzy-foaic evaluate --protocol NAME)
+
+    list_protocols()
     return 0
 
 
@@ -275,6 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_study_parser(sub)
     add_tune_parser(sub)
+    from .evaluate.cli import add_evaluate_parsers  # fuzzy-foaic evaluate / leaderboard (scorecards)
+
+    add_evaluate_parsers(sub)
     return parser
 
 

@@ -1,0 +1,159 @@
+"""``fuzzy-foaic evaluate STRATEGY [...] [--protocol NAME] [--builtins] [--baseline DIR]
+[--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]`` and
+``fuzzy-foaic leaderboard DIR [DIR ...] [--out DIR]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .._options import folder_option, jobs_option
+from ..bench.results import OutputError, ensure_writable, lock_output, write_atomic
+from ..bench.runner import default_jobs, max_jobs
+from ..control.registry import builtin_names, resolve
+from ..scenario import ScenarioError
+
+DEFAULT_OUT = "results/evaluate"
+DEFAULT_PROTOCOL = "v1"
+
+
+def list_protocols() -> None:
+    """Print the shipped protocols and the files each reads, for ``fuzzy-foaic list``."""
+    from ..assets import scenarios_dir
+    from .protocol import files_read, load_protocol, protocol_path, shipped_protocols
+
+    names = shipped_protocols()
+    if not names:
+        return
+    folder = scenarios_dir().resolve()
+    print("protocols (fuzzy-foaic evaluate STRATEGY --protocol NAME):")
+    for name in names:
+        protocol = load_protocol(protocol_path(name))
+        print(f"  {'protocols/' + name + '.toml':<36} {protocol.description}")
+        for path in files_read(protocol)[1:]:
+            if path.is_relative_to(folder) and "protocols" in path.relative_to(folder).parts:
+                print(f"    {path.relative_to(folder).as_posix()}")
+
+
+def add_evaluate_parsers(subparsers) -> None:
+    """Add the ``evaluate`` and ``leaderboard`` commands to the CLI's subparsers."""
+    p = subparsers.add_parser(
+        "evaluate",
+        help="run the standard protocol for a controller and write its scorecard against the six built-ins",
+        description="Tune each strategy with the protocol's equal budget, run it on the protocol's held-out study "
+        "and compare it with the built-ins (docs/protocol.md). The built-ins' results come from --builtins, once.",
+    )
+    p.add_argument("strategies", nargs="*", metavar="STRATEGY", help="strategies to evaluate: an entry point name or module:attr")
+    p.add_argument("--protocol", default=DEFAULT_PROTOCOL, metavar="NAME",
+                   help=f"a shipped protocol (v1, smoke) or a protocol file (default: {DEFAULT_PROTOCOL})")
+    p.add_argument("--builtins", action="store_true", help="also run the protocol for the six built-ins (into --out)")
+    p.add_argument("--baseline", type=folder_option, metavar="DIR",
+                   help="the folder of an earlier `evaluate --builtins` to take the built-ins' results from "
+                   "(default: --out)")
+    p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
+    p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")
+    p.add_argument("--jobs", type=jobs_option, default=default_jobs(),
+                   help=f"worker processes, 1 to {max_jobs()} (default: cores)")
+    p.add_argument("--out", type=folder_option, default=DEFAULT_OUT, metavar="DIR",
+                   help=f"output folder (default: {DEFAULT_OUT})")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished strategies in --out and continue an interrupted tuning or study")
+    p.set_defaults(func=evaluate_command)
+
+    lb = subparsers.add_parser("leaderboard", help="merge scorecards of the same protocol into one ranked table")
+    lb.add_argument("dirs", nargs="+", metavar="DIR", help="folders written by fuzzy-foaic evaluate (or scorecard.json files)")
+    lb.add_argument("--out", type=folder_option, default="results/leaderboard", metavar="DIR",
+                    help="output folder (default: results/leaderboard)")
+    lb.set_defaults(func=leaderboard_command)
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    from ..study.execute import StudyRunError
+    from ..tune.tuner import Executor
+    from .protocol import identity, load_protocol, protocol_path, short
+    from .render import markdown, write_figures, write_html
+    from .runner import claim_folder, read_result, run_protocol
+    from .scorecard import build
+
+    start = time.perf_counter()
+    if args.address and args.executor != "ray":
+        raise ScenarioError("--address: only with --executor ray")
+    if not args.strategies and not args.builtins:
+        raise ScenarioError("evaluate: give a STRATEGY to evaluate, or --builtins to compute the built-ins' results")
+    builtins = builtin_names()
+    names = []
+    for spec in args.strategies:
+        name = resolve(spec).name
+        if name in builtins:
+            raise ScenarioError(f"STRATEGY {spec}: a built-in; the built-ins' results come with --builtins")
+        if name in names:
+            raise ScenarioError(f"STRATEGY {spec}: named twice")
+        names.append(name)
+    if args.builtins and args.baseline:
+        raise ScenarioError("--baseline: not with --builtins (the built-ins are computed into --out)")
+    protocol = load_protocol(protocol_path(args.protocol))
+    ident = identity(protocol)
+    out_dir = ensure_writable(Path(args.out))
+    try:
+        with lock_output(out_dir):
+            claim_folder(out_dir, ident)
+            baseline = {}
+            if not args.builtins:
+                where = Path(args.baseline) if args.baseline else out_dir
+                option = "--baseline" if args.baseline else "--out"
+                baseline = {b: read_result(where, b, ident, option) for b in builtins}
+                missing = [b for b, r in baseline.items() if r is None]
+                if missing:
+                    raise ScenarioError(
+                        f"{option} {where}: no results of the built-ins ({', '.join(missing)}) for protocol "
+                        f"{short(ident)}; compute them once: fuzzy-foaic evaluate --builtins --protocol "
+                        f"{args.protocol} --out {where}"
+                    )
+            with Executor(args.executor, args.jobs, args.address) as ex:
+                results = run_protocol(protocol, ident, list(args.strategies), out_dir, ex, args.resume,
+                                       on_done=_progress)
+                if args.builtins:
+                    baseline = run_protocol(protocol, ident, builtins, out_dir, ex, args.resume, on_done=_progress)
+            results.update(baseline)
+            evaluated = names or builtins
+            card = build(ident, protocol.settings_doc(), results, evaluated)
+            card["timings"]["total_s"] = round(time.perf_counter() - start, 3)
+            figures = write_figures(out_dir, card)
+            write_atomic(out_dir / "scorecard.json", json.dumps(card, indent=2, allow_nan=False) + "\n")
+            write_atomic(out_dir / "scorecard.md", markdown(card, figures))
+            html = write_html(out_dir, card, figures)
+    except StudyRunError as exc:
+        print(f"error: {exc} (rerun with --resume to continue)", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"interrupted: {out_dir} keeps the finished strategies; the same command with --resume continues",
+              file=sys.stderr)
+        return 130
+    for n in evaluated:
+        for s in card["sentences"][n].values():
+            print(s)
+    print(f"wrote {out_dir / 'scorecard.md'}, {out_dir / 'scorecard.json'}, {html}")
+    return 0
+
+
+def _progress(name: str) -> None:
+    if sys.stderr.isatty():
+        print(f"  {name}: done", file=sys.stderr)
+
+
+def leaderboard_command(args: argparse.Namespace) -> int:
+    from .leaderboard import merge, read_scorecard, write_leaderboard
+
+    cards = [(d, read_scorecard(d)[1]) for d in args.dirs]
+    board = merge(cards)
+    try:
+        paths = write_leaderboard(Path(args.out), board)
+    except OSError as exc:
+        raise OutputError(f"--out {args.out}: {exc}") from None
+    for i, n in enumerate(board["order"]):
+        print(f"{i + 1:>3}  {n}")
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0

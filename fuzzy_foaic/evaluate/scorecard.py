@@ -1,0 +1,125 @@
+"""The scorecard's numbers: per strategy and metric the study's aggregates (the interquartile mean
+with its seeded bootstrap interval), the probability of being better than each built-in (paired
+over the common test samples), failure rates with Wilson intervals, performance profiles, the
+tuned parameters, and one plain sentence per metric.
+
+Every statistic comes from :mod:`fuzzy_foaic.study.stats`; the aggregates and failure rates are
+those :func:`fuzzy_foaic.study.summary.summarize` gave for the strategy's study, unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..control.registry import builtin_names
+from ..study.sampler import independent_rows
+from ..study.stats import as_costs, performance_profile, ranked_value, win_rates
+
+FORMAT = "fuzzy_foaic.scorecard/1"
+PROFILE_POINTS = 41
+"""Thresholds ``tau`` of a performance profile (evenly spaced from 0 to the largest finite value)."""
+
+
+def order(results: dict[str, dict]) -> list[str]:
+    """The strategies: the evaluated ones (as given), then the built-ins in the paper's order."""
+    builtins = [b for b in builtin_names() if b in results]
+    return [n for n in results if n not in builtins] + builtins
+
+
+def _by_sample(result: dict) -> dict[int, dict]:
+    test = result["test"]
+    idx = set(independent_rows(test["sampler"], test["samples"], len(test["varied"])))
+    return {r["sample"]: r for r in test["records"] if r["sample"] in idx}
+
+
+def better_than(a: dict, b: dict, metric: str) -> dict:
+    """P(``a`` better than ``b`` on ``metric``) over the test samples both have (a failed run or a
+    missing value is the worst; ties half), with its 95 % Wilson interval (:func:`win_rates`)."""
+    ra, rb = _by_sample(a), _by_sample(b)
+    common = sorted(set(ra) & set(rb))
+    if not common:
+        return {"rate": None, "ci": [None, None], "pairs": 0}
+    costs = as_costs([[ranked_value(ra[i], metric), ranked_value(rb[i], metric)] for i in common])
+    w = win_rates(costs)[0][1]
+    return {"rate": w["rate"], "ci": list(w["ci"]), "pairs": len(common)}
+
+
+def profiles(results: dict[str, dict], names: list[str], metric: str) -> dict:
+    """Performance profiles of ``metric``: per strategy the fraction of test samples with a value
+    ``<= tau`` (a failed run never counts), over :data:`PROFILE_POINTS` thresholds."""
+    values = {n: [ranked_value(r, metric) for r in _by_sample(results[n]).values()] for n in names}
+    finite = [v for vs in values.values() for v in vs if v is not None and math.isfinite(v)]
+    top = max(finite) if finite else 1.0
+    taus = np.linspace(0.0, top if top > 0 else 1.0, PROFILE_POINTS)
+    return {"taus": [float(t) for t in taus],
+            "fraction": {n: [float(x) for x in performance_profile(values[n], taus)] for n in names}}
+
+
+def _rank(results: dict, names: list[str], metric: str) -> list[str]:
+    def key(n):
+        v = results[n]["test"]["metrics"][metric]["iqm"]
+        return (math.inf if v is None else v, names.index(n))
+
+    return sorted(names, key=key)
+
+
+def _num(v, digits: int = 3) -> str:
+    if v is None:
+        return "n/a"
+    return f"{v:.{digits}g}"
+
+
+def _pct(v) -> str:
+    return "n/a" if v is None else f"{100 * v:.0f} %"
+
+
+def sentence(name: str, metric: str, card: dict) -> str:
+    """Where ``name`` stands on ``metric``, with its interval, in one sentence."""
+    s = card["strategies"][name]
+    agg = s["metrics"][metric]
+    ranking = card["ranking"][metric]
+    lo, hi = agg["iqm_ci"]
+    where = f"{ranking.index(name) + 1} of {len(ranking)}"
+    text = (f"On {metric} (lower is better) {name} has an interquartile mean of {_num(agg['iqm'])} "
+            f"(95 % interval {_num(lo)} to {_num(hi)}, {agg['n']} test samples), rank {where}")
+    others = [b for b in ranking if b in s["better_than"]]
+    if others:
+        best = others[0]
+        p = s["better_than"][best][metric]
+        text += (f"; it beats the best other built-in there, {best}, on {_pct(p['rate'])} of the paired samples "
+                 f"(95 % interval {_pct(p['ci'][0])} to {_pct(p['ci'][1])})")
+    return text + "."
+
+
+def build(protocol_doc: dict, settings: dict, results: dict[str, dict], evaluated: list[str]) -> dict:
+    """The content of ``scorecard.json`` (timings under ``timings`` only)."""
+    names = order(results)
+    builtins = [n for n in names if results[n]["builtin"]]
+    metrics = settings["score"]["metrics"]
+    card: dict = {
+        "format": FORMAT,
+        "protocol": protocol_doc,
+        "settings": settings,
+        "evaluated": list(evaluated),
+        "strategies": {},
+        "ranking": {m: _rank(results, names, m) for m in metrics},
+        "profiles": {m: profiles(results, names, m) for m in metrics},
+    }
+    for n in names:
+        r = results[n]
+        tuning = r["tuning"]
+        card["strategies"][n] = {
+            "spec": r["spec"],
+            "builtin": r["builtin"],
+            "tuned": {"params": tuning["best"]["params"], "defaults": tuning["defaults"],
+                      "trial": tuning["best"]["number"], "objective": tuning["best"]["objective"],
+                      "default_objective": tuning["default_objective"], "trials": tuning["trials"]},
+            "failures": r["test"]["failures"],
+            "metrics": r["test"]["metrics"],
+            "better_than": {b: {m: better_than(r, results[b], m) for m in metrics} for b in builtins if b != n},
+        }
+    card["sentences"] = {n: {m: sentence(n, m, card) for m in metrics} for n in names}
+    card["timings"] = {n: results[n].get("timing_s") for n in names}
+    return card
