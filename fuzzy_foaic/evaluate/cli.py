@@ -1,5 +1,5 @@
 """``fuzzy-foaic evaluate STRATEGY [...] [--protocol NAME] [--builtins] [--baseline DIR]
-[--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]`` and
+[--executor local|ray] [--address ADDR] [--jobs N] [--engine batch|run] [--out DIR] [--resume]`` and
 ``fuzzy-foaic leaderboard DIR [DIR ...] [--out DIR]``."""
 
 from __future__ import annotations
@@ -57,6 +57,9 @@ def add_evaluate_parsers(subparsers) -> None:
     p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")
     p.add_argument("--jobs", type=jobs_option, default=default_jobs(),
                    help=f"worker processes, 1 to {max_jobs()} (default: cores)")
+    p.add_argument("--engine", choices=("batch", "run"), default="batch",
+                   help="batch: a batch's runs in lockstep (default; faster on the arms); run: one run after the "
+                   "other (faster for a few short 1-DOF runs); the same numbers")
     p.add_argument("--out", type=folder_option, default=DEFAULT_OUT, metavar="DIR",
                    help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument("--resume", action="store_true",
@@ -112,7 +115,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
                         f"{short(ident)}; compute them once: fuzzy-foaic evaluate --builtins --protocol "
                         f"{args.protocol} --out {where}"
                     )
-            with Executor(args.executor, args.jobs, args.address) as ex:
+            with Executor(args.executor, args.jobs, args.address, args.engine) as ex:
                 results = run_protocol(protocol, ident, list(args.strategies), out_dir, ex, args.resume,
                                        on_done=_progress)
                 if args.builtins:
