@@ -114,37 +114,48 @@ def test_better_than_is_the_paired_fraction_of_samples(smoke):
             assert got["ci"][0] <= got["rate"] <= got["ci"][1]
 
 
-def test_numbers_equal_what_tune_and_study_give(smoke, site, tmp_path):
+@pytest.fixture
+def in_process(site, monkeypatch):
+    """The installed plug-in importable in this process (the CLI runs here, on one process)."""
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.setenv("PYTHONPATH", str(site))
+    return site
+
+
+def test_numbers_equal_what_tune_and_study_give(smoke, in_process, tmp_path, capsys):
     _, card = smoke
     train, study = SMOKE / "train-constant.toml", SMOKE / "test.toml"
-    tuned = _cli("tune", "--strategy", "pi", "--strategy", "io-ic", "--train", train, "--test", study, "--budget", 4,
-                 "--seed", 0, "--batch", 4, "--startup-trials", 4, "--out", tmp_path / "tune", *FAST, site=site)
-    assert tuned.returncode == 0, tuned.stderr
+    status, err = _main(capsys, "tune", "--strategy", "pi", "--strategy", "io-ic", "--train", train, "--test", study,
+                        "--budget", 4, "--seed", 0, "--batch", 4, "--startup-trials", 4, "--jobs", 1,
+                        "--out", tmp_path / "tune", *FAST)
+    assert status == 0, err
     doc = json.loads((tmp_path / "tune" / "tuning.json").read_text())
     for name in ("pi", "io-ic"):
         best = doc["strategies"][name]["best"]
         assert card["strategies"][name]["tuned"]["params"] == best["params"]
         assert card["strategies"][name]["tuned"]["objective"] == best["objective"]
     sets = [x for k, v in card["strategies"]["pi"]["tuned"]["params"].items() for x in ("--set", f"strategy.pi.{k}={v!r}")]
-    ran = _cli("study", study, "--strategy", "pi", *sets, "--out", tmp_path / "study", *FAST, site=site)
-    assert ran.returncode == 0, ran.stderr
+    status, err = _main(capsys, "study", study, "--strategy", "pi", *sets, "--jobs", 1, "--out", tmp_path / "study",
+                        *FAST)
+    assert status == 0, err
     summary = json.loads((tmp_path / "study" / "summary.json").read_text())
     for m in METRICS:
         assert card["strategies"]["pi"]["metrics"][m] == summary["metrics"][m]["pi"]
     assert card["strategies"]["pi"]["failures"] == summary["failures"]["pi"]
 
 
-def test_same_protocol_and_seed_give_the_same_scorecard_on_one_process(smoke, site, tmp_path):
-    """One process, the built-ins taken from the first folder: the same bytes (timings apart); then
-    --resume keeps every result and writes them again."""
+def test_same_protocol_and_seed_give_the_same_scorecard_on_one_process(smoke, in_process, tmp_path, capsys):
+    """One process (this one), the built-ins taken from the first folder: the same bytes (timings
+    apart); then --resume keeps every result and writes them again."""
     out, _ = smoke
     again = tmp_path / "again"
-    proc = _cli("evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--jobs", 1, "--out", again, *FAST,
-                site=site)
-    assert proc.returncode == 0, proc.stderr
+    status, err = _main(capsys, "evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--jobs", 1,
+                        "--out", again, *FAST)
+    assert status == 0, err
     assert _before_timings(again / "scorecard.json") == _before_timings(out / "scorecard.json")
-    resumed = _cli("evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--resume", "--out", again, site=site)
-    assert resumed.returncode == 0, resumed.stderr
+    status, err = _main(capsys, "evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--resume",
+                        "--out", again)
+    assert status == 0, err
     assert _before_timings(again / "scorecard.json") == _before_timings(out / "scorecard.json")
 
 
