@@ -89,7 +89,12 @@ def test_smoke_scorecard_holds_every_strategy_and_the_protocol_identity(smoke):
     md = (out / "scorecard.md").read_text()
     for m in METRICS:
         assert card["sentences"]["pi"][m] in md
-        assert "interquartile mean" in card["sentences"]["pi"][m] and "95 % interval" in card["sentences"]["pi"][m]
+        agg, text = card["strategies"]["pi"]["metrics"][m], card["sentences"]["pi"][m]
+        if agg["n"] >= 2:
+            lo, hi = agg["iqm_ci"]
+            assert f"interquartile mean of {agg['iqm']:.3g} (95 % interval {lo:.3g} to {hi:.3g}" in text
+        assert "95 % interval" in text  # against the best built-in, at least
+    assert card["strategies"]["pi"]["metrics"]["rms_error_pct"]["n"] == 4  # tracking is always measured
     pi = card["strategies"]["pi"]
     assert set(pi["tuned"]["params"]) == {"kp", "ki"} and pi["tuned"]["trials"] == 4
     assert set(pi["better_than"]) == set(BUILTINS)

@@ -102,7 +102,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     out_dir = ensure_writable(Path(args.out))
     try:
         with lock_output(out_dir):
-            claim_folder(out_dir, ident)
+            claim_folder(out_dir, ident, write=False)  # a folder of another protocol is refused before all
             baseline = {}
             if not args.builtins:
                 where = Path(args.baseline) if args.baseline else out_dir
@@ -115,6 +115,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
                         f"{short(ident)}; compute them once: fuzzy-foaic evaluate --builtins --protocol "
                         f"{args.protocol} --out {where}"
                     )
+            claim_folder(out_dir, ident)
             with Executor(args.executor, args.jobs, args.address, args.engine) as ex:
                 results = run_protocol(protocol, ident, list(args.strategies), out_dir, ex, args.resume,
                                        on_done=_progress)

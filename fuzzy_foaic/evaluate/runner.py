@@ -28,8 +28,9 @@ def result_path(folder: Path, name: str) -> Path:
     return folder / "strategies" / f"{name}.json"
 
 
-def claim_folder(out_dir: Path, ident: dict) -> None:
-    """Record the protocol of ``out_dir`` (``protocol.json``), or refuse a folder made with another."""
+def claim_folder(out_dir: Path, ident: dict, write: bool = True) -> None:
+    """Record the protocol of ``out_dir`` (``protocol.json``; only check with ``write`` false), or
+    refuse a folder made with another."""
     path = out_dir / IDENTITY_NAME
     if path.is_file():
         try:
@@ -42,7 +43,8 @@ def claim_folder(out_dir: Path, ident: dict) -> None:
                 f"not {short(ident)} (another protocol file or code); choose another --out"
             )
         return
-    write_atomic(path, json.dumps(ident, indent=2, sort_keys=True) + "\n")
+    if write:
+        write_atomic(path, json.dumps(ident, indent=2, sort_keys=True) + "\n")
 
 
 def read_result(folder: Path, name: str, ident: dict, option: str) -> dict | None:

@@ -82,8 +82,14 @@ def sentence(name: str, metric: str, card: dict) -> str:
     ranking = card["ranking"][metric]
     lo, hi = agg["iqm_ci"]
     where = f"{ranking.index(name) + 1} of {len(ranking)}"
-    text = (f"On {metric} (lower is better) {name} has an interquartile mean of {_num(agg['iqm'])} "
-            f"(95 % interval {_num(lo)} to {_num(hi)}, {agg['n']} test samples), rank {where}")
+    if not agg["n"]:
+        text = (f"On {metric} (lower is better) {name} has no value on any test sample (its runs failed or never "
+                f"reached it), rank {where}")
+    else:
+        interval = f"95 % interval {_num(lo)} to {_num(hi)}" if lo is not None else "too few values for an interval"
+        samples = f"{agg['n']} test sample{'s' if agg['n'] != 1 else ''}"
+        text = (f"On {metric} (lower is better) {name} has an interquartile mean of {_num(agg['iqm'])} "
+                f"({interval}, {samples}), rank {where}")
     others = [b for b in ranking if b in s["better_than"]]
     if others:
         best = others[0]
