@@ -11,7 +11,7 @@ from pathlib import Path
 from ..bench.results import OutputError, write_atomic
 from ..scenario import ScenarioError
 from .protocol import short
-from .render import _ci, _n, page
+from .render import iqm_cell, page
 from .scorecard import FORMAT
 
 
@@ -71,7 +71,7 @@ def _table(board: dict) -> tuple[list[str], list[list[str]]]:
         r = board["strategies"][n]
         f = r["failures"]
         rows.append([str(i + 1), n, "built-in" if r["builtin"] else "evaluated",
-                     *[f"{_n(r['metrics'][m]['iqm'])} {_ci(r['metrics'][m]['iqm_ci'])}" for m in board["metrics"]],
+                     *[iqm_cell(r["metrics"][m]) for m in board["metrics"]],
                      f"{f['failed']}/{f['n']}", f"{r['mean_rank']:.2f}", r["from"]])
     return header, rows
 

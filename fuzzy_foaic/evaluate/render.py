@@ -25,6 +25,12 @@ def _ci(pair, digits: int = 3, scale: float = 1.0) -> str:
     return f"[{lo * scale:.{digits}g}, {hi * scale:.{digits}g}]"
 
 
+def iqm_cell(agg: dict) -> str:
+    """``IQM [lo, hi]``; ``-`` without a value, the IQM alone without an interval."""
+    ci = _ci(agg["iqm_ci"])
+    return _n(agg["iqm"]) + (f" {ci}" if agg["iqm"] is not None and ci != "-" else "")
+
+
 def tables(card: dict) -> list[tuple[str, str, list[str], list[list[str]]]]:
     """The scorecard's tables as ``(title, note, header, rows)``, shared by Markdown and HTML."""
     names = list(card["strategies"])
@@ -35,8 +41,7 @@ def tables(card: dict) -> list[tuple[str, str, list[str], list[list[str]]]]:
         s = card["strategies"][n]
         cells = [n, "built-in" if s["builtin"] else "evaluated"]
         for m in metrics:
-            a = s["metrics"][m]
-            cells.append(f"{_n(a['iqm'])} {_ci(a['iqm_ci'])}")
+            cells.append(iqm_cell(s["metrics"][m]))
         f = s["failures"]
         cells.append(f"{f['failed']}/{f['n']} {_ci(f['ci'], 2, 100)} %")
         rows.append(cells)
