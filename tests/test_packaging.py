@@ -19,8 +19,13 @@ def wheel_site(tmp_path_factory):
     out = tmp_path_factory.mktemp("wheel")
     # build from a copy: setuptools' build/ folder must not linger in the checkout (stale files)
     src = out / "src"
-    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(
-        ".venv", ".git", "build", "*.egg-info", "__pycache__", "results", "recordings", "report"))  # fmt: skip
+    top = {".venv", ".git", "build", "results", "recordings", "report", "test-artifacts"}  # the checkout's own
+
+    def ignore(folder, names):  # those names at the top only: fuzzy_foaic/report/ is part of the package
+        here = {n for n in names if n == "__pycache__" or n.endswith(".egg-info")}
+        return here | (top & set(names) if Path(folder) == ROOT else set())
+
+    shutil.copytree(ROOT, src, symlinks=True, ignore=ignore)
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out), str(src)],
         capture_output=True, text=True, timeout=300,
@@ -78,3 +83,17 @@ def test_control_layer_imports_no_simulator():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, f"fuzzy_foaic.control imported {proc.stdout.strip()}"
+
+
+def test_the_code_digest_of_the_wheel_is_the_checkouts(wheel_site, tmp_path):
+    """The protocol identity's code digest reads the package's sources, not git: a wheel of the same
+    code gives the same digest (``fuzzy-foaic evaluate`` results agree between the two)."""
+    from fuzzy_foaic.evaluate.protocol import code_digest
+
+    _, _, site = wheel_site
+    proc = subprocess.run(
+        [sys.executable, "-c", "from fuzzy_foaic.evaluate.protocol import code_digest; print(code_digest()['sha256'])"],
+        capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(site)}, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == code_digest()["sha256"]
