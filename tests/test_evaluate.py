@@ -28,32 +28,17 @@ BUILTINS = ("io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"
 FAST = ("--engine", "run")  # a few short 1-DOF runs: the per-run engine is faster (the same numbers)
 
 
-def _cli(*args, site=None, timeout=600):
-    env = dict(os.environ)
-    if site:
-        env["PYTHONPATH"] = os.pathsep.join([str(site), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+def _cli(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "fuzzy_foaic", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, env=env)
+                          timeout=timeout)
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    """The example plug-in really installed (pip, no network) into a folder of its own."""
-    target = tmp_path_factory.mktemp("plugin-site")
-    proc = subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(EXAMPLE)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    return target
-
-
-@pytest.fixture(scope="module")
-def smoke(site, tmp_path_factory):
-    """``evaluate pi --builtins --protocol smoke`` on 2 processes: the folder and its scorecard."""
+def smoke(tmp_path_factory):
+    """``evaluate examples/pi_force_control --builtins --protocol smoke`` on 2 processes (the plug-in
+    by its project folder, as from a clean clone): the folder and its scorecard."""
     out = tmp_path_factory.mktemp("smoke") / "eval"
-    proc = _cli("evaluate", "pi", "--builtins", "--protocol", "smoke", "--jobs", "2", "--out", out, *FAST, site=site)
+    proc = _cli("evaluate", EXAMPLE, "--builtins", "--protocol", "smoke", "--jobs", "2", "--out", out, *FAST)
     assert proc.returncode == 0, proc.stderr
     return out, json.loads((out / "scorecard.json").read_text())
 
@@ -120,17 +105,17 @@ def test_better_than_is_the_paired_fraction_of_samples(smoke):
 
 
 @pytest.fixture
-def in_process(site, monkeypatch):
-    """The installed plug-in importable in this process (the CLI runs here, on one process)."""
-    monkeypatch.syspath_prepend(str(site))
-    monkeypatch.setenv("PYTHONPATH", str(site))
-    return site
+def in_process(monkeypatch):
+    """The plug-in importable in this process (the CLI runs here, on one process)."""
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    monkeypatch.setenv("PYTHONPATH", str(EXAMPLE))
+    return "pi_force_control:PIForceControl"
 
 
 def test_numbers_equal_what_tune_and_study_give(smoke, in_process, tmp_path, capsys):
     _, card = smoke
     train, study = SMOKE / "train-constant.toml", SMOKE / "test.toml"
-    status, err = _main(capsys, "tune", "--strategy", "pi", "--strategy", "io-ic", "--train", train, "--test", study,
+    status, err = _main(capsys, "tune", "--strategy", in_process, "--strategy", "io-ic", "--train", train, "--test", study,
                         "--budget", 4, "--seed", 0, "--batch", 4, "--startup-trials", 4, "--jobs", 1,
                         "--out", tmp_path / "tune", *FAST)
     assert status == 0, err
@@ -140,7 +125,7 @@ def test_numbers_equal_what_tune_and_study_give(smoke, in_process, tmp_path, cap
         assert card["strategies"][name]["tuned"]["params"] == best["params"]
         assert card["strategies"][name]["tuned"]["objective"] == best["objective"]
     sets = [x for k, v in card["strategies"]["pi"]["tuned"]["params"].items() for x in ("--set", f"strategy.pi.{k}={v!r}")]
-    status, err = _main(capsys, "study", study, "--strategy", "pi", *sets, "--jobs", 1, "--out", tmp_path / "study",
+    status, err = _main(capsys, "study", study, "--strategy", in_process, *sets, "--jobs", 1, "--out", tmp_path / "study",
                         *FAST)
     assert status == 0, err
     summary = json.loads((tmp_path / "study" / "summary.json").read_text())
@@ -154,21 +139,21 @@ def test_same_protocol_and_seed_give_the_same_scorecard_on_one_process(smoke, in
     apart); then --resume keeps every result and writes them again."""
     out, _ = smoke
     again = tmp_path / "again"
-    status, err = _main(capsys, "evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--jobs", 1,
+    status, err = _main(capsys, "evaluate", EXAMPLE, "--protocol", "smoke", "--baseline", out, "--jobs", 1,
                         "--out", again, *FAST)
     assert status == 0, err
     assert _before_timings(again / "scorecard.json") == _before_timings(out / "scorecard.json")
-    status, err = _main(capsys, "evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--resume",
+    status, err = _main(capsys, "evaluate", EXAMPLE, "--protocol", "smoke", "--baseline", out, "--resume",
                         "--out", again)
     assert status == 0, err
     assert _before_timings(again / "scorecard.json") == _before_timings(out / "scorecard.json")
 
 
-def test_the_same_scorecard_on_ray(smoke, site, tmp_path):
+def test_the_same_scorecard_on_ray(smoke, tmp_path):
     pytest.importorskip("ray")
     out, _ = smoke
-    proc = _cli("evaluate", "pi", "--protocol", "smoke", "--baseline", out, "--executor", "ray", "--jobs", 2,
-                "--out", tmp_path / "ray", *FAST, site=site)
+    proc = _cli("evaluate", EXAMPLE, "--protocol", "smoke", "--baseline", out, "--executor", "ray", "--jobs", 2,
+                "--out", tmp_path / "ray", *FAST)
     assert proc.returncode == 0, proc.stderr
     assert _before_timings(tmp_path / "ray" / "scorecard.json") == _before_timings(out / "scorecard.json")
 
@@ -211,10 +196,9 @@ def _forge(src: Path, dst: Path, field: str = "hash") -> None:
         p.write_text(json.dumps(doc))
 
 
-def test_builtin_results_of_another_protocol_are_refused(smoke, tmp_path, capsys, monkeypatch):
+def test_builtin_results_of_another_protocol_are_refused(smoke, in_process, tmp_path, capsys):
     out, _ = smoke
-    monkeypatch.syspath_prepend(str(EXAMPLE))
-    pi = "pi_force_control:PIForceControl"
+    pi = EXAMPLE
     _forge(out, tmp_path / "old")
     status, err = _main(capsys, "evaluate", pi, "--protocol", "smoke", "--baseline", tmp_path / "old",
                         "--out", tmp_path / "o")
@@ -353,4 +337,9 @@ def test_cli_refuses_bad_input_before_running(tmp_path, capsys):
     assert err == "error: --protocol nosuch: no such protocol file or shipped protocol (shipped: smoke, v1)\n"
     status, err = _main(capsys, "evaluate", "--out", tmp_path / "o")
     assert status == 2 and "give a STRATEGY to evaluate, or --builtins" in err
+    project = tmp_path / "project"  # a plug-in folder must name its one strategy
+    project.mkdir()
+    (project / "pyproject.toml").write_text('[project]\nname = "x"\n')
+    status, err = _main(capsys, "evaluate", project, "--protocol", "smoke", "--out", tmp_path / "o")
+    assert status == 2 and err.count("\n") == 1 and "exactly one entry point" in err and "(found 0)" in err
     assert not (tmp_path / "o").exists()

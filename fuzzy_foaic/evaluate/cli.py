@@ -46,7 +46,7 @@ def add_evaluate_parsers(subparsers) -> None:
         description="Tune each strategy with the protocol's equal budget, run it on the protocol's held-out study "
         "and compare it with the built-ins (docs/protocol.md). The built-ins' results come from --builtins, once.",
     )
-    p.add_argument("strategies", nargs="*", metavar="STRATEGY", help="strategies to evaluate: an entry point name or module:attr")
+    p.add_argument("strategies", nargs="*", metavar="STRATEGY", help="strategies to evaluate: an entry point name, module:attr, or a plug-in project's folder")
     p.add_argument("--protocol", default=DEFAULT_PROTOCOL, metavar="NAME",
                    help=f"a shipped protocol (v1, smoke) or a protocol file (default: {DEFAULT_PROTOCOL})")
     p.add_argument("--builtins", action="store_true", help="also run the protocol for the six built-ins (into --out)")
@@ -87,6 +87,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if not args.strategies and not args.builtins:
         raise ScenarioError("evaluate: give a STRATEGY to evaluate, or --builtins to compute the built-ins' results")
     builtins = builtin_names()
+    args.strategies = [plugin_folder(s) for s in args.strategies]
     names = []
     for spec in args.strategies:
         name = resolve(spec).name
@@ -141,6 +142,32 @@ def evaluate_command(args: argparse.Namespace) -> int:
             print(s)
     print(f"wrote {out_dir / 'scorecard.md'}, {out_dir / 'scorecard.json'}, {html}")
     return 0
+
+
+def plugin_folder(spec: str) -> str:
+    """A STRATEGY given as a plug-in project's folder (``examples/pi_force_control``: a
+    ``pyproject.toml`` with one ``fuzzy_foaic.strategies`` entry point) as its ``module:attr``,
+    the folder (or its ``src/``) put on the import path of this process and of its workers; any
+    other STRATEGY as given."""
+    import os
+    import tomllib
+
+    folder = Path(spec)
+    if not (folder.is_dir() and (folder / "pyproject.toml").is_file()):
+        return spec
+    try:
+        project = tomllib.loads((folder / "pyproject.toml").read_text(encoding="utf-8")).get("project", {})
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(f"STRATEGY {spec}: cannot read its pyproject.toml ({exc})") from None
+    eps = project.get("entry-points", {}).get("fuzzy_foaic.strategies", {})
+    if not isinstance(eps, dict) or len(eps) != 1 or not all(isinstance(v, str) for v in eps.values()):
+        raise ScenarioError(f"STRATEGY {spec}: its pyproject.toml must declare exactly one entry point in "
+                            f"[project.entry-points.\"fuzzy_foaic.strategies\"] (found {len(eps)})")
+    where = str((folder / "src" if (folder / "src").is_dir() else folder).resolve())
+    if where not in sys.path:
+        sys.path.insert(0, where)
+        os.environ["PYTHONPATH"] = os.pathsep.join(x for x in (where, os.environ.get("PYTHONPATH")) if x)
+    return next(iter(eps.values())).replace(" ", "")
 
 
 def _progress(name: str) -> None:
