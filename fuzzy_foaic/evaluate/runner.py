@@ -71,9 +71,12 @@ def run_protocol(protocol: Protocol, ident: dict, specs: list[str], out_dir: Pat
     :class:`fuzzy_foaic.tune.tuner.Executor` already entered); return ``{name: result}``. With
     ``resume``, a strategy whose result is there (same protocol) is kept, and an interrupted
     tuning or study continues; without, each strategy starts afresh."""
+    from ..study.spec import load_study
     from ..tune.sets import load_set, make_target
 
     train = load_set([str(p) for p in protocol.train], "tuning.train", specs)
+    targets = {spec: make_target(spec, train) for spec in specs}  # every strategy checked before any run
+    load_study(protocol.study, strategies=specs)
     out: dict[str, dict] = {}
     for spec in specs:
         name = resolve(spec).name
@@ -82,8 +85,7 @@ def run_protocol(protocol: Protocol, ident: dict, specs: list[str], out_dir: Pat
             if kept is not None and kept.get("spec") == spec:
                 out[name] = kept
                 continue
-        target = make_target(spec, train)
-        out[name] = _one(protocol, ident, target, train, out_dir, executor, resume)
+        out[name] = _one(protocol, ident, targets[spec], train, out_dir, executor, resume)
         write_atomic(result_path(out_dir, name), json.dumps(out[name], indent=2, allow_nan=False) + "\n")
         if on_done is not None:
             on_done(name)
