@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from conftest import SAFETY_S
 
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.plants import make_plant
@@ -230,6 +231,18 @@ def test_sobol_indices_of_the_ishigami_function():
     assert sobol_indices(keys, [None, *y[1:].tolist()]) is None
 
 
+def test_sobol_intervals_are_the_same_for_the_same_seed_zero_included():
+    """The bootstrap intervals are seeded: seed 0 (SALib's "unseeded" for an int) repeats, and
+    another seed gives other resamples (so the check can tell)."""
+    keys = ("x1", "x2")
+    u = unit_samples(64, 2, "saltelli", seed=1)
+    y = (u[:, 0] + 0.3 * u[:, 1] ** 2).tolist()
+    first, again, other = (sobol_indices(keys, y, seed=s) for s in (0, 0, 5))
+    assert first == again
+    assert first["x1"]["S1"] == other["x1"]["S1"]  # the estimate does not depend on the seed
+    assert first["x1"]["ST_conf"] != other["x1"]["ST_conf"]
+
+
 # ----------------------------------------------------------------------------- running
 
 
@@ -301,7 +314,7 @@ def test_resume_after_sigint_gives_the_uninterrupted_table(tmp_path, jobs):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     table = out / "study.parquet"
     rows = 0
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + SAFETY_S
     while time.monotonic() < deadline and proc.poll() is None:
         try:
             rows = pq.read_metadata(table).num_rows if table.is_file() else 0
@@ -313,14 +326,14 @@ def test_resume_after_sigint_gives_the_uninterrupted_table(tmp_path, jobs):
     workers = [int(p.name) for p in Path("/proc").glob("[0-9]*") if _parent(p) == proc.pid]
     assert len(workers) == (jobs if jobs > 1 else 0)
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=SAFETY_S)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     kept = pq.read_table(table).num_rows
     assert 1 <= kept < 32
     last = err.strip().splitlines()[-1]
     assert last.startswith("interrupted (SIGINT): ") and f"keeps the {kept} of 32 runs" in last and "--resume" in last
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + SAFETY_S
     while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
         time.sleep(0.05)
     assert not [w for w in workers if Path(f"/proc/{w}").exists()]  # no worker left behind
