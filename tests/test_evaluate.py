@@ -16,7 +16,9 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+from conftest import SAFETY_S
 
+from fuzzy_foaic.bench import results
 from fuzzy_foaic.evaluate.protocol import code_digest, identity, load_protocol, protocol_path
 from fuzzy_foaic.scenario import ScenarioError
 
@@ -28,7 +30,7 @@ BUILTINS = ("io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"
 FAST = ("--engine", "run")  # a few short 1-DOF runs: the per-run engine is faster (the same numbers)
 
 
-def _cli(*args, timeout=600):
+def _cli(*args, timeout=SAFETY_S):
     return subprocess.run([sys.executable, "-m", "fuzzy_foaic", *map(str, args)], capture_output=True, text=True,
                           timeout=timeout)
 
@@ -167,7 +169,7 @@ def _copy_protocol(tmp_path: Path) -> Path:
     return root / "protocols" / "smoke.toml"
 
 
-def test_a_changed_protocol_file_or_code_changes_the_hash(tmp_path):
+def test_a_changed_protocol_file_or_code_changes_the_hash(tmp_path, monkeypatch):
     shipped = identity(load_protocol(protocol_path("smoke")))
     copy = _copy_protocol(tmp_path)
     assert identity(load_protocol(copy)) == shipped  # the same bytes: the same identity, wherever they are
@@ -178,13 +180,17 @@ def test_a_changed_protocol_file_or_code_changes_the_hash(tmp_path):
     base = copy.parent.parent / "onedof-constant.toml"  # a file read through an extends chain
     base.write_text(base.read_text() + "\n# a comment\n")
     assert identity(load_protocol(copy))["hash"] != changed["hash"]
-    package = tmp_path / "pkg"
-    shutil.copytree(ROOT / "fuzzy_foaic", package, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-    assert code_digest(package) == code_digest()
-    (package / "bench" / "metrics.py").write_text((package / "bench" / "metrics.py").read_text() + "\n# changed\n")
-    other = code_digest(package)
-    assert other["sha256"] != code_digest()["sha256"]
-    assert identity(load_protocol(protocol_path("smoke")), code=other)["hash"] != shipped["hash"]
+    package = tmp_path / "pkg" / "fuzzy_foaic"  # a copy of the installed package (models and scenarios too)
+    shutil.copytree(ROOT / "fuzzy_foaic", package, ignore=shutil.ignore_patterns("__pycache__"))
+    protocol = load_protocol(protocol_path("smoke"))
+    here = code_digest()
+    with monkeypatch.context() as m:
+        m.setattr(results.resources, "files", lambda name: package)
+        assert code_digest() == here
+        (package / "bench" / "metrics.py").write_text((package / "bench" / "metrics.py").read_text() + "# changed\n")
+        other = code_digest()
+    assert other["sha256"] != here["sha256"]
+    assert identity(protocol, code=other)["hash"] != shipped["hash"]
 
 
 def _forge(src: Path, dst: Path, field: str = "hash") -> None:
@@ -296,13 +302,13 @@ def test_scorecard_renders_in_a_headless_browser(smoke, tmp_path):
     url = (out / "scorecard.html").resolve().as_uri()
     flags = ["--headless", "--no-sandbox", "--disable-gpu", f"--user-data-dir={tmp_path / 'profile'}",
              "--enable-logging=stderr", "--v=0"]
-    dom = subprocess.run([_browser(), *flags, "--dump-dom", url], capture_output=True, text=True, timeout=120)
+    dom = subprocess.run([_browser(), *flags, "--dump-dom", url], capture_output=True, text=True, timeout=SAFETY_S)
     assert dom.returncode == 0, dom.stderr[-2000:]
     assert dom.stdout.count("<table") >= 3 and dom.stdout.count("<img") == 2
     console = [line for line in dom.stderr.splitlines() if "CONSOLE" in line]
     assert not console, console
     pic = subprocess.run([_browser(), *flags, f"--screenshot={shot}", "--window-size=1280,2400", url],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=SAFETY_S)
     assert pic.returncode == 0 and shot.is_file() and shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -94,7 +94,7 @@ def test_the_code_digest_of_the_wheel_is_the_checkouts(wheel_site, tmp_path):
     _, _, site = wheel_site
     proc = subprocess.run(
         [sys.executable, "-c", "from fuzzy_foaic.evaluate.protocol import code_digest; print(code_digest()['sha256'])"],
-        capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(site)}, timeout=120,
+        capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(site)}, timeout=SAFETY_S,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == code_digest()["sha256"]

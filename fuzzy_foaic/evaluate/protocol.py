@@ -222,19 +222,14 @@ def files_read(protocol: Protocol) -> list[Path]:
     return out
 
 
-def code_digest(root: Path | None = None) -> dict:
-    """sha256 over the package's Python source files (their paths relative to ``root`` and their
-    bytes, sorted by path); ``root`` defaults to the installed package, so a wheel, an editable
-    install and a checkout of the same code give the same digest (no git needed)."""
-    root = Path(__file__).resolve().parent.parent if root is None else root
-    h = hashlib.sha256()
-    files = sorted(p for p in root.rglob("*.py")
-                   if "__pycache__" not in p.parts and not {"models", "scenarios"} & set(p.relative_to(root).parts))
-    for p in files:
-        rel = p.relative_to(root).as_posix()
-        h.update(rel.encode() + b"\0" + hashlib.sha256(p.read_bytes()).digest())
-    return {"sha256": h.hexdigest(), "files": len(files),
-            "of": "the fuzzy_foaic package's *.py files (relative path and bytes, sorted)"}
+def code_digest() -> dict:
+    """The code's digest: :func:`fuzzy_foaic.bench.results.source_digest`, the sha256 of every file
+    of the installed package (modules, models, shipped scenarios, the lock) by relative path and
+    content; the same for a checkout, an editable install and a wheel of the same code (no git)."""
+    from ..bench.results import source_digest
+
+    return {"sha256": source_digest(),
+            "of": "every file of the installed fuzzy_foaic package (modules, models, scenarios, lock)"}
 
 
 def identity(protocol: Protocol, code: dict | None = None) -> dict:

@@ -81,7 +81,7 @@ def markdown(card: dict, figures: list[str]) -> str:
     p = card["protocol"]
     lines = [f"# Scorecard: protocol {short(p)}\n",
              f"Protocol `{p['name']}` version {p['version']}, hash `{p['hash']}`; code digest "
-             f"`{p['code']['sha256'][:16]}` ({p['code']['files']} source files).\n"]
+             f"`{p['code']['sha256'][:16]}` (every file of the package).\n"]
     lines += ["## Where it stands\n", *[f"- {s}" for s in _sentences(card)], ""]
     for title, note, header, rows in tables(card):
         lines += [f"## {title}\n", note + "\n", "| " + " | ".join(header) + " |",
