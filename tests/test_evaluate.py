@@ -228,9 +228,13 @@ def test_leaderboard_merges_one_protocol_and_refuses_two(smoke, tmp_path, capsys
     assert status == 0, err
     board = json.loads((tmp_path / "board" / "leaderboard.json").read_text())
     assert sorted(board["order"]) == sorted(card["strategies"])
-    iqm = [board["strategies"][n]["metrics"]["rms_error_pct"]["iqm"] for n in board["order"]]
-    finite = [v for v in iqm if v is not None]
-    assert finite == sorted(finite) and iqm[: len(finite)] == finite
+    def key(n):  # fewer failures first, then the lower IQM of rank_by (a missing one last)
+        s = board["strategies"][n]
+        v = s["metrics"]["rms_error_pct"]["iqm"]
+        return (s["failures"]["failed"], float("inf") if v is None else v)
+
+    keys = [key(n) for n in board["order"]]
+    assert keys == sorted(keys)
     assert "| 1 |" in (tmp_path / "board" / "leaderboard.md").read_text()
     _check_html((tmp_path / "board" / "leaderboard.html").read_text(), tables=1, images=0)
     _forge(out, tmp_path / "other")

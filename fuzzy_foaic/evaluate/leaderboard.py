@@ -32,7 +32,8 @@ def read_scorecard(where: str) -> tuple[Path, dict]:
 
 def merge(cards: list[tuple[str, dict]]) -> dict:
     """One ranked table from scorecards of the same protocol hash (the first scorecard naming a
-    strategy gives its row)."""
+    strategy gives its row): fewer failed test runs first, then the lower IQM of ``rank_by``,
+    then the lower mean rank over the metrics."""
     first_where, first = cards[0]
     for where, card in cards[1:]:
         if card["protocol"]["hash"] != first["protocol"]["hash"]:
@@ -58,7 +59,11 @@ def merge(cards: list[tuple[str, dict]]) -> dict:
     for n in names:
         rows[n]["ranks"] = {m: ranks[m][n] for m in metrics}
         rows[n]["mean_rank"] = sum(ranks[m][n] for m in metrics) / len(metrics)
-    ordered = sorted(names, key=lambda n: (ranks[rank_by][n], rows[n]["mean_rank"], n))
+    def failed(n):
+        f = rows[n]["failures"]
+        return f["failed"] / f["n"] if f["n"] else 1.0
+
+    ordered = sorted(names, key=lambda n: (failed(n), ranks[rank_by][n], rows[n]["mean_rank"], n))
     return {"format": "fuzzy_foaic.leaderboard/1", "protocol": first["protocol"], "rank_by": rank_by,
             "metrics": metrics, "order": ordered, "strategies": rows}
 
@@ -78,8 +83,8 @@ def _table(board: dict) -> tuple[list[str], list[list[str]]]:
 
 def write_leaderboard(out_dir: Path, board: dict) -> list[Path]:
     header, rows = _table(board)
-    note = (f"Ranked by the interquartile mean of {board['rank_by']} (lower is better), then by the mean rank over "
-            f"{', '.join(board['metrics'])}.")
+    note = (f"Ranked by the fraction of failed test runs, then by the interquartile mean of {board['rank_by']} "
+            f"(lower is better), then by the mean rank over {', '.join(board['metrics'])}.")
     title = f"Leaderboard: protocol {short(board['protocol'])}"
     md = [f"# {title}\n", note + "\n", "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
           *["| " + " | ".join(r) + " |" for r in rows]]
