@@ -137,8 +137,8 @@ def test_numbers_equal_what_tune_and_study_give(smoke, in_process, tmp_path, cap
 
 
 def test_same_protocol_and_seed_give_the_same_scorecard_on_one_process(smoke, in_process, tmp_path, capsys):
-    """One process (this one), the built-ins taken from the first folder: the same bytes (timings
-    apart); then --resume keeps every result and writes them again."""
+    """The plug-in again on one process (this one), the built-ins taken from the first folder: the
+    same bytes (timings apart); then --resume keeps every result and writes them again."""
     out, _ = smoke
     again = tmp_path / "again"
     status, err = _main(capsys, "evaluate", EXAMPLE, "--protocol", "smoke", "--baseline", out, "--jobs", 1,
@@ -149,6 +149,16 @@ def test_same_protocol_and_seed_give_the_same_scorecard_on_one_process(smoke, in
                         "--out", again)
     assert status == 0, err
     assert _before_timings(again / "scorecard.json") == _before_timings(out / "scorecard.json")
+
+
+@pytest.mark.slow
+def test_every_strategy_gives_the_same_scorecard_on_one_process(smoke, in_process, tmp_path, capsys):
+    """The full-size variant: the built-ins computed again too, on one process."""
+    out, _ = smoke
+    status, err = _main(capsys, "evaluate", EXAMPLE, "--builtins", "--protocol", "smoke", "--jobs", 1,
+                        "--out", tmp_path / "all", *FAST)
+    assert status == 0, err
+    assert _before_timings(tmp_path / "all" / "scorecard.json") == _before_timings(out / "scorecard.json")
 
 
 def test_the_same_scorecard_on_ray(smoke, tmp_path):
