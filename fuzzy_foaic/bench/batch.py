@@ -28,6 +28,7 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import PlantBatch
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
+from .construct import nonfinite_offset, strategy_error
 from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, run_metrics, stop_message
 from .strategies import StrategyGroups
 
@@ -183,6 +184,7 @@ class Lockstep:
         while alive.size and (max_periods is None or k < max_periods):
             t, _, f_e, x, k_e = self.observe(alive)
             u, errors = self.groups.step(self.f_obs, self.f_d, k, float(t[0]))
+            self._nonfinite(alive, u, float(t[0]), errors)
             for i, reason in errors.items():
                 self._fail(i, reason)
             if errors:
@@ -196,6 +198,14 @@ class Lockstep:
             k += 1
         wall = (time.perf_counter() - self.start) / self.n
         return [self._result(i, wall) for i in range(self.n)]
+
+    def _nonfinite(self, alive: np.ndarray, u: np.ndarray, t: float, errors: dict[int, str]) -> None:
+        """Add to ``errors`` the worlds of ``alive`` whose strategy gave a non-finite offset for
+        finite forces (:func:`~fuzzy_foaic.bench.construct.finite_offset`, as the single run)."""
+        bad = ~np.isfinite(u[alive]) & np.isfinite(self.f_obs[alive]) & np.isfinite(self.f_d[alive])
+        for i in alive[bad].tolist():
+            if i not in errors:
+                errors[i] = strategy_error(nonfinite_offset(u[i]), f"at t = {t:.3f} s")
 
     def observe(self, alive: np.ndarray):
         """The observation of each world of ``alive`` at its period: ``(t, f_obs, f_e, x, k_e)``

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import inspect
+import math
 import numbers
 import typing
 from collections.abc import Iterable, Mapping
@@ -218,3 +219,17 @@ def _offset(u: Any) -> float:
     if isinstance(u, numbers.Real) and not isinstance(u, (bool, np.bool_)):
         return float(u)
     raise StrategyError(f"step() returned {type(u).__name__} {_short(u)}, expected a number (the offset u [m])")
+
+
+def nonfinite_offset(u: float) -> StrategyError:
+    """The error of a ``step()`` that returned a non-finite offset ``u`` for finite forces: the
+    strategy's fault (``"step() returned nan"``), not the physics' (``diverged``)."""
+    return StrategyError(f"step() returned {float(u)!r}")
+
+
+def finite_offset(u: float, f_obs: float, f_d: float) -> float:
+    """``u`` [m], unless it is not finite while both forces given to ``step()`` were: then the
+    :func:`nonfinite_offset` error (a non-finite input is the physics' fault, reported ``diverged``)."""
+    if not math.isfinite(u) and math.isfinite(f_obs) and math.isfinite(f_d):
+        raise nonfinite_offset(u)
+    return u

@@ -47,6 +47,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     check_factory_takes,
     check_strategy_tables,
     checked_signals,
+    finite_offset,
     strategy_error,
     strategy_kwargs,
 )
@@ -404,6 +405,8 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
             u = step(obs.f_obs, obs.f_d)
             if type(u) is not float:
                 u = _offset(u)
+            if not math.isfinite(u):
+                u = finite_offset(u, obs.f_obs, obs.f_d)
             if signals is not None:
                 s = signals()
         except Exception as exc:

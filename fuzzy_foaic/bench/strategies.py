@@ -18,6 +18,7 @@ The signals are recorded here, one table per group and signal name.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -32,6 +33,7 @@ from .construct import (
     _offset,
     _reraise_if_ours,
     checked_signals,
+    finite_offset,
     strategy_error,
     strategy_kwargs,
 )
@@ -138,6 +140,8 @@ class ScalarAdapter:
                 value = self.strategies[row].step(float(f_obs[i]), float(f_d[i]))
                 if type(value) is not float:
                     value = _offset(value)
+                if not math.isfinite(value):
+                    value = finite_offset(value, float(f_obs[i]), float(f_d[i]))
                 signals = self.signal_calls[row]
                 s = signals() if signals is not None else None
             except Exception as exc:
