@@ -1,6 +1,7 @@
 """Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``).
 
     fuzzy-foaic list
+    fuzzy-foaic check STRATEGY [--set KEY=VALUE ...]
     fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
                       [--rerun DIR|spawn]
@@ -224,6 +225,16 @@ def build_parser() -> argparse.ArgumentParser:
         )
         add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
 
+    p_check = sub.add_parser(
+        "check",
+        help="check a strategy against the interface (fuzzy_foaic.testing.check_strategy)",
+        description="Check a strategy (a name from `fuzzy-foaic list`, an installed plug-in or module:attr): "
+        "exit 1 with one line per failure, else a short OK.",
+    )
+    p_check.add_argument("strategy", help="the strategy: a name or module:attr")
+    p_check.add_argument("--set", action="append", metavar="KEY=VALUE", help="a parameter of it, e.g. kp=2e-5")
+    p_check.set_defaults(func=_check)
+
     p_run = sub.add_parser(
         "run",
         help="run one scenario (every strategy unless --strategy is given)",
@@ -276,6 +287,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_study_parser(sub)
     add_tune_parser(sub)
     return parser
+
+
+def _check(args: argparse.Namespace) -> int:
+    from .testing import check_command
+
+    return check_command(args.strategy, args.set or [])
 
 
 def _report(args: argparse.Namespace) -> int:

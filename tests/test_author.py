@@ -4,7 +4,6 @@ signals in the recordings, the plug-in's version in the records, the README's ow
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -58,3 +57,87 @@ def test_a_nan_offset_is_the_strategys_error_in_both_engines(monkeypatch):
     assert batch[0].stop_reason == single.stop_reason
     assert np.array_equal(batch[0].traces["u"], single.traces["u"])
     assert batch[1].stop_reason is None and batch[1].metrics["stable"]
+
+
+# ----------------------------------------------------------------------------- 3: the conformance check
+
+
+class _WrongSign:
+    """Integral force law with the sign flipped: pulls away when the force is too low."""
+
+    def __init__(self, period_s, gain_m_per_n=2e-5):
+        self.gain = gain_m_per_n
+
+    def reset(self):
+        self.u = 0.0
+
+    def step(self, f_e, f_d):
+        self.u -= self.gain * (f_d - f_e)
+        return self.u
+
+
+class _GainFirst:
+    """Takes its gain first: called as Factory(period_s, ...) it gets T = 0.004 as its gain."""
+
+    def __init__(self, gain_m_per_n=2e-5, period_s=0.004):
+        self.gain = gain_m_per_n
+
+    def reset(self):
+        self.u = 0.0
+
+    def step(self, f_e, f_d):
+        self.u += self.gain * (f_d - f_e)
+        return self.u
+
+
+class _ArraySignals(_WrongSign):
+    def step(self, f_e, f_d):
+        self.u += self.gain * (f_d - f_e)
+        return self.u
+
+    def signals(self):
+        return {"u_m": np.array([self.u, self.u])}
+
+
+class _IntOut(_ArraySignals):
+    def step(self, f_e, f_d):
+        return "0.0"
+
+    def signals(self):
+        return {}
+
+
+@pytest.mark.parametrize(
+    "factory, words",
+    [
+        (_WrongSign, r"closed loop on onedof-constant .* not stable: contact_lost"),
+        (_GainFirst, r"first parameter is 'gain_m_per_n', expected period_s"),
+        (_ArraySignals, r"signals\(\)\['u_m'\] gave ndarray"),
+        (_IntOut, r"step\(\) returned str '0.0' at step 0"),
+    ],
+)
+def test_the_check_fails_loudly_on_broken_controllers(factory, words):
+    from fuzzy_foaic.testing import ConformanceError, check_strategy
+
+    with pytest.raises(ConformanceError, match=words):
+        check_strategy(factory, steps=50, closed_loop_s=1.0)
+    report = check_strategy(factory, steps=50, closed_loop_s=1.0, raise_on_failure=False)
+    assert not report.ok and len(report.failures) >= 1
+
+
+def test_the_check_takes_a_name_or_module_attr_and_has_a_command(monkeypatch, capsys):
+    from fuzzy_foaic.cli import main
+    from fuzzy_foaic.testing import check_strategy
+
+    report = check_strategy("io-ic", steps=50, closed_loop_s=0.6)
+    assert report.ok and report.closed_loop_stable and "sigma" in report.signal_names
+    _module(monkeypatch, "ff_wrong", WrongSign=_WrongSign, ArraySignals=_ArraySignals)
+    assert check_strategy("ff_wrong:ArraySignals", raise_on_failure=False).failures[0].startswith("signals()")
+    assert main(["check", "ff_wrong:WrongSign"]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith("FAIL WrongSign: closed loop on onedof-constant")
+    assert main(["check", "io-ic", "--set", "kii=1"]) == 1
+    assert "kii: unknown key" in capsys.readouterr().out
+    assert main(["check", "nope-not-a-strategy"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: strategy = 'nope-not-a-strategy'")
