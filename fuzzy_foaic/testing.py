@@ -145,7 +145,7 @@ def _run_open_loop(strategy, f_e: np.ndarray, f_d: np.ndarray) -> tuple[list[flo
                 raise _Failed(f"signals() returned {type(sig).__name__} {text}; expected a mapping of names to numbers")
             row = {}
             for name, value in sig.items():
-                if not isinstance(name, str) or not name or name in TRACE_NAMES:
+                if not isinstance(name, str) or not name or name in (*TRACE_NAMES, "force_error"):
                     raise _Failed(f"signals(): name {name!r} is empty, not a string, or a loop trace name")
                 row[name] = _scalar(f"signals()[{name!r}]", value, k)
             if sigs and set(row) != set(sigs[0]):

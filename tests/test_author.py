@@ -141,3 +141,44 @@ def test_the_check_takes_a_name_or_module_attr_and_has_a_command(monkeypatch, ca
     assert main(["check", "nope-not-a-strategy"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: strategy = 'nope-not-a-strategy'")
+
+
+# ----------------------------------------------------------------------------- 1: signals in the recording
+
+
+class _Integrator:
+    """Integral force control with a signal of its own name (not one of the built-ins')."""
+
+    def __init__(self, period_s, gain_m_per_n=2e-5):
+        self.gain = gain_m_per_n
+
+    def reset(self):
+        self.u, self.n = 0.0, 0
+
+    def step(self, f_e, f_d):
+        self.u += self.gain * (f_d - f_e)
+        self.n += 1
+        return self.u
+
+    def signals(self):
+        return {"offset_mm": 1e3 * self.u, "steps_taken": float(self.n)}
+
+
+def test_every_signal_of_a_plugin_is_recorded_and_read_back(monkeypatch, tmp_path):
+    from rerun.chunk import RrdReader
+
+    from fuzzy_foaic.cli import main
+    from fuzzy_foaic.viz import load
+
+    _module(monkeypatch, "ff_integrator", Integrator=_Integrator)
+    rrd = tmp_path / "run.rrd"
+    args = ["run", "onedof-constant", "--strategy", "ff_integrator:Integrator", "--strategy", "io-ic"]
+    sets = ["--set", "timing.duration_s=0.6", "--set", "timing.contact_stage_s=0.3"]
+    assert main([*args, *sets, "--out", str(tmp_path / "o"), "--rerun", str(rrd)]) == 0
+    runs = load(rrd)
+    mine = runs["Integrator"]
+    assert len(mine["t"]) == 151  # t = 0, 4 ms, ..., 0.6 s
+    np.testing.assert_array_equal(mine["steps_taken"], np.arange(1, 152))
+    np.testing.assert_allclose(mine["offset_mm"], 1e3 * mine["u"], rtol=1e-12, atol=1e-15)
+    assert {"sigma", "rho"} <= set(runs["io-ic"]) and "offset_mm" not in runs["io-ic"]
+    assert RrdReader(rrd).blueprints()

@@ -31,7 +31,7 @@ TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
 normal force [N], desired force [N], surface stiffness [N/m], tip and commanded tip
 position along ``n`` relative to the true surface [m], offset ``u`` [m]. The strategy's
 own ``signals()`` (the built-ins: ``sigma``, ``rho`` [m/s]) are traces too."""
-_TRACE_SET = frozenset(TRACE_NAMES)
+_TRACE_SET = frozenset((*TRACE_NAMES, "force_error"))  # force_error: f_d - f_e, recorded beside them
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,8 @@ def _short(value: Any) -> str:
 
 def checked_signals(signals: Any) -> list[tuple[str, float]]:
     """What a strategy's ``signals()`` gave, as ``(name, value)`` pairs: real numbers (bools
-    too) under names that are non-empty strings and none of :data:`TRACE_NAMES`, else a
+    too) under names that are non-empty strings and none of :data:`TRACE_NAMES` (nor
+    ``force_error``, recorded beside them as ``f_d - f_e``), else a
     :class:`SignalError` (checked before anything is recorded)."""
     if type(signals) is not dict and not isinstance(signals, Mapping):
         raise SignalError(

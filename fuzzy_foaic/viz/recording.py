@@ -15,11 +15,13 @@ Everything is on the timeline ``sim_time`` (seconds). Entity paths:
 * ``/signals/<strategy>/<name>``: ``f_e``, ``f_obs``, ``f_d``, ``force_error``
   (``c = f_d - f_e``, the convention of :mod:`fuzzy_foaic.control.interface`),
   ``k_e``, ``sigma``, ``rho``, ``u``, ``x_c`` and ``x`` (commanded and actual
-  tip position along the normal); read them back with :func:`fuzzy_foaic.viz.load`.
+  tip position along the normal), then every signal the strategy's ``signals()`` gave
+  (a plug-in's own names too, e.g. ``integral_n_s``); read them back with
+  :func:`fuzzy_foaic.viz.load`.
 * ``/metrics/<strategy>``: the run's metrics as a Markdown document.
 
-A default blueprint lays out the 3D view, the force plot and the adaptation
-plots. Logging is buffered: each run's columns are sent at once with
+A default blueprint lays out the 3D view, the force plot, the adaptation
+plots and (when a strategy gives names of its own) a plot of the strategy's own signals. Logging is buffered: each run's columns are sent at once with
 ``send_columns`` after the run, never row by row inside the loop. The static
 geometry of a plant is built once per process (:func:`scene_geometry`).
 
@@ -40,7 +42,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..bench.loop import RunResult
+from ..bench.loop import TRACE_NAMES, RunResult
 from ..bench.metrics import METRIC_NAMES
 from ..bench.results import format_value, probe_writable, temporary_beside
 from ..plants import mujoco_model_file
@@ -141,8 +143,21 @@ def check_rrd_dir(folder: Path) -> Path:
 # --------------------------------------------------------------------------- writing
 
 
-def blueprint(strategies: list[str]):
-    """Default layout: 3D scene (a tab per strategy) | forces / adaptation / position plots | metrics."""
+def signal_series(result: RunResult) -> dict[str, np.ndarray]:
+    """The series a run records under ``/signals/<label>/``: the loop's traces of :data:`SIGNALS`,
+    ``force_error`` and every name of the strategy's ``signals()`` (its own names included)."""
+    tr = result.traces
+    series = {name: tr[name] for name in SIGNALS if name in tr}
+    series["force_error"] = tr["f_d"] - tr["f_e"]  # c = f_d - f_e
+    for name in (*result.signal_names, *tr):  # the batched engine's results hold them in traces only
+        if name not in series and name not in TRACE_NAMES:
+            series[name] = tr[name]
+    return series
+
+
+def blueprint(strategies: list[str], own: dict[str, tuple[str, ...]] | None = None):
+    """Default layout: 3D scene (a tab per strategy) | forces / adaptation / position plots (and
+    the strategies' own signals, ``own``: label to names beyond :data:`SIGNALS`) | metrics."""
     import rerun.blueprint as rrb
 
     scenes = [rrb.Spatial3DView(name=s, origin="/scene", contents=["/scene/surface/**", f"/scene/{s}/**"]) for s in strategies]
@@ -163,10 +178,14 @@ def blueprint(strategies: list[str]):
         contents=[f"/signals/{s}/x_c" for s in strategies] + [f"/signals/{s}/x" for s in strategies],
     )
     metrics = [rrb.TextDocumentView(name=f"metrics {s}", origin=f"/metrics/{s}") for s in strategies]
+    plots = [forces, errors, adaptation, position]
+    extra = [f"/signals/{s}/{name}" for s, names in (own or {}).items() for name in names]
+    if extra:
+        plots.append(rrb.TimeSeriesView(name="strategy signals", origin="/signals", contents=extra))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(rrb.Tabs(*scenes), rrb.Tabs(*metrics), row_shares=[3, 1]),
-            rrb.Vertical(forces, errors, adaptation, position),
+            rrb.Vertical(*plots),
             column_shares=[1, 1],
         ),
         collapse_panels=True,
@@ -185,7 +204,8 @@ def write_recording(path: Path, results: list[RunResult]) -> None:
     os.close(fd)
     try:
         rec = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}")
-        rec.save(tmp, default_blueprint=blueprint(labels))
+        own = {r.spec.label: tuple(n for n in signal_series(r) if n not in SIGNALS) for r in results}
+        rec.save(tmp, default_blueprint=blueprint(labels, own))
         _log_all(rec, results)
         rec.flush()
         rec.disconnect()
@@ -398,9 +418,7 @@ def _log_run(rec, model: mujoco.MjModel | None, geometry: SceneGeometry, result:
         vectors = (FORCE_ARROW_M_PER_N * np.nan_to_num(tr["f_e"]))[:, None] * np.nan_to_num(normals)
         rec.send_columns(f"/scene/{label}/contact", indexes=index, columns=rr.Points3D.columns(positions=contact))
         rec.send_columns(f"/scene/{label}/contact_force", indexes=index, columns=rr.Arrows3D.columns(origins=contact, vectors=vectors))
-    signals = {name: tr[name] for name in SIGNALS if name in tr}
-    signals["force_error"] = tr["f_d"] - tr["f_e"]  # c = f_d - f_e
-    for name, values in signals.items():
+    for name, values in signal_series(result).items():
         rec.send_columns(f"/signals/{label}/{name}", indexes=index, columns=rr.Scalars.columns(scalars=values))
     rec.log(f"/metrics/{label}", rr.TextDocument(_metrics_markdown(result), media_type=rr.MediaType.MARKDOWN), static=True)
 
