@@ -182,3 +182,60 @@ def test_every_signal_of_a_plugin_is_recorded_and_read_back(monkeypatch, tmp_pat
     np.testing.assert_allclose(mine["offset_mm"], 1e3 * mine["u"], rtol=1e-12, atol=1e-15)
     assert {"sigma", "rho"} <= set(runs["io-ic"]) and "offset_mm" not in runs["io-ic"]
     assert RrdReader(rrd).blueprints()
+
+
+# ----------------------------------------------------------------------------- 2: Params ranges, whatever the base
+
+
+def _plain_params_law():
+    """A plug-in whose ``Params`` is a plain frozen dataclass of ``param()`` fields (no ``Validated``)."""
+    from dataclasses import dataclass
+
+    from fuzzy_foaic.control import param
+
+    @dataclass(frozen=True)
+    class LawParams:
+        ki: float = param(2e-3, unit="m/(N s)", low=0.0, high=1.0, low_open=False, doc="integral gain")
+        tau_s: float = param(0.02, unit="s", low=0.0, doc="derivative filter time constant")
+        mode: str = param("pi", choices=("pi", "i"), doc="which terms")
+
+    class Law(_Integrator):
+        Params = LawParams
+
+        def __init__(self, period_s, ki=1.0, tau_s=0.5, mode="i"):  # Params' defaults win
+            super().__init__(period_s, 2e-5)
+            self.ki, self.tau_s = ki, tau_s
+
+    return Law
+
+
+@pytest.mark.parametrize(
+    "key, value, words",
+    [
+        ("tau_s", "0", "error: strategy.Law.tau_s = 0.0 is out of range: allowed (0, inf)"),
+        ("ki", "-1", "error: strategy.Law.ki = -1.0 is out of range: allowed [0, 1)"),
+        ("mode", '"pid"', "error: strategy.Law.mode"),
+    ],
+)
+def test_declared_ranges_hold_without_validated(monkeypatch, tmp_path, capsys, key, value, words):
+    from fuzzy_foaic.cli import main
+
+    _module(monkeypatch, "ff_plain", Law=_plain_params_law())
+    args = ["run", "onedof-constant", "--strategy", "ff_plain:Law", "--out", str(tmp_path / "o")]
+    assert main([*args, "--set", f"strategy.Law.{key}={value}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(words) and "\n" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_params_defaults_win_over_init_and_a_non_dataclass_params_is_refused(monkeypatch):
+    from fuzzy_foaic.bench.construct import strategy_kwargs
+    from fuzzy_foaic.control.registry import StrategyError
+
+    law = _plain_params_law()
+    _module(monkeypatch, "ff_plain", Law=law, Bad=type("Bad", (_Integrator,), {"Params": dict}))
+    sc = load_scenario(SCENARIOS / "onedof-constant.toml", SHORT)
+    _, _, kwargs, _ = strategy_kwargs("ff_plain:Law", sc)
+    assert kwargs == {"ki": 2e-3, "tau_s": 0.02, "mode": "pi"}
+    with pytest.raises(StrategyError, match=r"its Params is not a dataclass; write @dataclass\(frozen=True\)"):
+        strategy_kwargs("ff_plain:Bad", sc)

@@ -56,7 +56,10 @@ def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]
     if params_cls is None:
         return name, factory, dict(table), None
     if not dataclasses.is_dataclass(params_cls):
-        raise StrategyError(f"strategy {name!r}: its Params is not a dataclass")
+        raise StrategyError(
+            f"strategy {name!r}: its Params is not a dataclass; write @dataclass(frozen=True) class Params: "
+            "kp: float = param(2e-5, low=0.0, ...) (fuzzy_foaic.control.param)"
+        )
     hints = typing.get_type_hints(params_cls)
     merged: dict[str, Any] = {}
     for f in dataclasses.fields(params_cls):

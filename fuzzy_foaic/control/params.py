@@ -6,8 +6,10 @@ A strategy's ``Params`` is a frozen dataclass built from :func:`param` fields::
     class Params(Validated):
         kp: float = param(2e-5, unit="m/(N s)", low=0.0, doc="proportional gain", search=(1e-6, 1e-4, "log"))
 
-:class:`Validated` checks every field against its declared range in
-``__post_init__`` and raises a one-line ``ValueError`` naming the field and the
+:func:`build_params` (what the bench, ``--set``, the tuner and the Gymnasium
+environment build parameters with) checks every field against its declared range,
+choices and type whatever the base class (:func:`validate`; :class:`Validated` does
+the same in ``__post_init__``, for instances made in code) and raises a one-line ``ValueError`` naming the field and the
 allowed range, the same message the scenario keys give. The declared search
 ranges are what the equal-budget tuner explores (:func:`search_space`).
 Nested groups (a field whose type is another :class:`Validated` dataclass)
@@ -88,27 +90,35 @@ def info(cls_or_obj: Any, name: str) -> ParamInfo | None:
     raise KeyError(name)
 
 
+def validate(obj: Any) -> None:
+    """Check every :func:`param` field of the parameter dataclass ``obj`` against its declared
+    range, choices and type: a one-line ``ValueError`` naming the field and the allowed range."""
+    hints = _hints(type(obj))
+    for f in dataclasses.fields(obj):
+        meta: ParamInfo | None = f.metadata.get(_META)
+        if meta is None:
+            continue
+        value = getattr(obj, f.name)
+        kind = hints.get(f.name)
+        if meta.choices is not None:
+            check_choice(f.name, value, meta.choices)
+        elif kind is bool:
+            if not isinstance(value, bool):
+                raise ValueError(f"{f.name} = {value!r} must be true or false")
+        elif kind is int:
+            hi = None if math.isinf(meta.high) else int(meta.high)
+            check_int(f.name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
+        elif kind is float:
+            check_range(f.name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+
+
 class Validated:
-    """Mixin for frozen parameter dataclasses: checks every :func:`param` field's declared range."""
+    """Mixin for frozen parameter dataclasses: checks every :func:`param` field's declared range
+    when an instance is made (:func:`validate`). Optional for a strategy's ``Params``:
+    :func:`build_params` validates a plain dataclass the same way."""
 
     def __post_init__(self) -> None:
-        hints = _hints(type(self))
-        for f in dataclasses.fields(self):
-            meta: ParamInfo | None = f.metadata.get(_META)
-            if meta is None:
-                continue
-            value = getattr(self, f.name)
-            kind = hints.get(f.name)
-            if meta.choices is not None:
-                check_choice(f.name, value, meta.choices)
-            elif kind is bool:
-                if not isinstance(value, bool):
-                    raise ValueError(f"{f.name} = {value!r} must be true or false")
-            elif kind is int:
-                hi = None if math.isinf(meta.high) else int(meta.high)
-                check_int(f.name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
-            elif kind is float:
-                check_range(f.name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+        validate(self)
 
 
 def is_group(kind: Any) -> bool:
@@ -120,7 +130,8 @@ def build_params(cls: type, table: Mapping[str, Any], path: str) -> Any:
     """Validate a TOML table into ``cls`` (nested groups from sub-tables).
 
     Errors are one-line ``ValueError`` s prefixed with ``path`` (the dotted key of
-    the table): unknown keys, wrong types, out-of-range values.
+    the table): unknown keys, wrong types, out-of-range values. Every declared range is
+    enforced whether or not ``cls`` derives from :class:`Validated` (:func:`validate`).
     """
     if not isinstance(table, Mapping):
         raise ValueError(f"{path}: expected a table, got {type(table).__name__}")
@@ -136,9 +147,12 @@ def build_params(cls: type, table: Mapping[str, Any], path: str) -> Any:
             continue
         kwargs[key] = _coerce(f"{path}.{key}", value, kind)
     try:
-        return cls(**kwargs)
+        obj = cls(**kwargs)
+        if not isinstance(obj, Validated):
+            validate(obj)
     except ValueError as exc:
         raise ValueError(f"{path}.{exc}") from None
+    return obj
 
 
 def _coerce(path: str, value: Any, kind: Any) -> Any:
