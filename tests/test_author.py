@@ -239,3 +239,48 @@ def test_params_defaults_win_over_init_and_a_non_dataclass_params_is_refused(mon
     assert kwargs == {"ki": 2e-3, "tau_s": 0.02, "mode": "pi"}
     with pytest.raises(StrategyError, match=r"its Params is not a dataclass; write @dataclass\(frozen=True\)"):
         strategy_kwargs("ff_plain:Bad", sc)
+
+
+# ----------------------------------------------------------------------------- 5: a chattering run
+
+
+class _Chatter:
+    """Presses 5 mm in for 60 ms, then pulls 10 mm out for 60 ms, over and over: every break
+    (about 60 ms) is far below plant.contact_lost_tolerance_s (0.25 s), about half the time off."""
+
+    def __init__(self, period_s):
+        self.half = round(0.06 / period_s)
+
+    def reset(self):
+        self.k = 0
+
+    def step(self, f_e, f_d):
+        self.k += 1
+        return 0.005 if (self.k // self.half) % 2 == 0 else -0.01
+
+
+def test_a_chattering_run_stops_as_contact_lost_in_both_engines(monkeypatch):
+    from fuzzy_foaic.bench.results import LOST_MARK, metrics_table
+
+    _module(monkeypatch, "ff_chatter", Chatter=_Chatter)
+    timing = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
+    off = run(RunSpec("off", "ff_chatter:Chatter", load_scenario(SCENARIOS / "onedof-constant.toml", {**timing, "plant.contact_lost_max_fraction": 1.0})))
+    # without the bound: "stable", yet out of contact for a large share of the 1 s tracking stage
+    assert off.stop_reason is None and off.metrics["stable"]
+    assert off.metrics["contact_lost_s"] > 0.3
+    sc = load_scenario(SCENARIOS / "onedof-constant.toml", timing)
+    assert sc.plant.contact_lost_max_fraction == 0.1
+    spec = RunSpec("chatter", "ff_chatter:Chatter", sc)
+    single = run(spec)
+    assert single.metrics["stable"] is False
+    assert single.stop_reason.startswith("contact_lost: out of contact 0.104 s of the 1 s tracking stage")
+    assert "plant.contact_lost_max_fraction = 0.1" in single.stop_reason
+    # it stops at the period where the losses first pass 0.1 s: 26 periods of 4 ms
+    t, f_e = single.traces["t"], single.traces["f_e"]
+    assert np.count_nonzero((t >= 0.5) & (f_e <= 0.0)) == 26  # the stopping period is recorded
+    batch = run_lockstep([spec, RunSpec("io-ic", "io-ic", sc)])
+    assert batch[0].stop_reason == single.stop_reason
+    assert np.array_equal(batch[0].traces["f_e"], single.traces["f_e"], equal_nan=True)
+    assert batch[1].stop_reason is None
+    table = metrics_table([("off", off.metrics), ("io-ic", batch[1].metrics)])
+    assert f"| off {LOST_MARK} |" in table and "| io-ic |" in table and "lost contact in the tracking stage" in table

@@ -29,7 +29,7 @@ from ..plants.lockstep import PlantBatch
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
 from .construct import nonfinite_offset, strategy_error
-from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, run_metrics, stop_message
+from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, lost_share_limit_s, run_metrics, stop_message
 from .strategies import StrategyGroups
 
 BATCH_MAX = 1024
@@ -106,7 +106,8 @@ class Lockstep:
         self.stable = np.ones(n, dtype=bool)
         self.reasons: list[str | None] = [None] * n
         self.lost = np.zeros(n, dtype=np.int64)
-        for name in ("contact_stage", "force_limit", "excursion", "lost_limit", "noise_std"):
+        self.lost_total = np.zeros(n, dtype=np.int64)
+        for name in ("contact_stage", "force_limit", "excursion", "lost_limit", "lost_share", "noise_std"):
             setattr(self, name, np.zeros(n))
         self.rngs: list[np.random.Generator] = [None] * n  # type: ignore[list-item]
         self.noise = np.zeros((n, _BLOCK))
@@ -137,12 +138,13 @@ class Lockstep:
             grown[:, : self.table.shape[1]] = self.table
             self.table = grown
         self.table[i] = np.nan
-        self.k[i] = self.reached[i] = self.lost[i] = 0
+        self.k[i] = self.reached[i] = self.lost[i] = self.lost_total[i] = 0
         self.done[i], self.stable[i], self.reasons[i] = False, True, None
         self.contact_stage[i] = sc.timing.contact_stage_s
         self.force_limit[i] = sc.plant.force_limit_n
         self.excursion[i] = sc.plant.max_excursion_m
         self.lost_limit[i] = sc.plant.contact_lost_tolerance_s + 1e-12
+        self.lost_share[i] = lost_share_limit_s(sc)
         self.noise_std[i] = sc.sensor.noise_std_n
         self.rngs[i] = np.random.default_rng(sc.seed)
         self.signal_tables[i] = {}
@@ -278,11 +280,14 @@ class Lockstep:
         out = (t >= self.contact_stage[alive]) & (f <= 0.0)
         lost = np.where(out, self.lost[alive] + 1, 0)
         self.lost[alive] = lost
-        bad |= out & (lost * self.period_s > self.lost_limit[alive])
+        total = self.lost_total[alive] + out
+        self.lost_total[alive] = total
+        bad |= out & ((lost * self.period_s > self.lost_limit[alive]) | (total * self.period_s > self.lost_share[alive]))
         for j in np.nonzero(bad)[0]:
             i = int(alive[j])
             reason = stop_message(
-                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j])
+                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]),
+                int(total[j]),
             )
             self._fail(i, reason)
         return bad

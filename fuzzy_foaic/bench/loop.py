@@ -15,7 +15,8 @@ starts with what stopped it (:data:`STOP_REASONS`): ``diverged`` (non-finite or
 reset state), ``torque_limit``, ``force_limit`` (contact force beyond
 ``plant.force_limit_n``), ``runaway`` (tip farther than ``plant.max_excursion_m``
 from the surface) or ``contact_lost`` (no contact force for longer than
-``plant.contact_lost_tolerance_s`` in the tracking stage).
+``plant.contact_lost_tolerance_s`` in the tracking stage without a break, or for more than
+``plant.contact_lost_max_fraction`` of that stage all breaks together).
 """
 
 from __future__ import annotations
@@ -166,6 +167,8 @@ class Episode:
         self.stop_reason: str | None = None
         self._lost_periods = 0
         """Consecutive periods of the tracking stage without contact force, up to now."""
+        self._lost_total = 0
+        """Every period of the tracking stage without contact force, up to now."""
         self._obs: Observation | None = None
         self._t0: float | None = None
         self._wall = 0.0
@@ -258,8 +261,12 @@ class Episode:
             return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
         if obs.t >= timing.contact_stage_s and f <= 0.0:  # the tracking stage, as in the metrics
             self._lost_periods += 1
-            if self._lost_periods * timing.period_s > plant.contact_lost_tolerance_s + 1e-12:
-                return stop_message(self.scenario, obs.t, f, u, obs.x, reset, self._lost_periods)
+            self._lost_total += 1
+            if (
+                self._lost_periods * timing.period_s > plant.contact_lost_tolerance_s + 1e-12
+                or self._lost_total * timing.period_s > lost_share_limit_s(self.scenario)
+            ):
+                return stop_message(self.scenario, obs.t, f, u, obs.x, reset, self._lost_periods, self._lost_total)
         else:
             self._lost_periods = 0
         return None
@@ -310,10 +317,22 @@ class Episode:
         )
 
 
-def stop_message(sc: Scenario, t: float, f: float, u: float, x: float, reset: bool, lost: int) -> str:
+def lost_share_limit_s(sc: Scenario) -> float:
+    """The most time [s] the tracking stage may spend out of contact, all breaks together:
+    ``plant.contact_lost_max_fraction`` of the stage (``inf`` at 1: no bound)."""
+    fraction = sc.plant.contact_lost_max_fraction
+    if fraction >= 1.0:
+        return math.inf
+    return fraction * (sc.timing.duration_s - sc.timing.contact_stage_s) + 1e-12
+
+
+def stop_message(
+    sc: Scenario, t: float, f: float, u: float, x: float, reset: bool, lost: int, lost_total: int = 0
+) -> str:
     """The ``stop_reason`` of a run the period's checks stopped at ``t`` [s] (true force ``f`` [N],
-    offset ``u`` [m], tip ``x`` [m] along the normal, MuJoCo's ``reset``, ``lost`` periods out of
-    contact), the first that applies of: diverged, force_limit, runaway, contact_lost."""
+    offset ``u`` [m], tip ``x`` [m] along the normal, MuJoCo's ``reset``, ``lost`` consecutive and
+    ``lost_total`` periods in all out of contact), the first that applies of: diverged,
+    force_limit, runaway, contact_lost (one break too long, or too much of the stage)."""
     plant, timing = sc.plant, sc.timing
     limit = plant.force_limit_n
     if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or reset:
@@ -325,6 +344,12 @@ def stop_message(sc: Scenario, t: float, f: float, u: float, x: float, reset: bo
         return (
             f"runaway: the tip is {abs(x):.4g} m {side} the surface along the normal at t = {t:.3f} s, "
             f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
+        )
+    if lost * timing.period_s <= plant.contact_lost_tolerance_s + 1e-12:
+        stage = timing.duration_s - timing.contact_stage_s
+        return (
+            f"contact_lost: out of contact {lost_total * timing.period_s:.3f} s of the {stage:g} s tracking stage "
+            f"by t = {t:.3f} s, more than plant.contact_lost_max_fraction = {plant.contact_lost_max_fraction:g} of it"
         )
     since = t - (lost - 1) * timing.period_s
     return (

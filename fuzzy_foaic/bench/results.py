@@ -186,11 +186,28 @@ def format_value(value, digits: int = 4) -> str:
     return str(value)
 
 
+LOST_MARK = "†"
+"""Marks, in every metrics table, a run that lost contact in its tracking stage (``contact_lost_s > 0``)."""
+LOST_NOTE = f"{LOST_MARK} lost contact in the tracking stage (contact_lost_s > 0)"
+
+
+def lost_contact(metrics: dict) -> bool:
+    """Whether a run's ``metrics`` show any contact loss in the tracking stage."""
+    lost = metrics.get("contact_lost_s")
+    return isinstance(lost, (int, float)) and not isinstance(lost, bool) and lost > 0.0
+
+
 def metrics_table(rows: list[tuple[str, dict]], names: tuple[str, ...] = METRIC_NAMES, digits: int = 4) -> str:
-    """A Markdown table: one row per ``(label, metrics)``, the metrics ``names`` as columns."""
+    """A Markdown table: one row per ``(label, metrics)``, the metrics ``names`` as columns; a run
+    with any contact loss in its tracking stage is marked :data:`LOST_MARK`, explained under the table."""
     lines = ["| strategy | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+    marked = False
     for label, metrics in rows:
-        lines.append(f"| {label} | " + " | ".join(format_value(metrics.get(m), digits) for m in names) + " |")
+        mark = f" {LOST_MARK}" if lost_contact(metrics) else ""
+        marked = marked or bool(mark)
+        lines.append(f"| {label}{mark} | " + " | ".join(format_value(metrics.get(m), digits) for m in names) + " |")
+    if marked:
+        lines += ["", LOST_NOTE]
     return "\n".join(lines) + "\n"
 
 

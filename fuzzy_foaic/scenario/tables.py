@@ -222,6 +222,14 @@ class PlantParams:
     """Longest contact loss [s] tolerated in the tracking stage: a true contact force ``<= 0`` for
     longer than this, without a break, stops the run (``stable = false``, ``stop_reason =
     "contact_lost: ..."``). The metric ``contact_lost_s`` sums every loss of that stage."""
+    contact_lost_max_fraction: float = 0.1
+    """Largest share of the tracking stage (``timing.duration_s - timing.contact_stage_s``) tolerated
+    out of contact, all breaks together: once the periods without contact force there add up to
+    more than this share of the stage, the run stops (``stable = false``, ``stop_reason =
+    "contact_lost: ..."``), however short each break (a chattering law). 1 turns it off. The
+    default 0.1: while out of contact the error is the whole ``f_d``, so a run out of contact a
+    share ``p`` of the stage has an rms error of at least ``sqrt(p) f_d`` (32 % at 0.1), beyond
+    any law that tracks (docs/conventions.md)."""
     force_feedforward: bool = False
     """Add ``J(q)^T n f_s`` to the computed torque: the wrist sensor's normal force ``f_s`` [N]
     (noise-free) fed forward through the tip Jacobian, so the position loop holds its reference
@@ -246,6 +254,7 @@ class PlantParams:
         check_range("force_limit_n", self.force_limit_n, 0.0, 1e7)
         check_range("max_excursion_m", self.max_excursion_m, 0.0, 10.0, hi_open=False)
         check_range("contact_lost_tolerance_s", self.contact_lost_tolerance_s, 0.0, 3600.0, lo_open=False, hi_open=False)
+        check_range("contact_lost_max_fraction", self.contact_lost_max_fraction, 0.0, 1.0, hi_open=False)
         check_range("force_guard_n", self.force_guard_n, 0.0, self.force_limit_n, lo_open=False)
         check_range("force_guard_release_fraction", self.force_guard_release_fraction, 0.0, 1.0)
         check_range("force_guard_retract_m_s", self.force_guard_retract_m_s, 0.0, 10.0)
