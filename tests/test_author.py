@@ -284,3 +284,35 @@ def test_a_chattering_run_stops_as_contact_lost_in_both_engines(monkeypatch):
     assert batch[1].stop_reason is None
     table = metrics_table([("off", off.metrics), ("io-ic", batch[1].metrics)])
     assert f"| off {LOST_MARK} |" in table and "| io-ic |" in table and "lost contact in the tracking stage" in table
+
+
+# ----------------------------------------------------------------------------- 6: settling needs a dwell
+
+
+def test_settling_needs_half_a_second_in_the_band():
+    from fuzzy_foaic.bench.metrics import SETTLING_DWELL_S, compute_metrics
+
+    assert SETTLING_DWELL_S == 0.5
+    t = np.arange(0.0, 5.0 + 1e-9, 0.004)  # 5 s, the last sample at 5.0 s
+    f_d = np.full_like(t, 10.0)
+    late = np.where(t < 4.988, 5.0, 10.0)  # enters the band 12 ms before the end
+    assert compute_metrics(t, late, f_d, 1.0, True, 1.0, 5.0)["settling_time_s"] is None
+    at = np.where(t < 4.5, 5.0, 10.0)  # in the band from 4.5 s: exactly the dwell
+    assert compute_metrics(t, at, f_d, 1.0, True, 1.0, 5.0)["settling_time_s"] == pytest.approx(4.5)
+    just = np.where(t < 4.504, 5.0, 10.0)  # one period short of it
+    assert compute_metrics(t, just, f_d, 1.0, True, 1.0, 5.0)["settling_time_s"] is None
+    short = t[t <= 0.3]  # a 0.3 s run in the band throughout: shorter than the dwell, not decidable
+    assert compute_metrics(short, f_d[: len(short)], f_d[: len(short)], 0.1, True, 1.0, 0.3)["settling_time_s"] is None
+
+
+def test_a_run_entering_the_band_in_its_last_samples_has_not_settled_in_both_engines():
+    # onedof-constant, Fuzzy-FO-AIC, a 0.6 s run: it reaches the band for good before its end
+    # (the same run 1.5 s long shows it) but not 0.5 s before it
+    sc = load_scenario(SCENARIOS / "onedof-constant.toml", {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.25})
+    long = load_scenario(SCENARIOS / "onedof-constant.toml", {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.25})
+    settled = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", long)).metrics["settling_time_s"]
+    assert settled is not None and 0.1 < settled < 0.6 - 0.004  # in the band before 0.6 s...
+    spec = RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", sc)
+    single = run(spec)
+    assert single.metrics["stable"] and single.metrics["settling_time_s"] is None  # ...but not 0.5 s before the end
+    assert run_lockstep([spec])[0].metrics["settling_time_s"] is None

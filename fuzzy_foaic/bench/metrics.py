@@ -31,6 +31,9 @@ METRIC_NAMES = (
 
 SETTLING_BAND = 0.02
 """Settling: ``|f_e - f_d| <= 2 % f_d`` from then on."""
+SETTLING_DWELL_S = 0.5
+"""Settling also needs the band held this long [s] before the run's last sample: a signal that
+enters the band in the last samples has not shown that it stays (not settled: null)."""
 
 
 def compute_metrics(
@@ -42,13 +45,17 @@ def compute_metrics(
     wall_time_s: float,
     duration_s: float,
     period_s: float | None = None,
+    settling_dwell_s: float = SETTLING_DWELL_S,
 ) -> dict[str, float | bool | None]:
     """Metrics of one run from its samples (``t`` [s], ``f_e``, ``f_d`` [N]).
 
     * ``contact_time_s``: first sample with ``f_e > 0`` (null if none).
     * ``peak_force_n``: max ``f_e`` in the contact stage ``t < contact_stage_s``.
     * ``overshoot_pct``: max of ``100 (f_e - f_d) / f_d`` in the contact stage, floored at 0.
-    * ``settling_time_s``: first time after which ``|f_e - f_d| <= 2 % f_d`` holds to the end (null if never).
+    * ``settling_time_s``: first time ``t_s`` after which ``|f_e - f_d| <= 2 % f_d`` holds to the
+      end, the end at least ``settling_dwell_s`` (:data:`SETTLING_DWELL_S`) later: null if it never
+      enters the band for good, enters it less than the dwell before the end (not decidable:
+      not settled), or the run is unstable and left the band.
     * ``rms_error_n``, ``max_abs_error_n``: over the tracking stage ``t >= contact_stage_s``;
       ``rms_error_pct`` and ``max_error_pct`` are those over the mean ``f_d`` of that stage, in %.
     * ``contact_lost_s``: time out of contact in the tracking stage [s]: the periods with
@@ -69,10 +76,13 @@ def compute_metrics(
         out["peak_force_n"] = float(np.max(f_e[contact]))
         out["overshoot_pct"] = max(0.0, float(np.max(100.0 * err[contact] / f_d[contact])))
     outside = np.nonzero(np.abs(err) > SETTLING_BAND * np.abs(f_d))[0]
+    settled = None
     if not outside.size:
-        out["settling_time_s"] = float(t[0])
+        settled = float(t[0]) if len(t) else None
     elif outside[-1] < len(t) - 1 and stable:
-        out["settling_time_s"] = float(t[outside[-1] + 1])
+        settled = float(t[outside[-1] + 1])
+    if settled is not None and float(t[-1]) - settled >= settling_dwell_s - 1e-9:
+        out["settling_time_s"] = settled
     if tracking.any():
         e = err[tracking]
         rms = float(np.sqrt(np.mean(e * e)))
