@@ -316,3 +316,25 @@ def test_a_run_entering_the_band_in_its_last_samples_has_not_settled_in_both_eng
     single = run(spec)
     assert single.metrics["stable"] and single.metrics["settling_time_s"] is None  # ...but not 0.5 s before the end
     assert run_lockstep([spec])[0].metrics["settling_time_s"] is None
+
+
+# ----------------------------------------------------------------------------- 7: an incomplete bench
+
+
+def test_an_incomplete_benchs_table_and_csv_say_so(tmp_path):
+    import csv
+
+    from fuzzy_foaic.bench.metrics import METRIC_NAMES
+    from fuzzy_foaic.bench.results import write_results
+
+    metrics = {m: None for m in METRIC_NAMES} | {"stable": True, "rms_error_n": 1.0}
+    record = {"plant": "onedof", "scenario": "onedof-constant", "strategy": "io-ic", "label": "io-ic", "metrics": metrics}
+    write_results(tmp_path, [record], {"complete": False, "planned_runs": 4, "stopped_by": "SIGINT"})
+    note = "INCOMPLETE: 1 of 4 planned runs finished (complete: false; stopped by SIGINT)"
+    assert (tmp_path / "table.md").read_text().splitlines()[0] == f"**{note}**"
+    lines = (tmp_path / "results.csv").read_text().splitlines()
+    assert lines[0] == f"# {note}"
+    rows = list(csv.DictReader(line for line in lines if not line.startswith("#")))
+    assert [r["strategy"] for r in rows] == ["io-ic"]
+    write_results(tmp_path, [record], {"complete": True, "planned_runs": 1})
+    assert "INCOMPLETE" not in (tmp_path / "table.md").read_text() + (tmp_path / "results.csv").read_text()

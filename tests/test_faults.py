@@ -137,7 +137,9 @@ def test_1_signal_stops_the_bench_at_once_and_keeps_finished_runs(tmp_path, sig,
     assert doc["metadata"]["stopped_by"] == name
     assert len(doc["runs"]) < 12  # the queued runs were cancelled, not computed
     assert all(r["metrics"]["stable"] for r in doc["runs"])
-    assert len((out / "results.csv").read_text().splitlines()) == len(doc["runs"]) + 1
+    csv_lines = (out / "results.csv").read_text().splitlines()  # the incomplete note, the header, the runs
+    assert csv_lines[0].startswith("# INCOMPLETE: ") and len(csv_lines) == len(doc["runs"]) + 2
+    assert (out / "table.md").read_text().startswith("**INCOMPLETE: ")
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
 
 

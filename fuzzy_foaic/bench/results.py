@@ -282,9 +282,23 @@ def csv_text(records: list[dict]) -> str:
     return buf.getvalue()
 
 
+def incomplete_note(records: list[dict], meta: dict) -> str | None:
+    """The line an incomplete bench's files carry (``meta["complete"]`` false: interrupted, or
+    still running), or ``None`` for a complete one."""
+    if meta.get("complete", True):
+        return None
+    planned = meta.get("planned_runs")
+    of = f" of {planned} planned" if planned is not None else ""
+    why = f"; stopped by {meta['stopped_by']}" if meta.get("stopped_by") else ""
+    return f"INCOMPLETE: {len(records)}{of} runs finished (complete: false{why})"
+
+
 def write_results(out_dir: Path, records: list[dict], meta: dict) -> None:
-    """Write the three result files for the runs finished so far."""
+    """Write the three result files for the runs finished so far. An incomplete bench's
+    ``table.md`` opens with a caption line and its ``results.csv`` with a ``#`` comment line
+    saying so (:func:`incomplete_note`), as ``results.json`` says ``complete: false``."""
     doc = {"metadata": meta, "runs": records}
+    note = incomplete_note(records, meta)
     write_atomic(out_dir / "results.json", json.dumps(doc, indent=2, allow_nan=True) + "\n")
-    write_atomic(out_dir / "results.csv", csv_text(records))
-    write_atomic(out_dir / "table.md", markdown_tables(records))
+    write_atomic(out_dir / "results.csv", (f"# {note}\n" if note else "") + csv_text(records))
+    write_atomic(out_dir / "table.md", (f"**{note}**\n\n" if note else "") + markdown_tables(records))
