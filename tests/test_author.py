@@ -338,3 +338,26 @@ def test_an_incomplete_benchs_table_and_csv_say_so(tmp_path):
     assert [r["strategy"] for r in rows] == ["io-ic"]
     write_results(tmp_path, [record], {"complete": True, "planned_runs": 1})
     assert "INCOMPLETE" not in (tmp_path / "table.md").read_text() + (tmp_path / "results.csv").read_text()
+
+
+# ----------------------------------------------------------------------------- 8: extends a shipped name
+
+
+def test_a_user_scenario_extends_a_shipped_one_by_name(tmp_path):
+    from fuzzy_foaic.bench.lookup import resolve_scenario
+    from fuzzy_foaic.scenario import ScenarioError
+
+    mine = tmp_path / "mine.toml"
+    mine.write_text('[scenario]\nname = "mine"\nextends = "puma560-sine"\n\n[timing]\nduration_s = 2.0\n')
+    sc, shipped = load_scenario(mine), load_scenario(resolve_scenario("puma560-sine"))
+    assert sc.name == "mine" and sc.timing.duration_s == 2.0
+    assert sc.plant == shipped.plant and sc.force == shipped.force
+    assert sc.surface == shipped.surface
+    # with its .toml too; and a file of that path beside it still wins
+    mine.write_text('[scenario]\nname = "mine"\nextends = "puma560-sine.toml"\n')
+    assert load_scenario(mine).plant == shipped.plant
+    (tmp_path / "puma560-sine.toml").write_text('[scenario]\nname = "local"\nextends = "onedof-sine"\n')
+    assert load_scenario(mine).plant.model == "onedof"
+    (tmp_path / "bad.toml").write_text('[scenario]\nname = "bad"\nextends = "puma560-sinus"\n')
+    with pytest.raises(ScenarioError, match=r"extends = .puma560-sinus.: no such file beside it, nor a shipped scenario"):
+        load_scenario(tmp_path / "bad.toml")

@@ -6,6 +6,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from ..assets import scenarios_dir
 from .bounds import ARRAY_MAX, EXTENDS_DEPTH_MAX, FILE_SIZE_MAX, INTEGER_MAX, KEY_MAX, NESTING_MAX, STRING_MAX
 from .errors import ScenarioError, _show, _show_key
 
@@ -26,8 +27,16 @@ def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
         raise ScenarioError(f"{path}: scenario.extends must be a file name (string)")
     try:
         parent_path = (path.parent / parent).resolve()
+        if not parent_path.is_file():  # not beside the file: a shipped scenario by name, as `run` takes it
+            parent_path = _shipped(parent) or parent_path
+        found = parent_path.exists()
     except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
         raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} is not a usable path ({exc})") from None
+    if not found:
+        raise ScenarioError(
+            f"{path}: scenario.extends = {_show(parent)}: no such file beside it, nor a shipped scenario "
+            "of that name (`fuzzy-foaic list`)"
+        )
     if parent_path in seen or parent_path == path.resolve():
         raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} makes a cycle")
     base = _read_merged(parent_path, (*seen, path.resolve()))
@@ -37,6 +46,17 @@ def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
     merged = _merge(base, data)
     merged["scenario"].pop("extends", None)
     return merged
+
+
+def _shipped(name: str) -> Path | None:
+    """The shipped scenario ``name`` names (``puma560-sine``, ``puma560-sine.toml``,
+    ``sweeps/onedof-alpha``), or ``None``."""
+    stem = name.replace("\\", "/").removeprefix("./").removeprefix("scenarios/").removesuffix(".toml")
+    folder = scenarios_dir()
+    for candidate in (folder / f"{stem}.toml", folder / "sweeps" / f"{stem}.toml"):
+        if ".." not in stem.split("/") and candidate.is_file():
+            return candidate.resolve()
+    return None
 
 
 def _read_toml(path: Path) -> dict:

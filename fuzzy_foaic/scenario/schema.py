@@ -4,7 +4,8 @@ A scenario file has the tables ``[scenario]`` (name, description, seed,
 optional ``extends``), ``[timing]``, ``[surface]``, ``[force]``, ``[plant]``,
 ``[sensor]``, ``[path]`` (arms) and ``[strategy.impedance]``, ``[strategy.fractional]``,
 ``[strategy.adaptive]``, ``[strategy.fuzzy]``, ``[strategy.pre_pid]``, plus an
-optional ``[sweep]``. ``extends = "other.toml"`` (relative to the file) starts
+optional ``[sweep]``. ``extends = "other.toml"`` (a path relative to the file, else a shipped scenario's
+name as ``run`` takes it: ``extends = "puma560-sine"``) starts
 from that scenario and overrides only the keys given. Every error is one
 :class:`ScenarioError` line naming the key and what is allowed.
 
