@@ -361,3 +361,39 @@ def test_a_user_scenario_extends_a_shipped_one_by_name(tmp_path):
     (tmp_path / "bad.toml").write_text('[scenario]\nname = "bad"\nextends = "puma560-sinus"\n')
     with pytest.raises(ScenarioError, match=r"extends = .puma560-sinus.: no such file beside it, nor a shipped scenario"):
         load_scenario(tmp_path / "bad.toml")
+
+
+# ----------------------------------------------------------------------------- 9: the plug-in's version
+
+
+def test_every_strategys_origin_and_version_is_in_the_records(monkeypatch, tmp_path):
+    import hashlib
+    import importlib.metadata
+    import json
+
+    from fuzzy_foaic.cli import main
+
+    (tmp_path / "ff_script_law.py").write_text(
+        "class Law:\n    def __init__(self, period_s):\n        pass\n    def reset(self):\n        pass\n"
+        "    def step(self, f_e, f_d):\n        return 0.0\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "o"
+    args = ["bench", "onedof-constant", "--strategy", "ff_script_law:Law", "--strategy", "io-ic", "--out", str(out)]
+    assert main([*args, "--set", "timing.duration_s=0.3", "--set", "timing.contact_stage_s=0.2"]) in (0, 1)
+    doc = json.loads((out / "results.json").read_text())
+    runs = {r["strategy_spec"]: r for r in doc["runs"]}
+    digest = hashlib.sha256((tmp_path / "ff_script_law.py").read_bytes()).hexdigest()
+    script = runs["ff_script_law:Law"]["strategy_source"]
+    assert script["source"] == "module:attr" and script["module"] == "ff_script_law" and script["sha256"] == digest
+    assert runs["io-ic"]["strategy_source"] == {
+        "source": "builtin", "distribution": "fuzzy_foaic", "version": importlib.metadata.version("fuzzy_foaic")
+    }  # fmt: skip
+    assert doc["metadata"]["strategies"]["ff_script_law:Law"] == script
+    # a module that an installed distribution holds: its name and version
+    from fuzzy_foaic.control.registry import provenance
+
+    _module(monkeypatch, "numpy_law", Law=_Integrator)
+    monkeypatch.setattr(_Integrator, "__module__", "numpy.testing")
+    found = provenance("numpy_law:Law")
+    assert found["distribution"] == "numpy" and found["version"] == importlib.metadata.version("numpy")

@@ -114,6 +114,7 @@ def test_plugin_runs_in_a_bench_next_to_the_builtins(example_site, tmp_path, sta
     pi = runs[("onedof-constant", "pi")]
     assert pi["strategy_parameters"] == {"kp": 2e-5, "ki": 2e-3}
     assert pi["signals"] == ["integral_n_s"] and pi["metrics"]["stable"]
+    assert pi["strategy_source"] == {"source": "entry-point", "distribution": "pi-force-control", "version": "0.1.0"}
     # io-ic keeps a k_d offset; the PI's integral removes it (both on the same 1-DOF task)
     assert pi["metrics"]["rms_error_n"] < runs[("onedof-constant", "io-ic")]["metrics"]["rms_error_n"]
     assert "| pi |" in proc.stdout and "| io-ic |" in proc.stdout

@@ -31,6 +31,7 @@ from collections.abc import Callable
 from concurrent.futures import as_completed
 from pathlib import Path
 
+from ..control.registry import provenance
 from ..scenario import Scenario, scenario_parameters
 from .faults import BenchError, Interrupted, SignalState, WorkerLost, stop_on_signals
 from .lookup import default_scenarios, resolve_scenario, scenario_names
@@ -83,6 +84,7 @@ def record_of(result: RunResult) -> dict:
         "source": sc.source,
         "strategy": result.strategy_name,
         "strategy_spec": spec.strategy,
+        "strategy_source": provenance(spec.strategy),
         "label": spec.label,
         "seed": sc.seed,
         "overrides": dict(sc.overrides),
@@ -218,6 +220,7 @@ def run_bench(
     meta = environment_metadata()
     meta["command"] = command or sys.argv
     meta["planned_runs"] = len(specs)
+    meta["strategies"] = {s: provenance(s) for s in dict.fromkeys(spec.strategy for spec in specs)}
     files = _ResultFiles(out_dir, meta, len(specs))
     done: dict[int, dict] = {}
     bar = _progress_bar(len(specs), progress)

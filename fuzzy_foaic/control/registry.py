@@ -17,6 +17,8 @@ any multiprocessing start method.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import importlib
 import importlib.metadata
 import os
@@ -147,3 +149,45 @@ def _check_name(name: str) -> None:
         raise StrategyError(f"strategy name {name!r}: use letters, digits, '-' and '_' only")
     if name in GROUP_NAMES:
         raise StrategyError(f"strategy name {name!r} is a parameter group name ({', '.join(GROUP_NAMES)})")
+
+
+def provenance(spec: str) -> dict[str, Any]:
+    """Where the strategy ``spec`` comes from, for the run records: ``{"source", "distribution",
+    "version"}`` (a built-in: this package; an entry point: its distribution), and for
+    ``module:attr`` the distribution that holds the module when one does, else ``module``,
+    ``file`` and the file's ``sha256`` (a script of one's own has no version)."""
+    resolved = resolve(spec)
+    factory = resolved.factory
+    if resolved.source == "builtin":
+        return {"source": "builtin", "distribution": "fuzzy_foaic", "version": _version("fuzzy_foaic")}
+    if resolved.source.startswith("entry-point"):
+        dist = resolved.source.split(" ", 1)[1]
+        return {"source": "entry-point", "distribution": dist, "version": _version(dist)}
+    module_name = getattr(factory, "__module__", None) or spec.partition(":")[0]
+    top = module_name.split(".")[0]
+    dists = _module_distributions().get(top, [])
+    if dists:
+        return {"source": "module:attr", "spec": spec, "distribution": dists[0], "version": _version(dists[0])}
+    module = sys.modules.get(module_name)
+    file = getattr(module, "__file__", None)
+    digest = None
+    if file:
+        try:
+            with open(file, "rb") as fh:
+                digest = hashlib.sha256(fh.read()).hexdigest()
+        except OSError:
+            digest = None
+    return {"source": "module:attr", "spec": spec, "module": module_name, "file": file, "sha256": digest}
+
+
+@functools.cache
+def _module_distributions() -> dict[str, list[str]]:
+    """Top-level module to the installed distributions that hold it (scanned once a process)."""
+    return importlib.metadata.packages_distributions()
+
+
+def _version(dist: str) -> str | None:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return None
