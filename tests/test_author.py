@@ -397,3 +397,45 @@ def test_every_strategys_origin_and_version_is_in_the_records(monkeypatch, tmp_p
     monkeypatch.setattr(_Integrator, "__module__", "numpy.testing")
     found = provenance("numpy_law:Law")
     assert found["distribution"] == "numpy" and found["version"] == importlib.metadata.version("numpy")
+
+
+# ----------------------------------------------------------------------------- 10: gym offset mode checks plug-in keys
+
+
+def _installed_plugin(monkeypatch, tmp_path) -> None:
+    """A plug-in "ffpi" installed as a distribution (its dist-info and entry point on the path)."""
+    site = tmp_path / "site"
+    (site / "ff_installed").mkdir(parents=True)
+    (site / "ff_installed" / "__init__.py").write_text(
+        "from dataclasses import dataclass\nfrom fuzzy_foaic.control import param\n\n"
+        "@dataclass(frozen=True)\nclass P:\n    ki: float = param(2e-3, low=0.0)\n\n"
+        "class Law:\n    name = 'ffpi'\n    Params = P\n"
+        "    def __init__(self, period_s, ki=2e-3):\n        self.ki, self.T = ki, period_s\n"
+        "    def reset(self):\n        self.u = 0.0\n"
+        "    def step(self, f_e, f_d):\n        self.u += self.ki * self.T * (f_d - f_e)\n        return self.u\n"
+    )
+    info = site / "ff_installed-0.3.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ff-installed\nVersion: 0.3\n")
+    (info / "entry_points.txt").write_text("[fuzzy_foaic.strategies]\nffpi = ff_installed:Law\n")
+    monkeypatch.syspath_prepend(str(site))
+
+
+def test_gym_offset_mode_validates_a_plugins_keys_as_a_run_does(monkeypatch, tmp_path):
+    from fuzzy_foaic.bench.construct import strategy_kwargs
+    from fuzzy_foaic.gym import PolishingEnv
+    from fuzzy_foaic.scenario import ScenarioError
+
+    _installed_plugin(monkeypatch, tmp_path)
+    bad = {**SHORT, "strategy.ffpi.kii": 1.0}
+    sc = load_scenario(SCENARIOS / "onedof-constant.toml", bad)
+    with pytest.raises(ScenarioError, match=r"strategy\.ffpi\.kii: unknown key; allowed: ki") as run_error:
+        strategy_kwargs("ffpi", sc)  # what a run of it says
+    for mode in ("offset", "residual"):
+        with pytest.raises(ScenarioError) as gym_error:
+            PolishingEnv("onedof-constant", action_mode=mode, base="io-ic", overrides=bad)
+        assert str(gym_error.value) == str(run_error.value)
+    with pytest.raises(ScenarioError, match=r"strategy\.ffpi\.ki = -1.0 is out of range"):
+        PolishingEnv("onedof-constant", action_mode="offset", overrides={**SHORT, "strategy.ffpi.ki": -1.0})
+    env = PolishingEnv("onedof-constant", action_mode="offset", overrides={**SHORT, "strategy.ffpi.ki": 1e-3})
+    env.reset(seed=0)

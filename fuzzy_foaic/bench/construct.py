@@ -121,7 +121,7 @@ def check_factory_takes(name: str, factory: Any, kwargs: dict, params: Any, peri
         raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
 
 
-def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> None:
+def check_strategy_tables(scenario: Scenario, running: Iterable[str] = (), import_plugins: bool = False) -> None:
     """Before any run: every ``[strategy.<name>]`` table of ``scenario`` must belong to a strategy.
 
     ``running``: the specs of the strategies run on ``scenario``; their tables (by spec or by
@@ -131,6 +131,8 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
     (:func:`~fuzzy_foaic.control.registry.available`: registered ones and installed plug-ins,
     not imported); else a :class:`ScenarioError` (a misspelled table would silently do nothing).
     The shared groups (``[strategy.impedance]``, ...) are not in ``strategy_tables``.
+    With ``import_plugins`` (the Gymnasium environment, where no table's strategy may run), an
+    installed plug-in's table is validated against its ``Params`` too, as a run would.
     """
     tables = scenario.strategy_tables
     if not tables:
@@ -147,6 +149,8 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
         if known is None:
             known = available()
         if key in known:
+            if import_plugins:
+                strategy_kwargs(key, scenario)
             continue
         names = [*known, *(r for r in running if r not in known and ":" not in r)]
         close = difflib.get_close_matches(key, [*names, *GROUP_NAMES], n=1, cutoff=0.6)

@@ -41,7 +41,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..assets import scenarios_dir
-from ..bench.loop import Episode, RunResult, RunSpec, build_strategy
+from ..bench.loop import Episode, RunResult, RunSpec, build_strategy, check_strategy_tables
 from ..bench.runner import resolve_scenario
 from ..control.params import Validated, build_params, param
 from ..control.policy import (
@@ -189,6 +189,8 @@ class PolishingEnv(gym.Env):
         """The randomised keys' values of the current episode."""
         self.last_result: RunResult | None = None
         """The bench's result of the last finished episode (traces, metrics)."""
+        running = [self.base_name] if action_mode != "offset" else []
+        check_strategy_tables(self.scenario, running, import_plugins=True)  # as a run checks them
         self._episode_scenario = self.scenario  # checked now: a bad base or scenario fails at construction
         self._build(self.scenario)
 
