@@ -439,3 +439,42 @@ def test_gym_offset_mode_validates_a_plugins_keys_as_a_run_does(monkeypatch, tmp
         PolishingEnv("onedof-constant", action_mode="offset", overrides={**SHORT, "strategy.ffpi.ki": -1.0})
     env = PolishingEnv("onedof-constant", action_mode="offset", overrides={**SHORT, "strategy.ffpi.ki": 1e-3})
     env.reset(seed=0)
+
+
+# ----------------------------------------------------------------------------- acceptance: the README's plug-in
+
+
+def test_the_readmes_controller_passes_the_check_and_records_its_signal(monkeypatch, tmp_path, capsys):
+    """Built from the README's own text: its fenced example, checked, benched with --rerun, its
+    signal read back from the recording; its parameter range enforced as the README says."""
+    import re
+
+    from fuzzy_foaic.cli import main
+    from fuzzy_foaic.testing import check_strategy
+    from fuzzy_foaic.viz import load
+
+    section = (ROOT / "README.md").read_text().split("## Add your controller", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    (tmp_path / "mymodule.py").write_text(code)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "mymodule", raising=False)
+    try:
+        report = check_strategy("mymodule:MyController")
+        assert report.ok and report.closed_loop_stable and report.signal_names == ("offset_mm",)
+        sets = ["--set", "timing.duration_s=0.8", "--set", "timing.contact_stage_s=0.4"]
+        args = ["bench", "onedof-constant", "--strategy", "mymodule:MyController", "--strategy", "io-ic"]
+        assert main([*args, *sets, "--out", "out", "--rerun", "recordings"]) == 0
+        runs = load(tmp_path / "recordings" / "onedof-constant.rrd")
+        mine = runs["my-integral"]
+        np.testing.assert_allclose(mine["offset_mm"], 1e3 * mine["u"], rtol=1e-12, atol=1e-15)
+        assert np.max(np.abs(mine["offset_mm"])) > 0.1  # pressed in by millimetres, not an empty signal
+        capsys.readouterr()
+        # the error the README quotes, word for word
+        quoted = re.search(r"`(error: strategy\.my-integral\.gain_m_per_n = [^`]*)`", section).group(1)
+        assert main(["run", "onedof-constant", "--strategy", "mymodule:MyController", *sets,
+                     "--set", "strategy.my-integral.gain_m_per_n=-1", "--out", "out2"]) == 2  # fmt: skip
+        assert capsys.readouterr().err.strip() == quoted
+        assert main(["check", "mymodule:MyController"]) == 0
+    finally:
+        sys.modules.pop("mymodule", None)
