@@ -478,3 +478,6 @@ def test_the_readmes_controller_passes_the_check_and_records_its_signal(monkeypa
         assert main(["check", "mymodule:MyController"]) == 0
     finally:
         sys.modules.pop("mymodule", None)
+
+
+# ----------------------------------------------------------------------------- 11: small things

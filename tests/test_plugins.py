@@ -4,6 +4,7 @@ installed and run in a bench (fork and spawn), ``module:attr`` from the README, 
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -20,17 +21,37 @@ EXAMPLE = ROOT / "examples" / "pi_force_control"
 SHORT = ["--set", "timing.duration_s=1.0", "--set", "timing.contact_stage_s=0.5"]
 
 
-@pytest.fixture(scope="module")
-def example_site(tmp_path_factory):
-    """The example plug-in package really installed (pip, no network) into a folder of its own."""
-    target = tmp_path_factory.mktemp("plugin-site")
+def install_example(folder: Path) -> Path:
+    """The example plug-in package really installed (pip, no network) into ``folder``/site, built
+    from a copy in ``folder``/src: setuptools writes build/ and *.egg-info beside what it builds."""
+    target, src = folder / "site", folder / "src" / "pi_force_control"
+    shutil.copytree(EXAMPLE, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(EXAMPLE)],
+         "--target", str(target), str(src)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return target
+
+
+def _example_files() -> list[Path]:
+    return sorted(p.relative_to(EXAMPLE) for p in EXAMPLE.rglob("*") if "__pycache__" not in p.parts)
+
+
+EXAMPLE_BEFORE: list[Path] = []
+
+
+@pytest.fixture(scope="module")
+def example_site(tmp_path_factory):
+    """The example plug-in package installed into a folder of its own."""
+    EXAMPLE_BEFORE[:] = _example_files()
+    return install_example(tmp_path_factory.mktemp("plugin"))
+
+
+def test_installing_the_example_leaves_its_folder_as_it_was(example_site):
+    assert (example_site / "pi_force_control" / "__init__.py").is_file()
+    assert _example_files() == EXAMPLE_BEFORE, "the install wrote into examples/pi_force_control/ (build/, egg-info)"
 
 
 def _cli(*args, cwd=None, extra_path=None, start_method=None, timeout=600):
