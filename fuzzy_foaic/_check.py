@@ -56,3 +56,13 @@ def _fmt(x: float) -> str:
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
     return f"{x:g}"
+
+
+def did_you_mean(word: object, known: Iterable[str]) -> str:
+    """``"; did you mean X?"`` for the closest of ``known`` to a misspelled ``word``, else ``""``."""
+    import difflib
+
+    if not isinstance(word, str):
+        return ""
+    close = difflib.get_close_matches(word, list(known), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]}?" if close else ""

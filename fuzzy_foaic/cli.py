@@ -55,17 +55,28 @@ RUN_OUT = "results/run-{scenario}"
 """``run``'s default ``--out``: a folder of its own per scenario (never the bench's ``results``)."""
 
 
+def print_columns(rows: list[tuple[str, ...]]) -> None:
+    """``rows`` indented two spaces, each column but the last as wide as its widest cell (long
+    names keep the columns aligned)."""
+    if not rows:
+        return
+    widths = [max(len(row[j]) for row in rows) for j in range(len(rows[0]) - 1)]
+    for row in rows:
+        cells = [cell.ljust(w) for cell, w in zip(row, widths)] + [row[-1]]
+        print("  " + " ".join(cells).rstrip())
+
+
 def _list(args: argparse.Namespace) -> int:
     print("strategies:")
+    rows = []
     for name in available():
         r = resolve(name)
-        title = getattr(r.factory, "title", r.name)
+        title = str(getattr(r.factory, "title", r.name))
         where = getattr(r.factory, "reference", "") if r.source == "builtin" else r.source
-        print(f"  {r.name:<14} {title:<14} {where}")
+        rows.append((r.name, title, str(where)))
+    print_columns(rows)
     print("scenarios:")
-    for rel in scenario_names():
-        sc = load_scenario(resolve_scenario(rel))
-        print(f"  {rel:<28} {sc.description}")
+    print_columns([(rel, load_scenario(resolve_scenario(rel)).description) for rel in scenario_names()])
     from .study.cli import list_studies  # the shipped studies (fuzzy-foaic study FILE)
 
     list_studies()

@@ -481,3 +481,36 @@ def test_the_readmes_controller_passes_the_check_and_records_its_signal(monkeypa
 
 
 # ----------------------------------------------------------------------------- 11: small things
+
+
+def test_list_keeps_its_columns_aligned_for_long_names(monkeypatch, capsys):
+    from fuzzy_foaic.cli import main
+    from fuzzy_foaic.control.registry import _REGISTRY
+
+    law = type("LongLaw", (_Integrator,), {"name": "a-very-long-strategy-name-indeed", "title": "A very long title here"})
+    monkeypatch.setitem(_REGISTRY, law.name, law)
+    assert main(["list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = lines[1 : lines.index("scenarios:")]
+    starts = {(ln.index(ln.split()[1]), ln.index(ln.split(maxsplit=2)[2])) for ln in rows if ln.split()[0] != law.name}
+    mine = next(ln for ln in rows if ln.split()[0] == law.name)
+    assert mine.index("A very long") == next(iter(starts))[0] and len(starts) == 1  # one title column for all
+    scenarios = lines[lines.index("scenarios:") + 1 : lines.index("scenarios:") + 5]
+    assert len({ln.index(ln.split()[1]) for ln in scenarios}) == 1
+
+
+@pytest.mark.parametrize(
+    "args, hint",
+    [
+        (["--set", "timing.duratoin_s=1"], "; did you mean duration_s?"),
+        (["--set", "plant.contact_lost_max_fractoin=0.2"], "; did you mean contact_lost_max_fraction?"),
+        (["--set", "strategy.impedance.mas=1"], "; did you mean mass?"),
+        (["--strategy", "fuzy-fo-aic"], "; did you mean fuzzy-fo-aic?"),
+    ],
+)
+def test_misspelled_keys_and_strategies_get_a_did_you_mean(tmp_path, capsys, args, hint):
+    from fuzzy_foaic.cli import main
+
+    assert main(["run", "onedof-constant", *args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and err.endswith(hint) and "\n" not in err

@@ -26,7 +26,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .._check import check_choice, check_int, check_range
+from .._check import check_choice, check_int, check_range, did_you_mean
 
 _META = "fuzzy_foaic"
 
@@ -140,7 +140,7 @@ def build_params(cls: type, table: Mapping[str, Any], path: str) -> Any:
     kwargs: dict[str, Any] = {}
     for key, value in table.items():
         if key not in fields:
-            raise ValueError(f"{path}.{key}: unknown key; allowed: {', '.join(fields)}")
+            raise ValueError(f"{path}.{key}: unknown key; allowed: {', '.join(fields)}{did_you_mean(key, fields)}")
         kind = hints[key]
         if is_group(kind):
             kwargs[key] = value if isinstance(value, kind) else build_params(kind, value, f"{path}.{key}")

@@ -26,6 +26,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
+from .._check import did_you_mean
 from .interface import StrategyFactory
 from .strategies import BUILTINS
 
@@ -109,9 +110,10 @@ def resolve(spec: str) -> Resolved:
         module_name, _, attr = spec.partition(":")
         factory = _import_attr(spec, module_name, attr)
         return _named(factory, attr, "module:attr", spec)
-    known = ", ".join(available())
+    names = available()
     raise StrategyNotFound(
-        f"strategy = {spec!r} is not known: choose one of {known}, an installed plug-in, or module:attr"
+        f"strategy = {spec!r} is not known: choose one of {', '.join(names)}, an installed plug-in, or "
+        f"module:attr{did_you_mean(spec, names)}"
     )
 
 

@@ -32,7 +32,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from .._check import check_int
+from .._check import check_int, did_you_mean
 from ..control.fuzzy import FuzzyParams
 from ..control.registry import GROUP_NAMES, resolve
 from ..control.strategies import (
@@ -284,7 +284,7 @@ def _reject_unknown(path: str, table: dict, allowed: tuple[str, ...]) -> None:
     for key in table:
         if key not in allowed:
             where = f"{path}.{_show_key(key)}" if path else _show_key(key)
-            raise ScenarioError(f"{where}: unknown key; allowed: {', '.join(allowed)}")
+            raise ScenarioError(f"{where}: unknown key; allowed: {', '.join(allowed)}{did_you_mean(key, allowed)}")
 
 
 def _expect_type(path: str, value: Any, kind: type) -> None:

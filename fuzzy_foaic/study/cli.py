@@ -39,9 +39,10 @@ def list_studies() -> None:
     if not paths:
         return
     print("studies (fuzzy-foaic study FILE):")
-    for path in paths:
-        study = load_study(path)
-        print(f"  {path.relative_to(folder).as_posix():<36} {study.scenario.description}")
+    rows = [(path.relative_to(folder).as_posix(), load_study(path).scenario.description) for path in paths]
+    width = max(len(name) for name, _ in rows)
+    for name, description in rows:
+        print(f"  {name:<{width}} {description}")
 
 
 def add_study_parser(subparsers) -> argparse.ArgumentParser:

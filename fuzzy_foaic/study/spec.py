@@ -33,7 +33,7 @@ from typing import Any
 
 from scipy.special import ndtr, ndtri
 
-from .._check import check_choice, check_int
+from .._check import check_choice, check_int, did_you_mean
 from ..control.registry import builtin_names, resolve
 from ..scenario import Scenario, ScenarioError, scenario_from_dict, with_override
 from ..scenario.schema import extend_tables, read_toml
@@ -175,7 +175,7 @@ def _study_params(table: dict, samples: int | None, strategies: list[str] | None
     allowed = ("samples", "seed", "sampler", "strategies", "vary")
     for key in table:
         if key not in allowed:
-            raise ScenarioError(f"study.{key}: unknown key; allowed: {', '.join(allowed)}")
+            raise ScenarioError(f"study.{key}: unknown key; allowed: {', '.join(allowed)}{did_you_mean(key, allowed)}")
     n = samples if samples is not None else table.get("samples")
     if n is None:
         raise ScenarioError("study.samples: required (the number of samples N)")

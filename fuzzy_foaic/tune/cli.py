@@ -37,8 +37,10 @@ def list_tuning_sets() -> None:
     if not paths:
         return
     print("tuning sets (fuzzy-foaic tune --train tuning/train --test tuning/test):")
-    for path in paths:
-        print(f"  {path.relative_to(folder).as_posix():<36} {load_scenario(path).description}")
+    rows = [(path.relative_to(folder).as_posix(), load_scenario(path).description) for path in paths]
+    width = max(len(name) for name, _ in rows)
+    for name, description in rows:
+        print(f"  {name:<{width}} {description}")
 
 
 def add_tune_parser(subparsers) -> argparse.ArgumentParser:
