@@ -514,3 +514,18 @@ def test_misspelled_keys_and_strategies_get_a_did_you_mean(tmp_path, capsys, arg
     assert main(["run", "onedof-constant", *args, "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and err.endswith(hint) and "\n" not in err
+
+
+def test_the_tuning_says_one_training_scenario_and_warns_when_tpe_never_runs(tmp_path, capsys):
+    from fuzzy_foaic.cli import main
+    from fuzzy_foaic.tune.compare import _count, startup_warning
+
+    assert _count(1, "training scenario") == "1 training scenario" and _count(2, "x") == "2 xs"
+    assert startup_warning(11, 10) is None
+    assert "every trial is a random start-up trial and TPE never runs" in startup_warning(10, 10)
+    # the command says so on stderr first (here an unknown strategy stops it right after)
+    code = main(["tune", "--strategy", "nope", "--train", "x.toml", "--test", "y.toml", "--budget", "4",
+                 "--startup-trials", "10", "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("warning: --budget 4 is not above --startup-trials 10: ")
+    assert "strategy = 'nope' is not known" in err

@@ -250,6 +250,13 @@ def test_study_cli_writes_the_table_summary_and_figures(tmp_path, capsys):
     assert main(["study", str(path), "--out", str(out), "--jobs", "2"]) == 0
     for name in ("study.parquet", "summary.md", "summary.json", "profiles.png", "rank_first.png"):
         assert (out / name).stat().st_size > 0
+    printed = capsys.readouterr().out.splitlines()
+    # the digest's headers are whole metric names, P(first) explained; the wrote line names the figures
+    assert any(ln.strip().startswith("P(first) <metric>: the share of samples") for ln in printed)
+    header = next(ln for ln in printed if ln.strip().startswith("strategy"))
+    assert "P(first) overshoot_pct" in header and "P(first) settling_time_s" in header
+    wrote = next(ln for ln in printed if ln.startswith("wrote "))
+    assert str(out / "profiles.png") in wrote and str(out / "rank_first.png") in wrote
     table = pq.read_table(out / "study.parquet").to_pylist()
     assert len(table) == 8 and [r["strategy"] for r in table[:2]] == ["io-aic", "fuzzy-fo-aic"]
     summary = json.loads((out / "summary.json").read_text())

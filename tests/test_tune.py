@@ -336,7 +336,13 @@ def test_written_files_load_in_bench(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["tune", "--strategy", "io-ic", "--train", *train, "--test", *test, "--budget", "4",
                  "--batch", "2", "--startup-trials", "2", "--jobs", "1", "--out", str(out)])
-    assert code == 0, capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    wrote = next(ln for ln in printed.out.splitlines() if ln.startswith("wrote "))
+    for name in ("optuna.log", "convergence.png", "test_paired.png", "comparison.md", "io-ic.toml"):
+        assert str(out / name) in wrote, name
+    assert "warning" not in printed.err  # a budget of 4 is above 2 start-up trials
+    assert "averaged over the 2 training scenarios" in (out / "comparison.md").read_text()
     doc = json.loads((out / "tuning.json").read_text())
     tuned = doc["strategies"]["io-ic"]["best"]["params"]
     bench_out = tmp_path / "bench"

@@ -112,17 +112,25 @@ def study_command(args: argparse.Namespace) -> int:
         )
         return 128 + signum
     _print_digest(summary)
-    print(f"wrote {out_dir / TABLE_NAME} ({table.num_rows} rows), {out_dir / 'summary.md'}, {out_dir / 'summary.json'}")
+    figures = ", ".join(str(out_dir / f) for f in summary.get("figures", ()))
+    print(
+        f"wrote {out_dir / TABLE_NAME} ({table.num_rows} rows), {out_dir / 'summary.md'}, {out_dir / 'summary.json'}"
+        + (f", {figures}" if figures else "")
+    )
     return 0
 
 
 def _print_digest(summary: dict) -> None:
     names = summary["strategies"]
     n, independent = summary["samples"], summary["independent_samples"]
-    among = f" ({independent} independent: the failures and P1 are over those)" if independent != n else ""
+    among = f" ({independent} independent: the failures and P(first) are over those)" if independent != n else ""
     print(f"study {summary['study']}: {n} samples x {len(names)} strategies{among}")
-    print(f"  {'strategy':<14} {'failed':>9} " + " ".join(f"{'P1 ' + m[:12]:>16}" for m in summary["ranking"]))
+    print("  P(first) <metric>: the share of samples on which the strategy ranks first (lowest) on that metric")
+    metrics = list(summary["ranking"])
+    heads = [f"P(first) {m}" for m in metrics]
+    width = max(len("strategy"), *(len(s) for s in names))
+    print(f"  {'strategy':<{width}} {'failed':>9} " + " ".join(f"{h:>{max(len(h), 8)}}" for h in heads).rstrip())
     for s in names:
         f = summary["failures"][s]
-        cells = " ".join(f"{summary['ranking'][m]['first'][s]['p']:>16.3f}" for m in summary["ranking"])
-        print(f"  {s:<14} {str(f['failed']) + '/' + str(f['n']):>9} {cells}")
+        cells = " ".join(f"{summary['ranking'][m]['first'][s]['p']:>{max(len(h), 8)}.3f}" for m, h in zip(metrics, heads))
+        print(f"  {s:<{width}} {str(f['failed']) + '/' + str(f['n']):>9} {cells}")

@@ -192,12 +192,13 @@ def markdown(summary: dict, figures: list[str]) -> str:
 
 
 def write_summary(out_dir: Path, plan: Plan, table) -> dict:
-    """Write ``summary.json``, the figures and ``summary.md`` (each atomically); return the summary."""
+    """Write ``summary.json``, the figures and ``summary.md`` (each atomically); return the summary,
+    with ``"figures"``: the names of the figures written (not in ``summary.json``)."""
     summary = summarize(plan, table)
     write_atomic(out_dir / "summary.json", json.dumps(_finite(summary), indent=2, allow_nan=False) + "\n")
     figures = write_figures(out_dir, summary, table)
     write_atomic(out_dir / "summary.md", markdown(summary, figures))
-    return summary
+    return {**summary, "figures": list(figures)}
 
 
 def _finite(v):

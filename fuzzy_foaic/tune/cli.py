@@ -88,12 +88,16 @@ def tune_command(args: argparse.Namespace) -> int:
     """Run the tuning and the comparison; exit 0 when both finished."""
     from ..scenario import ScenarioError, parse_override
     from ..study.execute import StudyRunError
+    from .compare import FIGURES, startup_warning
     from .objective import parse_objective
     from .pipeline import run_tuning
     from .tuner import STORAGE_NAME, Settings
 
     if args.address and args.executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
+    warning = startup_warning(args.budget, args.startup_trials)
+    if warning:
+        print(f"warning: {warning}", file=sys.stderr)
     for s in args.strategy:
         resolve(s)
     settings = Settings(parse_objective(args.objective), args.budget, args.seed, args.batch, args.startup_trials)
@@ -118,6 +122,6 @@ def tune_command(args: argparse.Namespace) -> int:
         default = next(t["objective"] for t in s["trials"] if t["number"] == 0)
         print(f"{name:<16} {default:>14.4g} {s['best']['objective']:>11.4g} "
               f"{ranking['default'][name]['mean_objective']:>13.4g} {ranking['tuned'][name]['mean_objective']:>11.4g}")
-    files = ", ".join(str(p) for p in outcome.fragments.values())
+    files = ", ".join(str(p) for p in [*outcome.fragments.values(), *(out_dir / f for f in FIGURES), out_dir / STORAGE_NAME])
     print(f"wrote {out_dir / 'tuning.json'}, {outcome.comparison}, {files}")
     return 0

@@ -112,6 +112,25 @@ def _obj(v) -> str:
     return "penalty" if v is not None and v >= PENALTY else _c(v)
 
 
+FIGURES = ("convergence.png", "test_paired.png")
+"""The figures :func:`write_figures` writes (in the tuning folder)."""
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 training scenario``, ``3 training scenarios``."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def startup_warning(budget: int, startup_trials: int) -> str | None:
+    """Why TPE never runs with this ``budget`` (every trial one of its random start-up trials), or ``None``."""
+    if budget > startup_trials:
+        return None
+    return (
+        f"--budget {budget} is not above --startup-trials {startup_trials}: every trial is a random start-up "
+        "trial and TPE never runs (give a budget above it, or fewer start-up trials)"
+    )
+
+
 def markdown(doc: dict, test_doc: dict, figures: list[str]) -> str:
     """``comparison.md``."""
     st = doc["settings"]
@@ -122,9 +141,12 @@ def markdown(doc: dict, test_doc: dict, figures: list[str]) -> str:
         f"Every strategy got exactly {st['budget']} trials of {st['sampler']['name']} (Optuna {st['optuna']}, "
         f"seed {st['seed']}, {st['sampler']['n_startup_trials']} random start-up trials, batches of "
         f"{st['batch_size']}), trial 0 being its default parameters. Objective (lower is better): "
-        f"`{st['objective']}` over the metrics averaged over the {len(st['train'])} training scenarios; "
+        f"`{st['objective']}` over the metrics averaged over the {_count(len(st['train']), 'training scenario')}; "
         f"a trial with a failed run (unstable, no contact, or contact lost) scores the penalty {PENALTY:g}.\n"
     )
+    warning = startup_warning(st["budget"], st["sampler"]["n_startup_trials"])
+    if warning:
+        lines.append(f"**Warning:** {warning}.\n")
     lines.append("Training set: " + ", ".join(f"`{c['label']}`" for c in st["train"]) + ".  ")
     lines.append("Test set (none of it used for tuning): " + ", ".join(f"`{s}`" for s in test_doc["scenarios"]) + ".\n")
     lines.append("## Training objective\n")
@@ -239,7 +261,7 @@ def write_figures(out_dir: Path, doc: dict, test_doc: dict) -> list[str]:
         ax.grid(alpha=0.3, axis="y")
     axes[0][0].set_ylabel("test objective per scenario (dotted: failed)")
     save_figure(fig, out_dir / "test_paired.png")
-    return ["convergence.png", "test_paired.png"]
+    return list(FIGURES)
 
 
 def write_comparison(out_dir: Path, doc: dict, test_doc: dict) -> Path:
