@@ -99,6 +99,11 @@ class _ArraySignals(_WrongSign):
         return {"u_m": np.array([self.u, self.u])}
 
 
+class _SignalsArray(_ArraySignals):
+    def signals(self):
+        return np.array([self.u])
+
+
 class _IntOut(_ArraySignals):
     def step(self, f_e, f_d):
         return "0.0"
@@ -113,6 +118,7 @@ class _IntOut(_ArraySignals):
         (_WrongSign, r"closed loop on onedof-constant .* not stable: contact_lost"),
         (_GainFirst, r"first parameter is 'gain_m_per_n', expected period_s"),
         (_ArraySignals, r"signals\(\)\['u_m'\] gave ndarray"),
+        (_SignalsArray, r"signals\(\) returned ndarray .*; expected a mapping of names to numbers"),
         (_IntOut, r"step\(\) returned str '0.0' at step 0"),
     ],
 )
