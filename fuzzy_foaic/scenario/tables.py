@@ -228,7 +228,7 @@ class PlantParams:
     more than this share of the stage, the run stops (``stable = false``, ``stop_reason =
     "contact_lost: ..."``), however short each break (a chattering law). 1 turns it off. The
     default 0.1: while out of contact the error is the whole ``f_d``, so a run out of contact a
-    share ``p`` of the stage has an rms error of at least ``sqrt(p) f_d`` (32 % at 0.1), beyond
+    share ``p`` of the stage has an rms error of at least ``sqrt(p) min(f_d)`` (32 % at 0.1), beyond
     any law that tracks (docs/conventions.md)."""
     force_feedforward: bool = False
     """Add ``J(q)^T n f_s`` to the computed torque: the wrist sensor's normal force ``f_s`` [N]
