@@ -250,7 +250,9 @@ class Interrupts(Quiet):
     def step(self, f_e, f_d):
         raise KeyboardInterrupt
 '''
-EVIL_SHORT = {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.3}
+EVIL_SHORT = {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.3, "plant.contact_lost_max_fraction": 1.0}
+"""Short runs; Raises holds the tool 1 mm short of the surface until it raises at 0.412 s, so the
+contact-loss share bound (0.1 of the 0.3 s stage: 0.33 s) is off to let it get there."""
 
 
 @pytest.fixture
