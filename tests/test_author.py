@@ -524,14 +524,20 @@ def test_misspelled_keys_and_strategies_get_a_did_you_mean(tmp_path, capsys, arg
 
 def test_the_tuning_says_one_training_scenario_and_warns_when_tpe_never_runs(tmp_path, capsys):
     from fuzzy_foaic.cli import main
-    from fuzzy_foaic.tune.compare import _count, startup_warning
+    from fuzzy_foaic.tune.compare import startup_warning
 
-    assert _count(1, "training scenario") == "1 training scenario" and _count(2, "x") == "2 xs"
     assert startup_warning(11, 10) is None
-    assert "every trial is a random start-up trial and TPE never runs" in startup_warning(10, 10)
-    # the command says so on stderr first (here an unknown strategy stops it right after)
-    code = main(["tune", "--strategy", "nope", "--train", "x.toml", "--test", "y.toml", "--budget", "4",
-                 "--startup-trials", "10", "--out", str(tmp_path / "o")])  # fmt: skip
+    for name, folder in (("tr", "train"), ("te", "test")):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / f"{name}.toml").write_text(
+            f'[scenario]\nname = "{name}"\nextends = "onedof-constant"\n'
+            "[timing]\nduration_s = 0.6\ncontact_stage_s = 0.3\n"
+        )
+    out = tmp_path / "o"
+    code = main(["tune", "--strategy", "io-ic", "--train", str(tmp_path / "train" / "tr.toml"), "--test",
+                 str(tmp_path / "test" / "te.toml"), "--budget", "2", "--jobs", "1", "--out", str(out)])  # fmt: skip
     err = capsys.readouterr().err
-    assert code == 2 and err.startswith("warning: --budget 4 is not above --startup-trials 10: ")
-    assert "strategy = 'nope' is not known" in err
+    assert code == 0, err
+    assert "warning: --budget 2 is not above --startup-trials 10: every trial is a random start-up trial" in err
+    text = (out / "comparison.md").read_text()
+    assert "averaged over the 1 training scenario;" in text and "TPE never runs" in text

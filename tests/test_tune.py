@@ -344,6 +344,7 @@ def test_written_files_load_in_bench(tmp_path, capsys):
     assert "warning" not in printed.err  # a budget of 4 is above 2 start-up trials
     assert "averaged over the 2 training scenarios" in (out / "comparison.md").read_text()
     doc = json.loads((out / "tuning.json").read_text())
+    assert doc["meta"]["strategies"]["io-ic"]["source"] == "builtin"  # where each strategy came from
     tuned = doc["strategies"]["io-ic"]["best"]["params"]
     bench_out = tmp_path / "bench"
     code = main(["bench", test[0], "--strategy", "io-ic", "--params", str(out / "io-ic.toml"), "--jobs", "1",

@@ -88,16 +88,13 @@ def tune_command(args: argparse.Namespace) -> int:
     """Run the tuning and the comparison; exit 0 when both finished."""
     from ..scenario import ScenarioError, parse_override
     from ..study.execute import StudyRunError
-    from .compare import FIGURES, startup_warning
+    from .compare import FIGURES
     from .objective import parse_objective
     from .pipeline import run_tuning
     from .tuner import STORAGE_NAME, Settings
 
     if args.address and args.executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
-    warning = startup_warning(args.budget, args.startup_trials)
-    if warning:
-        print(f"warning: {warning}", file=sys.stderr)
     for s in args.strategy:
         resolve(s)
     settings = Settings(parse_objective(args.objective), args.budget, args.seed, args.batch, args.startup_trials)

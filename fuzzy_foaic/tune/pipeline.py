@@ -4,11 +4,12 @@ on the test set (``fuzzy-foaic tune`` and the report's equal-budget section)."""
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..bench.results import write_atomic
-from .compare import evaluate_test, write_comparison
+from .compare import evaluate_test, startup_warning, write_comparison
 from .fragment import fragment_text
 from .sets import load_set, make_target
 from .tuner import RESULTS_NAME, Executor, Settings, progress_printer, tune
@@ -43,6 +44,9 @@ def run_tuning(
     if overlap:
         raise_overlap(sorted(overlap))
     targets = [make_target(s, train_cases) for s in strategies]
+    warning = startup_warning(settings.budget, settings.startup_trials)
+    if warning:  # the inputs are valid: the tuning starts, to no use of TPE
+        print(f"warning: {warning}", file=sys.stderr)
     with Executor(executor, jobs, address, engine) as ex:
         doc = tune(targets, train_cases, settings, out_dir, ex, progress_printer(settings.budget), meta)
         test_doc = evaluate_test(targets, doc, test_cases, settings.objective, ex)

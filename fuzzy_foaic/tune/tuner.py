@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..bench.results import OutputError, environment_metadata, write_atomic
+from ..control.registry import provenance
 from ..scenario import ScenarioError
 from ..study.execute import Row, StudyRunError, check_engine, run_local, run_ray
 from .objective import PENALTY, Objective
@@ -274,7 +275,7 @@ def tune(
     except OSError as exc:
         raise OutputError(f"--out {out_dir}: cannot keep the study file there ({exc.strerror or exc})") from None
     studies = {t.name: open_study(storage, t, train, settings, out_dir) for t in targets}
-    base_meta = {**environment_metadata(), **(meta or {})}
+    base_meta = {**environment_metadata(), "strategies": {t.spec: provenance(t.spec) for t in targets}, **(meta or {})}
     while True:
         rows: list[Row] = []
         plan: list[tuple[Target, Any, int]] = []
