@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench.results import format_value
+from ..bench.results import LOST_MARK, LOST_NOTE, format_value, lost_contact
 from ..control.fuzzy import FastFuzzyRule
 from .document import Report
 from .plotting import pyplot
@@ -48,7 +48,14 @@ def fuzzy_section(rep: Report, runs: Runs, onedof) -> None:
         for n in ("fuzzy-io-aic", "fuzzy-fo-aic"):
             for key, name in (((("onedof", p, n)), "paper"), ((("affine", p, n)), "affine")):
                 m = runs[key].metrics
-                lines.append(f"| {p} {n} {name} | {format_value(m['overshoot_pct'], 3)} | {format_value(m['rms_error_pct'], 3)} |")
+                lines.append(f"| {p} {n} {name}{_mark(m)} | {format_value(m['overshoot_pct'], 3)} | {format_value(m['rms_error_pct'], 3)} |")
         r = runs[("fuzzy-parallel", p)].metrics
-        lines.append(f"| {p} fuzzy-fo-aic paper, IOA eq. 6 instead of eq. 9 | {format_value(r['overshoot_pct'], 3)} | {format_value(r['rms_error_pct'], 3)} |")
+        lines.append(f"| {p} fuzzy-fo-aic paper, IOA eq. 6 instead of eq. 9{_mark(r)} | {format_value(r['overshoot_pct'], 3)} | {format_value(r['rms_error_pct'], 3)} |")
+    if any(LOST_MARK in ln for ln in lines[2:]):
+        lines += ["", LOST_NOTE]
     rep.text("\n".join(lines) + "\n")
+
+
+def _mark(metrics: dict) -> str:
+    """The table's mark of a run that lost contact in its tracking stage (:data:`LOST_MARK`)."""
+    return f" {LOST_MARK}" if lost_contact(metrics) else ""
