@@ -1,6 +1,7 @@
 """Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``).
 
     fuzzy-foaic list
+    fuzzy-foaic check STRATEGY [--set KEY=VALUE ...]
     fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
                       [--rerun DIR|spawn]
@@ -56,17 +57,28 @@ RUN_OUT = "results/run-{scenario}"
 """``run``'s default ``--out``: a folder of its own per scenario (never the bench's ``results``)."""
 
 
+def print_columns(rows: list[tuple[str, ...]]) -> None:
+    """``rows`` indented two spaces, each column but the last as wide as its widest cell (long
+    names keep the columns aligned)."""
+    if not rows:
+        return
+    widths = [max(len(row[j]) for row in rows) for j in range(len(rows[0]) - 1)]
+    for row in rows:
+        cells = [cell.ljust(w) for cell, w in zip(row, widths)] + [row[-1]]
+        print("  " + " ".join(cells).rstrip())
+
+
 def _list(args: argparse.Namespace) -> int:
     print("strategies:")
+    rows = []
     for name in available():
         r = resolve(name)
-        title = getattr(r.factory, "title", r.name)
+        title = str(getattr(r.factory, "title", r.name))
         where = getattr(r.factory, "reference", "") if r.source == "builtin" else r.source
-        print(f"  {r.name:<14} {title:<14} {where}")
+        rows.append((r.name, title, str(where)))
+    print_columns(rows)
     print("scenarios:")
-    for rel in scenario_names():
-        sc = load_scenario(resolve_scenario(rel))
-        print(f"  {rel:<28} {sc.description}")
+    print_columns([(rel, load_scenario(resolve_scenario(rel)).description) for rel in scenario_names()])
     from .study.cli import list_studies  # the shipped studies (fuzzy-foaic study FILE)
 
     list_studies()
@@ -229,6 +241,16 @@ def build_parser() -> argparse.ArgumentParser:
         )
         add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
 
+    p_check = sub.add_parser(
+        "check",
+        help="check a strategy against the interface (fuzzy_foaic.testing.check_strategy)",
+        description="Check a strategy (a name from `fuzzy-foaic list`, an installed plug-in or module:attr): "
+        "exit 1 with one line per failure, else a short OK.",
+    )
+    p_check.add_argument("strategy", help="the strategy: a name or module:attr")
+    p_check.add_argument("--set", action="append", metavar="KEY=VALUE", help="a parameter of it, e.g. kp=2e-5")
+    p_check.set_defaults(func=_check)
+
     p_run = sub.add_parser(
         "run",
         help="run one scenario (every strategy unless --strategy is given)",
@@ -289,6 +311,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_evaluate_parsers(sub)
     return parser
+
+
+def _check(args: argparse.Namespace) -> int:
+    from .testing import check_command
+
+    return check_command(args.strategy, args.set or [])
 
 
 def _report(args: argparse.Namespace) -> int:

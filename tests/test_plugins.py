@@ -4,6 +4,7 @@ installed and run in a bench (fork and spawn), ``module:attr`` from the README, 
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -21,17 +22,37 @@ EXAMPLE = ROOT / "examples" / "pi_force_control"
 SHORT = ["--set", "timing.duration_s=1.0", "--set", "timing.contact_stage_s=0.5"]
 
 
-@pytest.fixture(scope="module")
-def example_site(tmp_path_factory):
-    """The example plug-in package really installed (pip, no network) into a folder of its own."""
-    target = tmp_path_factory.mktemp("plugin-site")
+def install_example(folder: Path) -> Path:
+    """The example plug-in package really installed (pip, no network) into ``folder``/site, built
+    from a copy in ``folder``/src: setuptools writes build/ and *.egg-info beside what it builds."""
+    target, src = folder / "site", folder / "src" / "pi_force_control"
+    shutil.copytree(EXAMPLE, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     proc = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(EXAMPLE)],
+         "--target", str(target), str(src)],
         capture_output=True, text=True, timeout=SAFETY_S,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     return target
+
+
+def _example_files() -> list[Path]:
+    return sorted(p.relative_to(EXAMPLE) for p in EXAMPLE.rglob("*") if "__pycache__" not in p.parts)
+
+
+EXAMPLE_BEFORE: list[Path] = []
+
+
+@pytest.fixture(scope="module")
+def example_site(tmp_path_factory):
+    """The example plug-in package installed into a folder of its own."""
+    EXAMPLE_BEFORE[:] = _example_files()
+    return install_example(tmp_path_factory.mktemp("plugin"))
+
+
+def test_installing_the_example_leaves_its_folder_as_it_was(example_site):
+    assert (example_site / "pi_force_control" / "__init__.py").is_file()
+    assert _example_files() == EXAMPLE_BEFORE, "the install wrote into examples/pi_force_control/ (build/, egg-info)"
 
 
 def _cli(*args, cwd=None, extra_path=None, start_method=None, timeout=SAFETY_S):
@@ -115,6 +136,7 @@ def test_plugin_runs_in_a_bench_next_to_the_builtins(example_site, tmp_path, sta
     pi = runs[("onedof-constant", "pi")]
     assert pi["strategy_parameters"] == {"kp": 2e-5, "ki": 2e-3}
     assert pi["signals"] == ["integral_n_s"] and pi["metrics"]["stable"]
+    assert pi["strategy_source"] == {"source": "entry-point", "distribution": "pi-force-control", "version": "0.1.0"}
     # io-ic keeps a k_d offset; the PI's integral removes it (both on the same 1-DOF task)
     assert pi["metrics"]["rms_error_n"] < runs[("onedof-constant", "io-ic")]["metrics"]["rms_error_n"]
     assert "| pi |" in proc.stdout and "| io-ic |" in proc.stdout
@@ -130,7 +152,7 @@ def _readme_plugin() -> str:
 
 def test_a_controller_written_from_the_readme_runs_as_module_attr(tmp_path):
     code = _readme_plugin()
-    assert len(code.strip().splitlines()) <= 25, "the README promises a plug-in of about 15 lines"
+    assert len(code.strip().splitlines()) <= 40, "the README's plug-in stays short enough to read at once"
     (tmp_path / "mymodule.py").write_text(code)
     proc = _cli(
         "bench", "onedof-constant", "--strategy", "mymodule:MyController", "--strategy", "io-ic", *SHORT,
@@ -138,7 +160,7 @@ def test_a_controller_written_from_the_readme_runs_as_module_attr(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     labels = [r["label"] for r in json.loads((tmp_path / "out" / "results.json").read_text())["runs"]]
-    assert labels == ["MyController", "io-ic"]
+    assert labels == ["my-integral", "io-ic"]
 
 
 def test_plugin_parameters_are_validated_with_one_line_errors(example_site, tmp_path):
@@ -229,7 +251,9 @@ class Interrupts(Quiet):
     def step(self, f_e, f_d):
         raise KeyboardInterrupt
 '''
-EVIL_SHORT = {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.3}
+EVIL_SHORT = {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.3, "plant.contact_lost_max_fraction": 1.0}
+"""Short runs; Raises holds the tool 1 mm short of the surface until it raises at 0.412 s, so the
+contact-loss share bound (0.1 of the 0.3 s stage: 0.33 s) is off to let it get there."""
 
 
 @pytest.fixture

@@ -28,7 +28,8 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import PlantBatch
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, run_metrics, stop_message
+from .construct import nonfinite_offset, strategy_error
+from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, lost_share_limit_s, run_metrics, stop_message
 from .strategies import StrategyGroups
 
 BATCH_MAX = 1024
@@ -105,7 +106,8 @@ class Lockstep:
         self.stable = np.ones(n, dtype=bool)
         self.reasons: list[str | None] = [None] * n
         self.lost = np.zeros(n, dtype=np.int64)
-        for name in ("contact_stage", "force_limit", "excursion", "lost_limit", "noise_std"):
+        self.lost_total = np.zeros(n, dtype=np.int64)
+        for name in ("contact_stage", "force_limit", "excursion", "lost_limit", "lost_share", "noise_std"):
             setattr(self, name, np.zeros(n))
         self.rngs: list[np.random.Generator] = [None] * n  # type: ignore[list-item]
         self.noise = np.zeros((n, _BLOCK))
@@ -136,12 +138,13 @@ class Lockstep:
             grown[:, : self.table.shape[1]] = self.table
             self.table = grown
         self.table[i] = np.nan
-        self.k[i] = self.reached[i] = self.lost[i] = 0
+        self.k[i] = self.reached[i] = self.lost[i] = self.lost_total[i] = 0
         self.done[i], self.stable[i], self.reasons[i] = False, True, None
         self.contact_stage[i] = sc.timing.contact_stage_s
         self.force_limit[i] = sc.plant.force_limit_n
         self.excursion[i] = sc.plant.max_excursion_m
         self.lost_limit[i] = sc.plant.contact_lost_tolerance_s + 1e-12
+        self.lost_share[i] = lost_share_limit_s(sc)
         self.noise_std[i] = sc.sensor.noise_std_n
         self.rngs[i] = np.random.default_rng(sc.seed)
         self.signal_tables[i] = {}
@@ -183,6 +186,7 @@ class Lockstep:
         while alive.size and (max_periods is None or k < max_periods):
             t, _, f_e, x, k_e = self.observe(alive)
             u, errors = self.groups.step(self.f_obs, self.f_d, k, float(t[0]))
+            self._nonfinite(alive, u, float(t[0]), errors)
             for i, reason in errors.items():
                 self._fail(i, reason)
             if errors:
@@ -196,6 +200,14 @@ class Lockstep:
             k += 1
         wall = (time.perf_counter() - self.start) / self.n
         return [self._result(i, wall) for i in range(self.n)]
+
+    def _nonfinite(self, alive: np.ndarray, u: np.ndarray, t: float, errors: dict[int, str]) -> None:
+        """Add to ``errors`` the worlds of ``alive`` whose strategy gave a non-finite offset for
+        finite forces (:func:`~fuzzy_foaic.bench.construct.finite_offset`, as the single run)."""
+        bad = ~np.isfinite(u[alive]) & np.isfinite(self.f_obs[alive]) & np.isfinite(self.f_d[alive])
+        for i in alive[bad].tolist():
+            if i not in errors:
+                errors[i] = strategy_error(nonfinite_offset(u[i]), f"at t = {t:.3f} s")
 
     def observe(self, alive: np.ndarray):
         """The observation of each world of ``alive`` at its period: ``(t, f_obs, f_e, x, k_e)``
@@ -268,11 +280,14 @@ class Lockstep:
         out = (t >= self.contact_stage[alive]) & (f <= 0.0)
         lost = np.where(out, self.lost[alive] + 1, 0)
         self.lost[alive] = lost
-        bad |= out & (lost * self.period_s > self.lost_limit[alive])
+        total = self.lost_total[alive] + out
+        self.lost_total[alive] = total
+        bad |= out & ((lost * self.period_s > self.lost_limit[alive]) | (total * self.period_s > self.lost_share[alive]))
         for j in np.nonzero(bad)[0]:
             i = int(alive[j])
             reason = stop_message(
-                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j])
+                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]),
+                int(total[j]),
             )
             self._fail(i, reason)
         return bad

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import inspect
+import math
 import numbers
 import typing
 from collections.abc import Iterable, Mapping
@@ -30,7 +31,7 @@ TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
 normal force [N], desired force [N], surface stiffness [N/m], tip and commanded tip
 position along ``n`` relative to the true surface [m], offset ``u`` [m]. The strategy's
 own ``signals()`` (the built-ins: ``sigma``, ``rho`` [m/s]) are traces too."""
-_TRACE_SET = frozenset(TRACE_NAMES)
+_TRACE_SET = frozenset((*TRACE_NAMES, "force_error"))  # force_error: f_d - f_e, recorded beside them
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,10 @@ def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]
     if params_cls is None:
         return name, factory, dict(table), None
     if not dataclasses.is_dataclass(params_cls):
-        raise StrategyError(f"strategy {name!r}: its Params is not a dataclass")
+        raise StrategyError(
+            f"strategy {name!r}: its Params is not a dataclass; write @dataclass(frozen=True) class Params: "
+            "kp: float = param(2e-5, low=0.0, ...) (fuzzy_foaic.control.param)"
+        )
     hints = typing.get_type_hints(params_cls)
     merged: dict[str, Any] = {}
     for f in dataclasses.fields(params_cls):
@@ -117,7 +121,7 @@ def check_factory_takes(name: str, factory: Any, kwargs: dict, params: Any, peri
         raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None
 
 
-def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> None:
+def check_strategy_tables(scenario: Scenario, running: Iterable[str] = (), import_plugins: bool = False) -> None:
     """Before any run: every ``[strategy.<name>]`` table of ``scenario`` must belong to a strategy.
 
     ``running``: the specs of the strategies run on ``scenario``; their tables (by spec or by
@@ -127,6 +131,8 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
     (:func:`~fuzzy_foaic.control.registry.available`: registered ones and installed plug-ins,
     not imported); else a :class:`ScenarioError` (a misspelled table would silently do nothing).
     The shared groups (``[strategy.impedance]``, ...) are not in ``strategy_tables``.
+    With ``import_plugins`` (the Gymnasium environment, where no table's strategy may run), an
+    installed plug-in's table is validated against its ``Params`` too, as a run would.
     """
     tables = scenario.strategy_tables
     if not tables:
@@ -143,6 +149,8 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
         if known is None:
             known = available()
         if key in known:
+            if import_plugins:
+                strategy_kwargs(key, scenario)
             continue
         names = [*known, *(r for r in running if r not in known and ":" not in r)]
         close = difflib.get_close_matches(key, [*names, *GROUP_NAMES], n=1, cutoff=0.6)
@@ -194,7 +202,8 @@ def _short(value: Any) -> str:
 
 def checked_signals(signals: Any) -> list[tuple[str, float]]:
     """What a strategy's ``signals()`` gave, as ``(name, value)`` pairs: real numbers (bools
-    too) under names that are non-empty strings and none of :data:`TRACE_NAMES`, else a
+    too) under names that are non-empty strings and none of :data:`TRACE_NAMES` (nor
+    ``force_error``, recorded beside them as ``f_d - f_e``), else a
     :class:`SignalError` (checked before anything is recorded)."""
     if type(signals) is not dict and not isinstance(signals, Mapping):
         raise SignalError(
@@ -218,3 +227,17 @@ def _offset(u: Any) -> float:
     if isinstance(u, numbers.Real) and not isinstance(u, (bool, np.bool_)):
         return float(u)
     raise StrategyError(f"step() returned {type(u).__name__} {_short(u)}, expected a number (the offset u [m])")
+
+
+def nonfinite_offset(u: float) -> StrategyError:
+    """The error of a ``step()`` that returned a non-finite offset ``u`` for finite forces: the
+    strategy's fault (``"step() returned nan"``), not the physics' (``diverged``)."""
+    return StrategyError(f"step() returned {float(u)!r}")
+
+
+def finite_offset(u: float, f_obs: float, f_d: float) -> float:
+    """``u`` [m], unless it is not finite while both forces given to ``step()`` were: then the
+    :func:`nonfinite_offset` error (a non-finite input is the physics' fault, reported ``diverged``)."""
+    if not math.isfinite(u) and math.isfinite(f_obs) and math.isfinite(f_d):
+        raise nonfinite_offset(u)
+    return u

@@ -205,11 +205,28 @@ def format_value(value, digits: int = 4) -> str:
     return str(value)
 
 
+LOST_MARK = "†"
+"""Marks, in every metrics table, a run that lost contact in its tracking stage (``contact_lost_s > 0``)."""
+LOST_NOTE = f"{LOST_MARK} lost contact in the tracking stage (contact_lost_s > 0)"
+
+
+def lost_contact(metrics: dict) -> bool:
+    """Whether a run's ``metrics`` show any contact loss in the tracking stage."""
+    lost = metrics.get("contact_lost_s")
+    return isinstance(lost, (int, float)) and not isinstance(lost, bool) and lost > 0.0
+
+
 def metrics_table(rows: list[tuple[str, dict]], names: tuple[str, ...] = METRIC_NAMES, digits: int = 4) -> str:
-    """A Markdown table: one row per ``(label, metrics)``, the metrics ``names`` as columns."""
+    """A Markdown table: one row per ``(label, metrics)``, the metrics ``names`` as columns; a run
+    with any contact loss in its tracking stage is marked :data:`LOST_MARK`, explained under the table."""
     lines = ["| strategy | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+    marked = False
     for label, metrics in rows:
-        lines.append(f"| {label} | " + " | ".join(format_value(metrics.get(m), digits) for m in names) + " |")
+        mark = f" {LOST_MARK}" if lost_contact(metrics) else ""
+        marked = marked or bool(mark)
+        lines.append(f"| {label}{mark} | " + " | ".join(format_value(metrics.get(m), digits) for m in names) + " |")
+    if marked:
+        lines += ["", LOST_NOTE]
     return "\n".join(lines) + "\n"
 
 
@@ -284,9 +301,23 @@ def csv_text(records: list[dict]) -> str:
     return buf.getvalue()
 
 
+def incomplete_note(records: list[dict], meta: dict) -> str | None:
+    """The line an incomplete bench's files carry (``meta["complete"]`` false: interrupted, or
+    still running), or ``None`` for a complete one."""
+    if meta.get("complete", True):
+        return None
+    planned = meta.get("planned_runs")
+    of = f" of {planned} planned" if planned is not None else ""
+    why = f"; stopped by {meta['stopped_by']}" if meta.get("stopped_by") else ""
+    return f"INCOMPLETE: {len(records)}{of} runs finished (complete: false{why})"
+
+
 def write_results(out_dir: Path, records: list[dict], meta: dict) -> None:
-    """Write the three result files for the runs finished so far."""
+    """Write the three result files for the runs finished so far. An incomplete bench's
+    ``table.md`` opens with a caption line and its ``results.csv`` with a ``#`` comment line
+    saying so (:func:`incomplete_note`), as ``results.json`` says ``complete: false``."""
     doc = {"metadata": meta, "runs": records}
+    note = incomplete_note(records, meta)
     write_atomic(out_dir / "results.json", json.dumps(doc, indent=2, allow_nan=True) + "\n")
-    write_atomic(out_dir / "results.csv", csv_text(records))
-    write_atomic(out_dir / "table.md", markdown_tables(records))
+    write_atomic(out_dir / "results.csv", (f"# {note}\n" if note else "") + csv_text(records))
+    write_atomic(out_dir / "table.md", (f"**{note}**\n\n" if note else "") + markdown_tables(records))

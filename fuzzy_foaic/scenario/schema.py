@@ -4,7 +4,8 @@ A scenario file has the tables ``[scenario]`` (name, description, seed,
 optional ``extends``), ``[timing]``, ``[surface]``, ``[force]``, ``[plant]``,
 ``[sensor]``, ``[path]`` (arms) and ``[strategy.impedance]``, ``[strategy.fractional]``,
 ``[strategy.adaptive]``, ``[strategy.fuzzy]``, ``[strategy.pre_pid]``, plus an
-optional ``[sweep]``. ``extends = "other.toml"`` (relative to the file) starts
+optional ``[sweep]``. ``extends = "other.toml"`` (a path relative to the file, else a shipped scenario's
+name as ``run`` takes it: ``extends = "puma560-sine"``) starts
 from that scenario and overrides only the keys given. Every error is one
 :class:`ScenarioError` line naming the key and what is allowed.
 
@@ -31,7 +32,7 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from .._check import check_int
+from .._check import check_int, did_you_mean
 from ..control.fuzzy import FuzzyParams
 from ..control.registry import GROUP_NAMES, resolve
 from ..control.strategies import (
@@ -283,7 +284,7 @@ def _reject_unknown(path: str, table: dict, allowed: tuple[str, ...]) -> None:
     for key in table:
         if key not in allowed:
             where = f"{path}.{_show_key(key)}" if path else _show_key(key)
-            raise ScenarioError(f"{where}: unknown key; allowed: {', '.join(allowed)}")
+            raise ScenarioError(f"{where}: unknown key; allowed: {', '.join(allowed)}{did_you_mean(key, allowed)}")
 
 
 def _expect_type(path: str, value: Any, kind: type) -> None:

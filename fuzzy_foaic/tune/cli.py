@@ -37,8 +37,10 @@ def list_tuning_sets() -> None:
     if not paths:
         return
     print("tuning sets (fuzzy-foaic tune --train tuning/train --test tuning/test):")
-    for path in paths:
-        print(f"  {path.relative_to(folder).as_posix():<36} {load_scenario(path).description}")
+    rows = [(path.relative_to(folder).as_posix(), load_scenario(path).description) for path in paths]
+    width = max(len(name) for name, _ in rows)
+    for name, description in rows:
+        print(f"  {name:<{width}} {description}")
 
 
 def add_tune_parser(subparsers) -> argparse.ArgumentParser:
@@ -86,6 +88,7 @@ def tune_command(args: argparse.Namespace) -> int:
     """Run the tuning and the comparison; exit 0 when both finished."""
     from ..scenario import ScenarioError, parse_override
     from ..study.execute import StudyRunError
+    from .compare import FIGURES
     from .objective import parse_objective
     from .pipeline import run_tuning
     from .tuner import STORAGE_NAME, Settings
@@ -116,6 +119,6 @@ def tune_command(args: argparse.Namespace) -> int:
         default = next(t["objective"] for t in s["trials"] if t["number"] == 0)
         print(f"{name:<16} {default:>14.4g} {s['best']['objective']:>11.4g} "
               f"{ranking['default'][name]['mean_objective']:>13.4g} {ranking['tuned'][name]['mean_objective']:>11.4g}")
-    files = ", ".join(str(p) for p in outcome.fragments.values())
+    files = ", ".join(str(p) for p in [*outcome.fragments.values(), *(out_dir / f for f in FIGURES), out_dir / STORAGE_NAME])
     print(f"wrote {out_dir / 'tuning.json'}, {outcome.comparison}, {files}")
     return 0
