@@ -126,6 +126,7 @@ def test_a_step_start_follows_the_inner_loop_s_closed_form_response(h):
         "onedof-constant", surface__location_error_m=-0.05, plant__model_mass_scale=1.0,
         plant__coulomb_friction_scale=0.0, plant__compensate_joint_damping=True, plant__start_offset_m=d,
         timing__physics_dt_s=h, timing__contact_stage_s=0.1, timing__duration_s=0.2,
+        plant__contact_lost_max_fraction=1.0,  # it never touches, on purpose: no contact-loss stop
     )  # fmt: skip
     tr = _drive(sc)
     assert np.all(tr["f_e"] == 0.0)  # never touched
