@@ -27,7 +27,7 @@ from pathlib import Path
 
 from . import __version__
 from ._options import folder_option, jobs_option
-from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables
+from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables, remove_temporaries
 from .bench.runner import (
     BenchError,
     Interrupted,
@@ -319,6 +319,13 @@ def _kept(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    finally:
+        remove_temporaries()  # no temporary file outlives the command, however it ends
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         with stop_on_signals() as caught:
             try:

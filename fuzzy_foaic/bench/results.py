@@ -1,22 +1,32 @@
 """Result files: ``results.json``, ``results.csv``, ``table.md``, each written atomically.
 
-A file is written to a temporary name in the same folder, flushed and renamed
-over the old one, so a reader (or an interrupted bench) never sees half a file.
+A file is written to a temporary name in the same folder (created with ``O_EXCL``, never
+through a link), flushed and renamed over the old one, so a reader (or an interrupted bench)
+never sees half a file, and a symbolic link planted at the target is replaced, not followed
+(:func:`atomic_file`, which every file the commands write goes through). No temporary file
+survives the command: SIGINT and SIGTERM wait while one is created or renamed, the command
+removes its own on the way out (:func:`remove_temporaries`), and the next command on a folder
+removes those a killed one left (:func:`lock_output`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import hashlib
 import io
 import json
 import math
 import os
 import platform
+import re
+import signal
+import stat
 import subprocess
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator
 from importlib import metadata, resources
 from pathlib import Path
@@ -71,16 +81,32 @@ def ensure_writable(out_dir: Path) -> Path:
 def lock_output(folder: Path, option: str = "--out") -> Iterator[Path]:
     """Hold ``folder``'s lock (:data:`LOCK_FILE`, ``flock``) while the block writes there; a second
     command on the same folder is refused at once with an :class:`OutputError` naming it. The
-    lock goes with the process (exit, crash or kill); the file stays, empty of meaning."""
+    lock goes with the process (exit, crash or kill); the file stays, empty of meaning. A lock
+    path that is a symbolic link or not a regular file is refused (opened with ``O_NOFOLLOW``:
+    nothing outside the folder is written). Once held, the temporary files a killed command
+    left in the folder are removed (:func:`remove_stale`)."""
     if fcntl is None:
         yield folder
         return
     path = folder / LOCK_FILE
+    refused = (
+        f"{option} {folder}: the lock file {path} is a symbolic link or not a regular file; "
+        "remove it (a command writes only a regular file of its own there)"
+    )
+    flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
+        if os.path.islink(path):
+            raise OutputError(refused)
+        fd = os.open(path, flags, 0o644)
     except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
+        if exc.errno == errno.ELOOP:
+            raise OutputError(refused) from None
         raise OutputError(f"{option} {folder}: cannot create the lock file {path} ({exc.strerror or exc})") from None
     try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OutputError(refused)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -92,6 +118,7 @@ def lock_output(folder: Path, option: str = "--out") -> Iterator[Path]:
             ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        remove_stale(folder)
         yield folder
     finally:
         os.close(fd)
@@ -103,26 +130,118 @@ def _umask_mode() -> int:
     return 0o666 & ~mask
 
 
+_TEMPORARY = re.compile(r"^\.(.+)\.[A-Za-z0-9_]{8}\.tmp$|^\.probe-[A-Za-z0-9_]{8}$")
+"""The names of this package's temporary files (:func:`temporary_beside`, the write probe)."""
+
+_PENDING: set[str] = set()
+"""This process's temporary files not yet renamed or removed."""
+
+
+def remove_stale(folder: Path) -> list[str]:
+    """Remove the temporary files (:data:`_TEMPORARY`) a killed command left in ``folder`` (the
+    caller holds its lock); returns their names. Folders and unreadable entries are left."""
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if _TEMPORARY.match(entry.name) and os.path.join(folder, entry.name) not in _PENDING:
+            with contextlib.suppress(OSError):
+                if not entry.is_dir(follow_symlinks=False):
+                    os.unlink(entry.path)
+                    removed.append(entry.name)
+    return removed
+
+
+def remove_temporaries() -> None:
+    """Remove every temporary file this process created and has not renamed (the CLI's way out)."""
+    with signals_held():
+        for tmp in list(_PENDING):
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            _PENDING.discard(tmp)
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait (blocked, then delivered) while the block runs; in the main thread
+    on POSIX only (elsewhere the handlers do not run in this thread anyway)."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def temporary_beside(path: Path) -> tuple[int, str]:
-    """A temporary file in ``path``'s folder (for an atomic rename), with the usual permissions."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.chmod(tmp, _umask_mode())  # mkstemp makes it private
+    """A temporary file in ``path``'s folder (for an atomic rename), with the usual permissions:
+    created with ``O_EXCL | O_NOFOLLOW`` (``mkstemp``), recorded for :func:`remove_temporaries`."""
+    with signals_held():
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        _PENDING.add(tmp)
+    os.fchmod(fd, _umask_mode())  # mkstemp makes it private
     return fd, tmp
+
+
+def _discard(tmp: str) -> None:
+    with signals_held():
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        _PENDING.discard(tmp)
+
+
+def commit(tmp: str, path: Path) -> None:
+    """Rename ``tmp`` over ``path`` (a link there is replaced, not followed)."""
+    with signals_held():
+        os.replace(tmp, path)
+        _PENDING.discard(tmp)
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[str]:
+    """A temporary path beside ``path`` for a writer that takes a file name (Rerun): renamed over
+    ``path`` when the block ends, removed when it raises."""
+    fd, tmp = temporary_beside(path)
+    try:
+        os.close(fd)
+        yield tmp
+        commit(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_file(path: Path, mode: str = "w") -> Iterator:
+    """``path`` written atomically: the block writes the yielded file object (``mode`` ``"w"``
+    text, ``"wb"`` bytes), which is flushed, synced and renamed over ``path`` when it ends."""
+    fd, tmp = temporary_beside(path)
+    try:
+        text = "b" not in mode
+        with os.fdopen(fd, mode, **({"encoding": "utf-8", "newline": ""} if text else {})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        commit(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
 
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file and a rename."""
-    fd, tmp = temporary_beside(path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as fh:
+        fh.write(text)
+
+
+def save_figure_atomic(fig, path: Path, **kwargs) -> None:
+    """A matplotlib figure as PNG at ``path``, atomically (``kwargs`` go to ``savefig``)."""
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, format="png", **kwargs)
 
 
 def environment_metadata() -> dict:

@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..bench.results import save_figure_atomic
+
 
 @dataclass
 class Claim:
@@ -30,12 +32,11 @@ class Report:
     def figure(self, fig, name: str, caption: str) -> None:
         import matplotlib.pyplot as plt
 
-        path = self.out_dir / name
-        tmp = path.with_name(f".{name}.tmp.png")
         fig.tight_layout(rect=(0, 0, 1, 0.96))
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        tmp.replace(path)
+        try:
+            save_figure_atomic(fig, self.out_dir / name, dpi=110, bbox_inches="tight")
+        finally:
+            plt.close(fig)
         self.figures.append(name)
         self.sections.append(f"![{caption}]({name})\n\n*{caption}*\n")
 

@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..bench.loop import RunResult, RunSpec, check_strategy_tables, run
-from ..bench.results import OutputError, temporary_beside
+from ..bench.results import OutputError, atomic_file
 from ..control.registry import resolve
 from ..scenario import Scenario, ScenarioError
 from .columns import RESULT_COLUMNS, RESULT_METRICS
@@ -249,17 +248,10 @@ def write_table(path: Path, table) -> None:
     import pyarrow.parquet as pq
 
     try:
-        fd, tmp = temporary_beside(path)
+        with atomic_file(path, "wb") as fh:
+            pq.write_table(table, fh)
     except OSError as exc:
-        raise OutputError(f"--out {path.parent}: cannot write there ({exc.strerror or exc})") from None
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        raise OutputError(f"--out {path.parent}: cannot write {path.name} ({exc.strerror or exc})") from None
 
 
 def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:

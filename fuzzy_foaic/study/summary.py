@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import rankdata
 
-from ..bench.results import format_value, write_atomic
+from ..bench.results import format_value, save_figure_atomic, write_atomic
 from .execute import RESULT_METRICS, Plan
 from .sampler import independent_rows, unit_samples
 from .sensitivity import morris_indices, sobol_indices
@@ -230,11 +230,11 @@ def save_figure(fig, path: Path) -> None:
     """Write a matplotlib figure as PNG atomically (a temporary file renamed over ``path``) and close it."""
     import matplotlib.pyplot as plt
 
-    tmp = path.with_name(f".{path.stem}.tmp.png")
     fig.tight_layout()
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        save_figure_atomic(fig, path, dpi=100)
+    finally:
+        plt.close(fig)
 
 
 def write_figures(out_dir: Path, summary: dict, table) -> list[str]:

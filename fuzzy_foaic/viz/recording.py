@@ -42,7 +42,7 @@ import numpy as np
 
 from ..bench.loop import RunResult
 from ..bench.metrics import METRIC_NAMES
-from ..bench.results import format_value, probe_writable, temporary_beside
+from ..bench.results import atomic_path, format_value, probe_writable
 from ..plants import mujoco_model_file
 
 APP_ID = "fuzzy_foaic"
@@ -181,19 +181,12 @@ def write_recording(path: Path, results: list[RunResult]) -> None:
         raise ValueError("write_recording: no runs")
     scenario = results[0].spec.scenario
     labels = [r.spec.label for r in results]
-    fd, tmp = temporary_beside(path)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         rec = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}")
         rec.save(tmp, default_blueprint=blueprint(labels))
         _log_all(rec, results)
         rec.flush()
         rec.disconnect()
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def spawn_viewer(results: list[RunResult]) -> None:
