@@ -23,6 +23,7 @@ import collections
 import os
 import signal
 import sys
+import traceback
 from pathlib import Path
 
 from . import __version__
@@ -275,7 +276,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_study_parser(sub)
     add_tune_parser(sub)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
+    for p in sub.choices.values():  # also after the command: fuzzy-foaic bench ... --debug
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
     return parser
+
+
+DEBUG_HELP = "with an error, also print the traceback behind it (a plug-in's own, when it fails to import)"
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -303,6 +310,8 @@ def _dispatch(argv: list[str] | None) -> int:
     try:
         return args.func(args)
     except (ScenarioError, StrategyError, OutputError) as exc:
+        if getattr(args, "debug", False):
+            traceback.print_exception(getattr(exc, "original", exc), file=sys.stderr)
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except BenchError as exc:

@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fuzzy_foaic.bench.results import LOCK_FILE, atomic_file, remove_temporaries, save_figure_atomic
 from fuzzy_foaic.cli import main
@@ -217,3 +219,76 @@ def test_2_a_real_process_interrupted_mid_bench_leaves_no_temporary(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode in (0, 130), err
     assert _temporaries(out) == []
+
+
+# ----------------------------------------------------------------------------- 4: a plug-in that fails to import
+
+BROKEN_MODULES = {
+    "h28_raises": ("x = 1 / 0\n", "ZeroDivisionError: division by zero"),
+    "h28_syntax": ("def f(:\n", "SyntaxError: "),
+    "h28_exits": ("import sys\nsys.exit(7)\n", "SystemExit: 7"),
+    "h28_exits_quietly": ("import sys\nsys.exit()\n", "SystemExit: (no message)"),
+}
+
+
+@pytest.mark.parametrize("module", sorted(BROKEN_MODULES))
+def test_4_a_plugin_that_fails_to_import_is_one_line_before_any_run(tmp_path, capsys, monkeypatch, module):
+    source, what = BROKEN_MODULES[module]
+    (tmp_path / f"{module}.py").write_text(source)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "out"
+    code, err = _cli(capsys, "bench", "onedof-constant", "--strategy", "io-ic", "--strategy", f"{module}:Attr",
+                     "--out", str(out), *SHORT)  # fmt: skip
+    assert code == 2
+    line = _one_error_line(err)
+    assert line.startswith(f"error: --strategy {module}:Attr: cannot import {module}: {what}"), line
+    assert not (out / "results.json").exists()  # before any run
+    # --debug adds the module's own traceback, then the same line
+    code, err = _cli(capsys, "bench", "onedof-constant", "--strategy", f"{module}:Attr", "--out", str(out), "--debug")
+    assert code == 2 and "Traceback" in err and err.strip().splitlines()[-1] == line
+    assert f"{module}.py" in err
+
+
+@pytest.mark.parametrize("spec", ["../../etc/passwd:A", "/etc/passwd:A", ".rel:A", "a..b:A", "a/b:A", "a\x00b:A"])
+def test_4_a_path_as_module_name_is_one_line(capsys, spec):
+    code, err = _cli(capsys, "run", "onedof-constant", "--strategy", spec, *SHORT)
+    assert code == 2
+    module = spec.rpartition(":")[0]
+    assert _one_error_line(err).startswith(f"error: --strategy {spec}: cannot import {module}: ValueError: not a module name")
+
+
+def test_4_study_and_tune_say_the_same(tmp_path, capsys, monkeypatch):
+    (tmp_path / "h28_exits2.py").write_text("import sys\nsys.exit(7)\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    expected = "error: --strategy h28_exits2:A: cannot import h28_exits2: SystemExit: 7"
+    code, err = _cli(capsys, "study", "onedof-paper-choices", "--strategy", "h28_exits2:A", "--samples", "2",
+                     "--out", str(tmp_path / "s"))  # fmt: skip
+    assert code == 2 and _one_error_line(err) == expected
+    code, err = _cli(capsys, "tune", "--strategy", "h28_exits2:A", "--train", "tuning/train", "--test", "tuning/test",
+                     "--budget", "2", "--out", str(tmp_path / "t"))  # fmt: skip
+    assert code == 2 and _one_error_line(err) == expected
+    assert not (tmp_path / "s" / "study.parquet").exists()
+
+
+_spec_text = st.text(st.characters(blacklist_categories=("Cs",)), max_size=24)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(_spec_text, _spec_text, st.sampled_from(["zzq", "zzq.", "", "."]))
+def test_4_fuzz_plugin_specs_resolve_or_fail_in_one_line(module, attr, prefix):
+    """Any ``module:attr`` string either names a factory or is a :class:`StrategyError` of one
+    line; no other exception escapes (the module part starts with a prefix no module has, or
+    is not a module name, so no real module's import runs)."""
+    from fuzzy_foaic.control.registry import StrategyError, resolve
+
+    if prefix == "" and all(p.isidentifier() for p in module.split(".")):
+        module = "zzq" + module
+    spec = f"{prefix}{module}:{attr}"
+    try:
+        resolve(spec)
+    except StrategyError as exc:
+        assert "\n" not in str(exc) or "\n" in spec, str(exc)
+    else:
+        pytest.fail(f"{spec!r} resolved")

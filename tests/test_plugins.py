@@ -167,7 +167,7 @@ def test_per_strategy_table_overrides_the_shared_group_for_that_strategy_only():
 def test_unknown_strategy_names_say_what_is_known():
     with pytest.raises(StrategyError, match="choose one of io-ic, io-aic"):
         resolve("pid")
-    with pytest.raises(StrategyError, match="cannot import 'no_such_module'"):
+    with pytest.raises(StrategyError, match="cannot import no_such_module: ModuleNotFoundError"):
         resolve("no_such_module:X")
 
 

@@ -41,6 +41,24 @@ class StrategyNotFound(StrategyError):
     """A strategy name that none of the three look-ups knows."""
 
 
+class StrategyImportError(StrategyNotFound):
+    """A ``module:attr`` (or entry point) whose module cannot be imported: it raised, has a syntax
+    error, exited (``sys.exit``) at import, or is no module name (a path). ``original`` is the
+    module's own exception (its traceback is the CLI's ``--debug`` output)."""
+
+    def __init__(self, spec: str, module: str, original: BaseException) -> None:
+        what = " ".join(str(original).split()) or "(no message)"
+        if len(what) > 300:
+            what = what[:297] + "..."
+        super().__init__(f"--strategy {spec}: cannot import {module}: {type(original).__name__}: {what}")
+        self.original = original
+
+
+IMPORT_FAULTS = (Exception, SystemExit)
+"""What a plug-in's import (or its code) may raise and still be the plug-in's fault, not the
+command's end: every exception, and ``sys.exit()``; not the user's own interrupt."""
+
+
 @dataclass(frozen=True)
 class Resolved:
     """A factory found by name."""
@@ -99,8 +117,8 @@ def resolve(spec: str) -> Resolved:
         ep = eps[spec]
         try:
             factory = ep.load()
-        except Exception as exc:  # a broken plug-in is the user's input, reported in one line
-            raise StrategyNotFound(f"strategy = {spec!r}: the plug-in {ep.value} failed to import ({exc})") from None
+        except IMPORT_FAULTS as exc:  # a broken plug-in is the user's input, reported in one line
+            raise StrategyImportError(spec, ep.value.partition(":")[0], exc) from None
         dist = ep.dist.name if ep.dist is not None else "?"
         return _named(factory, spec, f"entry-point {dist}", spec)
     if ":" in spec:
@@ -125,13 +143,16 @@ def _named(factory: Any, fallback: str, source: str, spec: str) -> Resolved:
 def _import_attr(spec: str, module_name: str, attr: str) -> Any:
     if not module_name or not attr:
         raise StrategyNotFound(f"strategy = {spec!r}: expected module:attr, e.g. mymodule:MyController")
+    if not all(part.isidentifier() for part in module_name.split(".")):
+        reason = ValueError("not a module name (dotted Python identifiers, not a path)")
+        raise StrategyImportError(spec, module_name, reason)
     cwd = os.getcwd()
     if cwd not in sys.path:
         sys.path.insert(0, cwd)
     try:
         module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise StrategyNotFound(f"strategy = {spec!r}: cannot import {module_name!r} ({exc})") from None
+    except IMPORT_FAULTS as exc:  # raised, a syntax error, sys.exit() at import: one line, not the command's end
+        raise StrategyImportError(spec, module_name, exc) from None
     obj: Any = module
     for part in attr.split("."):
         try:

@@ -188,6 +188,8 @@ def _study_params(table: dict, samples: int | None, strategies: list[str] | None
         try:
             resolve(s)
         except Exception as exc:  # StrategyError with the known names
+            if strategies:  # the user's --strategy: its own line (--strategy mod:attr: cannot import ...)
+                raise
             raise ScenarioError(f"study.strategies: {exc}") from None
     if len(set(names)) != len(names):
         raise ScenarioError(f"study.strategies: a strategy is named twice in {names}")
