@@ -98,8 +98,9 @@ def _strategies(names: list[str] | None) -> list[str] | None:
     return names
 
 
-def _recording_target(value: str | None, single_file: bool):
-    """Validate ``--rerun`` before any run: a file (run), a folder (bench) or ``spawn``."""
+def _recording_target(value: str | None, single_file: bool, names: tuple[str, ...] = ()):
+    """Validate ``--rerun`` before any run: a file (run), a folder (bench: the recordings of the
+    scenarios ``names`` in it) or ``spawn``."""
     if value is None:
         return None
     if value == "spawn":
@@ -109,12 +110,12 @@ def _recording_target(value: str | None, single_file: bool):
                 f"use --rerun FILE.rrd and open it with: {open_hint('FILE.rrd')}"
             )
         return "spawn"
-    path = Path(value)
+    path = Path(value).absolute()  # a plug-in that changes the working directory changes nothing here
     if single_file:
         if path.suffix != ".rrd":
             raise OutputError(f"--rerun {value}: expected a file name ending in .rrd, or spawn")
         return check_rrd_path(path)
-    return check_rrd_dir(path)
+    return check_rrd_dir(path, tuple(f"{n}.rrd" for n in names))
 
 
 class _Recordings:
@@ -153,11 +154,11 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
     specs = plan(scenarios, strategies)
     if not specs:
         raise ScenarioError("--strategy: no run matches the scenarios' strategies")
-    target = _recording_target(args.rerun, single_file)
-    if target is not None and getattr(args, "engine", "run") == "batch":
+    if args.rerun is not None and getattr(args, "engine", "run") == "batch":
         raise ScenarioError("--engine batch: not with --rerun (recordings capture each run's scene: --engine run)")
     out = args.out if args.out is not None else RUN_OUT.format(scenario=scenarios[0].name)
-    out_dir = ensure_writable(Path(out))
+    out_dir = ensure_writable(Path(out).absolute())  # every output path checked, and absolute, before any run
+    target = _recording_target(args.rerun, single_file, tuple(dict.fromkeys(s.scenario.name for s in specs)))
     with lock_output(out_dir):
         records = run_bench(
             specs,
@@ -288,7 +289,7 @@ DEBUG_HELP = "with an error, also print the traceback behind it (a plug-in's own
 def _report(args: argparse.Namespace) -> int:
     from .report import build_report
 
-    out = ensure_writable(Path(args.out))
+    out = ensure_writable(Path(args.out).absolute())
     with lock_output(out):
         try:
             path = build_report(out, reduced=args.reduced, jobs=args.jobs)

@@ -21,7 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fuzzy_foaic.bench.results import LOCK_FILE, atomic_file, remove_temporaries, save_figure_atomic
+from fuzzy_foaic.bench.results import LOCK_FILE, atomic_file, remove_temporaries, save_figure_atomic, write_atomic
 from fuzzy_foaic.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -292,3 +292,198 @@ def test_4_fuzz_plugin_specs_resolve_or_fail_in_one_line(module, attr, prefix):
         assert "\n" not in str(exc) or "\n" in spec, str(exc)
     else:
         pytest.fail(f"{spec!r} resolved")
+
+
+# ----------------------------------------------------------------------------- 3, 11: paths checked before any run
+
+LONG = "n" * 300
+
+
+def _no_result_files(folder: Path) -> bool:
+    return not any((folder / n).exists() for n in ("results.json", "results.csv", "table.md"))
+
+
+@pytest.mark.parametrize("case", ["rrd-is-a-folder", "rrd-name-too-long", "bench-rrd-is-a-folder", "out-too-long"])
+def test_3_11_output_paths_are_refused_before_any_run_and_no_result_file_is_written(tmp_path, capsys, case):
+    out = tmp_path / "out"
+    args = ["run", "onedof-constant", *SHORT, "--out", str(out)]
+    if case == "rrd-is-a-folder":
+        (tmp_path / "x.rrd").mkdir()
+        args += ["--rerun", str(tmp_path / "x.rrd")]
+        expected = "is a folder, where a file is to be written"
+    elif case == "rrd-name-too-long":
+        args += ["--rerun", str(tmp_path / f"{LONG}.rrd")]
+        expected = "bytes long; the file system allows at most"
+    elif case == "bench-rrd-is-a-folder":
+        (tmp_path / "rec" / "onedof-constant.rrd").mkdir(parents=True)
+        args = ["bench", "onedof-constant", "onedof-sine", *SHORT, "--out", str(out), "--rerun", str(tmp_path / "rec")]
+        expected = "onedof-constant.rrd is a folder"
+    else:
+        out = tmp_path / LONG / "x"
+        args = ["run", "onedof-constant", *SHORT, "--out", str(out)]
+        expected = "bytes long; the file system allows at most"
+    code, err = _cli(capsys, *args)
+    assert code == 2
+    assert expected in _one_error_line(err)
+    assert not os.path.exists(out) or _no_result_files(out)
+
+
+@pytest.mark.parametrize("command", ["run", "bench", "study", "tune"])
+def test_3_an_input_path_over_the_name_limit_is_one_line(tmp_path, capsys, command):
+    args = {
+        "run": ["run", LONG],
+        "bench": ["bench", "onedof-constant", f"{LONG}.toml"],
+        "study": ["study", LONG, "--out", str(tmp_path / "s")],
+        "tune": ["tune", "--strategy", "io-ic", "--train", LONG, "--test", "tuning/test", "--budget", "2",
+                 "--out", str(tmp_path / "t")],
+    }[command]  # fmt: skip
+    code, err = _cli(capsys, *args)
+    assert code == 2
+    assert "not a usable path (File name too long" in _one_error_line(err)
+
+
+def test_3_study_and_tune_folders_are_checked_before_any_run(tmp_path, capsys):
+    study_out = tmp_path / "s"
+    (study_out / "study.parquet").mkdir(parents=True)
+    code, err = _cli(capsys, "study", "onedof-paper-choices", "--samples", "2", "--out", str(study_out))
+    assert code == 2 and "study.parquet is a folder" in _one_error_line(err)
+    tune_out = tmp_path / "t"
+    tune_out.mkdir()
+    (tune_out / "optuna.log").symlink_to(tmp_path / "elsewhere.log")
+    code, err = _cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
+                     "--budget", "2", "--out", str(tune_out))  # fmt: skip
+    assert code == 2 and "optuna.log is a symbolic link" in _one_error_line(err)
+    assert not (tmp_path / "elsewhere.log").exists()
+    (tune_out / "optuna.log").unlink()
+    (tune_out / "io-ic.toml").mkdir()
+    code, err = _cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
+                     "--budget", "2", "--out", str(tune_out))  # fmt: skip
+    assert code == 2 and "io-ic.toml is a folder" in _one_error_line(err)
+
+
+_name = st.one_of(
+    st.text(st.characters(blacklist_characters="/", blacklist_categories=("Cs",)), min_size=1, max_size=12),
+    st.integers(250, 400).map(lambda n: "q" * n),
+    st.sampled_from([".", "results.json", "x.rrd", " ", "-", "\x00"]),
+).filter(lambda s: s != "..")
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(_name, min_size=1, max_size=4), st.sampled_from(["folder", "file", "plain"]))
+def test_3_fuzz_output_paths_are_usable_or_refused_in_one_line(tmp_path_factory, parts, planted):
+    """Any ``--out`` (a folder made for the result files) or ``--rerun`` file path under a fresh
+    folder: accepted and then writable, or an :class:`OutputError` of one line; nothing else."""
+    from fuzzy_foaic.bench.results import OutputError, ensure_writable
+    from fuzzy_foaic.viz.recording import check_rrd_path
+
+    base = tmp_path_factory.mktemp("fuzz")
+    if planted == "folder":
+        (base / "results.json").mkdir()
+    elif planted == "file":
+        (base / "x.rrd").write_text("")
+    path = base.joinpath(*parts)
+    rrd = path.with_name(path.name + ".rrd")
+    for check, target in ((ensure_writable, path / "results.json"), (check_rrd_path, rrd)):
+        try:
+            check(target.parent if check is ensure_writable else target)
+        except OutputError as exc:
+            assert "\n" not in str(exc).replace(str(path), "") and str(exc).startswith(("--out ", "--rerun "))
+        else:
+            write_atomic(target, "ok")
+            assert target.read_text() == "ok"
+            target.unlink()
+
+
+def test_11_what_stops_a_bench_is_recorded(tmp_path):
+    from fuzzy_foaic.bench.results import OutputError
+    from fuzzy_foaic.bench.runner import plan, run_bench
+    from fuzzy_foaic.scenario import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "onedof-constant.toml", {"timing.duration_s": 0.3, "timing.contact_stage_s": 0.1})
+    specs = plan([sc], ["io-ic", "fo-ic", "io-aic"])
+    calls = []
+
+    def refuse(i, result):
+        calls.append(i)
+        if len(calls) == 2:
+            raise OutputError("--rerun X: cannot write the recording (No space left on device)")
+
+    with pytest.raises(OutputError):
+        run_bench(specs, tmp_path, 1, on_result=refuse)
+    meta = json.loads((tmp_path / "results.json").read_text())["metadata"]
+    assert meta["complete"] is False
+    assert meta["stopped_by"] == "OutputError: --rerun X: cannot write the recording (No space left on device)"
+
+
+# ----------------------------------------------------------------------------- 5, 6: plug-ins that exit or move
+
+PLUGIN = '''
+import os
+import sys
+
+
+class Exits:
+    def __init__(self, period_s):
+        self.k = 0
+
+    def reset(self):
+        self.k = 0
+
+    def step(self, f_e, f_d):
+        self.k += 1
+        if self.k == 10:
+            sys.exit(3)
+        return 0.0
+
+
+class Moves:
+    def __init__(self, period_s):
+        self.k = 0
+
+    def reset(self):
+        self.k = 0
+
+    def step(self, f_e, f_d):
+        self.k += 1
+        if self.k == 10:
+            os.chdir(os.environ["H28_ELSEWHERE"])
+        return 0.0
+'''
+
+
+@pytest.fixture
+def plugin_dir(tmp_path, monkeypatch):
+    (tmp_path / "h28_plugin.py").write_text(PLUGIN)
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("H28_ELSEWHERE", str(tmp_path / "elsewhere"))
+    return tmp_path
+
+
+@pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "2"], ["bench", "--jobs", "1", "--engine", "batch"]],
+                         ids=["in-process", "worker", "batch"])  # fmt: skip
+def test_5_sys_exit_in_step_is_that_strategys_error(plugin_dir, capsys, where):
+    out = plugin_dir / "out"
+    code, err = _cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Exits",
+                     "--strategy", "io-ic", "--out", str(out), *SHORT)  # fmt: skip
+    assert code == 1, err
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["metadata"]["complete"] is True and "stopped_by" not in doc["metadata"]
+    by = {r["strategy"]: r for r in doc["runs"]}
+    assert by["io-ic"]["metrics"]["stable"] is True
+    assert by["Exits"]["stop_reason"] == "strategy_error: SystemExit: 3 at t = 0.036 s"
+
+
+@pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "1", "--engine", "batch"]], ids=["run", "batch"])
+def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin_dir, capsys, where):
+    code, err = _cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Moves",
+                     "--strategy", "io-ic", "--out", "rel-out", *SHORT)  # fmt: skip
+    assert code == 1, err
+    assert Path.cwd() == plugin_dir  # restored
+    doc = json.loads((plugin_dir / "rel-out" / "results.json").read_text())
+    by = {r["strategy"]: r for r in doc["runs"]}
+    assert by["Moves"]["stop_reason"].startswith("strategy_error: changed the working directory (to ")
+    assert by["Moves"]["stop_reason"].endswith("at t = 0.036 s")
+    assert by["io-ic"]["metrics"]["stable"] is True
+    assert not (plugin_dir / "elsewhere" / "rel-out").exists()

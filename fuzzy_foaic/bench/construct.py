@@ -13,6 +13,7 @@ import dataclasses
 import difflib
 import inspect
 import numbers
+import os
 import typing
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ import numpy as np
 
 from ..control.interface import Strategy
 from ..control.params import build_params
-from ..control.registry import GROUP_NAMES, StrategyError, available, builtin_names, resolve
+from ..control.registry import GROUP_NAMES, IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
 from ..scenario import Scenario, ScenarioError
 
 TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
@@ -163,6 +164,43 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = ()) -> No
 class SignalError(StrategyError):
     """What a strategy's ``signals()`` gave cannot be recorded (not a mapping of names to numbers,
     or a name taken by the loop's traces); raised by :meth:`Episode.step` before it changes anything."""
+
+
+PLUGIN_FAULTS = IMPORT_FAULTS
+"""What a strategy's call may raise and fail its own run only: every exception and ``sys.exit()``
+(``SystemExit``); the user's SIGINT / SIGTERM (``KeyboardInterrupt``) stop the command."""
+
+
+class WorkdirChanged(StrategyError):
+    """A strategy changed the process's working directory (restored before this is raised)."""
+
+
+def workdir_of(name: str) -> str | None:
+    """The working directory a plug-in's run must keep (:func:`check_workdir`); ``None`` for a
+    built-in (they never change it, and skip the check)."""
+    return None if name in builtin_names() else os.getcwd()
+
+
+def check_workdir(home: str | None) -> None:
+    """After a plug-in's call: if the working directory is no longer ``home``, change it back and
+    raise :class:`WorkdirChanged` (its run fails as ``strategy_error: changed the working directory``)."""
+    if home is None:
+        return
+    try:
+        now = os.getcwd()
+    except OSError:  # moved into a folder since removed
+        now = "a removed folder"
+    if now != home:
+        os.chdir(home)
+        raise WorkdirChanged(f"changed the working directory (to {now}; it is {home} again)")
+
+
+def check_workdir_quietly(home: str | None) -> None:
+    """:func:`check_workdir` where the run fails anyway: the directory restored, nothing raised."""
+    try:
+        check_workdir(home)
+    except WorkdirChanged:
+        pass
 
 
 _MESSAGE_MAX = 300

@@ -6,7 +6,7 @@ import difflib
 from pathlib import Path
 
 from ..assets import scenarios_dir
-from ..scenario import ScenarioError
+from ..scenario import ScenarioError, check_input_path
 
 
 def default_scenarios() -> list[Path]:
@@ -26,7 +26,7 @@ def resolve_scenario(name: str) -> Path:
     """A scenario file: a path, or a shipped scenario by name, with or without ``.toml`` and the
     ``scenarios/`` folder (``onedof-sine``, ``onedof-sine.toml``, ``scenarios/onedof-sine.toml``,
     ``sweeps/onedof-alpha``). An unknown name is a :class:`ScenarioError` naming the close matches."""
-    p = Path(name)
+    p = check_input_path(name)
     if p.is_file():
         return p
     folder = scenarios_dir()

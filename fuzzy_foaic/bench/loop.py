@@ -36,6 +36,7 @@ from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
 from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     _TRACE_SET,
+    PLUGIN_FAULTS,
     TRACE_NAMES,
     BuiltStrategy,
     SignalError,
@@ -46,9 +47,12 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     build_strategy,
     check_factory_takes,
     check_strategy_tables,
+    check_workdir,
+    check_workdir_quietly,
     checked_signals,
     strategy_error,
     strategy_kwargs,
+    workdir_of,
 )
 from .metrics import METRIC_NAMES, compute_metrics
 
@@ -372,25 +376,29 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
     ``capture_scene`` also keeps every body's pose and the contact point each
     period (for the Rerun recordings); it does not change the run.
 
-    A strategy that raises an :class:`Exception` (in its constructor, ``reset()``, ``step()`` or
-    ``signals()``) or gives something other than a number makes a failed run (``stable = false``,
-    ``stop_reason`` ``"strategy_error: ..."``, the traces up to the period before); a
-    ``BaseException`` (``KeyboardInterrupt``) goes on. A bad name or table (what
+    A strategy that raises an :class:`Exception` or ``SystemExit`` (in its constructor, ``reset()``,
+    ``step()`` or ``signals()``), gives something other than a number, or changes the working
+    directory (changed back at once) makes a failed run (``stable = false``, ``stop_reason``
+    ``"strategy_error: ..."``, the traces up to the period before); a ``KeyboardInterrupt`` (the
+    user's SIGINT / SIGTERM) goes on. A bad name or table (what
     :func:`strategy_kwargs` refuses) is raised, as before any run.
     """
     name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
     when = "in the constructor, before t = 0"
+    home = workdir_of(name)  # a plug-in's run keeps the working directory (check_workdir)
     try:
         built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
         strategy = built.strategy
         when = "in reset(), before t = 0"
         strategy.reset()
+        check_workdir(home)
         signals = getattr(strategy, "signals", None)
         signals = signals if callable(signals) else None
         step = strategy.step
     except ScenarioError:
         raise  # the table's keys (a factory without Params): the user's input
-    except Exception as exc:
+    except PLUGIN_FAULTS as exc:  # sys.exit() too: the run's fault, not the command's end
+        check_workdir_quietly(home)
         _reraise_if_ours(exc, name)
         episode = Episode(spec.scenario, capture_scene)
         episode.fail(strategy_error(exc, when))
@@ -406,7 +414,10 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
                 u = _offset(u)
             if signals is not None:
                 s = signals()
-        except Exception as exc:
+            if home is not None:
+                check_workdir(home)
+        except PLUGIN_FAULTS as exc:
+            check_workdir_quietly(home)
             _reraise_if_ours(exc, name)
             episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
             break

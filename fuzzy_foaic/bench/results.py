@@ -68,13 +68,61 @@ def probe_writable(folder: Path, option: str, create: bool = True) -> Path:
     return folder
 
 
-def ensure_writable(out_dir: Path) -> Path:
-    """Create ``out_dir`` and prove the result files can be written there, before any run starts."""
-    probe_writable(out_dir, f"--out {out_dir}")
-    for name in RESULT_FILES:
-        if (out_dir / name).is_dir():
-            raise OutputError(f"--out {out_dir}: {out_dir / name} is a folder, where a result file is to be written")
+def ensure_writable(out_dir: Path, names: tuple[str, ...] = RESULT_FILES, option: str = "--out") -> Path:
+    """Create ``out_dir`` and prove the files ``names`` can be written there, before any run
+    starts (:func:`check_output_path` for the folder and each file, then a probe file)."""
+    check_output_path(out_dir, f"{option} {out_dir}", folder=True)
+    probe_writable(out_dir, f"{option} {out_dir}")
+    for name in names:
+        check_output_path(out_dir / name, f"{option} {out_dir}")
     return out_dir
+
+
+def _limits(path: Path) -> tuple[int, int]:
+    """The file system's longest name and path [bytes] where ``path`` would be (255, 4096 unknown)."""
+    where = path.absolute().parent
+    while where != where.parent and not os.path.isdir(where):  # isdir: False, never an error
+        where = where.parent
+    out = []
+    for key, default in (("PC_NAME_MAX", 255), ("PC_PATH_MAX", 4096)):
+        try:
+            out.append(int(os.pathconf(where, key)))
+        except (OSError, ValueError, AttributeError):
+            out.append(default)
+    return out[0], out[1]
+
+
+def check_output_path(path: Path, option: str, folder: bool = False) -> None:
+    """Refuse, before any run, an output path whose names are longer than the file system allows,
+    or that is of the wrong type: a file where a folder is to be made (``folder``), a folder or a
+    pipe or device where a file is to be written (a link there is fine: it is replaced). An
+    :class:`OutputError` naming ``option``."""
+    if "\x00" in str(path):
+        raise OutputError(f"{option}: the path holds a NUL character")
+    name_max, path_max = _limits(path)
+    for part in path.absolute().parts:
+        size = len(os.fsencode(part))
+        if size > name_max:
+            shown = part if len(part) <= 40 else part[:37] + "..."
+            raise OutputError(
+                f"{option}: the name {shown!r} is {size} bytes long; the file system allows at most {name_max}"
+            )
+    size = len(os.fsencode(str(path.absolute())))
+    if size >= path_max:
+        raise OutputError(f"{option}: the path is {size} bytes long; the file system allows less than {path_max}")
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(f"{option}: cannot use {path} ({exc.strerror or exc})") from None
+    if folder:
+        if not stat.S_ISDIR(mode) and not (stat.S_ISLNK(mode) and path.is_dir()):
+            raise OutputError(f"{option}: {path} exists and is not a folder")
+    elif stat.S_ISDIR(mode):
+        raise OutputError(f"{option}: {path} is a folder, where a file is to be written")
+    elif not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        raise OutputError(f"{option}: {path} is not a regular file (a pipe or device), where a file is to be written")
 
 
 @contextlib.contextmanager
@@ -180,8 +228,8 @@ def signals_held() -> Iterator[None]:
 def temporary_beside(path: Path) -> tuple[int, str]:
     """A temporary file in ``path``'s folder (for an atomic rename), with the usual permissions:
     created with ``O_EXCL | O_NOFOLLOW`` (``mkstemp``), recorded for :func:`remove_temporaries`."""
-    with signals_held():
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with signals_held():  # the name cut to 60 characters: the temporary's fits wherever the target's does
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:60]}.", suffix=".tmp")
         _PENDING.add(tmp)
     os.fchmod(fd, _umask_mode())  # mkstemp makes it private
     return fd, tmp

@@ -164,6 +164,10 @@ def plan(scenarios: list[Scenario], strategies: list[str] | None) -> list[RunSpe
 # ----------------------------------------------------------------------------- the bench
 
 
+class ResultFilesError(OutputError):
+    """The result files themselves cannot be written (so the bench cannot record why it stopped)."""
+
+
 class _ResultFiles:
     """Rewrites the result files as runs finish, at most about 5 % of the time spent writing
     (a write is skipped while the last one took over 1/20 of the time since), always at the end."""
@@ -187,7 +191,7 @@ class _ResultFiles:
             write_results(self.out_dir, [done[k] for k in sorted(done)], meta)
         except OSError as exc:
             where = getattr(exc, "filename2", None) or exc.filename or self.out_dir
-            raise OutputError(
+            raise ResultFilesError(
                 f"{where}: cannot write the results ({exc.strerror or exc}); the bench stopped after "
                 f"{len(done)} of {self.planned} runs"
             ) from None
@@ -260,7 +264,7 @@ def run_bench(
                     finished(futures[fut], fut.result())
     except BaseException as exc:
         stopped = exc.args[0] if isinstance(exc, Interrupted) else f"{type(exc).__name__}: {exc}"
-        if not isinstance(exc, OutputError):
+        if not isinstance(exc, ResultFilesError):  # anything else that stops the bench is recorded
             with contextlib.suppress(OutputError):
                 files.update(done, force=True, stopped_by=stopped)
         if isinstance(exc, Interrupted):

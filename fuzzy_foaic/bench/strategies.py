@@ -27,13 +27,17 @@ from ..control.strategies import AdmittanceStrategy
 from ..scenario import ScenarioError
 from .construct import _TRACE_SET as TRACE_SET
 from .construct import (
+    PLUGIN_FAULTS,
     SignalError,
     _construct,
     _offset,
     _reraise_if_ours,
+    check_workdir,
+    check_workdir_quietly,
     checked_signals,
     strategy_error,
     strategy_kwargs,
+    workdir_of,
 )
 from .loop import RunSpec
 
@@ -74,12 +78,15 @@ class PluginBatch:
         self.steps = steps
         self.error: str | None = None
         self.tables: dict[str, np.ndarray] = {}
+        self.home = workdir_of(name)
         try:
             self.batch = factory.batch(period_s, parameters)
             self.batch.reset()
+            check_workdir(self.home)
             fn = getattr(self.batch, "signals", None)
             self.signal_call = fn if callable(fn) else None
-        except Exception as exc:
+        except PLUGIN_FAULTS as exc:
+            check_workdir_quietly(self.home)
             _reraise_if_ours(exc, name)
             self.error = strategy_error(exc, "in batch() or reset(), before t = 0")
 
@@ -97,7 +104,9 @@ class PluginBatch:
                 for n, v in signals.items():
                     if v.shape != idx.shape or not n or n in TRACE_SET:
                         raise SignalError(f"batch signals()[{n!r}]: expected {idx.size} numbers under a free name")
-        except Exception as exc:
+            check_workdir(self.home)
+        except PLUGIN_FAULTS as exc:
+            check_workdir_quietly(self.home)
             _reraise_if_ours(exc, self.name)
             self.error = strategy_error(exc, f"at t = {t:.3f} s")
             for i in idx.tolist():
@@ -128,6 +137,7 @@ class ScalarAdapter:
         ]
         self.tables: list[dict[str, np.ndarray]] = [{} for _ in worlds]
         self.dead: set[int] = set()
+        self.home = next((h for h in map(workdir_of, names) if h is not None), None)
 
     def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
         for row, i in enumerate(self.worlds):
@@ -140,7 +150,10 @@ class ScalarAdapter:
                     value = _offset(value)
                 signals = self.signal_calls[row]
                 s = signals() if signals is not None else None
-            except Exception as exc:
+                if self.home is not None:
+                    check_workdir(self.home)
+            except PLUGIN_FAULTS as exc:
+                check_workdir_quietly(self.home)
                 _reraise_if_ours(exc, name)
                 errors[i] = strategy_error(exc, f"at t = {t:.3f} s")
                 self.dead.add(row)
@@ -185,13 +198,16 @@ class StrategyGroups:
         for i, spec in enumerate(specs):
             name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
             when = "in the constructor, before t = 0"
+            home = workdir_of(name)
             try:
                 built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
                 when = "in reset(), before t = 0"
                 built.strategy.reset()
+                check_workdir(home)
             except ScenarioError:
                 raise
-            except Exception as exc:
+            except PLUGIN_FAULTS as exc:
+                check_workdir_quietly(home)
                 _reraise_if_ours(exc, name)
                 self.failed[i] = strategy_error(exc, when)
                 used = dataclasses.asdict(params) if params is not None else dict(kwargs)

@@ -1,5 +1,6 @@
 """Scenarios: TOML files validated on load into frozen dataclasses (:mod:`.schema`)."""
 
+from .errors import check_input_path
 from .schema import (
     FORCE_PROFILES,
     PLANTS,
@@ -31,6 +32,7 @@ __all__ = [
     "SurfaceParams",
     "SweepParams",
     "TimingParams",
+    "check_input_path",
     "load_scenario",
     "parse_override",
     "scenario_from_dict",

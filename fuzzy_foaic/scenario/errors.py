@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 from .bounds import KEY_MAX, MESSAGE_MAX
@@ -32,3 +34,20 @@ def _show_key(key: Any) -> str:
     if isinstance(key, str) and key and len(key) <= KEY_MAX and all(c.isalnum() or c in "-_" for c in key):
         return key
     return _show(key, 40)
+
+
+def check_input_path(name: str | os.PathLike) -> Path:
+    """``name`` as a path, or a :class:`ScenarioError` of one line where the system cannot even
+    look it up (a name over the file system's limit, a path too long, a NUL byte, a loop of
+    links, no permission); a path that does not exist is left to the caller."""
+    path = Path(name)
+    try:
+        os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        longest = max((len(os.fsencode(part)) for part in path.parts), default=0)
+        extra = f"; its longest name is {longest} bytes" if longest > 255 else ""
+        raise ScenarioError(f"{_show(str(name))}: not a usable path ({reason}{extra})") from None
+    return path

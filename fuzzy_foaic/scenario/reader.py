@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from .bounds import ARRAY_MAX, EXTENDS_DEPTH_MAX, FILE_SIZE_MAX, INTEGER_MAX, KEY_MAX, NESTING_MAX, STRING_MAX
-from .errors import ScenarioError, _show, _show_key
+from .errors import ScenarioError, _show, _show_key, check_input_path
 
 
 def _read_merged(path: Path, seen: tuple[Path, ...]) -> dict:
@@ -42,7 +42,7 @@ def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
 def _read_toml(path: Path) -> dict:
     """One file, parsed, within :data:`FILE_SIZE_MAX` and :data:`NESTING_MAX`; errors name the file."""
     try:
-        if not path.is_file():
+        if not check_input_path(path).is_file():
             raise ScenarioError(f"{path}: scenario file not found")
         size = path.stat().st_size
         if size > FILE_SIZE_MAX:

@@ -12,12 +12,12 @@ from .._options import folder_option, jobs_option, whole_option
 from ..assets import scenarios_dir
 from ..bench.results import ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
-from ..scenario import ScenarioError, parse_override
+from ..scenario import ScenarioError, check_input_path, parse_override
 
 
 def study_path(name: str) -> Path:
     """A path, or a shipped study by name (``onedof-paper-choices``, ``studies/onedof-paper-choices.toml``)."""
-    p = Path(name)
+    p = check_input_path(name)
     if p.is_file():
         return p
     stem = p.name[:-5] if p.name.endswith(".toml") else p.name
@@ -28,6 +28,10 @@ def study_path(name: str) -> Path:
     if len(p.parts) == 1 and scenario.is_file():  # a shipped scenario's name: load_study says it is no study
         return scenario
     return p  # load_study reports a missing file
+
+
+STUDY_FILES = ("study.parquet", "summary.md", "summary.json", "profiles.png", "rank_first.png", "sobol.png")
+"""What a study writes in its folder."""
 
 
 def list_studies() -> None:
@@ -84,7 +88,8 @@ def study_command(args: argparse.Namespace) -> int:
         raise ScenarioError("--address: only with --executor ray")
     overrides = dict(parse_override(s) for s in args.set or [])
     study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides)
-    out_dir = ensure_writable(Path(args.out) if args.out else Path("results") / study.name)
+    out_dir = Path(args.out) if args.out else Path("results") / study.name
+    out_dir = ensure_writable(out_dir.absolute(), STUDY_FILES)  # checked, and absolute, before any run
     try:
         with lock_output(out_dir):  # one command at a time in a folder
             plan, table = run_study(

@@ -35,7 +35,7 @@ from scipy.special import ndtr, ndtri
 
 from .._check import check_choice, check_int
 from ..control.registry import builtin_names, resolve
-from ..scenario import Scenario, ScenarioError, scenario_from_dict, with_override
+from ..scenario import Scenario, ScenarioError, check_input_path, scenario_from_dict, with_override
 from ..scenario.schema import extend_tables, read_toml
 from ..scenario.schema import set_dotted as _set_dotted
 
@@ -151,7 +151,7 @@ def load_study(
 ) -> Study:
     """Read and validate a study file; ``samples`` and ``strategies`` override ``[study]``,
     ``overrides`` (dotted key -> value, as ``--set``) the base scenario."""
-    path = Path(path)
+    path = check_input_path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: study file not found")
     data = read_toml(path)

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from .._options import folder_option, jobs_option, whole_option
-from ..bench.results import ensure_writable, lock_output
+from ..bench.results import OutputError, ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import resolve
 from .fragment import add_params_option
@@ -92,10 +92,12 @@ def tune_command(args: argparse.Namespace) -> int:
 
     if args.address and args.executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
-    for s in args.strategy:
-        resolve(s)
+    names = tuple(f"{resolve(s).name}.toml" for s in args.strategy)
     settings = Settings(parse_objective(args.objective), args.budget, args.seed, args.batch, args.startup_trials)
-    out_dir = ensure_writable(Path(args.out))
+    files = (STORAGE_NAME, "tuning.json", "comparison.md", "convergence.png", "test_paired.png", *names)
+    out_dir = ensure_writable(Path(args.out).absolute(), files)  # checked, and absolute, before any trial
+    if (out_dir / STORAGE_NAME).is_symlink():  # Optuna appends to its journal: never through a link
+        raise OutputError(f"--out {out_dir}: {out_dir / STORAGE_NAME} is a symbolic link; remove it")
     try:
         with lock_output(out_dir):  # one command at a time in a folder
             outcome = run_tuning(

@@ -23,7 +23,7 @@ from ..bench.runner import resolve_scenario
 from ..control.params import flatten, search_space
 from ..control.registry import StrategyError, resolve
 from ..control.strategies import BuiltinLaw
-from ..scenario import Scenario, ScenarioError, load_scenario, with_override
+from ..scenario import Scenario, ScenarioError, check_input_path, load_scenario, with_override
 from ..scenario.schema import read_toml
 
 
@@ -56,7 +56,7 @@ def load_set(names: list[str], option: str, strategies: list[str], overrides: di
 
 
 def _locate(name: str) -> Path:
-    p = Path(name)
+    p = check_input_path(name)
     if p.exists():
         return p
     inside = scenarios_dir() / name

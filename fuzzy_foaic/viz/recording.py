@@ -42,7 +42,7 @@ import numpy as np
 
 from ..bench.loop import RunResult
 from ..bench.metrics import METRIC_NAMES
-from ..bench.results import atomic_path, format_value, probe_writable
+from ..bench.results import atomic_path, check_output_path, ensure_writable, format_value, probe_writable
 from ..plants import mujoco_model_file
 
 APP_ID = "fuzzy_foaic"
@@ -128,14 +128,17 @@ def viewer_available() -> bool:
 
 
 def check_rrd_path(path: Path) -> Path:
-    """Refuse an ``.rrd`` path that cannot be written, before any run starts."""
+    """Refuse an ``.rrd`` path that cannot be written (a folder there, a name over the file
+    system's limit, a folder that is not writable), before any run starts."""
+    check_output_path(path, f"--rerun {path}")
     probe_writable(path.parent if str(path.parent) else Path("."), f"--rerun {path}", create=False)
     return path
 
 
-def check_rrd_dir(folder: Path) -> Path:
-    """Create the recordings folder and prove it can be written, before any run starts."""
-    return probe_writable(folder, f"--rerun {folder}")
+def check_rrd_dir(folder: Path, names: tuple[str, ...] = ()) -> Path:
+    """Create the recordings folder and prove the recordings ``names`` can be written there,
+    before any run starts."""
+    return ensure_writable(folder, names, option="--rerun")
 
 
 # --------------------------------------------------------------------------- writing
