@@ -487,3 +487,32 @@ def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin
     assert by["Moves"]["stop_reason"].endswith("at t = 0.036 s")
     assert by["io-ic"]["metrics"]["stable"] is True
     assert not (plugin_dir / "elsewhere" / "rel-out").exists()
+
+
+# ----------------------------------------------------------------------------- 8: the objective's size
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        (" + ".join(["rms_error_pct"] * 5000), "characters; allowed: at most 1000"),
+        ("(" * 5000 + "rms_error_pct" + ")" * 5000, "characters; allowed: at most 1000"),
+        ("-" * 200 + "rms_error_pct", "deep; allowed: at most 100"),
+        ("(" * 300 + "rms_error_pct" + ")" * 300, "allowed: at most 100"),
+    ],
+    ids=["5000-terms", "5000-parentheses", "200-signs", "300-parentheses"],
+)
+def test_8_a_deep_or_long_objective_is_one_line(tmp_path, capsys, text, expected):
+    code, err = _cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
+                     "--budget", "2", "--out", str(tmp_path / "t"), f"--objective={text}")  # fmt: skip
+    assert code == 2
+    line = _one_error_line(err)
+    assert line.startswith("error: --objective ") and expected in line and len(line) < 400
+
+
+def test_8_the_bounds_leave_room_for_real_objectives():
+    from fuzzy_foaic.tune.objective import parse_objective
+
+    forty = " + ".join(["rms_error_pct"] * 40)
+    assert parse_objective(forty).evaluate({"rms_error_pct": 1.0}) == 40.0
+    nested = "(" * 50 + "rms_error_pct" + ")" * 50
+    assert parse_objective(nested).evaluate({"rms_error_pct": 2.0}) == 2.0

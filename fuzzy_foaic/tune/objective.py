@@ -34,6 +34,12 @@ PENALTY = 1.0e6
 reaches with the default expression: the force stays below ``plant.force_limit_n`` (1000 N in the
 shipped scenarios), so with ``f_d`` = 10 N each percentage metric stays below 10^4 %."""
 
+OBJECTIVE_MAX_CHARS = 1000
+"""The longest ``--objective`` expression [characters]."""
+
+OBJECTIVE_MAX_DEPTH = 100
+"""The deepest ``--objective`` expression: operators and parentheses nested (``a + b + c`` is 2 deep)."""
+
 _OPS = {ast.Add: lambda a, b: a + b, ast.Sub: lambda a, b: a - b, ast.Mult: lambda a, b: a * b,
         ast.Div: lambda a, b: a / b}
 
@@ -74,10 +80,22 @@ def parse_objective(text: str) -> Objective:
     allowed = f"metric names ({', '.join(METRICS)}), numbers, + - * / and parentheses"
     if not isinstance(text, str) or not text.strip():
         raise ScenarioError(f"--objective {text!r}: expected an expression of {allowed}")
+    shown = repr(text) if len(text) <= 60 else repr(text[:57]) + "..."
+    if len(text) > OBJECTIVE_MAX_CHARS:
+        raise ScenarioError(f"--objective {shown}: {len(text)} characters; allowed: at most {OBJECTIVE_MAX_CHARS}")
+    level = parens = 0
+    for c in text:  # parentheses first: the parser has a limit of its own (200)
+        level += (c == "(") - (c == ")")
+        parens = max(parens, level)
+    if parens > OBJECTIVE_MAX_DEPTH:
+        raise ScenarioError(f"--objective {shown}: nested {parens} deep; allowed: at most {OBJECTIVE_MAX_DEPTH}")
     try:
         tree = ast.parse(text.strip(), mode="eval")
-    except SyntaxError:
-        raise ScenarioError(f"--objective {text!r}: not a valid expression; use {allowed}") from None
+    except (SyntaxError, RecursionError, MemoryError):  # too many parentheses: the parser's own limit
+        raise ScenarioError(f"--objective {shown}: not a valid expression; use {allowed}") from None
+    depth = _depth(tree.body)
+    if depth > OBJECTIVE_MAX_DEPTH:
+        raise ScenarioError(f"--objective {shown}: nested {depth} deep; allowed: at most {OBJECTIVE_MAX_DEPTH}")
     names: list[str] = []
     for node in sorted(ast.walk(tree.body), key=lambda n: (getattr(n, "col_offset", 0), type(n).__name__)):
         if isinstance(node, ast.Name):
@@ -109,6 +127,16 @@ def parse_objective(text: str) -> Objective:
                     raise ScenarioError(f"--objective {text!r}: a constant divisor that is zero or not finite; "
                                         "allowed: a finite non-zero divisor")
     return Objective(text.strip(), tree, tuple(names))
+
+
+def _depth(root: ast.AST) -> int:
+    """How deep the operators of ``root`` nest (a name or number is 0), without recursion."""
+    deepest, stack = 0, [(root, 0)]
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        stack += [(child, d + 1) for child in ast.iter_child_nodes(node) if not isinstance(child, (ast.operator, ast.unaryop, ast.expr_context))]
+    return deepest
 
 
 def _eval(node: ast.AST, values: Mapping[str, float]) -> float:
