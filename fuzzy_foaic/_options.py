@@ -34,3 +34,18 @@ def folder_option(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError(f"{text!r}: expected a folder path (use . for the current folder)")
     return text
+
+
+RUN_TIMEOUT_MAX_S = 86_400.0
+"""The longest ``--run-timeout`` [s] (a day)."""
+
+
+def timeout_option(text: str) -> float:
+    """``--run-timeout``: seconds of wall-clock time, in ``(0, RUN_TIMEOUT_MAX_S]``."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 < value <= RUN_TIMEOUT_MAX_S:
+        raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed seconds in (0, {RUN_TIMEOUT_MAX_S:g}]")
+    return value

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import os
 import signal
 import sys
@@ -27,7 +28,7 @@ import traceback
 from pathlib import Path
 
 from . import __version__
-from ._options import folder_option, jobs_option
+from ._options import folder_option, jobs_option, timeout_option
 from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables, remove_temporaries
 from .bench.runner import (
     BenchError,
@@ -154,11 +155,15 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
     specs = plan(scenarios, strategies)
     if not specs:
         raise ScenarioError("--strategy: no run matches the scenarios' strategies")
+    if args.run_timeout is not None:
+        if getattr(args, "engine", "run") == "batch":
+            raise ScenarioError("--run-timeout: not with --engine batch (a batch's runs advance together: --engine run)")
+        specs = [dataclasses.replace(spec, timeout_s=args.run_timeout) for spec in specs]
     if args.rerun is not None and getattr(args, "engine", "run") == "batch":
         raise ScenarioError("--engine batch: not with --rerun (recordings capture each run's scene: --engine run)")
+    target = _recording_target(args.rerun, single_file, tuple(dict.fromkeys(s.scenario.name for s in specs)))
     out = args.out if args.out is not None else RUN_OUT.format(scenario=scenarios[0].name)
     out_dir = ensure_writable(Path(out).absolute())  # every output path checked, and absolute, before any run
-    target = _recording_target(args.rerun, single_file, tuple(dict.fromkeys(s.scenario.name for s in specs)))
     with lock_output(out_dir):
         records = run_bench(
             specs,
@@ -225,6 +230,13 @@ def build_parser() -> argparse.ArgumentParser:
             "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
         )
         add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
+        p.add_argument(
+            "--run-timeout",
+            type=timeout_option,
+            metavar="SECONDS",
+            help="stop a run after this much wall-clock time as strategy_error: timeout, the others go on "
+            "(off by default; not deterministic: where it stops depends on the machine)",
+        )
 
     p_run = sub.add_parser(
         "run",

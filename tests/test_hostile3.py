@@ -516,3 +516,68 @@ def test_8_the_bounds_leave_room_for_real_objectives():
     assert parse_objective(forty).evaluate({"rms_error_pct": 1.0}) == 40.0
     nested = "(" * 50 + "rms_error_pct" + ")" * 50
     assert parse_objective(nested).evaluate({"rms_error_pct": 2.0}) == 2.0
+
+
+# ----------------------------------------------------------------------------- 10: sizes and the run's wall-clock limit
+
+
+@pytest.mark.parametrize(
+    "samples, expected",
+    [
+        ("1048576", "error: --samples = 1048576 is out of range: allowed integers in [2, 65536]"),
+        ("8192", "error: --samples = 8192: 106496 sample rows = 8192 x (11 varied keys + 2) with sampler = 'saltelli'; "
+                 "allowed: at most 65536 rows (N <= 4096)"),
+    ],
+)  # fmt: skip
+def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_path, capsys, samples, expected):
+    t0 = time.perf_counter()
+    code, err = _cli(capsys, "study", "onedof-paper-choices", "--samples", samples, "--out", str(tmp_path / "s"))
+    assert code == 2 and _one_error_line(err) == expected
+    assert time.perf_counter() - t0 < 20.0  # a safety net: the refusal comes before any planning (was 30 s and more)
+    assert not (tmp_path / "s").exists()
+
+
+SLEEPY = '''
+import time
+
+
+class Sleepy:
+    def __init__(self, period_s):
+        pass
+
+    def reset(self):
+        pass
+
+    def step(self, f_e, f_d):
+        time.sleep(3600)
+        return 0.0
+'''
+
+
+@pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "2"]], ids=["in-process", "worker"])
+def test_10_run_timeout_stops_a_sleeping_plugin_and_the_others_go_on(tmp_path, capsys, monkeypatch, where):
+    (tmp_path / "h28_sleepy.py").write_text(SLEEPY)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "out"
+    code, err = _cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_sleepy:Sleepy",
+                     "--strategy", "io-ic", "--out", str(out), "--run-timeout", "0.5", *SHORT)  # fmt: skip
+    assert code == 1, err
+    by = {r["strategy"]: r for r in json.loads((out / "results.json").read_text())["runs"]}
+    assert by["Sleepy"]["stop_reason"].startswith("strategy_error: timeout (the run went past --run-timeout 0.5 s")
+    assert by["io-ic"]["metrics"]["stable"] is True and by["io-ic"]["stop_reason"] is None
+
+
+def test_10_run_timeout_is_off_by_default_and_checked(capsys):
+    from fuzzy_foaic.bench.loop import RunSpec
+    from fuzzy_foaic.cli import build_parser
+
+    assert build_parser().parse_args(["run", "onedof-constant"]).run_timeout is None
+    assert RunSpec.__dataclass_fields__["timeout_s"].default is None
+    for bad in ("0", "-1", "nan", "1e9", "x"):
+        with pytest.raises(SystemExit) as exc:
+            main(["run", "onedof-constant", "--run-timeout", bad])
+        assert exc.value.code == 2
+        assert "--run-timeout" in _one_error_line(capsys.readouterr().err)
+    code, err = _cli(capsys, "bench", "onedof-constant", "--engine", "batch", "--run-timeout", "5", *SHORT)
+    assert code == 2 and "--run-timeout: not with --engine batch" in _one_error_line(err)

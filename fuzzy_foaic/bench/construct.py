@@ -9,13 +9,16 @@ plug-in that raises or gives a non-number makes its run a failed one
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import inspect
 import numbers
 import os
+import signal
+import threading
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -193,6 +196,37 @@ def check_workdir(home: str | None) -> None:
     if now != home:
         os.chdir(home)
         raise WorkdirChanged(f"changed the working directory (to {now}; it is {home} again)")
+
+
+class RunTimeout(StrategyError):
+    """A run went past its wall-clock limit (``--run-timeout``): ``strategy_error: timeout``."""
+
+
+@contextlib.contextmanager
+def wall_clock_limit(timeout_s: float | None) -> Iterator[list[bool]]:
+    """Raise :class:`RunTimeout` in the block once ``timeout_s`` seconds of wall-clock time have
+    passed (``SIGALRM``: also inside a ``step()`` that sleeps); ``None`` for no limit. The block
+    sets the yielded flag's ``[0]`` to ``False`` when it is done, so that a late alarm does
+    nothing. Only in a process's main thread on POSIX (elsewhere, no limit). Not deterministic:
+    where a run stops depends on the machine's speed."""
+    armed = [timeout_s is not None]
+    if not armed[0] or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        yield armed
+        return
+
+    def on_alarm(signum, frame):
+        if armed[0]:
+            armed[0] = False
+            raise RunTimeout(f"timeout (the run went past --run-timeout {timeout_s:g} s of wall-clock time)")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, timeout_s)
+    try:
+        yield armed
+    finally:
+        armed[0] = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
 
 
 def check_workdir_quietly(home: str | None) -> None:

@@ -39,6 +39,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     PLUGIN_FAULTS,
     TRACE_NAMES,
     BuiltStrategy,
+    RunTimeout,
     SignalError,
     _construct,
     _offset,
@@ -52,6 +53,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     checked_signals,
     strategy_error,
     strategy_kwargs,
+    wall_clock_limit,
     workdir_of,
 )
 from .metrics import METRIC_NAMES, compute_metrics
@@ -72,6 +74,9 @@ class RunSpec:
     scenario: Scenario
     overrides: tuple[tuple[str, Any], ...] = ()
     """Keys changed from the scenario by a sweep, ``(dotted key, value)``."""
+    timeout_s: float | None = None
+    """Wall-clock limit of the run [s] (``--run-timeout``), or none: past it the run stops as
+    ``strategy_error: timeout`` (not deterministic)."""
 
 
 @dataclass
@@ -383,6 +388,12 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
     user's SIGINT / SIGTERM) goes on. A bad name or table (what
     :func:`strategy_kwargs` refuses) is raised, as before any run.
     """
+    with wall_clock_limit(spec.timeout_s) as armed:
+        result = _run(spec, capture_scene, armed)
+    return result
+
+
+def _run(spec: RunSpec, capture_scene: bool, armed: list[bool]) -> RunResult:
     name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
     when = "in the constructor, before t = 0"
     home = workdir_of(name)  # a plug-in's run keeps the working directory (check_workdir)
@@ -403,8 +414,20 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
         episode = Episode(spec.scenario, capture_scene)
         episode.fail(strategy_error(exc, when))
         used = dataclasses.asdict(params) if params is not None else dict(kwargs)
+        armed[0] = False
         return episode.result(spec, name, used)
     episode = Episode(spec.scenario, capture_scene)
+    try:
+        _periods(episode, step, signals, name, home)
+    except RunTimeout as exc:  # the alarm came outside the strategy's calls (in the physics)
+        if not episode.done:
+            episode.fail(strategy_error(exc, f"at t = {episode.k * spec.scenario.timing.period_s:.3f} s"))
+    armed[0] = False
+    return episode.result(spec, built.name, built.parameters)
+
+
+def _periods(episode: Episode, step, signals, name: str, home: str | None) -> None:
+    """The episode's periods: observe, step the strategy, advance (a strategy's fault ends it)."""
     s = None
     while not episode.done:
         obs = episode.observe()
@@ -426,7 +449,6 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
         except SignalError as exc:
             episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
             break
-    return episode.result(spec, built.name, built.parameters)
 
 
 def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list[RunSpec]:

@@ -41,7 +41,14 @@ from ..scenario.schema import set_dotted as _set_dotted
 
 SAMPLERS = ("sobol", "lhs", "random", "saltelli", "morris")
 KINDS = ("uniform", "loguniform", "normal", "choice")
-MAX_SAMPLES = 1 << 20
+MAX_SAMPLES = 1 << 16
+"""The largest ``N`` (``study.samples``, ``--samples``)."""
+
+MAX_ROWS = 1 << 16
+"""The most sample rows a study plans: ``N``, or the design's ``N (D + 2)`` (Saltelli) and
+``N (D + 1)`` (Morris) for ``D`` varied keys. Each is a validated scenario, planned before any
+run (about a millisecond and some kilobytes each on a 2-core machine), so a study stays within a
+minute and a few hundred MB of planning."""
 
 
 @dataclass(frozen=True)
@@ -168,7 +175,28 @@ def load_study(
     scenario = scenario_from_dict(raw, source=str(path))
     params = _study_params(table, samples, strategies)
     vary = _distributions(table.get("vary"), scenario)
+    check_rows(params, len(vary), "--samples" if samples is not None else "study.samples")
     return Study(scenario.name, scenario, params, vary, str(path), {k: v for k, v in table.items()})
+
+
+def check_rows(params: StudyParams, keys: int, field: str) -> int:
+    """The sample rows of the design (:data:`MAX_ROWS`); a one-line :class:`ScenarioError`
+    naming ``field`` beyond the bound."""
+    n = params.samples
+    extra = {"saltelli": keys + 2, "morris": keys + 1}.get(params.sampler)
+    rows = n * extra if extra else n
+    if rows > MAX_ROWS:
+        design = f" = {n} x ({keys} varied keys + {extra - keys})" if extra else ""
+        raise ScenarioError(
+            f"{field} = {n}: {rows} sample rows{design} with sampler = {params.sampler!r}; "
+            f"allowed: at most {MAX_ROWS} rows (N <= {_largest_n(params.sampler, MAX_ROWS // (extra or 1))})"
+        )
+    return rows
+
+
+def _largest_n(sampler: str, n: int) -> int:
+    """The largest allowed ``N`` up to ``n`` (a power of 2 for the Sobol designs)."""
+    return 1 << (n.bit_length() - 1) if sampler in ("sobol", "saltelli") else n
 
 
 def _study_params(table: dict, samples: int | None, strategies: list[str] | None) -> StudyParams:
@@ -196,7 +224,10 @@ def _study_params(table: dict, samples: int | None, strategies: list[str] | None
     try:
         return StudyParams(n, table.get("seed", 0), table.get("sampler", "sobol"), tuple(names))
     except ValueError as exc:
-        raise ScenarioError(f"study.{exc}") from None
+        text = str(exc)
+        if samples is not None and text.startswith("samples "):  # the user's --samples N
+            raise ScenarioError(f"--{text}") from None
+        raise ScenarioError(f"study.{text}") from None
 
 
 def _distributions(vary: Any, scenario: Scenario) -> tuple[Distribution, ...]:
