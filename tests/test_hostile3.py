@@ -581,3 +581,68 @@ def test_10_run_timeout_is_off_by_default_and_checked(capsys):
         assert "--run-timeout" in _one_error_line(capsys.readouterr().err)
     code, err = _cli(capsys, "bench", "onedof-constant", "--engine", "batch", "--run-timeout", "5", *SHORT)
     assert code == 2 and "--run-timeout: not with --engine batch" in _one_error_line(err)
+
+
+# ----------------------------------------------------------------------------- 7: a Ray address where nothing listens
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("command", ["study", "tune"])
+def test_7_an_address_where_nothing_listens_is_one_line_after_the_bounded_wait(tmp_path, capsys, command):
+    address = f"127.0.0.1:{_free_port()}"
+    common = ["--executor", "ray", "--address", address, "--connect-timeout", "1", "--out", str(tmp_path / "o")]
+    args = {
+        "study": ["study", "onedof-paper-choices", "--samples", "2", *common],
+        "tune": ["tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test", "--budget", "2",
+                 *common],
+    }[command]  # fmt: skip
+    code, err = _cli(capsys, *args)
+    assert code == 2
+    assert _one_error_line(err) == f"error: --address {address}: no Ray cluster answered within 1 s"
+    assert not any((tmp_path / "o").glob("*.parquet")) and not (tmp_path / "o" / "tuning.json").exists()
+
+
+def test_7_the_default_wait_is_30_s_and_a_listening_address_passes_at_once():
+    import socket
+
+    from fuzzy_foaic.cli import build_parser
+    from fuzzy_foaic.study.cluster import host_port, wait_for_cluster
+
+    assert build_parser().parse_args(["study", "x"]).connect_timeout == 30.0
+    assert host_port("auto") is None and host_port("ray://h:10001") == ("h", 10001) and host_port("[::1]:6379") == ("::1", 6379)
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        wait_for_cluster(f"127.0.0.1:{server.getsockname()[1]}", 30.0)  # returns: something answered
+
+
+@pytest.mark.skipif(not LINUX, reason="POSIX signals")
+def test_7_sigint_during_the_wait_exits_130_at_once(tmp_path):
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fuzzy_foaic", "study", "onedof-paper-choices", "--samples", "2", "--executor", "ray",
+         "--address", f"127.0.0.1:{_free_port()}", "--connect-timeout", "300", "--out", str(out)],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    t0 = time.monotonic()
+    while not out.exists() and time.monotonic() - t0 < 120 and proc.poll() is None:
+        time.sleep(0.02)  # the folder is made just before the wait begins
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        pytest.fail("the wait did not end on SIGINT")
+    assert time.monotonic() - t1 < 2.0
+    assert proc.returncode == 130, err
+    assert "interrupted (SIGINT): while waiting for --address" in err and "Traceback" not in err

@@ -13,6 +13,7 @@ from ..assets import scenarios_dir
 from ..bench.results import ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
 from ..scenario import ScenarioError, check_input_path, parse_override
+from .cluster import add_connect_timeout, wait_for_cluster
 
 
 def study_path(name: str) -> Path:
@@ -60,6 +61,7 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001, HOST:6379)"
     )
+    add_connect_timeout(p)
     p.add_argument(
         "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
@@ -90,6 +92,13 @@ def study_command(args: argparse.Namespace) -> int:
     study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides)
     out_dir = Path(args.out) if args.out else Path("results") / study.name
     out_dir = ensure_writable(out_dir.absolute(), STUDY_FILES)  # checked, and absolute, before any run
+    try:
+        wait_for_cluster(args.address, args.connect_timeout)  # a bounded wait, before Ray's own unbounded one
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"interrupted ({signal.Signals(signum).name}): while waiting for --address {args.address}; "
+              "nothing run", file=sys.stderr)  # fmt: skip
+        return 128 + signum
     try:
         with lock_output(out_dir):  # one command at a time in a folder
             plan, table = run_study(

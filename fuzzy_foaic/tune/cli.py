@@ -16,6 +16,7 @@ from .._options import folder_option, jobs_option, whole_option
 from ..bench.results import OutputError, ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import resolve
+from ..study.cluster import add_connect_timeout, wait_for_cluster
 from .fragment import add_params_option
 
 __all__ = ["add_params_option", "add_tune_parser", "list_tuning_sets", "tune_command"]
@@ -66,6 +67,7 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
                    help="random trials before TPE models the results (default 10)")
     p.add_argument("--executor", choices=("local", "ray"), default="local", help="local process pool (default) or Ray")
     p.add_argument("--address", metavar="ADDR", help="with --executor ray: join this cluster (auto, ray://HOST:10001)")
+    add_connect_timeout(p)
     p.add_argument(
         "--engine",
         choices=("batch", "run"),
@@ -98,6 +100,12 @@ def tune_command(args: argparse.Namespace) -> int:
     out_dir = ensure_writable(Path(args.out).absolute(), files)  # checked, and absolute, before any trial
     if (out_dir / STORAGE_NAME).is_symlink():  # Optuna appends to its journal: never through a link
         raise OutputError(f"--out {out_dir}: {out_dir / STORAGE_NAME} is a symbolic link; remove it")
+    try:
+        wait_for_cluster(args.address, args.connect_timeout)  # a bounded wait, before Ray's own unbounded one
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", 2)
+        print(f"interrupted: while waiting for --address {args.address}; nothing run", file=sys.stderr)
+        return 128 + signum
     try:
         with lock_output(out_dir):  # one command at a time in a folder
             outcome = run_tuning(
