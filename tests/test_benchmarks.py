@@ -22,18 +22,21 @@ TINY = {
     "bench_fuzzy": ["--reference-calls", "2", "--fast-calls", "200"],
     "bench_loop": ["--duration", "0.3"],
     "bench_recording": ["--scenarios", "onedof-constant", "--duration", "0.3", "--repeat", "1"],
+    "bench_threads": ["--duration", "0.3", "--bench-duration", "0.3"],
 }
 ALWAYS_MET = {
     "bench_batch": ["--target", "ratio_flat_64=1e9"],
     "bench_fuzzy": ["--target", "speedup=0"],  # agreement keeps its real 1e-9 target
     "bench_loop": ["--target", "ratio=1e9", "--target", "rtf=0"],
     "bench_recording": ["--target", "overhead=1e9"],
+    "bench_threads": ["--target", "gl_run_s=1e9", "--target", "limited_vs_one=1e9", "--target", "gain=0"],
 }
 NEVER_MET = {
     "bench_batch": ["--target", "ratio_flat_64=-inf"],
     "bench_fuzzy": ["--target", "speedup=0", "--target", "agreement=-1"],  # |difference| >= 0 > -1
     "bench_loop": ["--target", "ratio=1e9", "--target", "rtf=inf"],
     "bench_recording": ["--target", "overhead=-inf"],
+    "bench_threads": ["--target", "gl_run_s=-inf", "--target", "limited_vs_one=1e9", "--target", "gain=0"],
 }
 
 

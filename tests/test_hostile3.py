@@ -646,3 +646,56 @@ def test_7_sigint_during_the_wait_exits_130_at_once(tmp_path):
     assert time.monotonic() - t1 < 2.0
     assert proc.returncode == 130, err
     assert "interrupted (SIGINT): while waiting for --address" in err and "Traceback" not in err
+
+
+# ----------------------------------------------------------------------------- 9: BLAS threads per process
+
+THREADS_PLUGIN = '''
+import os
+from pathlib import Path
+
+
+class Probe:
+    """Writes the thread variables its process saw (in the worker that builds it)."""
+
+    def __init__(self, period_s):
+        names = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+        seen = ",".join(os.environ.get(n, "unset") for n in names)
+        Path(os.environ["H28_PROBE_DIR"], f"{os.getpid()}.txt").write_text(seen)
+
+    def reset(self):
+        pass
+
+    def step(self, f_e, f_d):
+        return 0.0
+'''
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_9_every_simulating_process_has_its_share_of_blas_threads(tmp_path, jobs):
+    """The CLI's processes (the parent running in-process, the pool's workers) start with the
+    BLAS/OpenMP thread variables at their share of the cores (1 here), set before NumPy loads."""
+    (tmp_path / "h28_threads.py").write_text(THREADS_PLUGIN)
+    probe = tmp_path / "probe"
+    probe.mkdir()
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+    env.update(H28_PROBE_DIR=str(probe), PYTHONPATH=os.pathsep.join([str(ROOT), str(tmp_path)]))
+    proc = subprocess.run(
+        [sys.executable, "-m", "fuzzy_foaic", "bench", "onedof-constant", "onedof-sine", "--strategy", "h28_threads:Probe",
+         "--jobs", jobs, "--out", str(tmp_path / "out"), *SHORT],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    seen = {p.read_text() for p in probe.iterdir()}
+    assert seen == {"1,1,1"}, seen
+
+
+def test_9_a_thread_setting_of_the_users_is_kept(monkeypatch):
+    from fuzzy_foaic import _threads
+
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    env = _threads.thread_environment()
+    assert "OPENBLAS_NUM_THREADS" not in env and env["OMP_NUM_THREADS"] == "1"
+    for jobs in (1, 2, 8, 64):
+        assert 1 <= _threads.share(jobs) <= max(1, _threads.cores() // jobs)

@@ -21,6 +21,7 @@ import time
 import traceback
 from concurrent.futures import CancelledError, Executor, Future
 
+from .._threads import limit_loaded
 from .faults import BenchError, WorkerLost
 
 START_METHOD_ENV = "FUZZY_FOAIC_START_METHOD"
@@ -69,8 +70,11 @@ def _watch_parent(parent_pid: int, ppid: int) -> None:
 
 
 def _worker_main(conn, parent_pid: int) -> None:
-    """A worker: run the tasks the pool sends, one at a time, until it sends ``None``."""
+    """A worker: run the tasks the pool sends, one at a time, until it sends ``None``. Its
+    BLAS/OpenMP threads are its share of the cores (:mod:`fuzzy_foaic._threads`: the environment
+    it inherited, and threadpoolctl where installed)."""
     _guard_worker(parent_pid)
+    limit_loaded()
     while True:
         try:
             data = conn.recv_bytes()

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import share, thread_environment
 from ..bench.loop import RunResult, RunSpec, check_strategy_tables, run
 from ..bench.results import OutputError, atomic_file
 from ..control.registry import resolve
@@ -315,9 +316,9 @@ def run_ray(
     if not ray.is_initialized():
         try:
             if address:
-                ray.init(address=address, log_to_driver=False)
+                ray.init(address=address, log_to_driver=False, runtime_env=_ray_env())
             else:
-                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, runtime_env=_ray_env())
         except Exception as exc:  # ConnectionError, RuntimeError, ValueError from Ray
             where = f"--address {address}" if address else "a local Ray instance"
             raise StudyRunError(f"--executor ray: cannot start or join {where} ({_first_line(exc)})") from None
@@ -426,3 +427,8 @@ def _progress_bar(total: int, initial: int, enabled: bool):
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+
+def _ray_env() -> dict:
+    """Ray's workers: their BLAS/OpenMP threads limited before NumPy loads there (:mod:`fuzzy_foaic._threads`)."""
+    return {"env_vars": thread_environment(share())}

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import share, thread_environment
 from ..bench.results import OutputError, environment_metadata, write_atomic
 from ..scenario import ScenarioError
 from ..study.execute import Row, StudyRunError, check_engine, run_local, run_ray
@@ -122,9 +123,9 @@ class Executor:
             if not ray.is_initialized():
                 try:
                     if self.address:
-                        ray.init(address=self.address, log_to_driver=False)
+                        ray.init(address=self.address, log_to_driver=False, runtime_env=_ray_env())
                     else:
-                        ray.init(num_cpus=self.jobs, include_dashboard=False, log_to_driver=False)
+                        ray.init(num_cpus=self.jobs, include_dashboard=False, log_to_driver=False, runtime_env=_ray_env())
                 except Exception as exc:  # ConnectionError, RuntimeError, ValueError from Ray
                     where = f"--address {self.address}" if self.address else "a local Ray instance"
                     raise StudyRunError(f"--executor ray: cannot start or join {where} ({exc})") from None
@@ -371,3 +372,8 @@ def progress_printer(budget: int) -> Callable[[dict[str, int]], None]:
             print("  " + ", ".join(f"{k} {v}/{budget}" for k, v in done.items()), file=sys.stderr)
 
     return show
+
+
+def _ray_env() -> dict:
+    """Ray's workers: their BLAS/OpenMP threads limited before NumPy loads there (:mod:`fuzzy_foaic._threads`)."""
+    return {"env_vars": thread_environment(share())}
