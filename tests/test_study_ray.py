@@ -67,8 +67,9 @@ def test_cli_joins_an_existing_instance_with_address(tmp_path, ray_instance):
 
 def test_unreachable_address_is_one_error_line(tmp_path):
     cmd = [sys.executable, "-m", "fuzzy_foaic", "study", str(tiny(tmp_path)), "--executor", "ray",
-           "--address", "ray://127.0.0.1:1", "--out", str(tmp_path / "x")]  # fmt: skip
+           "--address", "ray://127.0.0.1:1", "--connect-timeout", "1", "--out", str(tmp_path / "x")]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 1 and lines[-1].startswith("error: --executor ray: cannot start or join --address")
+    # issue 28: the bounded wait for the cluster comes before Ray's own (exit 2: a bad --address)
+    assert proc.returncode == 2 and lines == ["error: --address ray://127.0.0.1:1: no Ray cluster answered within 1 s"]
     assert "Traceback" not in proc.stderr
