@@ -176,6 +176,40 @@ def test_2_no_temporary_file_survives_sigint_at_20_random_instants(tmp_path, cap
     assert set(codes) <= {0, 130} and 130 in codes
 
 
+@pytest.mark.skipif(not LINUX, reason="POSIX signals to the own process")
+def test_2_writes_interrupted_at_40_random_instants_leave_only_tracked_temporaries(tmp_path):
+    """SIGINT from another thread (the kernel may hand it to any thread) at random instants of a
+    burst of atomic writes: what is left is tracked for the way out, which removes it."""
+    from fuzzy_foaic.bench import results
+    from fuzzy_foaic.bench.faults import Interrupted, stop_on_signals
+
+    rng = random.Random(2028)
+    interrupted = 0
+    for trial in range(40):
+        folder = tmp_path / f"t{trial}"
+        folder.mkdir()
+        timer = threading.Timer(rng.uniform(0.0, 0.01), os.kill, (os.getpid(), signal.SIGINT))
+        previous = signal.signal(signal.SIGINT, lambda *_: None)
+        try:
+            with stop_on_signals():
+                try:
+                    timer.start()
+                    for i in range(40):
+                        write_atomic(folder / f"f{i % 3}.txt", "x" * 4096)
+                    timer.join()
+                    time.sleep(0.001)  # a signal right at the end is handled here
+                except Interrupted:
+                    interrupted += 1
+        finally:
+            timer.cancel()
+            signal.signal(signal.SIGINT, previous)
+        left = {str(folder / n) for n in _temporaries(folder)}
+        assert left <= results._PENDING, (trial, left)
+        remove_temporaries()
+        assert _temporaries(folder) == [], trial
+    assert interrupted > 0
+
+
 def test_2_temporaries_interrupted_mid_write_are_removed_on_the_way_out(tmp_path):
     """An interrupt inside a write (here the writer itself raising) leaves nothing; one the
     process still holds at exit goes with :func:`remove_temporaries`."""

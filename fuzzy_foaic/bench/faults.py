@@ -30,6 +30,28 @@ class WorkerLost(BenchError, BrokenProcessPool):
     """A worker process ended while it ran or was to run a task (killed, out of memory)."""
 
 
+class _Hold:
+    """How deep :func:`signals_held` blocks are nested, and the signal that came meanwhile."""
+
+    depth = 0
+    deferred: list[int] = []
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """The :class:`Interrupted` of a SIGINT or SIGTERM that comes while the block runs is raised
+    when it ends (for the few lines that create, rename or remove a temporary file). Done in
+    Python, not with the signal mask: a process-directed signal that one thread blocks is taken
+    by another, and Python runs its handler in the main thread all the same."""
+    _Hold.depth += 1
+    try:
+        yield
+    finally:
+        _Hold.depth -= 1
+        if _Hold.depth == 0 and _Hold.deferred:
+            raise Interrupted(_Hold.deferred.pop())
+
+
 class SignalState:
     """What :func:`stop_on_signals` caught: the signals, in order."""
 
@@ -50,6 +72,9 @@ def stop_on_signals() -> Iterator[SignalState]:
     def handler(signum, frame):
         state.fired.append(signum)
         if len(state.fired) == 1:
+            if _Hold.depth:  # inside signals_held: raised when it ends
+                _Hold.deferred.append(signum)
+                return
             raise Interrupted(signum)
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -58,3 +83,4 @@ def stop_on_signals() -> Iterator[SignalState]:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        _Hold.deferred.clear()

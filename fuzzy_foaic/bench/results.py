@@ -21,12 +21,10 @@ import math
 import os
 import platform
 import re
-import signal
 import stat
 import subprocess
 import sys
 import tempfile
-import threading
 from collections.abc import Iterator
 from importlib import metadata, resources
 from pathlib import Path
@@ -36,6 +34,7 @@ try:
 except ImportError:  # not POSIX: no output lock
     fcntl = None
 
+from .faults import signals_held
 from .metrics import METRIC_NAMES
 
 PACKAGES = ("fuzzy_foaic", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "scikit-fuzzy", "networkx", "rerun-sdk")
@@ -209,20 +208,6 @@ def remove_temporaries() -> None:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
             _PENDING.discard(tmp)
-
-
-@contextlib.contextmanager
-def signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait (blocked, then delivered) while the block runs; in the main thread
-    on POSIX only (elsewhere the handlers do not run in this thread anyway)."""
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def temporary_beside(path: Path) -> tuple[int, str]:
