@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import collections
 import dataclasses
+import errno
 import os
 import signal
 import sys
@@ -330,6 +331,14 @@ def _dispatch(argv: list[str] | None) -> int:
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.status
+    except OSError as exc:
+        if exc.errno != errno.ENAMETOOLONG or exc.filename is None:
+            raise
+        # a path of the user's the checks did not reach: one line, as every input path error
+        name = str(exc.filename)
+        shown = name if len(name) <= 80 else name[:77] + "..."
+        print(f"error: {shown}: {exc.strerror}", file=sys.stderr)
+        return 2
 
 
 def _kept(exc: BaseException) -> str:
