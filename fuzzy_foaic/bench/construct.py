@@ -180,8 +180,13 @@ class WorkdirChanged(StrategyError):
 
 def workdir_of(name: str) -> str | None:
     """The working directory a plug-in's run must keep (:func:`check_workdir`); ``None`` for a
-    built-in (they never change it, and skip the check)."""
-    return None if name in builtin_names() else os.getcwd()
+    built-in (they never change it, and skip the check), or where the process has none (removed)."""
+    if name in builtin_names():
+        return None
+    try:
+        return os.getcwd()
+    except OSError:
+        return None
 
 
 def check_workdir(home: str | None) -> None:
