@@ -733,3 +733,30 @@ def test_9_a_thread_setting_of_the_users_is_kept(monkeypatch):
     assert "OPENBLAS_NUM_THREADS" not in env and env["OMP_NUM_THREADS"] == "1"
     for jobs in (1, 2, 8, 64):
         assert 1 <= _threads.share(jobs) <= max(1, _threads.cores() // jobs)
+
+
+@pytest.mark.parametrize("address", [None, "127.0.0.1:6379"])
+def test_9_ray_workers_get_the_thread_limit_in_their_environment(monkeypatch, address):
+    """Ray's worker processes start with the thread variables set (``runtime_env``), for a local
+    instance and for a joined cluster, in a study and in a tuning (``ray.init`` captured, not run)."""
+    ray = pytest.importorskip("ray")
+    from fuzzy_foaic.study.execute import StudyRunError, run_ray
+    from fuzzy_foaic.tune.tuner import Executor
+
+    seen = []
+
+    def fake_init(**kwargs):
+        seen.append(kwargs)
+        raise RuntimeError("not started in this test")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.setattr(ray, "init", fake_init)
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    with pytest.raises(StudyRunError):
+        run_ray([], 2, address, lambda rows: None)
+    with pytest.raises(StudyRunError), Executor("ray", 2, address):
+        pass
+    assert len(seen) == 2
+    for kwargs in seen:
+        assert kwargs["runtime_env"]["env_vars"]["OPENBLAS_NUM_THREADS"] == "1"
+        assert kwargs.get("address") == address
