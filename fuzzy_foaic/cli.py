@@ -1,11 +1,13 @@
 """Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``).
 
-    fuzzy-foaic list
+    fuzzy-foaic [--debug] list
     fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
+                    [--run-timeout SECONDS]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
-                      [--rerun DIR|spawn]
+                      [--rerun DIR|spawn] [--run-timeout SECONDS]
     fuzzy-foaic report [--out DIR] [--reduced] [--jobs N]
-    fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]
+    fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--connect-timeout S]
+                      [--jobs N] [--out DIR] [--resume]
     fuzzy-foaic tune --strategy NAME ... --train SET ... --test SET ... --budget N [--objective EXPR] [--seed S] [--out DIR]
 
 Bad input (a malformed scenario, an unknown strategy, a bad option, an unwritable
@@ -13,7 +15,8 @@ Bad input (a malformed scenario, an unknown strategy, a bad option, an unwritabl
 with status 2, before any run starts. A run that fails (diverges, runs away, loses
 contact) is kept in the result files; the command then ends with one ``error:`` line
 and status 1. SIGINT / SIGTERM stop the command at once, keep the finished runs
-(``complete: false``) and exit with 130 / 143. An internal bug is a traceback.
+(``complete: false``) and exit with 130 / 143. An internal bug is a traceback; ``--debug`` also
+prints the traceback behind a one-line error (a plug-in's own, when it fails to import).
 """
 
 from __future__ import annotations
