@@ -1,12 +1,14 @@
 """Command line: ``fuzzy-foaic`` (also ``python -m fuzzy_foaic``).
 
-    fuzzy-foaic list
+    fuzzy-foaic [--debug] list
     fuzzy-foaic check STRATEGY [--set KEY=VALUE ...]
     fuzzy-foaic run SCENARIO [--strategy NAME ...] [--out DIR] [--set KEY=VALUE ...] [--rerun FILE.rrd|spawn]
+                    [--run-timeout SECONDS]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
-                      [--rerun DIR|spawn]
+                      [--rerun DIR|spawn] [--run-timeout SECONDS]
     fuzzy-foaic report [--out DIR] [--reduced] [--jobs N] [--fresh] [--quiet]
-    fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N] [--out DIR] [--resume]
+    fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--connect-timeout S]
+                      [--jobs N] [--out DIR] [--resume]
     fuzzy-foaic tune --strategy NAME ... --train SET ... --test SET ... --budget N [--objective EXPR] [--seed S] [--out DIR]
     fuzzy-foaic evaluate STRATEGY ... [--protocol NAME] [--builtins] [--baseline DIR] [--executor local|ray] [--out DIR]
     fuzzy-foaic leaderboard DIR [DIR ...] [--out DIR]
@@ -16,21 +18,25 @@ Bad input (a malformed scenario, an unknown strategy, a bad option, an unwritabl
 with status 2, before any run starts. A run that fails (diverges, runs away, loses
 contact) is kept in the result files; the command then ends with one ``error:`` line
 and status 1. SIGINT / SIGTERM stop the command at once, keep the finished runs
-(``complete: false``) and exit with 130 / 143. An internal bug is a traceback.
+(``complete: false``) and exit with 130 / 143. An internal bug is a traceback; ``--debug`` also
+prints the traceback behind a one-line error (a plug-in's own, when it fails to import).
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
+import errno
 import os
 import signal
 import sys
+import traceback
 from pathlib import Path
 
 from . import __version__
-from ._options import folder_option, jobs_option
-from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables
+from ._options import folder_option, jobs_option, timeout_option
+from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables, remove_temporaries
 from .bench.runner import (
     BenchError,
     Interrupted,
@@ -114,8 +120,9 @@ def _strategies(names: list[str] | None) -> list[str] | None:
     return names
 
 
-def _recording_target(value: str | None, single_file: bool):
-    """Validate ``--rerun`` before any run: a file (run), a folder (bench) or ``spawn``."""
+def _recording_target(value: str | None, single_file: bool, names: tuple[str, ...] = ()):
+    """Validate ``--rerun`` before any run: a file (run), a folder (bench: the recordings of the
+    scenarios ``names`` in it) or ``spawn``."""
     if value is None:
         return None
     if value == "spawn":
@@ -125,12 +132,12 @@ def _recording_target(value: str | None, single_file: bool):
                 f"use --rerun FILE.rrd and open it with: {open_hint('FILE.rrd')}"
             )
         return "spawn"
-    path = Path(value)
+    path = Path(value).absolute()  # a plug-in that changes the working directory changes nothing here
     if single_file:
         if path.suffix != ".rrd":
             raise OutputError(f"--rerun {value}: expected a file name ending in .rrd, or spawn")
         return check_rrd_path(path)
-    return check_rrd_dir(path)
+    return check_rrd_dir(path, tuple(f"{n}.rrd" for n in names))
 
 
 class _Recordings:
@@ -169,11 +176,15 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
     specs = plan(scenarios, strategies)
     if not specs:
         raise ScenarioError("--strategy: no run matches the scenarios' strategies")
-    target = _recording_target(args.rerun, single_file)
-    if target is not None and getattr(args, "engine", "run") == "batch":
+    if args.run_timeout is not None:
+        if getattr(args, "engine", "run") == "batch":
+            raise ScenarioError("--run-timeout: not with --engine batch (a batch's runs advance together: --engine run)")
+        specs = [dataclasses.replace(spec, timeout_s=args.run_timeout) for spec in specs]
+    if args.rerun is not None and getattr(args, "engine", "run") == "batch":
         raise ScenarioError("--engine batch: not with --rerun (recordings capture each run's scene: --engine run)")
+    target = _recording_target(args.rerun, single_file, tuple(dict.fromkeys(s.scenario.name for s in specs)))
     out = args.out if args.out is not None else RUN_OUT.format(scenario=scenarios[0].name)
-    out_dir = ensure_writable(Path(out))
+    out_dir = ensure_writable(Path(out).absolute())  # every output path checked, and absolute, before any run
     with lock_output(out_dir):
         records = run_bench(
             specs,
@@ -240,6 +251,13 @@ def build_parser() -> argparse.ArgumentParser:
             "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
         )
         add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
+        p.add_argument(
+            "--run-timeout",
+            type=timeout_option,
+            metavar="SECONDS",
+            help="stop a run after this much wall-clock time as strategy_error: timeout, the others go on "
+            "(off by default; not deterministic: where it stops depends on the machine)",
+        )
 
     p_check = sub.add_parser(
         "check",
@@ -310,7 +328,13 @@ def build_parser() -> argparse.ArgumentParser:
     from .evaluate.cli import add_evaluate_parsers  # fuzzy-foaic evaluate / leaderboard (scorecards)
 
     add_evaluate_parsers(sub)
+    parser.add_argument("--debug", action="store_true", help=DEBUG_HELP)
+    for p in sub.choices.values():  # also after the command: fuzzy-foaic bench ... --debug
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=DEBUG_HELP)
     return parser
+
+
+DEBUG_HELP = "with an error, also print the traceback behind it (a plug-in's own, when it fails to import)"
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -323,7 +347,7 @@ def _report(args: argparse.Namespace) -> int:
     from .report import build_report
     from .report.progress import Progress
 
-    out = ensure_writable(Path(args.out))
+    out = ensure_writable(Path(args.out).absolute())
     with lock_output(out):
         try:
             progress = Progress(enabled=not args.quiet)
@@ -347,11 +371,21 @@ def _dispatch(argv: list[str] | None) -> int:
     try:
         return args.func(args)
     except (ScenarioError, StrategyError, OutputError) as exc:
+        if getattr(args, "debug", False):
+            traceback.print_exception(getattr(exc, "original", exc), file=sys.stderr)
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.status
+    except OSError as exc:
+        if exc.errno != errno.ENAMETOOLONG or exc.filename is None:
+            raise
+        # a path of the user's the checks did not reach: one line, as every input path error
+        name = str(exc.filename)
+        shown = name if len(name) <= 80 else name[:77] + "..."
+        print(f"error: {shown}: {exc.strerror}", file=sys.stderr)
+        return 2
 
 
 def _kept(exc: BaseException) -> str:
@@ -363,6 +397,13 @@ def _kept(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    finally:
+        remove_temporaries()  # no temporary file outlives the command, however it ends
+
+
+def _main(argv: list[str] | None) -> int:
     try:
         with stop_on_signals() as caught:
             try:

@@ -9,13 +9,17 @@ plug-in that raises or gives a non-number makes its run a failed one
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import inspect
 import math
 import numbers
+import os
+import signal
+import threading
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +27,7 @@ import numpy as np
 
 from ..control.interface import Strategy
 from ..control.params import build_params
-from ..control.registry import GROUP_NAMES, StrategyError, available, builtin_names, resolve
+from ..control.registry import GROUP_NAMES, IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
 from ..scenario import Scenario, ScenarioError
 
 TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
@@ -171,6 +175,79 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = (), impor
 class SignalError(StrategyError):
     """What a strategy's ``signals()`` gave cannot be recorded (not a mapping of names to numbers,
     or a name taken by the loop's traces); raised by :meth:`Episode.step` before it changes anything."""
+
+
+PLUGIN_FAULTS = IMPORT_FAULTS
+"""What a strategy's call may raise and fail its own run only: every exception and ``sys.exit()``
+(``SystemExit``); the user's SIGINT / SIGTERM (``KeyboardInterrupt``) stop the command."""
+
+
+class WorkdirChanged(StrategyError):
+    """A strategy changed the process's working directory (restored before this is raised)."""
+
+
+def workdir_of(name: str) -> str | None:
+    """The working directory a plug-in's run must keep (:func:`check_workdir`); ``None`` for a
+    built-in (they never change it, and skip the check), or where the process has none (removed)."""
+    if name in builtin_names():
+        return None
+    try:
+        return os.getcwd()
+    except OSError:
+        return None
+
+
+def check_workdir(home: str | None) -> None:
+    """After a plug-in's call: if the working directory is no longer ``home``, change it back and
+    raise :class:`WorkdirChanged` (its run fails as ``strategy_error: changed the working directory``)."""
+    if home is None:
+        return
+    try:
+        now = os.getcwd()
+    except OSError:  # moved into a folder since removed
+        now = "a removed folder"
+    if now != home:
+        os.chdir(home)
+        raise WorkdirChanged(f"changed the working directory (to {now}; it is {home} again)")
+
+
+class RunTimeout(StrategyError):
+    """A run went past its wall-clock limit (``--run-timeout``): ``strategy_error: timeout``."""
+
+
+@contextlib.contextmanager
+def wall_clock_limit(timeout_s: float | None) -> Iterator[list[bool]]:
+    """Raise :class:`RunTimeout` in the block once ``timeout_s`` seconds of wall-clock time have
+    passed (``SIGALRM``: also inside a ``step()`` that sleeps); ``None`` for no limit. The block
+    sets the yielded flag's ``[0]`` to ``False`` when it is done, so that a late alarm does
+    nothing. Only in a process's main thread on POSIX (elsewhere, no limit). Not deterministic:
+    where a run stops depends on the machine's speed."""
+    armed = [timeout_s is not None]
+    if not armed[0] or not hasattr(signal, "setitimer") or threading.current_thread() is not threading.main_thread():
+        yield armed
+        return
+
+    def on_alarm(signum, frame):
+        if armed[0]:
+            armed[0] = False
+            raise RunTimeout(f"timeout (the run went past --run-timeout {timeout_s:g} s of wall-clock time)")
+
+    old = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, timeout_s)
+    try:
+        yield armed
+    finally:
+        armed[0] = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def check_workdir_quietly(home: str | None) -> None:
+    """:func:`check_workdir` where the run fails anyway: the directory restored, nothing raised."""
+    try:
+        check_workdir(home)
+    except WorkdirChanged:
+        pass
 
 
 _MESSAGE_MAX = 300

@@ -38,8 +38,10 @@ from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
 from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     _TRACE_SET,
+    PLUGIN_FAULTS,
     TRACE_NAMES,
     BuiltStrategy,
+    RunTimeout,
     SignalError,
     _construct,
     _offset,
@@ -48,10 +50,14 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     build_strategy,
     check_factory_takes,
     check_strategy_tables,
+    check_workdir,
+    check_workdir_quietly,
     checked_signals,
     finite_offset,
     strategy_error,
     strategy_kwargs,
+    wall_clock_limit,
+    workdir_of,
 )
 from .metrics import METRIC_NAMES, compute_metrics
 
@@ -71,6 +77,9 @@ class RunSpec:
     scenario: Scenario
     overrides: tuple[tuple[str, Any], ...] = ()
     """Keys changed from the scenario by a sweep, ``(dotted key, value)``."""
+    timeout_s: float | None = None
+    """Wall-clock limit of the run [s] (``--run-timeout``), or none: past it the run stops as
+    ``strategy_error: timeout`` (not deterministic)."""
 
 
 @dataclass
@@ -399,31 +408,53 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
     ``capture_scene`` also keeps every body's pose and the contact point each
     period (for the Rerun recordings); it does not change the run.
 
-    A strategy that raises an :class:`Exception` (in its constructor, ``reset()``, ``step()`` or
-    ``signals()``) or gives something other than a number makes a failed run (``stable = false``,
-    ``stop_reason`` ``"strategy_error: ..."``, the traces up to the period before); a
-    ``BaseException`` (``KeyboardInterrupt``) goes on. A bad name or table (what
+    A strategy that raises an :class:`Exception` or ``SystemExit`` (in its constructor, ``reset()``,
+    ``step()`` or ``signals()``), gives something other than a number, or changes the working
+    directory (changed back at once) makes a failed run (``stable = false``, ``stop_reason``
+    ``"strategy_error: ..."``, the traces up to the period before); a ``KeyboardInterrupt`` (the
+    user's SIGINT / SIGTERM) goes on. A bad name or table (what
     :func:`strategy_kwargs` refuses) is raised, as before any run.
     """
+    with wall_clock_limit(spec.timeout_s) as armed:
+        result = _run(spec, capture_scene, armed)
+    return result
+
+
+def _run(spec: RunSpec, capture_scene: bool, armed: list[bool]) -> RunResult:
     name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
     when = "in the constructor, before t = 0"
+    home = workdir_of(name)  # a plug-in's run keeps the working directory (check_workdir)
     try:
         built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
         strategy = built.strategy
         when = "in reset(), before t = 0"
         strategy.reset()
+        check_workdir(home)
         signals = getattr(strategy, "signals", None)
         signals = signals if callable(signals) else None
         step = strategy.step
     except ScenarioError:
         raise  # the table's keys (a factory without Params): the user's input
-    except Exception as exc:
+    except PLUGIN_FAULTS as exc:  # sys.exit() too: the run's fault, not the command's end
+        check_workdir_quietly(home)
         _reraise_if_ours(exc, name)
         episode = Episode(spec.scenario, capture_scene)
         episode.fail(strategy_error(exc, when))
         used = dataclasses.asdict(params) if params is not None else dict(kwargs)
+        armed[0] = False
         return episode.result(spec, name, used)
     episode = Episode(spec.scenario, capture_scene)
+    try:
+        _periods(episode, step, signals, name, home)
+    except RunTimeout as exc:  # the alarm came outside the strategy's calls (in the physics)
+        if not episode.done:
+            episode.fail(strategy_error(exc, f"at t = {episode.k * spec.scenario.timing.period_s:.3f} s"))
+    armed[0] = False
+    return episode.result(spec, built.name, built.parameters)
+
+
+def _periods(episode: Episode, step, signals, name: str, home: str | None) -> None:
+    """The episode's periods: observe, step the strategy, advance (a strategy's fault ends it)."""
     s = None
     while not episode.done:
         obs = episode.observe()
@@ -435,7 +466,10 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
                 u = finite_offset(u, obs.f_obs, obs.f_d)
             if signals is not None:
                 s = signals()
-        except Exception as exc:
+            if home is not None:
+                check_workdir(home)
+        except PLUGIN_FAULTS as exc:
+            check_workdir_quietly(home)
             _reraise_if_ours(exc, name)
             episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
             break
@@ -444,7 +478,6 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
         except SignalError as exc:
             episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
             break
-    return episode.result(spec, built.name, built.parameters)
 
 
 def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list[RunSpec]:

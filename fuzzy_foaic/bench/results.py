@@ -1,19 +1,27 @@
 """Result files: ``results.json``, ``results.csv``, ``table.md``, each written atomically.
 
-A file is written to a temporary name in the same folder, flushed and renamed
-over the old one, so a reader (or an interrupted bench) never sees half a file.
+A file is written to a temporary name in the same folder (created with ``O_EXCL``, never
+through a link), flushed and renamed over the old one, so a reader (or an interrupted bench)
+never sees half a file, and a symbolic link planted at the target is replaced, not followed
+(:func:`atomic_file`, which every file the commands write goes through). No temporary file
+survives the command: SIGINT and SIGTERM wait while one is created or renamed, the command
+removes its own on the way out (:func:`remove_temporaries`), and the next command on a folder
+removes those a killed one left (:func:`lock_output`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import hashlib
 import io
 import json
 import math
 import os
 import platform
+import re
+import stat
 import subprocess
 import sys
 import tempfile
@@ -26,6 +34,7 @@ try:
 except ImportError:  # not POSIX: no output lock
     fcntl = None
 
+from .faults import signals_held
 from .metrics import METRIC_NAMES
 
 PACKAGES = ("fuzzy_foaic", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "scikit-fuzzy", "networkx", "rerun-sdk")
@@ -58,29 +67,93 @@ def probe_writable(folder: Path, option: str, create: bool = True) -> Path:
     return folder
 
 
-def ensure_writable(out_dir: Path) -> Path:
-    """Create ``out_dir`` and prove the result files can be written there, before any run starts."""
-    probe_writable(out_dir, f"--out {out_dir}")
-    for name in RESULT_FILES:
-        if (out_dir / name).is_dir():
-            raise OutputError(f"--out {out_dir}: {out_dir / name} is a folder, where a result file is to be written")
+def ensure_writable(out_dir: Path, names: tuple[str, ...] = RESULT_FILES, option: str = "--out") -> Path:
+    """Create ``out_dir`` and prove the files ``names`` can be written there, before any run
+    starts (:func:`check_output_path` for the folder and each file, then a probe file)."""
+    check_output_path(out_dir, f"{option} {out_dir}", folder=True)
+    probe_writable(out_dir, f"{option} {out_dir}")
+    for name in names:
+        check_output_path(out_dir / name, f"{option} {out_dir}")
     return out_dir
+
+
+def _limits(path: Path) -> tuple[int, int]:
+    """The file system's longest name and path [bytes] where ``path`` would be (255, 4096 unknown)."""
+    where = path.absolute().parent
+    while where != where.parent and not os.path.isdir(where):  # isdir: False, never an error
+        where = where.parent
+    out = []
+    for key, default in (("PC_NAME_MAX", 255), ("PC_PATH_MAX", 4096)):
+        try:
+            out.append(int(os.pathconf(where, key)))
+        except (OSError, ValueError, AttributeError):
+            out.append(default)
+    return out[0], out[1]
+
+
+def check_output_path(path: Path, option: str, folder: bool = False) -> None:
+    """Refuse, before any run, an output path whose names are longer than the file system allows,
+    or that is of the wrong type: a file where a folder is to be made (``folder``), a folder or a
+    pipe or device where a file is to be written (a link there is fine: it is replaced). An
+    :class:`OutputError` naming ``option``."""
+    if "\x00" in str(path):
+        raise OutputError(f"{option}: the path holds a NUL character")
+    name_max, path_max = _limits(path)
+    for part in path.absolute().parts:
+        size = len(os.fsencode(part))
+        if size > name_max:
+            shown = part if len(part) <= 40 else part[:37] + "..."
+            raise OutputError(
+                f"{option}: the name {shown!r} is {size} bytes long; the file system allows at most {name_max}"
+            )
+    size = len(os.fsencode(str(path.absolute())))
+    if size >= path_max:
+        raise OutputError(f"{option}: the path is {size} bytes long; the file system allows less than {path_max}")
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise OutputError(f"{option}: cannot use {path} ({exc.strerror or exc})") from None
+    if folder:
+        if not stat.S_ISDIR(mode) and not (stat.S_ISLNK(mode) and path.is_dir()):
+            raise OutputError(f"{option}: {path} exists and is not a folder")
+    elif stat.S_ISDIR(mode):
+        raise OutputError(f"{option}: {path} is a folder, where a file is to be written")
+    elif not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+        raise OutputError(f"{option}: {path} is not a regular file (a pipe or device), where a file is to be written")
 
 
 @contextlib.contextmanager
 def lock_output(folder: Path, option: str = "--out") -> Iterator[Path]:
     """Hold ``folder``'s lock (:data:`LOCK_FILE`, ``flock``) while the block writes there; a second
     command on the same folder is refused at once with an :class:`OutputError` naming it. The
-    lock goes with the process (exit, crash or kill); the file stays, empty of meaning."""
+    lock goes with the process (exit, crash or kill); the file stays, empty of meaning. A lock
+    path that is a symbolic link or not a regular file is refused (opened with ``O_NOFOLLOW``:
+    nothing outside the folder is written). Once held, the temporary files a killed command
+    left in the folder are removed (:func:`remove_stale`)."""
     if fcntl is None:
         yield folder
         return
     path = folder / LOCK_FILE
+    refused = (
+        f"{option} {folder}: the lock file {path} is a symbolic link or not a regular file; "
+        "remove it (a command writes only a regular file of its own there)"
+    )
+    flags = os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o644)
+        if os.path.islink(path):
+            raise OutputError(refused)
+        fd = os.open(path, flags, 0o644)
     except OSError as exc:
+        if isinstance(exc, OutputError):
+            raise
+        if exc.errno == errno.ELOOP:
+            raise OutputError(refused) from None
         raise OutputError(f"{option} {folder}: cannot create the lock file {path} ({exc.strerror or exc})") from None
     try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OutputError(refused)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -92,6 +165,7 @@ def lock_output(folder: Path, option: str = "--out") -> Iterator[Path]:
             ) from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        remove_stale(folder)
         yield folder
     finally:
         os.close(fd)
@@ -103,26 +177,104 @@ def _umask_mode() -> int:
     return 0o666 & ~mask
 
 
+_TEMPORARY = re.compile(r"^\.(.+)\.[A-Za-z0-9_]{8}\.tmp$|^\.probe-[A-Za-z0-9_]{8}$")
+"""The names of this package's temporary files (:func:`temporary_beside`, the write probe)."""
+
+_PENDING: set[str] = set()
+"""This process's temporary files not yet renamed or removed."""
+
+
+def remove_stale(folder: Path) -> list[str]:
+    """Remove the temporary files (:data:`_TEMPORARY`) a killed command left in ``folder`` (the
+    caller holds its lock); returns their names. Folders and unreadable entries are left."""
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if _TEMPORARY.match(entry.name) and os.path.join(folder, entry.name) not in _PENDING:
+            with contextlib.suppress(OSError):
+                if not entry.is_dir(follow_symlinks=False):
+                    os.unlink(entry.path)
+                    removed.append(entry.name)
+    return removed
+
+
+def remove_temporaries() -> None:
+    """Remove every temporary file this process created and has not renamed (the CLI's way out)."""
+    with signals_held():
+        for tmp in list(_PENDING):
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            _PENDING.discard(tmp)
+
+
 def temporary_beside(path: Path) -> tuple[int, str]:
-    """A temporary file in ``path``'s folder (for an atomic rename), with the usual permissions."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.chmod(tmp, _umask_mode())  # mkstemp makes it private
+    """A temporary file in ``path``'s folder (for an atomic rename), with the usual permissions:
+    created with ``O_EXCL | O_NOFOLLOW`` (``mkstemp``), recorded for :func:`remove_temporaries`."""
+    with signals_held():  # the name cut to 60 characters: the temporary's fits wherever the target's does
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:60]}.", suffix=".tmp")
+        _PENDING.add(tmp)
+    os.fchmod(fd, _umask_mode())  # mkstemp makes it private
     return fd, tmp
+
+
+def _discard(tmp: str) -> None:
+    with signals_held():
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        _PENDING.discard(tmp)
+
+
+def commit(tmp: str, path: Path) -> None:
+    """Rename ``tmp`` over ``path`` (a link there is replaced, not followed)."""
+    with signals_held():
+        os.replace(tmp, path)
+        _PENDING.discard(tmp)
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[str]:
+    """A temporary path beside ``path`` for a writer that takes a file name (Rerun): renamed over
+    ``path`` when the block ends, removed when it raises."""
+    fd, tmp = temporary_beside(path)
+    try:
+        os.close(fd)
+        yield tmp
+        commit(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_file(path: Path, mode: str = "w") -> Iterator:
+    """``path`` written atomically: the block writes the yielded file object (``mode`` ``"w"``
+    text, ``"wb"`` bytes), which is flushed, synced and renamed over ``path`` when it ends."""
+    fd, tmp = temporary_beside(path)
+    try:
+        text = "b" not in mode
+        with os.fdopen(fd, mode, **({"encoding": "utf-8", "newline": ""} if text else {})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        commit(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
 
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file and a rename."""
-    fd, tmp = temporary_beside(path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as fh:
+        fh.write(text)
+
+
+def save_figure_atomic(fig, path: Path, **kwargs) -> None:
+    """A matplotlib figure as PNG at ``path``, atomically (``kwargs`` go to ``savefig``)."""
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, format="png", **kwargs)
 
 
 def environment_metadata() -> dict:

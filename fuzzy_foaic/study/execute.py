@@ -16,7 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -27,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from .._threads import share, thread_environment
 from ..bench.loop import RunResult, RunSpec, check_strategy_tables, run
-from ..bench.results import OutputError, temporary_beside
+from ..bench.results import OutputError, atomic_file
 from ..control.registry import resolve
 from ..scenario import Scenario, ScenarioError
 from .columns import RESULT_COLUMNS, RESULT_METRICS
@@ -249,17 +249,10 @@ def write_table(path: Path, table) -> None:
     import pyarrow.parquet as pq
 
     try:
-        fd, tmp = temporary_beside(path)
+        with atomic_file(path, "wb") as fh:
+            pq.write_table(table, fh)
     except OSError as exc:
-        raise OutputError(f"--out {path.parent}: cannot write there ({exc.strerror or exc})") from None
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        raise OutputError(f"--out {path.parent}: cannot write {path.name} ({exc.strerror or exc})") from None
 
 
 def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:
@@ -323,9 +316,9 @@ def run_ray(
     if not ray.is_initialized():
         try:
             if address:
-                ray.init(address=address, log_to_driver=False)
+                ray.init(address=address, log_to_driver=False, runtime_env=_ray_env())
             else:
-                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
+                ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False, runtime_env=_ray_env())
         except Exception as exc:  # ConnectionError, RuntimeError, ValueError from Ray
             where = f"--address {address}" if address else "a local Ray instance"
             raise StudyRunError(f"--executor ray: cannot start or join {where} ({_first_line(exc)})") from None
@@ -434,3 +427,8 @@ def _progress_bar(total: int, initial: int, enabled: bool):
     from tqdm import tqdm
 
     return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, dynamic_ncols=True)
+
+
+def _ray_env() -> dict:
+    """Ray's workers: their BLAS/OpenMP threads limited before NumPy loads there (:mod:`fuzzy_foaic._threads`)."""
+    return {"env_vars": thread_environment(share())}

@@ -35,13 +35,20 @@ from scipy.special import ndtr, ndtri
 
 from .._check import check_choice, check_int, did_you_mean
 from ..control.registry import builtin_names, resolve
-from ..scenario import Scenario, ScenarioError, scenario_from_dict, with_override
+from ..scenario import Scenario, ScenarioError, check_input_path, scenario_from_dict, with_override
 from ..scenario.schema import extend_tables, read_toml
 from ..scenario.schema import set_dotted as _set_dotted
 
 SAMPLERS = ("sobol", "lhs", "random", "saltelli", "morris")
 KINDS = ("uniform", "loguniform", "normal", "choice")
-MAX_SAMPLES = 1 << 20
+MAX_SAMPLES = 1 << 16
+"""The largest ``N`` (``study.samples``, ``--samples``)."""
+
+MAX_ROWS = 1 << 16
+"""The most sample rows a study plans: ``N``, or the design's ``N (D + 2)`` (Saltelli) and
+``N (D + 1)`` (Morris) for ``D`` varied keys. Each is a validated scenario, planned before any
+run (about a millisecond and some kilobytes each on a 2-core machine), so a study stays within a
+minute and a few hundred MB of planning."""
 
 
 @dataclass(frozen=True)
@@ -151,7 +158,7 @@ def load_study(
 ) -> Study:
     """Read and validate a study file; ``samples`` and ``strategies`` override ``[study]``,
     ``overrides`` (dotted key -> value, as ``--set``) the base scenario."""
-    path = Path(path)
+    path = check_input_path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: study file not found")
     data = read_toml(path)
@@ -168,7 +175,28 @@ def load_study(
     scenario = scenario_from_dict(raw, source=str(path))
     params = _study_params(table, samples, strategies)
     vary = _distributions(table.get("vary"), scenario)
+    check_rows(params, len(vary), "--samples" if samples is not None else "study.samples")
     return Study(scenario.name, scenario, params, vary, str(path), {k: v for k, v in table.items()})
+
+
+def check_rows(params: StudyParams, keys: int, field: str) -> int:
+    """The sample rows of the design (:data:`MAX_ROWS`); a one-line :class:`ScenarioError`
+    naming ``field`` beyond the bound."""
+    n = params.samples
+    extra = {"saltelli": keys + 2, "morris": keys + 1}.get(params.sampler)
+    rows = n * extra if extra else n
+    if rows > MAX_ROWS:
+        design = f" = {n} x ({keys} varied keys + {extra - keys})" if extra else ""
+        raise ScenarioError(
+            f"{field} = {n}: {rows} sample rows{design} with sampler = {params.sampler!r}; "
+            f"allowed: at most {MAX_ROWS} rows (N <= {_largest_n(params.sampler, MAX_ROWS // (extra or 1))})"
+        )
+    return rows
+
+
+def _largest_n(sampler: str, n: int) -> int:
+    """The largest allowed ``N`` up to ``n`` (a power of 2 for the Sobol designs)."""
+    return 1 << (n.bit_length() - 1) if sampler in ("sobol", "saltelli") else n
 
 
 def _study_params(table: dict, samples: int | None, strategies: list[str] | None) -> StudyParams:
@@ -188,13 +216,18 @@ def _study_params(table: dict, samples: int | None, strategies: list[str] | None
         try:
             resolve(s)
         except Exception as exc:  # StrategyError with the known names
+            if strategies:  # the user's --strategy: its own line (--strategy mod:attr: cannot import ...)
+                raise
             raise ScenarioError(f"study.strategies: {exc}") from None
     if len(set(names)) != len(names):
         raise ScenarioError(f"study.strategies: a strategy is named twice in {names}")
     try:
         return StudyParams(n, table.get("seed", 0), table.get("sampler", "sobol"), tuple(names))
     except ValueError as exc:
-        raise ScenarioError(f"study.{exc}") from None
+        text = str(exc)
+        if samples is not None and text.startswith("samples "):  # the user's --samples N
+            raise ScenarioError(f"--{text}") from None
+        raise ScenarioError(f"study.{text}") from None
 
 
 def _distributions(vary: Any, scenario: Scenario) -> tuple[Distribution, ...]:

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..bench.loop import TRACE_NAMES, RunResult
 from ..bench.metrics import METRIC_NAMES
-from ..bench.results import format_value, probe_writable, temporary_beside
+from ..bench.results import atomic_path, check_output_path, ensure_writable, format_value, probe_writable
 from ..plants import mujoco_model_file
 
 APP_ID = "fuzzy_foaic"
@@ -130,14 +130,17 @@ def viewer_available() -> bool:
 
 
 def check_rrd_path(path: Path) -> Path:
-    """Refuse an ``.rrd`` path that cannot be written, before any run starts."""
+    """Refuse an ``.rrd`` path that cannot be written (a folder there, a name over the file
+    system's limit, a folder that is not writable), before any run starts."""
+    check_output_path(path, f"--rerun {path}")
     probe_writable(path.parent if str(path.parent) else Path("."), f"--rerun {path}", create=False)
     return path
 
 
-def check_rrd_dir(folder: Path) -> Path:
-    """Create the recordings folder and prove it can be written, before any run starts."""
-    return probe_writable(folder, f"--rerun {folder}")
+def check_rrd_dir(folder: Path, names: tuple[str, ...] = ()) -> Path:
+    """Create the recordings folder and prove the recordings ``names`` can be written there,
+    before any run starts."""
+    return ensure_writable(folder, names, option="--rerun")
 
 
 # --------------------------------------------------------------------------- writing
@@ -200,20 +203,13 @@ def write_recording(path: Path, results: list[RunResult]) -> None:
         raise ValueError("write_recording: no runs")
     scenario = results[0].spec.scenario
     labels = [r.spec.label for r in results]
-    fd, tmp = temporary_beside(path)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         rec = rr.RecordingStream(APP_ID, recording_id=f"{scenario.name}")
         own = {r.spec.label: tuple(n for n in signal_series(r) if n not in SIGNALS) for r in results}
         rec.save(tmp, default_blueprint=blueprint(labels, own))
         _log_all(rec, results)
         rec.flush()
         rec.disconnect()
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def spawn_viewer(results: list[RunResult]) -> None:
