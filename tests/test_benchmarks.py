@@ -52,7 +52,7 @@ def _result(proc: subprocess.CompletedProcess) -> dict:
 
 
 @pytest.mark.parametrize("script", sorted(TINY))
-def test_check_exits_0_when_met_and_1_when_missed(script):
+def test_check_exits_0_when_met(script):
     met = _run(script, *TINY[script], *ALWAYS_MET[script], "--check")
     assert met.returncode == 0, met.stdout + met.stderr
     doc = _result(met)
@@ -61,6 +61,11 @@ def test_check_exits_0_when_met_and_1_when_missed(script):
         assert f["figure"] in met.stdout and "met" in met.stdout
         assert f["op"] in ("<=", ">=")
 
+
+@pytest.mark.parametrize(
+    "script", [s if s in ("bench_loop", "bench_fuzzy") else pytest.param(s, marks=pytest.mark.slow) for s in sorted(TINY)]
+)  # the verdict is the shared targets module's: two scripts in the default run, every one in make test-all
+def test_check_exits_1_when_missed(script):
     missed = _run(script, *TINY[script], *NEVER_MET[script], "--check")
     assert missed.returncode == 1, missed.stdout + missed.stderr
     doc = _result(missed)

@@ -312,7 +312,7 @@ def test_saltelli_study_gives_sobol_indices(tmp_path):
     assert (out / "sobol.png").is_file()
 
 
-@pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.parametrize("jobs", [pytest.param(1, marks=pytest.mark.slow), 2])  # the pool's case in the default run
 def test_resume_after_sigint_gives_the_uninterrupted_table(tmp_path, jobs):
     vary = '"surface.location_error_m" = { uniform = [-0.004, -0.001] }\n"sensor.noise_std_n" = { uniform = [0.0, 0.2] }'
     path = study_file(tmp_path, vary, 'samples = 16\nseed = 1\nsampler = "sobol"', duration=2.0)

@@ -257,10 +257,10 @@ def test_resume_after_sigint_gives_the_trials_of_an_uninterrupted_run(tmp_path):
     assert not (out / "comparison.md").exists()
 
     settings = Settings(parse_objective("rms_error_pct + 0.5 * overshoot_pct"), budget, 0, 2, 2)
-    resumed = run_tuning(["io-aic"], train, test, settings, out).doc  # one process now: the same trials
+    resumed = run_tuning(["io-aic"], train, test, settings, out, jobs=2).doc  # the same trials
     reference_dir = tmp_path / "reference"
     reference_dir.mkdir()
-    reference = run_tuning(["io-aic"], train, test, settings, reference_dir).doc
+    reference = run_tuning(["io-aic"], train, test, settings, reference_dir, jobs=2).doc
     # exactly N trials, and trial by trial the same parameters and objective values
     assert [t[0] for t in _trials(resumed, "io-aic")] == list(range(budget))
     assert _trials(resumed, "io-aic") == _trials(reference, "io-aic")
