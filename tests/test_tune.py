@@ -226,8 +226,8 @@ def _processes_naming(path: Path, within_s: float) -> list[int]:
 
 
 def test_resume_after_sigint_gives_the_trials_of_an_uninterrupted_run(tmp_path):
-    # 2 s runs so that the tuning lasts a few seconds and the signal lands mid-way
-    train, test = _sets(tmp_path, duration=2.0, contact=1.0)
+    # the signal is sent as soon as the first batch is told (tuning.json), 5 batches before the end
+    train, test = _sets(tmp_path)
     budget = 12
     out = tmp_path / "out"
     args = ["tune", "--strategy", "io-aic", "--train", *train, "--test", *test, "--budget", str(budget),

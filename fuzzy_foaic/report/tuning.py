@@ -39,7 +39,7 @@ def tuning_section(rep, reduced: bool, jobs: int) -> None:
     out = Path(rep.out_dir) / "tuning"
     names = [b.name for b in BUILTINS]
     settings = Settings(parse_objective(DEFAULT_OBJECTIVE), budget, seed=0, batch_size=4,
-                        startup_trials=min(8, budget))
+                        startup_trials=min(8, budget - 1))  # TPE runs at least one trial
     inputs = inputs_record(
         "tuning", strategies=names, train=[TRAIN], test=[TEST], overrides=overrides,
         settings={"objective": DEFAULT_OBJECTIVE, "budget": budget, "seed": settings.seed,
