@@ -4,7 +4,7 @@ The report runs for minutes (see the README for the measured time), in a fixed l
 (the runs of the figures and sweeps, the stability boundary, each study, the tuning). Where
 stderr is not a terminal (a log, CI), each stage is one line, finished when the stage is::
 
-    report [4/7] study onedof-paper-choices: 2496 runs ... 301 s (reused)
+    report [4/7] study onedof-paper-choices: 3072 runs ... 157 s (reused)
 
 In a terminal, each stage is a tqdm bar over its runs (or rows, or trials). The stream carries
 progress only: the report itself (``REPORT.md``) holds no wall-clock figure.
