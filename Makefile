@@ -15,12 +15,16 @@ $(STAMP): pyproject.toml requirements.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[test,ray]'
 	touch $(STAMP)
 
+# Two pytest workers (pytest-xdist), each test file on one of them (its module fixtures run once)
+TEST_WORKERS ?= 2
+TEST_ARGS    := -q -n $(TEST_WORKERS) --dist loadfile
+
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest $(TEST_ARGS)
 
 # The default run and the full-size variants marked slow (see tests/conftest.py)
 test-all: $(STAMP)
-	$(PY) -m pytest -q -m "slow or not slow"
+	$(PY) -m pytest $(TEST_ARGS) -m "slow or not slow"
 
 bench: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic bench
