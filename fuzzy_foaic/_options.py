@@ -40,12 +40,21 @@ RUN_TIMEOUT_MAX_S = 86_400.0
 """The longest ``--run-timeout`` [s] (a day)."""
 
 
-def timeout_option(text: str) -> float:
-    """``--run-timeout``: seconds of wall-clock time, in ``(0, RUN_TIMEOUT_MAX_S]``."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0.0 < value <= RUN_TIMEOUT_MAX_S:
-        raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed seconds in (0, {RUN_TIMEOUT_MAX_S:g}]")
-    return value
+def seconds_option(maximum_s: float):
+    """An argparse type for a duration option: seconds in ``(0, maximum_s]``, else one line naming
+    the allowed range."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not 0.0 < value <= maximum_s:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed seconds in (0, {maximum_s:g}]")
+        return value
+
+    return parse
+
+
+timeout_option = seconds_option(RUN_TIMEOUT_MAX_S)
+"""``--run-timeout``: seconds of wall-clock time, in ``(0, RUN_TIMEOUT_MAX_S]``."""

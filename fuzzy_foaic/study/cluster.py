@@ -14,6 +14,7 @@ import argparse
 import socket
 import time
 
+from .._options import seconds_option
 from ..scenario import ScenarioError
 
 CONNECT_TIMEOUT_S = 30.0
@@ -30,15 +31,8 @@ class ClusterUnreachable(ScenarioError):
     """No Ray cluster answered at ``--address`` within ``--connect-timeout``."""
 
 
-def connect_timeout_option(text: str) -> float:
-    """``--connect-timeout``: seconds in ``(0, CONNECT_TIMEOUT_MAX_S]``."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0.0 < value <= CONNECT_TIMEOUT_MAX_S:
-        raise argparse.ArgumentTypeError(f"{text!r} is out of range: allowed seconds in (0, {CONNECT_TIMEOUT_MAX_S:g}]")
-    return value
+connect_timeout_option = seconds_option(CONNECT_TIMEOUT_MAX_S)
+"""``--connect-timeout``: seconds in ``(0, CONNECT_TIMEOUT_MAX_S]``."""
 
 
 def add_connect_timeout(parser: argparse.ArgumentParser) -> None:
