@@ -13,3 +13,18 @@ from __future__ import annotations
 SAFETY_S = 600.0
 """Seconds any single wait in a test may take before the test gives up (10x or more the idle time
 of the slowest thing awaited: a whole reduced report takes about 50 s on an idle 2-core machine)."""
+
+
+def one_error_line(err: str) -> str:
+    """``err`` as the one ``error: ...`` line a refused command prints (no traceback); returned."""
+    err = err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+def cli(capsys, *args) -> tuple[int, str]:
+    """The command line run in-process: its exit status and what it printed on stderr."""
+    from fuzzy_foaic.cli import main
+
+    code = main(list(args))
+    return code, capsys.readouterr().err

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SAFETY_S
+from conftest import SAFETY_S, cli, one_error_line
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -34,17 +34,6 @@ ROOT = Path(__file__).resolve().parent.parent
 BASE = ROOT / "scenarios" / "onedof-constant.toml"
 SHORT = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
 LINUX = sys.platform.startswith("linux")
-
-
-def _one_error_line(err: str) -> str:
-    err = err.strip()
-    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err, err
-    return err
-
-
-def _cli(capsys, *args) -> tuple[int, str]:
-    code = main(list(args))
-    return code, capsys.readouterr().err
 
 
 # ----------------------------------------------------------------------------- 1, 2: signals, orphans
@@ -304,8 +293,8 @@ def test_3_every_stop_reason_starts_with_its_kind():
     ],
 )
 def test_4_size_and_time_parameters_are_bounded(tmp_path, capsys, key, value, allowed):
-    code, err = _cli(capsys, "run", "onedof-constant", "--set", f"{key}={value}", "--out", str(tmp_path / "o"))
-    err = _one_error_line(err)
+    code, err = cli(capsys, "run", "onedof-constant", "--set", f"{key}={value}", "--out", str(tmp_path / "o"))
+    err = one_error_line(err)
     assert code == 2 and key in err and allowed in err
     assert not (tmp_path / "o").exists()
 
@@ -358,8 +347,8 @@ def test_4_a_long_sweep_validates_every_value_once(tmp_path):
 
 
 def test_4_long_strings_and_big_files_are_refused(tmp_path, capsys):
-    code, err = _cli(capsys, "run", "onedof-constant", "--set", "scenario.description=" + "x" * 50_000, "--out", str(tmp_path))
-    assert code == 2 and "scenario" in _one_error_line(err) and len(err) < 600
+    code, err = cli(capsys, "run", "onedof-constant", "--set", "scenario.description=" + "x" * 50_000, "--out", str(tmp_path))
+    assert code == 2 and "scenario" in one_error_line(err) and len(err) < 600
     big = tmp_path / "big.toml"
     big.write_text(BASE.read_text().replace('description = "', 'description = "' + "y" * 2_000_000))
     with pytest.raises(ScenarioError, match="at most 1000000 bytes"):
@@ -377,7 +366,7 @@ def test_4_too_many_jobs_is_one_error_line(tmp_path, capsys):
         main(["bench", "--jobs", "1000", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert info.value.code == 2
-    assert "--jobs" in _one_error_line(err) and "1000" in err and f"[1, {max_jobs()}]" in err
+    assert "--jobs" in one_error_line(err) and "1000" in err and f"[1, {max_jobs()}]" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -388,8 +377,8 @@ def test_5_deeply_nested_toml_is_one_error_line(tmp_path, capsys):
     for text in ("a = " + "[" * 5000 + "]" * 5000, "[strategy]\nx = " + "{a = " * 900 + "1" + "}" * 900):
         path = tmp_path / "deep.toml"
         path.write_text(text)
-        code, err = _cli(capsys, "run", str(path), "--out", str(tmp_path / "o"))
-        assert code == 2 and "nested deeper" in _one_error_line(err) and str(path) in err
+        code, err = cli(capsys, "run", str(path), "--out", str(tmp_path / "o"))
+        assert code == 2 and "nested deeper" in one_error_line(err) and str(path) in err
     header = tmp_path / "header.toml"
     header.write_text("[" + ".".join(["a"] * 3000) + "]\nx = 1\n")
     with pytest.raises(ScenarioError, match="nested deeper than 8"):
@@ -402,22 +391,22 @@ def test_5_a_long_extends_chain_is_one_error_line(tmp_path, capsys):
     (tmp_path / "s0.toml").write_text(BASE.read_text())
     for i in range(1, 1200):
         (tmp_path / f"s{i}.toml").write_text(f'[scenario]\nextends = "s{i - 1}.toml"\nname = "s{i}"\n')
-    code, err = _cli(capsys, "run", str(tmp_path / "s1199.toml"), "--out", str(tmp_path / "o"))
-    assert code == 2 and "extends chain is longer than 16" in _one_error_line(err)
+    code, err = cli(capsys, "run", str(tmp_path / "s1199.toml"), "--out", str(tmp_path / "o"))
+    assert code == 2 and "extends chain is longer than 16" in one_error_line(err)
     assert load_scenario(tmp_path / "s16.toml").name == "s16"  # 16 files above it: allowed
 
 
 def test_5_non_utf8_file_names_the_file(tmp_path, capsys):
     path = tmp_path / "latin1.toml"
     path.write_bytes(BASE.read_bytes().replace(b"1-DOF slider", b"1-DOF gl\xeessi\xe8re"))
-    code, err = _cli(capsys, "run", str(path), "--out", str(tmp_path / "o"))
-    assert code == 2 and str(path) in _one_error_line(err) and "UTF-8" in err
+    code, err = cli(capsys, "run", str(path), "--out", str(tmp_path / "o"))
+    assert code == 2 and str(path) in one_error_line(err) and "UTF-8" in err
 
 
 def test_5_results_json_that_is_a_folder_is_refused_before_running(tmp_path, capsys):
     (tmp_path / "o" / "results.json").mkdir(parents=True)
-    code, err = _cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(tmp_path / "o"))
-    assert code == 2 and "results.json" in _one_error_line(err)
+    code, err = cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(tmp_path / "o"))
+    assert code == 2 and "results.json" in one_error_line(err)
 
 
 @pytest.mark.parametrize("fault", ["folder deleted", "results.json became a folder"])
@@ -443,8 +432,8 @@ def test_5_and_6_names_that_become_files_are_checked_at_load(tmp_path, capsys):
         path = tmp_path / "named.toml"
         path.write_text(BASE.read_text().replace('name = "onedof-constant"', f"name = {json.dumps(name)}"))
         rec = tmp_path / "rec"
-        code, err = _cli(capsys, "bench", str(path), "--rerun", str(rec), "--jobs", "1", "--out", str(tmp_path / "o"))
-        assert code == 2 and "scenario.name" in _one_error_line(err), name
+        code, err = cli(capsys, "bench", str(path), "--rerun", str(rec), "--jobs", "1", "--out", str(tmp_path / "o"))
+        assert code == 2 and "scenario.name" in one_error_line(err), name
         assert not (tmp_path / "escaped.rrd").exists() and not (tmp_path / "o").exists()
 
 
@@ -465,7 +454,7 @@ def test_7_a_second_bench_on_the_same_folder_is_refused_at_once(tmp_path):
             capture_output=True, text=True, timeout=SAFETY_S,
         )  # fmt: skip
         assert second.returncode == 2
-        err = _one_error_line(second.stderr)
+        err = one_error_line(second.stderr)
         assert str(out) in err and "another fuzzy-foaic command" in err and f"pid {first.pid}" in err
     finally:
         os.kill(first.pid, signal.SIGINT)
@@ -647,7 +636,7 @@ def test_study_and_tune_options_are_bounded_like_the_bench(tmp_path, capsys, arg
     with pytest.raises(SystemExit) as info:
         main(args)
     assert info.value.code == 2
-    err = _one_error_line(capsys.readouterr().err)
+    err = one_error_line(capsys.readouterr().err)
     assert f"argument {option}: " in err and ("range" in err or "folder path" in err)
     assert not any(tmp_path.iterdir())
 
@@ -682,8 +671,8 @@ def test_study_and_tune_refuse_a_folder_another_command_writes(tmp_path, capsys,
         "tune": [*TUNE, "--budget", "1", "--jobs", "1", "--out", str(out)],
     }[command]
     with lock_output(out):
-        code, err = _cli(capsys, *args)
-    assert code == 2 and "another fuzzy-foaic command" in _one_error_line(err) and str(out) in err
+        code, err = cli(capsys, *args)
+    assert code == 2 and "another fuzzy-foaic command" in one_error_line(err) and str(out) in err
     assert sorted(p.name for p in out.iterdir()) == [".fuzzy-foaic.lock"]
 
 
@@ -693,4 +682,4 @@ def test_a_full_standard_output_is_one_error_line():
         proc = subprocess.run([sys.executable, "-m", "fuzzy_foaic", "list"], stdout=full, stderr=subprocess.PIPE,
                               text=True, timeout=SAFETY_S)  # fmt: skip
     assert proc.returncode == 1
-    assert "cannot write the standard output" in _one_error_line(proc.stderr)
+    assert "cannot write the standard output" in one_error_line(proc.stderr)

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import SAFETY_S
+from conftest import SAFETY_S, cli, one_error_line
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -30,17 +30,6 @@ LINUX = sys.platform.startswith("linux")
 SHORT = ["--set", "timing.duration_s=0.3", "--set", "timing.contact_stage_s=0.1", "--set", "plant.contact_lost_max_fraction=1.0"]
 """A 1-DOF run of 75 periods: about 0.05 s (too short to reach contact for some laws and probes:
 the contact-loss share bound is off)."""
-
-
-def _one_error_line(err: str) -> str:
-    err = err.strip()
-    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err, err
-    return err
-
-
-def _cli(capsys, *args) -> tuple[int, str]:
-    code = main(list(args))
-    return code, capsys.readouterr().err
 
 
 def _temporaries(folder: Path) -> list[str]:
@@ -56,9 +45,9 @@ def test_1_a_planted_lock_symlink_is_refused_and_its_target_untouched(tmp_path, 
     out.mkdir()
     victim.write_text("precious\n")
     (out / LOCK_FILE).symlink_to(victim)
-    code, err = _cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
+    code, err = cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
     assert code == 2
-    assert "is a symbolic link or not a regular file" in _one_error_line(err)
+    assert "is a symbolic link or not a regular file" in one_error_line(err)
     assert victim.read_text() == "precious\n"
     assert not (out / "results.json").exists()
 
@@ -75,9 +64,9 @@ def test_1_a_non_regular_lock_is_refused(tmp_path, capsys, kind):
         lock.mkdir()
     else:
         lock.symlink_to(tmp_path / "nowhere")
-    code, err = _cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
+    code, err = cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
     assert code == 2
-    assert "lock file" in _one_error_line(err)
+    assert "lock file" in one_error_line(err)
     assert not (tmp_path / "nowhere").exists()
 
 
@@ -89,7 +78,7 @@ def test_1_links_at_every_written_file_are_replaced_not_followed(tmp_path, capsy
     for name in names:
         (outside / name).write_text("precious\n")
         (out / name).symlink_to(outside / name)
-    code, _ = _cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
+    code, _ = cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
     assert code == 0
     for name in names:
         assert not (out / name).is_symlink() and (out / name).stat().st_size > 0
@@ -235,7 +224,7 @@ def test_2_a_stale_temporary_from_a_killed_command_is_removed_by_the_next(tmp_pa
     for name in stale:
         (out / name).write_text("left by SIGKILL")
     (out / "mine.tmp").write_text("not ours")
-    code, _ = _cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
+    code, _ = cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(out), *SHORT)
     assert code == 0
     assert _temporaries(out) == ["mine.tmp"]
 
@@ -274,24 +263,24 @@ def test_4_a_plugin_that_fails_to_import_is_one_line_before_any_run(tmp_path, ca
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     out = tmp_path / "out"
-    code, err = _cli(capsys, "bench", "onedof-constant", "--strategy", "io-ic", "--strategy", f"{module}:Attr",
+    code, err = cli(capsys, "bench", "onedof-constant", "--strategy", "io-ic", "--strategy", f"{module}:Attr",
                      "--out", str(out), *SHORT)  # fmt: skip
     assert code == 2
-    line = _one_error_line(err)
+    line = one_error_line(err)
     assert line.startswith(f"error: --strategy {module}:Attr: cannot import {module}: {what}"), line
     assert not (out / "results.json").exists()  # before any run
     # --debug adds the module's own traceback, then the same line
-    code, err = _cli(capsys, "bench", "onedof-constant", "--strategy", f"{module}:Attr", "--out", str(out), "--debug")
+    code, err = cli(capsys, "bench", "onedof-constant", "--strategy", f"{module}:Attr", "--out", str(out), "--debug")
     assert code == 2 and "Traceback" in err and err.strip().splitlines()[-1] == line
     assert f"{module}.py" in err
 
 
 @pytest.mark.parametrize("spec", ["../../etc/passwd:A", "/etc/passwd:A", ".rel:A", "a..b:A", "a/b:A", "a\x00b:A"])
 def test_4_a_path_as_module_name_is_one_line(capsys, spec):
-    code, err = _cli(capsys, "run", "onedof-constant", "--strategy", spec, *SHORT)
+    code, err = cli(capsys, "run", "onedof-constant", "--strategy", spec, *SHORT)
     assert code == 2
     module = spec.rpartition(":")[0]
-    assert _one_error_line(err).startswith(f"error: --strategy {spec}: cannot import {module}: ValueError: not a module name")
+    assert one_error_line(err).startswith(f"error: --strategy {spec}: cannot import {module}: ValueError: not a module name")
 
 
 def test_4_study_and_tune_say_the_same(tmp_path, capsys, monkeypatch):
@@ -299,12 +288,12 @@ def test_4_study_and_tune_say_the_same(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     expected = "error: --strategy h28_exits2:A: cannot import h28_exits2: SystemExit: 7"
-    code, err = _cli(capsys, "study", "onedof-paper-choices", "--strategy", "h28_exits2:A", "--samples", "2",
+    code, err = cli(capsys, "study", "onedof-paper-choices", "--strategy", "h28_exits2:A", "--samples", "2",
                      "--out", str(tmp_path / "s"))  # fmt: skip
-    assert code == 2 and _one_error_line(err) == expected
-    code, err = _cli(capsys, "tune", "--strategy", "h28_exits2:A", "--train", "tuning/train", "--test", "tuning/test",
+    assert code == 2 and one_error_line(err) == expected
+    code, err = cli(capsys, "tune", "--strategy", "h28_exits2:A", "--train", "tuning/train", "--test", "tuning/test",
                      "--budget", "2", "--out", str(tmp_path / "t"))  # fmt: skip
-    assert code == 2 and _one_error_line(err) == expected
+    assert code == 2 and one_error_line(err) == expected
     assert not (tmp_path / "s" / "study.parquet").exists()
 
 
@@ -358,9 +347,9 @@ def test_3_11_output_paths_are_refused_before_any_run_and_no_result_file_is_writ
         out = tmp_path / LONG / "x"
         args = ["run", "onedof-constant", *SHORT, "--out", str(out)]
         expected = "bytes long; the file system allows at most"
-    code, err = _cli(capsys, *args)
+    code, err = cli(capsys, *args)
     assert code == 2
-    assert expected in _one_error_line(err)
+    assert expected in one_error_line(err)
     assert not os.path.exists(out) or _no_result_files(out)
 
 
@@ -373,28 +362,28 @@ def test_3_an_input_path_over_the_name_limit_is_one_line(tmp_path, capsys, comma
         "tune": ["tune", "--strategy", "io-ic", "--train", LONG, "--test", "tuning/test", "--budget", "2",
                  "--out", str(tmp_path / "t")],
     }[command]  # fmt: skip
-    code, err = _cli(capsys, *args)
+    code, err = cli(capsys, *args)
     assert code == 2
-    assert "not a usable path (File name too long" in _one_error_line(err)
+    assert "not a usable path (File name too long" in one_error_line(err)
 
 
 def test_3_study_and_tune_folders_are_checked_before_any_run(tmp_path, capsys):
     study_out = tmp_path / "s"
     (study_out / "study.parquet").mkdir(parents=True)
-    code, err = _cli(capsys, "study", "onedof-paper-choices", "--samples", "2", "--out", str(study_out))
-    assert code == 2 and "study.parquet is a folder" in _one_error_line(err)
+    code, err = cli(capsys, "study", "onedof-paper-choices", "--samples", "2", "--out", str(study_out))
+    assert code == 2 and "study.parquet is a folder" in one_error_line(err)
     tune_out = tmp_path / "t"
     tune_out.mkdir()
     (tune_out / "optuna.log").symlink_to(tmp_path / "elsewhere.log")
-    code, err = _cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
+    code, err = cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
                      "--budget", "2", "--out", str(tune_out))  # fmt: skip
-    assert code == 2 and "optuna.log is a symbolic link" in _one_error_line(err)
+    assert code == 2 and "optuna.log is a symbolic link" in one_error_line(err)
     assert not (tmp_path / "elsewhere.log").exists()
     (tune_out / "optuna.log").unlink()
     (tune_out / "io-ic.toml").mkdir()
-    code, err = _cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
+    code, err = cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
                      "--budget", "2", "--out", str(tune_out))  # fmt: skip
-    assert code == 2 and "io-ic.toml is a folder" in _one_error_line(err)
+    assert code == 2 and "io-ic.toml is a folder" in one_error_line(err)
 
 
 _name = st.one_of(
@@ -501,7 +490,7 @@ def plugin_dir(tmp_path, monkeypatch):
                          ids=["in-process", "worker", "batch"])  # fmt: skip
 def test_5_sys_exit_in_step_is_that_strategys_error(plugin_dir, capsys, where):
     out = plugin_dir / "out"
-    code, err = _cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Exits",
+    code, err = cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Exits",
                      "--strategy", "io-ic", "--out", str(out), *SHORT)  # fmt: skip
     assert code == 1, err
     doc = json.loads((out / "results.json").read_text())
@@ -513,7 +502,7 @@ def test_5_sys_exit_in_step_is_that_strategys_error(plugin_dir, capsys, where):
 
 @pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "1", "--engine", "batch"]], ids=["run", "batch"])
 def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin_dir, capsys, where):
-    code, err = _cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Moves",
+    code, err = cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Moves",
                      "--strategy", "io-ic", "--out", "rel-out", *SHORT)  # fmt: skip
     assert code == 1, err
     assert Path.cwd() == plugin_dir  # restored
@@ -538,10 +527,10 @@ def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin
     ids=["5000-terms", "5000-parentheses", "200-signs", "300-parentheses"],
 )
 def test_8_a_deep_or_long_objective_is_one_line(tmp_path, capsys, text, expected):
-    code, err = _cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
+    code, err = cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
                      "--budget", "2", "--out", str(tmp_path / "t"), f"--objective={text}")  # fmt: skip
     assert code == 2
-    line = _one_error_line(err)
+    line = one_error_line(err)
     assert line.startswith("error: --objective ") and expected in line and len(line) < 400
 
 
@@ -567,8 +556,8 @@ def test_8_the_bounds_leave_room_for_real_objectives():
 )  # fmt: skip
 def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_path, capsys, samples, expected):
     t0 = time.perf_counter()
-    code, err = _cli(capsys, "study", "onedof-paper-choices", "--samples", samples, "--out", str(tmp_path / "s"))
-    assert code == 2 and _one_error_line(err) == expected
+    code, err = cli(capsys, "study", "onedof-paper-choices", "--samples", samples, "--out", str(tmp_path / "s"))
+    assert code == 2 and one_error_line(err) == expected
     assert time.perf_counter() - t0 < 20.0  # a safety net: the refusal comes before any planning (was 30 s and more)
     assert not (tmp_path / "s").exists()
 
@@ -596,7 +585,7 @@ def test_10_run_timeout_stops_a_sleeping_plugin_and_the_others_go_on(tmp_path, c
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     out = tmp_path / "out"
-    code, err = _cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_sleepy:Sleepy",
+    code, err = cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_sleepy:Sleepy",
                      "--strategy", "io-ic", "--out", str(out), "--run-timeout", "0.5", *SHORT)  # fmt: skip
     assert code == 1, err
     by = {r["strategy"]: r for r in json.loads((out / "results.json").read_text())["runs"]}
@@ -614,9 +603,9 @@ def test_10_run_timeout_is_off_by_default_and_checked(capsys):
         with pytest.raises(SystemExit) as exc:
             main(["run", "onedof-constant", "--run-timeout", bad])
         assert exc.value.code == 2
-        assert "--run-timeout" in _one_error_line(capsys.readouterr().err)
-    code, err = _cli(capsys, "bench", "onedof-constant", "--engine", "batch", "--run-timeout", "5", *SHORT)
-    assert code == 2 and "--run-timeout: not with --engine batch" in _one_error_line(err)
+        assert "--run-timeout" in one_error_line(capsys.readouterr().err)
+    code, err = cli(capsys, "bench", "onedof-constant", "--engine", "batch", "--run-timeout", "5", *SHORT)
+    assert code == 2 and "--run-timeout: not with --engine batch" in one_error_line(err)
 
 
 # ----------------------------------------------------------------------------- 7: a Ray address where nothing listens
@@ -639,9 +628,9 @@ def test_7_an_address_where_nothing_listens_is_one_line_after_the_bounded_wait(t
         "tune": ["tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test", "--budget", "2",
                  *common],
     }[command]  # fmt: skip
-    code, err = _cli(capsys, *args)
+    code, err = cli(capsys, *args)
     assert code == 2
-    assert _one_error_line(err) == f"error: --address {address}: no Ray cluster answered within 1 s"
+    assert one_error_line(err) == f"error: --address {address}: no Ray cluster answered within 1 s"
     assert not any((tmp_path / "o").glob("*.parquet")) and not (tmp_path / "o" / "tuning.json").exists()
 
 
