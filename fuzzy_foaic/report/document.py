@@ -7,9 +7,10 @@ Every section module adds to one :class:`Report` (text, figures, claims); the as
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
-from ..bench.results import save_figure_atomic
+from ..bench.results import save_figure_atomic, source_digest
 from .progress import Progress
 
 
@@ -33,6 +34,12 @@ class Report:
     sections: list[str] = field(default_factory=list)
     claims: list[Claim] = field(default_factory=list)
     figures: list[str] = field(default_factory=list)
+
+    @cached_property
+    def code_sha256(self) -> str:
+        """The package's :func:`~fuzzy_foaic.bench.results.source_digest`, read once per report
+        (every reused stage records it)."""
+        return source_digest()
 
     def figure(self, fig, name: str, caption: str) -> None:
         import matplotlib.pyplot as plt

@@ -22,14 +22,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..bench.results import source_digest, write_atomic
+from ..bench.results import write_atomic
 
 INPUTS_NAME = "report-inputs.json"
 
 
-def inputs_record(kind: str, **parts: Any) -> dict:
-    """What decides a stage's numbers: ``parts`` (JSON-able) and the code's digest."""
-    return {"kind": kind, **parts, "code_sha256": source_digest()}
+def inputs_record(rep, kind: str, **parts: Any) -> dict:
+    """What decides a stage of the report ``rep``: ``parts`` (JSON-able) and the code's digest."""
+    return {"kind": kind, **parts, "code_sha256": rep.code_sha256}
 
 
 def reusable(folder: Path, inputs: dict, fresh: bool, needs: tuple[str, ...] = ()) -> bool:
@@ -59,7 +59,7 @@ def study_stage(rep, study, out: Path, jobs: int):
     from ..study.execute import TABLE_NAME, make_plan, run_study
 
     plan = make_plan(study)
-    inputs = inputs_record("study", fingerprint=plan.fingerprint)
+    inputs = inputs_record(rep, "study", fingerprint=plan.fingerprint)
     with rep.progress.stage(f"study {study.name}", len(plan.samples) * len(plan.strategies)) as stage:
         reuse = reusable(out, inputs, rep.fresh, needs=(TABLE_NAME,))
         if not reuse:

@@ -41,7 +41,7 @@ def tuning_section(rep, reduced: bool, jobs: int) -> None:
     settings = Settings(parse_objective(DEFAULT_OBJECTIVE), budget, seed=0, batch_size=4,
                         startup_trials=min(8, budget - 1))  # TPE runs at least one trial
     inputs = inputs_record(
-        "tuning", strategies=names, train=[TRAIN], test=[TEST], overrides=overrides,
+        rep, "tuning", strategies=names, train=[TRAIN], test=[TEST], overrides=overrides,
         settings={"objective": DEFAULT_OBJECTIVE, "budget": budget, "seed": settings.seed,
                   "batch_size": settings.batch_size, "startup_trials": settings.startup_trials},
     )  # fmt: skip
