@@ -194,9 +194,7 @@ class VectorGroup:
     def observe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
         listed = rows.tolist()
-        sd = _gather(self.sensor_views, listed)
-        rot = _gather(self.xmat_views, listed)
-        tip = _gather(self.tip_views, listed)
+        sd, rot, tip = self._sensor_state(listed)
         fa, aa = self.force_adr, self.accel_adr
         m = self.tool_mass[rows]
         n = self.normal[rows]
@@ -210,8 +208,7 @@ class VectorGroup:
         )
         on = self.friction_on[rows]
         if on.any():
-            views = self.force_views
-            forces = _gather(views, listed)
+            forces = self._friction_forces(listed)
             d = self.directions[rows]
             total = 0.0
             for a in range(4):
@@ -227,8 +224,7 @@ class VectorGroup:
         """The inner loop's torques of ``rows`` towards ``x_c`` [m along n]: ``(len(rows), nv)``."""
         self.x_c[rows] = x_c
         listed = rows.tolist()
-        qpos = _gather(self.qpos_views, listed)
-        qvel = _gather(self.qvel_views, listed)
+        qpos, qvel = self._joint_state(listed)
         qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
         first = ~self.started[rows]
         q1 = np.where(first[:, None], qr, self.q_ref_prev[rows])
@@ -239,8 +235,7 @@ class VectorGroup:
         self.v_ref_prev[rows] = v_ref
         self.started[rows] = True
         ff = self.feedforward[rows]
-        rnea, handles = pin.rnea, self.ct_handles
-        tau = np.array([rnea(*handles[j], a) for j, a in zip(listed, a_cmd)])
+        tau = self._inverse_dynamics(listed, a_cmd)
         comp = self.compensate[rows]
         if comp.any():
             tau = np.where(comp[:, None], tau + self.damping[rows] * qvel, tau)
@@ -273,8 +268,7 @@ class VectorGroup:
         px = self.surface_x[rows] + x_c
         pz = self.height[rows]
         listed = rows.tolist()
-        tip = _gather(self.tip_views, listed)
-        tip_axis = _gather(self.tip_xmat_views, listed)[:, 2]
+        tip, tip_axis = self._tip_state(listed)
         ey, ez = tip[:, 1] - py, tip[:, 2] - pz
         slot = self.path_count[rows]
         self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
@@ -288,15 +282,7 @@ class VectorGroup:
         count = len(rows)
         # the IK step: Pinocchio's kinematics per world, the algebra over all
         q = self.q_ik[rows]
-        fid, local = self.frame_id, pin.LOCAL
-        jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
-        poses, jacs = [], []
-        for (model, data), qk in zip([self.pin_pairs[j] for j in rows.tolist()], q):
-            jacobians(model, data, qk)  # also the forward kinematics
-            poses.append(placement(model, data, fid).homogeneous)
-            jacs.append(frame_jacobian(model, data, fid, local))
-        pose = np.array(poses)
-        jac6 = np.array(jacs)
+        pose, jac6 = self._frame_kinematics(rows.tolist(), q)
         jac = jac6[:, :5]
         rot = pose[:, :3, :3]
         trans = pose[:, :3, 3]
@@ -329,10 +315,67 @@ class VectorGroup:
             ranges = np.stack([-limit, limit], axis=1)[:, None, :].repeat(4, axis=1)  # (n, 4, 2)
             self.directions[rows[on]] = gear[on]
         off = self.friction_on[rows] & ~on
-        datas, step, velocity = self.datas, mujoco.mj_step, mujoco.mj_objectVelocity
         listed = rows.tolist()
-        midpoints = [datas[j].time + self.half_span[j] for j in listed]
-        solref0 = self._solref0(listed, midpoints)
+        solref0 = self._solref0(listed, self._midpoints(listed))
+        friction = (gear, damping, ranges) if aimed else None
+        times = self._physics(rows, listed, tau, solref0, on, off, friction)
+        if aimed:
+            for k in np.nonzero(on)[0].tolist():
+                j = listed[k]
+                if self.keep_directions[j]:
+                    self.plants[j]._friction._directions = tuple(tuple(g) for g in gear[k].tolist())
+        self.time_s[rows] += self.period_s
+        self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
+
+    # ------------------------------------------------------------------ the calls into MuJoCo and Pinocchio
+    # (one loop over the worlds each; :class:`~fuzzy_foaic.plants.warp.WarpGroup` makes them device calls)
+
+    def _sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The worlds' sensor data ``(n, nsensordata)``, the sensor site's rotation (n, 9, row-major)
+        and the tip's position (n, 3) [m, world]."""
+        return _gather(self.sensor_views, listed), _gather(self.xmat_views, listed), _gather(self.tip_views, listed)
+
+    def _friction_forces(self, listed: list[int]) -> np.ndarray:
+        """The friction actuators' forces (n, 4) [N] (zeros for a world without them)."""
+        return _gather(self.force_views, listed)
+
+    def _joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
+        return _gather(self.qpos_views, listed), _gather(self.qvel_views, listed)
+
+    def _tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The tip's position (n, 3) [m, world] and its axis' world-x component (n,)."""
+        return _gather(self.tip_views, listed), _gather(self.tip_xmat_views, listed)[:, 2]
+
+    def _inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
+        """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state
+        (Pinocchio's ``rnea``, the scaled masses)."""
+        rnea, handles = pin.rnea, self.ct_handles
+        return np.array([rnea(*handles[j], a) for j, a in zip(listed, a_cmd)])
+
+    def _frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)."""
+        fid, local = self.frame_id, pin.LOCAL
+        jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
+        poses, jacs = [], []
+        for (model, data), qk in zip([self.pin_pairs[j] for j in listed], q):
+            jacobians(model, data, qk)  # also the forward kinematics
+            poses.append(placement(model, data, fid).homogeneous)
+            jacs.append(frame_jacobian(model, data, fid, local))
+        return np.array(poses), np.array(jacs)
+
+    def _midpoints(self, listed: list[int]) -> list[float]:
+        """Each world's physics clock at its period's midpoint [s] (where ``k_e`` is taken)."""
+        datas = self.datas
+        return [datas[j].time + self.half_span[j] for j in listed]
+
+    def _physics(self, rows, listed, tau, solref0, on, off, friction) -> np.ndarray:
+        """Write the torques, the surface ``solref`` and the friction's aim (``friction``: gears,
+        dampers and ranges where ``on``; zeroed where ``off``), run each world's period, read its
+        normal force and tip velocity; returns the worlds' physics clocks [s]."""
+        datas, step, velocity = self.datas, mujoco.mj_step, mujoco.mj_objectVelocity
+        if friction is not None:
+            gear, damping, ranges = friction
         on_l, off_l = on.tolist(), off.tolist()
         fn_out = self.fn
         handles = self.step_handles
@@ -345,8 +388,6 @@ class VectorGroup:
                 self.gear_views[j][:] = gear[k]
                 self.bias_views[j][:] = damping[k]
                 self.range_views[j][:] = ranges[k]
-                if self.keep_directions[j]:
-                    self.plants[j]._friction._directions = tuple(tuple(g) for g in gear[k].tolist())
             elif off_l[k]:
                 self.bias_views[j][:] = 0.0
                 self.range_views[j][:] = 0.0
@@ -361,9 +402,7 @@ class VectorGroup:
                 fn_out[j] = self.plants[j].surface.normal_force(d)
             if vel6 is not None:
                 velocity(m, d, _SITE, tip, vel6, 0)
-        self.time_s[rows] += self.period_s
-        times = np.array([datas[j].time for j in listed])
-        self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
+        return np.array([datas[j].time for j in listed])
 
     def _solref0(self, rows: list[int], midpoints: list[float]) -> list[float]:
         """The surface ``solref[0]`` of each world for its period's midpoint: ``-k_e(t) s``
