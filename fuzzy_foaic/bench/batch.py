@@ -71,12 +71,15 @@ def _check_batch(specs: Sequence[RunSpec]) -> float:
     return periods.pop()
 
 
-def run_lockstep(specs: Sequence[RunSpec], traces: bool = True) -> list[RunResult]:
+def run_lockstep(
+    specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco", device: str | None = None
+) -> list[RunResult]:
     """Simulate every run of ``specs`` in lockstep; the results in the order given, each what
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can
     differ in the last bits). ``traces = False`` keeps only what the metrics need (``t``, ``f_e``,
-    ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly."""
-    return Lockstep(specs, traces).run()
+    ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``
+    and ``device``: the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`; ``docs/warp.md``)."""
+    return Lockstep(specs, traces, backend=backend, device=device).run()
 
 
 class Lockstep:
@@ -87,14 +90,21 @@ class Lockstep:
     environment, :mod:`fuzzy_foaic.gym.vector`); each world keeps its own period count, and
     :meth:`restart` gives a world its next run in place."""
 
-    def __init__(self, specs: Sequence[RunSpec], traces: bool = True, strategies: bool = True) -> None:
+    def __init__(
+        self,
+        specs: Sequence[RunSpec],
+        traces: bool = True,
+        strategies: bool = True,
+        backend: str = "mujoco",
+        device: str | None = None,
+    ) -> None:
         self.period_s = _check_batch(specs)
         self.start = time.perf_counter()
         self.specs = list(specs)
         self.traces = traces
         scenarios = [s.scenario for s in specs]
         self.groups = StrategyGroups(specs, signals=traces) if strategies else None
-        self.plants = PlantBatch(scenarios)
+        self.plants = PlantBatch(scenarios, backend=backend, device=device)
         n = self.n = len(specs)
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
         self.steps = np.zeros(n, dtype=np.intp)

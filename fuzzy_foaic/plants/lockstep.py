@@ -20,6 +20,8 @@ from .kinds import make_plant
 from .vector import VectorGroup, vector_key
 
 MAX_VALUE = Plant.MAX_VALUE
+BACKENDS = ("mujoco", "warp")
+"""The physics of a batch: MuJoCo's C library world by world, or MuJoCo Warp on a device (``docs/warp.md``)."""
 
 
 class PlantBatch:
@@ -29,11 +31,19 @@ class PlantBatch:
         scenarios: one validated scenario per world.
         vectorise: step the worlds that allow it as arrays (``False``: every world through its
             plant's methods, the single run's own code; for tests).
+        backend: ``"mujoco"`` (C MuJoCo per world, float64) or ``"warp"`` (MuJoCo Warp, every
+            group's worlds in one device call, float32: :mod:`~fuzzy_foaic.plants.warp`).
+        device: the Warp device for ``backend = "warp"`` (``"cpu"``, ``"cuda"``; ``None``: CUDA where present).
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], vectorise: bool = True) -> None:
+    def __init__(
+        self, scenarios: Sequence[Scenario], vectorise: bool = True, backend: str = "mujoco", device: str | None = None
+    ) -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"--backend {backend!r} is not allowed: choose {' or '.join(BACKENDS)}")
         self.plants: list[Plant] = [make_plant(sc) for sc in scenarios]
-        self._vectorise = vectorise
+        self.backend = backend
+        self._vectorise = vectorise = vectorise or backend == "warp"
         self.x_r = np.array([p.reference_position for p in self.plants])
         """Each world's reference ``x_r`` [m along its normal]."""
         self._ramp = np.zeros((len(self.plants), 2))
@@ -41,11 +51,24 @@ class PlantBatch:
         for i, p in enumerate(self.plants):
             self._set_approach(i, p)
         keys: dict[tuple, list[int]] = {}
+        grouping = vector_key
+        if backend == "warp":
+            from .warp import resolve_device, warp_key
+
+            grouping = warp_key
+            device = resolve_device(device)
         for i, p in enumerate(self.plants):
-            key = vector_key(p) if vectorise else None
+            key = grouping(p) if vectorise else None
             if key is not None:  # else stepped through its plant's own methods
                 keys.setdefault(key, []).append(i)
-        self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]
+            elif backend == "warp":
+                raise ValueError(f"--backend warp: world {i}'s plant ({type(p).__name__}) has no batched form")
+        if backend == "warp":
+            from .warp import WarpGroup
+
+            self.groups = [WarpGroup([self.plants[i] for i in members], device) for members in keys.values()]
+        else:
+            self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]
         self._group_of = np.full(len(self.plants), -1, dtype=np.intp)
         """Each world's group (-1: stepped through its plant's methods)."""
         self._row_of = np.zeros(len(self.plants), dtype=np.intp)

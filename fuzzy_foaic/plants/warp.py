@@ -1,0 +1,382 @@
+"""The batched engine's physics on MuJoCo Warp: every world of a group in one device call (``--backend warp``).
+
+A :class:`WarpGroup` is a :class:`~fuzzy_foaic.plants.vector.VectorGroup` whose calls into MuJoCo
+and Pinocchio are device calls over all its worlds (``docs/warp.md``):
+
+- **the physics**: MuJoCo Warp's ``step``, ``substeps`` times a period, for every world at once
+  (on CUDA captured once as a graph); the surface ``solref``, the torques and the friction
+  actuators' aim written as batched model and data fields;
+- **the inner loop's dynamics**: the computed torque ``M(q) a + C(q, v) v + g(q)`` from MuJoCo Warp's
+  ``rne`` on the controller's model (the truth's with scaled masses, as Pinocchio's), plus the
+  armature term Pinocchio's ``rnea`` has;
+- **the IK's kinematics**: the tip frame's pose and Jacobian from MuJoCo Warp's ``kinematics`` on the
+  controller's model.
+
+What the strategies, the sensor stages, the guard, the IK's damped solve and the checks need comes
+to the host once a period (one read of the state and of the sensors after the physics, one of the
+controller's kinematics and one of its torques); they run there in float64 over arrays, the
+arithmetic of the CPU engine. The device computes in float32. A world whose plant code reads its
+MuJoCo data (a workpiece's geometry, the force feed-forward, a force-based normal estimate) gets
+the device's state copied into its host ``MjData`` each period. MuJoCo Warp does not reset a
+diverging world: its non-finite state stops it as ``diverged``, as in the CPU engine.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from .base import Plant
+from .vector import VectorGroup, vector_key
+from .warp_model import BatchedModel, controller_model, structure_key
+
+CONTACTS_PER_WORLD = 16
+"""Contacts allotted to each world on the device (the arms touch the surface with one tip geom)."""
+ROWS_PER_WORLD = 64
+"""Constraint rows allotted to each world (one per frictionless contact, plus joint limits)."""
+DEVICES = ("cpu", "cuda")
+
+
+class WarpUnavailable(RuntimeError):
+    """MuJoCo Warp is not installed, or the asked device is absent."""
+
+
+def modules():
+    """``(warp, mujoco_warp)``, imported on first use (an optional extra: ``fuzzy_foaic[warp]``)."""
+    try:
+        import mujoco_warp as mjw
+        import warp as wp
+    except ImportError as exc:  # pragma: no cover - the test environment has the extra
+        raise WarpUnavailable(
+            f"--backend warp: MuJoCo Warp is not installed ({exc.name}); install the extra: pip install 'fuzzy_foaic[warp]'"
+        ) from None
+    wp.config.quiet = True
+    if not getattr(wp, "_fuzzy_foaic_init", False):
+        wp.init()
+        wp._fuzzy_foaic_init = True
+    return wp, mjw
+
+
+def resolve_device(device: str | None) -> str:
+    """The Warp device for ``--device``: ``cpu``, ``cuda``, or (``None``) ``cuda`` where one is present."""
+    wp, _ = modules()
+    cuda = wp.get_cuda_device_count() > 0
+    if device is None:
+        return "cuda" if cuda else "cpu"
+    if device not in DEVICES:
+        raise WarpUnavailable(f"--device {device!r} is not allowed: choose cpu or cuda")
+    if device == "cuda" and not cuda:
+        raise WarpUnavailable("--device cuda: no CUDA device is present (Warp found none); use --device cpu")
+    return device
+
+
+def warp_key(plant: Plant) -> tuple | None:
+    """The device group a plant's world can join: its :func:`vector_key`, its substeps and its
+    model's structure (:func:`~fuzzy_foaic.plants.warp_model.structure_key`)."""
+    key = vector_key(plant)
+    if key is None:
+        return None
+    return (*key, plant.substeps, structure_key(plant.model))
+
+
+def _quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` (w, x, y, z) as row-major rotations ``(..., 9)``."""
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        ],
+        axis=-1,
+    )  # fmt: skip
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack(
+        [a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+         a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]],
+        axis=-1,
+    )  # fmt: skip
+
+
+class WarpGroup(VectorGroup):
+    """Worlds of one :func:`warp_key`, stepped on a Warp device (module docstring).
+
+    Args:
+        plants: the worlds' plants (built as a single run builds them), at rest.
+        device: ``"cpu"`` or ``"cuda"`` (:func:`resolve_device`).
+    """
+
+    def __init__(self, plants: Sequence[Plant], device: str) -> None:
+        self._ready = False
+        super().__init__(plants)
+        wp, mjw = self._wp, self._mjw = modules()
+        self.device = device
+        p0 = plants[0]
+        m0 = p0.model
+        self.warp_key = warp_key(p0)
+        n = len(plants)
+        self.geom = p0.surface.geom_id
+        self.nu = m0.nu
+        self.substeps = p0.substeps
+        f0 = p0._friction
+        self.friction_rows = f0._rows if f0 is not None else None
+        written = ["geom_solref"] + (["actuator_gear", "actuator_biasprm", "actuator_forcerange"] if f0 is not None else [])
+        with wp.ScopedDevice(device):
+            self.truth = BatchedModel(mjw, wp, [p.model for p in plants], written)
+            self.ctrl_model = BatchedModel(mjw, wp, [self._controller(p) for p in plants])
+            self.data = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
+            self.cdata = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
+        self.truth.device_model.opt.deterministic = int(mjw.DeterminismType.ALL)
+        self.armature = np.array([p.model.dof_armature for p in plants])
+        self.ctrl = np.zeros((n, m0.nu))
+        self.clock = np.array([p.data.time for p in plants])
+        """Each world's physics clock [s], float64 as MuJoCo's ``d.time`` (the device's is float32)."""
+        self.sensor_site, self.tip_site = p0._site_id, p0._tip_id
+        self.tip_body = int(m0.site_bodyid[self.tip_site])
+        self.tip_root = int(m0.body_rootid[self.tip_body])
+        self._ancestor = self._dof_ancestors(m0) if self.arm else None
+        self._h: dict[str, np.ndarray] = {}
+        self.mirrored = np.array([self._needs_host(p) for p in plants])
+        self._graph = None
+        self._warm = False
+        for j, p in enumerate(plants):
+            self._host_row(j, p)
+        self._write_state(range(n), plants)
+        self._ready = True
+
+    @staticmethod
+    def _controller(p: Plant):
+        return controller_model(p.model, p.scenario.plant.model_mass_scale)
+
+    def _dof_ancestors(self, m) -> np.ndarray:
+        """(nv,) bool: the dof's joint moves the tip (its body is the tip's body or above it); all hinges."""
+        out = np.zeros(m.nv, dtype=bool)
+        chain, b = set(), self.tip_body
+        while b > 0:
+            chain.add(b)
+            b = int(m.body_parentid[b])
+        for dof in range(m.nv):
+            out[dof] = int(m.dof_bodyid[dof]) in chain
+        if not (m.jnt_type[m.dof_jntid] == 3).all():  # mjJNT_HINGE
+            raise ValueError("WarpGroup: the arm's joints must all be hinges")
+        return out
+
+    @staticmethod
+    def _needs_host(p: Plant) -> bool:
+        """The world's own plant code reads its MuJoCo data each period (a workpiece's geometry,
+        the force feed-forward, a force-based normal estimate)."""
+        return bool(getattr(p, "_workpiece", None) is not None or p.force_feedforward
+                    or p.scenario.surface.normal_estimate != "nominal")  # fmt: skip
+
+    # ------------------------------------------------------------------ worlds in and out
+
+    def load(self, j: int, p: Plant) -> None:
+        super().load(j, p)
+        if not self._ready:
+            return
+        if warp_key(p) != self.warp_key:
+            raise ValueError(f"WarpGroup: a {type(p).__name__} of another model cannot join this device group")
+        with self._wp.ScopedDevice(self.device):
+            self.truth.load(j, p.model)
+            self.ctrl_model.load(j, self._controller(p))
+        self.armature[j] = p.model.dof_armature
+        self.clock[j] = p.data.time
+        self.ctrl[j] = 0.0
+        self.mirrored[j] = self._needs_host(p)
+        self._host_row(j, p)
+        self._write_state([j], [p])
+
+    def _host_row(self, j: int, p: Plant) -> None:
+        """Row ``j`` of the host's copy of the device state, from the plant's data at rest."""
+        d = p.data
+        rows = {
+            "qpos": d.qpos, "qvel": d.qvel, "sensordata": d.sensordata, "site_xpos": d.site_xpos,
+            "site_xmat": d.site_xmat, "actuator_force": d.actuator_force,
+        }  # fmt: skip
+        for name, value in rows.items():
+            if name not in self._h:
+                self._h[name] = np.zeros((len(self.plants), *value.shape))
+            self._h[name][j] = value
+
+    def _write_state(self, rows, plants) -> None:
+        """The device state of ``rows`` from their plants' data (the others' kept)."""
+        d = self.data
+        fields = {"qpos": "qpos", "qvel": "qvel", "qacc_warmstart": "qacc_warmstart", "ctrl": "ctrl"}
+        for dev_name, host_name in fields.items():
+            arr = getattr(d, dev_name)
+            values = arr.numpy().copy()
+            for j, p in zip(rows, plants):
+                values[j] = getattr(p.data, host_name)
+            arr.assign(values)
+
+    # ------------------------------------------------------------------ the device calls
+
+    def _sensor_state(self, listed):
+        h = self._h
+        return h["sensordata"][listed], h["site_xmat"][listed, self.sensor_site], h["site_xpos"][listed, self.tip_site]
+
+    def _friction_forces(self, listed):
+        if self.friction_rows is None:
+            return np.zeros((len(listed), 4))
+        return self._h["actuator_force"][listed][:, self.friction_rows]
+
+    def _joint_state(self, listed):
+        return self._h["qpos"][listed], self._h["qvel"][listed]
+
+    def _tip_state(self, listed):
+        return self._h["site_xpos"][listed, self.tip_site], self._h["site_xmat"][listed, self.tip_site, 2]
+
+    def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
+        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``; the other rows keep theirs."""
+        c = self.cdata
+        for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)):
+            if values is None:
+                continue
+            arr = getattr(c, name)
+            host = arr.numpy().copy()
+            host[listed] = values
+            arr.assign(host)
+
+    def _inverse_dynamics(self, listed, a_cmd):
+        wp, mjw = self._wp, self._mjw
+        qpos, qvel = self._joint_state(listed)
+        self._controller_state(listed, qpos, qvel, a_cmd)
+        m, c = self.ctrl_model.device_model, self.cdata
+        with wp.ScopedDevice(self.device):
+            mjw.kinematics(m, c)
+            mjw.com_pos(m, c)
+            mjw.com_vel(m, c)
+            mjw.rne(m, c, flg_acc=True)
+            bias = c.qfrc_bias.numpy()[listed].astype(float)
+        return bias + self.armature[listed] * a_cmd
+
+    def _frame_kinematics(self, listed, q):
+        wp, mjw = self._wp, self._mjw
+        self._controller_state(listed, q)
+        m, c = self.ctrl_model.device_model, self.cdata
+        with wp.ScopedDevice(self.device):
+            mjw.kinematics(m, c)
+            site = c.site_xpos.numpy()[listed, self.tip_site].astype(float)
+            quat = c.site_xquat.numpy()[listed, self.tip_site].astype(float)
+            anchor = c.xanchor.numpy()[listed].astype(float)
+            axis = c.xaxis.numpy()[listed].astype(float)
+        rot = _quat_to_mat(quat).reshape(-1, 3, 3)
+        jnt = self.models[listed[0]].dof_jntid
+        ang = axis[:, jnt] * self._ancestor[None, :, None]  # (n, nv, 3) world
+        lin = _cross(ang, site[:, None, :] - anchor[:, jnt])
+        rt = np.transpose(rot, (0, 2, 1))
+        jac6 = np.concatenate([rt @ np.transpose(lin, (0, 2, 1)), rt @ np.transpose(ang, (0, 2, 1))], axis=1)
+        pose = np.zeros((len(listed), 4, 4))
+        pose[:, :3, :3] = rot
+        pose[:, :3, 3] = site
+        pose[:, 3, 3] = 1.0
+        return pose, jac6
+
+    def _midpoints(self, listed):
+        half = self.half_span
+        return [c + half[j] for c, j in zip(self.clock[listed].tolist(), listed)]
+
+    def _physics(self, rows, listed, tau, solref0, on, off, friction):
+        wp = self._wp
+        truth = self.truth
+        solref = truth.host["geom_solref"]
+        solref[rows, self.geom, 0] = solref0
+        solref[rows, self.geom, 1] = [self.solref_damping[j] for j in listed]
+        pushed = ["geom_solref"]
+        if self.friction_rows is not None:
+            fr = self.friction_rows
+            gear, bias, ranges = truth.host["actuator_gear"], truth.host["actuator_biasprm"], truth.host["actuator_forcerange"]
+            if friction is not None and on.any():
+                g, damping, lim = friction
+                r_on = rows[on]
+                gear[r_on, fr, :3] = g[on]
+                bias[r_on, fr, 2] = damping[on]
+                ranges[r_on, fr] = lim[on]
+            if off.any():
+                bias[rows[off], fr, 2] = 0.0
+                ranges[rows[off], fr] = 0.0
+            pushed += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
+        with wp.ScopedDevice(self.device):
+            truth.push(pushed)
+            self.ctrl[rows, : self.nv] = tau
+            d = self.data
+            d.ctrl.assign(self.ctrl)
+            held = np.ones(len(self.plants), dtype=bool)
+            held[rows] = False
+            saved = {f: getattr(d, f).numpy().copy() for f in ("qpos", "qvel", "qacc_warmstart")} if held.any() else None
+            self._steps(truth.device_model, d, self.substeps)
+            if saved is not None:  # a world not in ``rows`` keeps its state (as the CPU engine's)
+                for f, values in saved.items():
+                    now = getattr(d, f).numpy().copy()
+                    now[held] = values[held]
+                    getattr(d, f).assign(now)
+            self._read(rows)
+        for _ in range(self.substeps):
+            self.clock[rows] += self.dt[rows]
+        return self.clock[rows]
+
+    def _steps(self, m, d, substeps: int) -> None:
+        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call)."""
+        wp, mjw = self._wp, self._mjw
+        if self._graph is not None:
+            wp.capture_launch(self._graph)
+            return
+        if self.device == "cuda" and self._warm and os.environ.get("FUZZY_FOAIC_WARP_GRAPH", "1") != "0":
+            with wp.ScopedCapture() as capture:
+                for _ in range(substeps):
+                    mjw.step(m, d)
+            self._graph = capture.graph
+            wp.capture_launch(self._graph)
+            return
+        for _ in range(substeps):
+            mjw.step(m, d)
+        self._warm = True
+
+    def _read(self, rows: np.ndarray) -> None:
+        """After the physics: the state, sensors, sites and actuator forces of every world to the
+        host; the normal force and the tip's velocity of ``rows``; the mirrored worlds' host data."""
+        d = self.data
+        h = self._h
+        step_rows = rows
+        for name in ("qpos", "qvel", "sensordata", "site_xpos", "actuator_force"):
+            h[name][step_rows] = getattr(d, name).numpy()[step_rows]
+        h["site_xmat"][step_rows] = _quat_to_mat(d.site_xquat.numpy()[step_rows].astype(float))
+        nworld = len(self.plants)
+        nacon = int(d.nacon.numpy()[0])
+        if nacon > d.naconmax:
+            raise RuntimeError(f"MuJoCo Warp: {nacon} contacts, more than the {d.naconmax} allotted")
+        if int(d.nefc.numpy().max(initial=0)) > d.njmax:
+            raise RuntimeError(f"MuJoCo Warp: more than the {d.njmax} constraint rows allotted to a world")
+        fn = np.zeros(nworld)
+        if nacon:
+            geom = d.contact.geom.numpy()[:nacon]
+            world = d.contact.worldid.numpy()[:nacon]
+            addr = d.contact.efc_address.numpy()[:nacon, 0]
+            use = (addr >= 0) & ((geom[:, 0] == self.geom) | (geom[:, 1] == self.geom))
+            force = d.efc.force.numpy()[world[use], addr[use]].astype(float)
+            fn = np.bincount(world[use], weights=force, minlength=nworld)
+        self.fn[step_rows] = fn[step_rows]
+        if self.friction_rows is not None:
+            cvel = d.cvel.numpy()[step_rows, self.tip_body].astype(float)
+            com = d.subtree_com.numpy()[step_rows, self.tip_root].astype(float)
+            ang, lin = cvel[:, :3], cvel[:, 3:]
+            offset = h["site_xpos"][step_rows, self.tip_site] - com
+            self.vel6[step_rows, :3] = ang
+            self.vel6[step_rows, 3:] = lin + _cross(ang, offset)
+        for j in step_rows[self.mirrored[step_rows]].tolist():
+            self._mirror(j)
+
+    def _mirror(self, j: int) -> None:
+        """World ``j``'s host ``MjData`` takes the device's state (for its plant's own code)."""
+        d, h = self.datas[j], self._h
+        d.qpos[:] = h["qpos"][j]
+        d.qvel[:] = h["qvel"][j]
+        d.sensordata[:] = h["sensordata"][j]
+        d.site_xpos[:] = h["site_xpos"][j]
+        d.site_xmat[:] = h["site_xmat"][j]
+        d.actuator_force[:] = h["actuator_force"][j]
