@@ -71,15 +71,13 @@ def _check_batch(specs: Sequence[RunSpec]) -> float:
     return periods.pop()
 
 
-def run_lockstep(
-    specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco", device: str | None = None
-) -> list[RunResult]:
+def run_lockstep(specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco") -> list[RunResult]:
     """Simulate every run of ``specs`` in lockstep; the results in the order given, each what
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can
     differ in the last bits). ``traces = False`` keeps only what the metrics need (``t``, ``f_e``,
-    ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``
-    and ``device``: the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`; ``docs/warp.md``)."""
-    return Lockstep(specs, traces, backend=backend, device=device).run()
+    ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``:
+    the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``)."""
+    return Lockstep(specs, traces, backend=backend).run()
 
 
 class Lockstep:
@@ -96,7 +94,6 @@ class Lockstep:
         traces: bool = True,
         strategies: bool = True,
         backend: str = "mujoco",
-        device: str | None = None,
     ) -> None:
         self.period_s = _check_batch(specs)
         self.start = time.perf_counter()
@@ -104,7 +101,7 @@ class Lockstep:
         self.traces = traces
         scenarios = [s.scenario for s in specs]
         self.groups = StrategyGroups(specs, signals=traces) if strategies else None
-        self.plants = PlantBatch(scenarios, backend=backend, device=device)
+        self.plants = PlantBatch(scenarios, backend=backend)
         n = self.n = len(specs)
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
         self.steps = np.zeros(n, dtype=np.intp)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..scenario import Scenario
+from ..scenario import Scenario, ScenarioError
 from .base import Plant
 from .kinds import make_plant
 from .vector import VectorGroup, vector_key
@@ -22,6 +22,37 @@ from .vector import VectorGroup, vector_key
 MAX_VALUE = Plant.MAX_VALUE
 BACKENDS = ("mujoco", "warp")
 """The physics of a batch: MuJoCo's C library world by world, or MuJoCo Warp on a device (``docs/warp.md``)."""
+DEVICES = ("cpu", "cuda")
+
+
+def parse_backend(text: str) -> tuple[str, str | None]:
+    """``"mujoco"``, ``"warp"`` or ``"warp:DEVICE"`` as ``(backend, device)`` (``device`` ``None``: the default)."""
+    backend, _, device = text.partition(":")
+    if backend not in BACKENDS:
+        raise ScenarioError(f"--backend {backend!r} is not allowed: choose {' or '.join(BACKENDS)}")
+    if device and (backend != "warp" or device not in DEVICES):
+        raise ScenarioError(f"--device {device!r} is not allowed: choose {' or '.join(DEVICES)} (with --backend warp)")
+    return backend, device or None
+
+
+def check_backend(text: str) -> str:
+    """``text`` checked before any run (:func:`parse_backend`; for Warp: installed, and the device
+    present); returns it with the device resolved (``"warp"`` -> ``"warp:cuda"`` or ``"warp:cpu"``)."""
+    backend, device = parse_backend(text)
+    if backend != "warp":
+        return backend
+    from .warp import resolve_device
+
+    return f"warp:{resolve_device(device)}"
+
+
+def backend_name(backend: str, device: str | None) -> str:
+    """The one string :func:`parse_backend` reads for ``--backend`` and ``--device``."""
+    if backend == "warp" and device:
+        return f"warp:{device}"
+    if device:
+        raise ScenarioError(f"--device {device}: only with --backend warp")
+    return parse_backend(backend)[0]
 
 
 class PlantBatch:
@@ -32,15 +63,12 @@ class PlantBatch:
         vectorise: step the worlds that allow it as arrays (``False``: every world through its
             plant's methods, the single run's own code; for tests).
         backend: ``"mujoco"`` (C MuJoCo per world, float64) or ``"warp"`` (MuJoCo Warp, every
-            group's worlds in one device call, float32: :mod:`~fuzzy_foaic.plants.warp`).
-        device: the Warp device for ``backend = "warp"`` (``"cpu"``, ``"cuda"``; ``None``: CUDA where present).
+            group's worlds in one device call, float32: :mod:`~fuzzy_foaic.plants.warp`), with the
+            Warp device after a colon (``"warp:cpu"``, ``"warp:cuda"``; ``"warp"``: CUDA where present).
     """
 
-    def __init__(
-        self, scenarios: Sequence[Scenario], vectorise: bool = True, backend: str = "mujoco", device: str | None = None
-    ) -> None:
-        if backend not in BACKENDS:
-            raise ValueError(f"--backend {backend!r} is not allowed: choose {' or '.join(BACKENDS)}")
+    def __init__(self, scenarios: Sequence[Scenario], vectorise: bool = True, backend: str = "mujoco") -> None:
+        backend, device = parse_backend(backend)
         self.plants: list[Plant] = [make_plant(sc) for sc in scenarios]
         self.backend = backend
         self._vectorise = vectorise = vectorise or backend == "warp"

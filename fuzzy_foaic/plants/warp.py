@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..scenario import ScenarioError
 from .base import Plant
 from .vector import VectorGroup, vector_key
 from .warp_model import BatchedModel, controller_model, structure_key
@@ -36,27 +37,40 @@ CONTACTS_PER_WORLD = 16
 """Contacts allotted to each world on the device (the arms touch the surface with one tip geom)."""
 ROWS_PER_WORLD = 64
 """Constraint rows allotted to each world (one per frictionless contact, plus joint limits)."""
-DEVICES = ("cpu", "cuda")
 
 
-class WarpUnavailable(RuntimeError):
-    """MuJoCo Warp is not installed, or the asked device is absent."""
+class WarpUnavailable(ScenarioError):
+    """MuJoCo Warp is not installed, or the asked device is absent (a one-line error of the command)."""
 
 
 def modules():
     """``(warp, mujoco_warp)``, imported on first use (an optional extra: ``fuzzy_foaic[warp]``)."""
     try:
-        import mujoco_warp as mjw
         import warp as wp
+
+        wp.config.quiet = True  # no banner, no line per compiled module
+        wp.config.log_level = getattr(wp, "LOG_WARNING", 30)
+        import mujoco_warp as mjw
     except ImportError as exc:  # pragma: no cover - the test environment has the extra
         raise WarpUnavailable(
             f"--backend warp: MuJoCo Warp is not installed ({exc.name}); install the extra: pip install 'fuzzy_foaic[warp]'"
         ) from None
-    wp.config.quiet = True
     if not getattr(wp, "_fuzzy_foaic_init", False):
-        wp.init()
+        _init_quietly(wp)
         wp._fuzzy_foaic_init = True
     return wp, mjw
+
+
+def _init_quietly(wp) -> None:
+    """``wp.init()`` without the native library's line on stderr where no CUDA driver is installed."""
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 2)
+    try:
+        wp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 
 def resolve_device(device: str | None) -> str:
@@ -65,7 +79,7 @@ def resolve_device(device: str | None) -> str:
     cuda = wp.get_cuda_device_count() > 0
     if device is None:
         return "cuda" if cuda else "cpu"
-    if device not in DEVICES:
+    if device not in ("cpu", "cuda"):
         raise WarpUnavailable(f"--device {device!r} is not allowed: choose cpu or cuda")
     if device == "cuda" and not cuda:
         raise WarpUnavailable("--device cuda: no CUDA device is present (Warp found none); use --device cpu")

@@ -1,0 +1,134 @@
+"""The warp backend (MuJoCo Warp, float32, on Warp's CPU device) against the mujoco backend (C MuJoCo, float64).
+
+The two backends simulate the same worlds with the same strategies, sensors and checks; only the
+physics, the inner loop's dynamics and the IK's kinematics move to the device, in float32. The
+tolerances are ``docs/warp.md``'s, derived there:
+
+- stop reasons equal, the contact time within one control period;
+- each force metric within ``max(1e-2 N, 3 S)`` and each percentage metric within
+  ``max(0.1 point, 3 S)``, where ``S`` is how far the same metric of the same world moves on the
+  mujoco backend itself under a perturbation of float32's size: sensor noise of 2e-3 N standard
+  deviation (MuJoCo Warp's contact force against C MuJoCo's on one state), the largest over 3 seeds.
+  The fuzzy laws amplify a small perturbation (their rate input), the others do not: ``S`` is
+  measured per world, not assumed.
+
+The kinematics and dynamics are checked against Pinocchio, the controller's model of the mujoco
+backend, at float32's resolution.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fuzzy_foaic.bench.batch import run_lockstep
+from fuzzy_foaic.bench.runner import plan
+from fuzzy_foaic.plants.kinds import make_plant
+from fuzzy_foaic.plants.warp import WarpGroup
+from fuzzy_foaic.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SHORT = {"timing.duration_s": 0.5, "timing.contact_stage_s": 0.25, "timing.physics_dt_s": 0.004}
+"""Short runs, one physics step a period: the CPU device steps slowly (``docs/warp.md``)."""
+FORCE_TOL_N = 1e-2
+PCT_TOL = 0.1
+FLOAT32_FORCE_N = 2e-3
+"""The sensor noise [N] standing for float32's perturbation of the contact force (``docs/warp.md``)."""
+SEEDS = 3
+MARGIN = 3.0
+FORCE_METRICS = ("peak_force_n", "rms_error_n", "max_abs_error_n")
+PCT_METRICS = ("overshoot_pct", "overshoot_settled_pct", "rms_error_pct", "max_error_pct")
+CASES = {
+    "puma560-sine": False, "ur5-cylinder-sine": False, "panda-constant": False,  # each plant, each workpiece
+    "puma560-cylinder-constant": True, "ur5-constant": True, "panda-cylinder-sine": True,
+}  # fmt: skip
+"""The scenarios (every plant on the wall and on the cylinder): ``True`` marks ``slow`` (``make test-all``)."""
+
+
+def _specs(name: str, **extra):
+    return plan([load_scenario(SCENARIOS / f"{name}.toml", {**SHORT, **extra})], None)  # the six strategies
+
+
+def _sensitivity(name: str, ref) -> list[dict[str, float]]:
+    """Per world, how far each metric moves on the mujoco backend under float32-sized sensor noise."""
+    out = [dict.fromkeys(FORCE_METRICS + PCT_METRICS, 0.0) for _ in ref]
+    for seed in range(SEEDS):
+        noisy = run_lockstep(_specs(name, **{"sensor.noise_std_n": FLOAT32_FORCE_N, "scenario.seed": seed}), traces=False)
+        for i, (a, b) in enumerate(zip(ref, noisy)):
+            for m in out[i]:
+                if a.metrics[m] is not None and b.metrics[m] is not None:
+                    out[i][m] = max(out[i][m], abs(a.metrics[m] - b.metrics[m]))
+    return out
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if slow else n for n, slow in CASES.items()]
+)
+def test_warp_metrics_agree_with_mujoco(name):
+    specs = _specs(name)
+    assert len(specs) == 6
+    ref = run_lockstep(specs, traces=False)
+    dev = run_lockstep(specs, traces=False, backend="warp:cpu")
+    sensitivity = _sensitivity(name, ref)
+    period = specs[0].scenario.timing.period_s
+    for a, b, s in zip(ref, dev, sensitivity):
+        label = a.spec.label
+        assert b.stop_reason == a.stop_reason, label
+        assert a.traces["f_e"].shape == b.traces["f_e"].shape, label
+        for metric, floor in [(m, FORCE_TOL_N) for m in FORCE_METRICS] + [(m, PCT_TOL) for m in PCT_METRICS]:
+            x, y = a.metrics[metric], b.metrics[metric]
+            assert (x is None) == (y is None), (label, metric)
+            if x is not None:
+                assert abs(x - y) <= max(floor, MARGIN * s[metric]), (label, metric, x, y, s[metric])
+        ca, cb = a.metrics["contact_time_s"], b.metrics["contact_time_s"]
+        assert (ca is None) == (cb is None) and (ca is None or abs(ca - cb) <= period + 1e-12), label
+
+
+def test_warp_runs_are_deterministic():
+    """The same worlds twice on the CPU device: the same numbers, bit for bit (``opt.deterministic``)."""
+    specs = _specs("puma560-sine")[4:]
+    first = run_lockstep(specs, traces=False, backend="warp:cpu")
+    second = run_lockstep(specs, traces=False, backend="warp:cpu")
+    for a, b in zip(first, second):
+        assert np.array_equal(a.traces["f_e"], b.traces["f_e"], equal_nan=True)
+        assert a.stop_reason == b.stop_reason
+
+
+def _group(name: str, scales: list[float]) -> WarpGroup:
+    plants = [make_plant(load_scenario(SCENARIOS / f"{name}.toml", {"plant.model_mass_scale": s})) for s in scales]
+    return WarpGroup(plants, "cpu")
+
+
+@pytest.mark.parametrize("name", ["puma560-constant", "panda-constant"])
+def test_warp_kinematics_and_dynamics_match_pinocchio(name):
+    """The IK frame's placement and LOCAL Jacobian, and ``M(q) a + C(q, v) v + g(q)`` on the scaled
+    controller model, from MuJoCo Warp, against Pinocchio's (float64) at random states: within
+    float32's resolution (1e-5 m, 1e-5 per Jacobian entry, 1e-5 of the torque's scale)."""
+    group = _group(name, [1.0, 0.9, 1.15])
+    rng = np.random.default_rng(7)
+    n, nv = len(group.plants), group.nv
+    # one random state for every world: their torques then differ by their mass scales only
+    q = np.tile(group.plants[0].data.qpos + 0.2 * rng.standard_normal(nv), (n, 1))
+    v = np.tile(rng.standard_normal(nv), (n, 1))
+    a = np.tile(rng.standard_normal(nv), (n, 1))
+    listed = list(range(n))
+    pose, jac = group._frame_kinematics(listed, q)
+    group._h["qpos"][:] = q
+    group._h["qvel"][:] = v
+    tau = group._inverse_dynamics(listed, a)
+    for j, p in enumerate(group.plants):
+        model, data, fid = p._ik.model, p._ik.data, p._ik.frame_id
+        pin.computeJointJacobians(model, data, q[j])
+        ref_pose = pin.updateFramePlacement(model, data, fid).homogeneous
+        ref_jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        assert np.max(np.abs(pose[j] - ref_pose)) <= 1e-5
+        assert np.max(np.abs(jac[j] - ref_jac)) <= 1e-5
+        ref_tau = pin.rnea(p.pin_model, p.pin_data, q[j], v[j], a[j])
+        assert np.max(np.abs(tau[j] - ref_tau)) <= 1e-5 * max(1.0, np.max(np.abs(ref_tau)))
+    # the masses are per world on the device: 15 % heavier, 15 % more rigid-body torque (the motors'
+    # armature, in Pinocchio's rnea too, is not scaled)
+    rigid = tau - group.plants[0].model.dof_armature * a
+    assert np.max(np.abs(rigid[2] - 1.15 * rigid[0])) <= 1e-4 * max(1.0, np.max(np.abs(rigid[0])))
