@@ -58,3 +58,28 @@ def seconds_option(maximum_s: float):
 
 timeout_option = seconds_option(RUN_TIMEOUT_MAX_S)
 """``--run-timeout``: seconds of wall-clock time, in ``(0, RUN_TIMEOUT_MAX_S]``."""
+
+
+def add_backend_options(parser: argparse.ArgumentParser) -> None:
+    """``--backend mujoco|warp`` and ``--device cpu|cuda``: the batched engine's physics (``docs/warp.md``)."""
+    parser.add_argument(
+        "--backend",
+        choices=("mujoco", "warp"),
+        default="mujoco",
+        help="the batched engine's physics: mujoco (C MuJoCo, float64; default) or warp (MuJoCo Warp on a device, "
+        "float32; the extra fuzzy_foaic[warp], docs/warp.md)",
+    )
+    parser.add_argument(
+        "--device", choices=("cpu", "cuda"), help="with --backend warp: the Warp device (default: cuda where present)"
+    )
+
+
+def backend_option(args: argparse.Namespace) -> str:
+    """The checked physics of ``--backend`` and ``--device`` (``mujoco``, ``warp:cpu``, ``warp:cuda``);
+    a one-line error for a missing MuJoCo Warp, an absent device or ``--backend warp --engine run``."""
+    from .bench.batch import ScenarioError, backend_name, check_backend
+
+    backend = backend_name(args.backend, args.device)
+    if backend != "mujoco" and getattr(args, "engine", "batch") != "batch":
+        raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
+    return check_backend(backend)

@@ -35,7 +35,7 @@ import traceback
 from pathlib import Path
 
 from . import __version__
-from ._options import folder_option, jobs_option, timeout_option
+from ._options import add_backend_options, backend_option, folder_option, jobs_option, timeout_option
 from .bench.results import OutputError, ensure_writable, lock_output, markdown_tables, remove_temporaries
 from .bench.runner import (
     BenchError,
@@ -180,6 +180,7 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
         if getattr(args, "engine", "run") == "batch":
             raise ScenarioError("--run-timeout: not with --engine batch (a batch's runs advance together: --engine run)")
         specs = [dataclasses.replace(spec, timeout_s=args.run_timeout) for spec in specs]
+    backend = backend_option(args) if hasattr(args, "backend") else "mujoco"
     if args.rerun is not None and getattr(args, "engine", "run") == "batch":
         raise ScenarioError("--engine batch: not with --rerun (recordings capture each run's scene: --engine run)")
     target = _recording_target(args.rerun, single_file, tuple(dict.fromkeys(s.scenario.name for s in specs)))
@@ -194,6 +195,7 @@ def _execute(args: argparse.Namespace, scenario_names_: list[str], jobs: int, si
             command=sys.argv,
             on_result=_Recordings(target, specs, single_file) if target is not None else None,
             engine=getattr(args, "engine", "run"),
+            backend=backend,
         )
     print(markdown_tables(records))
     print(f"wrote {out_dir / 'results.json'}, {out_dir / 'results.csv'}, {out_dir / 'table.md'}")
@@ -306,6 +308,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run: one run after the other (default); batch: the runs of a plant in lockstep (the same metrics, "
         "docs/batch.md; not with --rerun)",
     )
+    add_backend_options(p_bench)
     p_bench.set_defaults(func=_bench)
 
     p_report = sub.add_parser("report", help="write the paper reproduction report (report/REPORT.md and figures)")

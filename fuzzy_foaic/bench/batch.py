@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..plants.guard import ForceGuard
-from ..plants.lockstep import PlantBatch
+from ..plants.lockstep import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
 from .construct import nonfinite_offset, strategy_error

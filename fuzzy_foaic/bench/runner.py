@@ -124,11 +124,11 @@ def _run_record(spec: RunSpec) -> dict:
     return record_of(run(spec))
 
 
-def _run_records_lockstep(specs: list[RunSpec]) -> list[dict]:
+def _run_records_lockstep(specs: list[RunSpec], backend: str = "mujoco") -> list[dict]:
     """The records of a batch of runs stepped in lockstep (:func:`fuzzy_foaic.bench.batch.run_lockstep`)."""
     from .batch import run_lockstep
 
-    return [record_of(r) for r in run_lockstep(specs)]
+    return [record_of(r) for r in run_lockstep(specs, backend=backend)]
 
 
 def lockstep_batches(specs: list[RunSpec], jobs: int) -> list[list[int]]:
@@ -211,12 +211,14 @@ def run_bench(
     command: list[str] | None = None,
     on_result: Callable[[int, RunResult], None] | None = None,
     engine: str = "run",
+    backend: str = "mujoco",
 ) -> list[dict]:
     """Run ``specs``; keep the result files in ``out_dir`` up to date; return the records in plan
     order. With ``on_result``, each run also keeps its traces and scene (for the recordings) and
     is handed over as ``(plan index, result)`` as soon as it finishes. ``engine = "batch"`` (not
     with ``on_result``) runs the plan in lockstep batches, one plant model each
-    (:func:`lockstep_batches`): the same records but the wall-clock metrics (``docs/batch.md``).
+    (:func:`lockstep_batches`): the same records but the wall-clock metrics (``docs/batch.md``);
+    ``backend`` its physics (``mujoco``, ``warp:cpu|cuda``: ``docs/warp.md``).
 
     On an exception (an :class:`Interrupted` signal, a :class:`WorkerLost`, an error in a
     callback) the workers are killed, the files rewritten with the finished runs
@@ -224,6 +226,7 @@ def run_bench(
     meta = environment_metadata()
     meta["command"] = command or sys.argv
     meta["planned_runs"] = len(specs)
+    meta["backend"] = backend
     meta["strategies"] = {s: provenance(s) for s in dict.fromkeys(spec.strategy for spec in specs)}
     files = _ResultFiles(out_dir, meta, len(specs))
     done: dict[int, dict] = {}
@@ -249,11 +252,11 @@ def run_bench(
             batches = lockstep_batches(specs, jobs)
             if jobs <= 1 or len(batches) <= 1:
                 for idx in batches:
-                    for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx])):
+                    for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx], backend)):
                         finished(i, rec)
             else:
                 with _pool(min(jobs, len(batches))) as pool:
-                    futures = {pool.submit(_run_records_lockstep, [specs[i] for i in idx]): idx for idx in batches}
+                    futures = {pool.submit(_run_records_lockstep, [specs[i] for i in idx], backend): idx for idx in batches}
                     for fut in as_completed(futures):
                         for i, rec in zip(futures[fut], fut.result()):
                             finished(i, rec)

@@ -29,7 +29,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..bench.batch import Lockstep
+from ..bench.batch import Lockstep, check_backend
 from ..bench.loop import RunResult, RunSpec
 from ..bench.metrics import METRIC_NAMES
 from ..control.policy import ActionBounds, ObservationBounds
@@ -38,8 +38,9 @@ from .env import PolishingEnv, RewardParams, draw_scenario, make_controller, per
 
 
 class PolishingVectorEnv(VectorEnv):
-    """``num_envs`` polishing worlds in lockstep (module docstring); the other arguments are
-    :class:`~fuzzy_foaic.gym.env.PolishingEnv`'s, the same for every world."""
+    """``num_envs`` polishing worlds in lockstep (module docstring); ``backend`` their physics
+    (``mujoco``; ``warp``, ``warp:cpu``, ``warp:cuda``: MuJoCo Warp, ``docs/warp.md``); the other
+    arguments are :class:`~fuzzy_foaic.gym.env.PolishingEnv`'s, the same for every world."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -54,6 +55,7 @@ class PolishingVectorEnv(VectorEnv):
         action_bounds: ActionBounds | Mapping[str, Any] | None = None,
         observation_bounds: ObservationBounds | Mapping[str, Any] | None = None,
         overrides: Mapping[str, Any] | None = None,
+        backend: str = "mujoco",
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or not 1 <= num_envs <= 1024:
@@ -75,6 +77,8 @@ class PolishingVectorEnv(VectorEnv):
         self._lockstep: Lockstep | None = None
         self._ended = np.zeros(num_envs, dtype=bool)
         """Worlds whose episode ended at the last step (reset by the next one)."""
+        self.backend = check_backend(backend)
+        """The physics (``mujoco``, ``warp:cpu``, ``warp:cuda``: ``docs/warp.md``)."""
         self.conditions: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         self.last_results: list[RunResult | None] = [None] * num_envs
 
@@ -116,7 +120,7 @@ class PolishingVectorEnv(VectorEnv):
         worlds = np.nonzero(mask)[0]
         specs = {int(i): self._new_episode(int(i), seeds[i]) for i in worlds}
         if self._lockstep is None:
-            self._lockstep = Lockstep([specs[i] for i in range(n)], traces=True, strategies=False)
+            self._lockstep = Lockstep([specs[i] for i in range(n)], traces=True, strategies=False, backend=self.backend)
         else:
             for i, spec in specs.items():
                 self._lockstep.restart(i, spec)

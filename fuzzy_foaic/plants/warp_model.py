@@ -83,33 +83,33 @@ def controller_model(model: mujoco.MjModel, mass_scale: float) -> mujoco.MjModel
 class BatchedModel:
     """One MuJoCo Warp model for ``models`` (one per world, :func:`structure_key` equal).
 
-    ``written`` names fields rewritten during the run (batched even where the worlds agree). The
-    host copy :attr:`host` of each batched field ``(n, ...)`` is what :meth:`push` sends to the
+    Every field of :data:`BATCHABLE` and ``opt.timestep`` hold one value per world; ``written``
+    names fields rewritten during the run (the first pushed each period). The host copy :attr:`host` of each batched field ``(n, ...)`` is what :meth:`push` sends to the
     device; :meth:`load` gives a world another model's values.
     """
 
     def __init__(self, mjw, wp, models: Sequence[mujoco.MjModel], written: Sequence[str] = ()) -> None:
         self._mjw, self._wp = mjw, wp
-        m0 = self._m0 = models[0]
+        m0 = models[0]
         self.key = structure_key(m0)
         for i, m in enumerate(models):
             if structure_key(m) != self.key:
                 raise ValueError(f"BatchedModel: world {i}'s model differs from world 0's beyond the batched fields")
         n = len(models)
-        differ = [f for f in BATCHABLE if any(not np.array_equal(getattr(m, f), getattr(m0, f)) for m in models[1:])]
-        self.fields = tuple(dict.fromkeys([*written, *differ]))
-        self.timestep_batched = any(m.opt.timestep != m0.opt.timestep for m in models[1:])
-        sizes = {f: n for f in self.fields}
-        if self.timestep_batched:
-            sizes["timestep"] = n
-        self.device_model = mjw.put_model(m0, batch_sizes=sizes)
+        # every batchable field per world, whether the worlds differ in it now or not: a world that
+        # takes another's place (the next episode of a vector environment) may differ in any of them
+        self.fields = tuple(dict.fromkeys([*written, *BATCHABLE]))
+        self.device_model = mjw.put_model(m0, batch_sizes={f: n for f in self.fields})
         self.host = {f: np.array(getattr(self.device_model, f).numpy()) for f in self.fields}
         self.timestep = np.array([m.opt.timestep for m in models])
         for j, m in enumerate(models):
             self._fill(j, m)
         self.push(self.fields)
-        if self.timestep_batched:
-            self.device_model.opt.timestep.assign(self.timestep.astype(np.float32))
+        # the options are not put per world: a batched array in their place (the kernels index
+        # every batched model array by ``world % len``)
+        step = wp.array(self.timestep.astype(np.float32), dtype=wp.float32)
+        step._is_batched = True
+        self.device_model.opt.timestep = step
 
     def _fill(self, j: int, model: mujoco.MjModel) -> None:
         for f in self.fields:
@@ -120,13 +120,10 @@ class BatchedModel:
         """World ``j`` takes ``model``'s values (its structure must be this model's)."""
         if structure_key(model) != self.key:
             raise ValueError("BatchedModel: a model of another structure cannot join this device model")
-        if model.opt.timestep != self.timestep[j] and not self.timestep_batched:
-            raise ValueError("BatchedModel: a world with another physics step cannot join this device model")
-        for f in BATCHABLE:
-            if f not in self.fields and not np.array_equal(getattr(model, f), getattr(self._m0, f)):
-                raise ValueError(f"BatchedModel: a world with another {f} cannot join this device model")
         self._fill(j, model)
+        self.timestep[j] = model.opt.timestep
         self.push(self.fields)
+        self.device_model.opt.timestep.assign(self.timestep.astype(np.float32))
 
     def push(self, fields: Sequence[str]) -> None:
         """Send the host copies of ``fields`` to the device."""

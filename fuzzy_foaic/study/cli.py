@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .._options import folder_option, jobs_option, whole_option
+from .._options import add_backend_options, backend_option, folder_option, jobs_option, whole_option
 from ..assets import scenarios_dir
 from ..bench.results import ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
@@ -74,6 +74,7 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
         default="batch",
         help="batch: the runs of a batch in lockstep (default, faster); run: one run after the other (the same table)",
     )
+    add_backend_options(p)
     p.add_argument("--samples", type=whole_option(1), metavar="N", help="override study.samples")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the base scenario")
     p.set_defaults(func=study_command)
@@ -90,6 +91,7 @@ def study_command(args: argparse.Namespace) -> int:
     if args.address and args.executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
     overrides = dict(parse_override(s) for s in args.set or [])
+    backend = backend_option(args)
     study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides)
     out_dir = Path(args.out) if args.out else Path("results") / study.name
     out_dir = ensure_writable(out_dir.absolute(), STUDY_FILES)  # checked, and absolute, before any run
@@ -111,6 +113,7 @@ def study_command(args: argparse.Namespace) -> int:
                 resume=args.resume,
                 progress=sys.stderr.isatty(),
                 engine=args.engine,
+                backend=backend,
             )
             summary = write_summary(out_dir, plan, table)
     except StudyRunError as exc:

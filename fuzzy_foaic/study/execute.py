@@ -61,6 +61,10 @@ default: faster); ``run``: one :func:`fuzzy_foaic.bench.loop.run` after the othe
 
 BATCH_CELLS = 4_000_000
 """The most ``worlds x periods`` of one lockstep batch (its metric traces: ~100 MB)."""
+DEVICE_WORLDS = 16_384
+"""The most worlds of one batch on a Warp device (``--backend warp``)."""
+DEVICE_CELLS = 48_000_000
+"""The most ``worlds x periods`` of one batch on a Warp device (its metric traces: ~1.2 GB of host memory)."""
 
 
 def run_row(row: Row) -> dict:
@@ -91,9 +95,10 @@ def _record(row: Row, result: RunResult) -> dict:
     return out
 
 
-def run_batch(rows: list[Row], engine: str = "batch") -> list[dict]:
+def run_batch(rows: list[Row], engine: str = "batch", backend: str = "mujoco") -> list[dict]:
     """Run a batch of rows (one pool job or one Ray task): in lockstep (``engine = "batch"``, the rows
-    grouped by control period) or one after the other (``"run"``); the records in the rows' order."""
+    grouped by control period; ``backend`` its physics, ``docs/warp.md``) or one after the other
+    (``"run"``); the records in the rows' order."""
     if engine == "run":
         return [run_row(r) for r in rows]
     from ..bench.batch import run_lockstep
@@ -103,7 +108,7 @@ def run_batch(rows: list[Row], engine: str = "batch") -> list[dict]:
         by_period.setdefault(r.scenario.timing.period_s, []).append(i)
     out: list[dict | None] = [None] * len(rows)
     for idx in by_period.values():
-        results = run_lockstep([RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario) for i in idx], traces=False)
+        results = run_lockstep([RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario) for i in idx], traces=False, backend=backend)
         for i, result in zip(idx, results):
             out[i] = _record(rows[i], result)
     return out  # type: ignore[return-value]
@@ -163,15 +168,21 @@ def make_plan(study: Study) -> Plan:
     return Plan(study, samples, names, specs, fingerprint)
 
 
-def batches(rows: list[Row], workers: int, max_size: int = 16, engine: str = "run") -> list[list[Row]]:
+def batches(
+    rows: list[Row], workers: int, max_size: int = 16, engine: str = "run", backend: str = "mujoco"
+) -> list[list[Row]]:
     """Consecutive rows in batches: about four batches per worker, at most ``max_size`` rows each
-    (the lockstep engine: up to 256, and at most :data:`BATCH_CELLS` worlds x periods)."""
+    (the lockstep engine: up to 256, and at most :data:`BATCH_CELLS` worlds x periods; on a Warp
+    device one batch per worker, up to :data:`DEVICE_WORLDS` worlds and :data:`DEVICE_CELLS` cells)."""
     if not rows:
         return []
+    share = 4
     if engine == "batch":
         longest = max(r.scenario.timing.steps + 1 for r in rows)
         max_size = max(1, min(256, BATCH_CELLS // longest))
-    size = max(1, min(max_size, math.ceil(len(rows) / (4 * max(1, workers)))))
+        if backend != "mujoco":  # a device wants its worlds in as few calls as possible
+            max_size, share = max(1, min(DEVICE_WORLDS, DEVICE_CELLS // longest)), 1
+    size = max(1, min(max_size, math.ceil(len(rows) / (share * max(1, workers)))))
     return [rows[i : i + size] for i in range(0, len(rows), size)]
 
 
@@ -280,17 +291,19 @@ def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:
 # ----------------------------------------------------------------------------- executors
 
 
-def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None], engine: str = "batch") -> None:
+def run_local(
+    rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None], engine: str = "batch", backend: str = "mujoco"
+) -> None:
     """Run the rows in this process (``jobs == 1``) or in batches in the bench's process pool."""
-    work = batches(rows, jobs, engine=engine)
+    work = batches(rows, jobs, engine=engine, backend=backend)
     if jobs <= 1 or len(work) <= 1:
         for b in work:
-            on_batch(run_batch(b, engine))
+            on_batch(run_batch(b, engine, backend))
         return
     from ..bench.runner import _pool
 
     with _pool(jobs) as pool:
-        pending = {pool.submit(run_batch, b, engine) for b in work}
+        pending = {pool.submit(run_batch, b, engine, backend) for b in work}
         try:
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -303,7 +316,12 @@ def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None]
 
 
 def run_ray(
-    rows: list[Row], jobs: int, address: str | None, on_batch: Callable[[list[dict]], None], engine: str = "batch"
+    rows: list[Row],
+    jobs: int,
+    address: str | None,
+    on_batch: Callable[[list[dict]], None],
+    engine: str = "batch",
+    backend: str = "mujoco",
 ) -> None:
     """Run the rows as Ray tasks (batches, about four per CPU of the cluster). With ``address`` (``auto``, ``ray://host:10001``, ``host:6379``)
     join that cluster; without, use the Ray instance this process already has, or start a local one
@@ -327,7 +345,7 @@ def run_ray(
     refs: list = []
     try:
         cpus = int(ray.cluster_resources().get("CPU", jobs))
-        refs = [remote.remote(b, engine) for b in batches(rows, cpus, engine=engine)]
+        refs = [remote.remote(b, engine, backend) for b in batches(rows, cpus, engine=engine, backend=backend)]
         pending = list(refs)
         while pending:
             finished, pending = ray.wait(pending, num_returns=1)
@@ -368,17 +386,24 @@ def run_study(
     write_every_s: float = 0.0,
     on_rows: Callable[[int, int], None] | None = None,
     engine: str = "batch",
+    backend: str = "mujoco",
 ) -> tuple[Plan, Any]:
     """Run every missing row of ``study``; keep ``out_dir/study.parquet`` up to date; return
     the plan and the final table. The table is rewritten after each finished batch (at most every
     ``write_every_s`` seconds) and at the end, interrupted or not. ``on_rows(done, total)`` is
-    called after each batch. ``engine``: :data:`ENGINES` (the same table either way)."""
+    called after each batch. ``engine``: :data:`ENGINES` (the same table either way). ``backend``:
+    the batched engine's physics (``mujoco``, ``warp:cpu``, ``warp:cuda``; ``docs/warp.md``): a
+    table of another backend is not resumed (its fingerprint differs)."""
     if executor not in ("local", "ray"):
         raise ScenarioError(f"--executor {executor!r} is not allowed: choose local or ray")
     if address and executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
     check_engine(engine)
     plan = make_plan(study)
+    if backend != "mujoco":  # float32 physics: other numbers, never mixed with the mujoco backend's on --resume
+        if engine != "batch":
+            raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
+        plan.fingerprint = hashlib.sha256(f"{plan.fingerprint} backend={backend}".encode()).hexdigest()
     path = out_dir / TABLE_NAME
     done = read_done(path, plan) if resume else {}
     rows = [r for r in plan.rows() if (r.sample, r.strategy) not in done]
@@ -408,9 +433,9 @@ def run_study(
         if not rows:
             pass
         elif executor == "local":
-            run_local(rows, jobs, on_batch, engine)
+            run_local(rows, jobs, on_batch, engine, backend)
         else:
-            run_ray(rows, jobs, address, on_batch, engine)
+            run_ray(rows, jobs, address, on_batch, engine, backend)
     except BaseException as exc:
         exc.study_rows = (path, len(done), total)  # what the table keeps, for the interrupt message
         raise

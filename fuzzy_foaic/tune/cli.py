@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .._options import folder_option, jobs_option, whole_option
+from .._options import add_backend_options, backend_option, folder_option, jobs_option, whole_option
 from ..bench.results import OutputError, ensure_writable, lock_output
 from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import resolve
@@ -76,6 +76,7 @@ def add_tune_parser(subparsers) -> argparse.ArgumentParser:
         default="batch",
         help="batch: a batch's trial runs in lockstep (default, faster); run: one run after the other (the same trials)",
     )
+    add_backend_options(p)
     p.add_argument(
         "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
@@ -97,6 +98,7 @@ def tune_command(args: argparse.Namespace) -> int:
 
     if args.address and args.executor != "ray":
         raise ScenarioError("--address: only with --executor ray")
+    backend = backend_option(args)
     names = tuple(f"{resolve(s).name}.toml" for s in args.strategy)
     settings = Settings(parse_objective(args.objective), args.budget, args.seed, args.batch, args.startup_trials)
     files = (STORAGE_NAME, "tuning.json", "comparison.md", "convergence.png", "test_paired.png", *names)
@@ -114,7 +116,7 @@ def tune_command(args: argparse.Namespace) -> int:
             outcome = run_tuning(
                 args.strategy, args.train, args.test, settings, out_dir, args.executor, args.jobs, args.address,
                 meta={"command": sys.argv}, overrides=dict(parse_override(x) for x in args.set or []),
-                engine=args.engine,
+                engine=args.engine, backend=backend,
             )
     except StudyRunError as exc:
         print(f"error: {exc} (the finished trials are in {out_dir / STORAGE_NAME}; rerun to resume)", file=sys.stderr)

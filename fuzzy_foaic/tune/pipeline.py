@@ -35,6 +35,7 @@ def run_tuning(
     meta: dict | None = None,
     overrides: dict | None = None,
     engine: str = "batch",
+    backend: str = "mujoco",
 ) -> Outcome:
     """Tune ``strategies`` on ``train`` with ``settings`` and compare on ``test``; every file in ``out_dir``.
     ``overrides`` (dotted key -> value, as ``--set``) apply to every scenario of both sets."""
@@ -47,7 +48,9 @@ def run_tuning(
     warning = startup_warning(settings.budget, settings.startup_trials)
     if warning:  # the inputs are valid: the tuning starts, to no use of TPE
         print(f"warning: {warning}", file=sys.stderr)
-    with Executor(executor, jobs, address, engine) as ex:
+    if backend != "mujoco":
+        meta = {**(meta or {}), "backend": backend}  # float32 physics: the tuning says which
+    with Executor(executor, jobs, address, engine, backend) as ex:
         doc = tune(targets, train_cases, settings, out_dir, ex, progress_printer(settings.budget), meta)
         test_doc = evaluate_test(targets, doc, test_cases, settings.objective, ex)
     doc["test"] = test_doc

@@ -106,13 +106,17 @@ class Executor:
     (:func:`fuzzy_foaic.study.execute.run_local`) or Ray (:func:`~fuzzy_foaic.study.execute.run_ray`,
     one Ray instance for the whole tuning, started here or joined at ``address``)."""
 
-    def __init__(self, kind: str = "local", jobs: int = 1, address: str | None = None, engine: str = "batch") -> None:
+    def __init__(
+        self, kind: str = "local", jobs: int = 1, address: str | None = None, engine: str = "batch", backend: str = "mujoco"
+    ) -> None:
         if kind not in ("local", "ray"):
             raise ScenarioError(f"--executor {kind!r} is not allowed: choose local or ray")
         if address and kind != "ray":
             raise ScenarioError("--address: only with --executor ray")
         check_engine(engine)
         self.kind, self.jobs, self.address, self.engine = kind, jobs, address, engine
+        self.backend = backend
+        """The batched engine's physics (``mujoco``, ``warp:cpu``, ``warp:cuda``; ``docs/warp.md``)."""
         self._started = False
 
     def __enter__(self) -> Executor:
@@ -149,9 +153,9 @@ class Executor:
                 out[r["sample"]] = r
 
         if self.kind == "local":
-            run_local(rows, self.jobs, on_batch, self.engine)
+            run_local(rows, self.jobs, on_batch, self.engine, self.backend)
         else:
-            run_ray(rows, self.jobs, None, on_batch, self.engine)
+            run_ray(rows, self.jobs, None, on_batch, self.engine, self.backend)
         return [out[r.sample] for r in rows]
 
 
