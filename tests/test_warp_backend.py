@@ -132,3 +132,48 @@ def test_warp_kinematics_and_dynamics_match_pinocchio(name):
     # armature, in Pinocchio's rnea too, is not scaled)
     rigid = tau - group.plants[0].model.dof_armature * a
     assert np.max(np.abs(rigid[2] - 1.15 * rigid[0])) <= 1e-4 * max(1.0, np.max(np.abs(rigid[0])))
+
+
+STUDY_ARGS = (
+    "study", "puma560-uncertainty", "--samples", "2", "--strategy", "fo-aic", "--strategy", "fuzzy-fo-aic", "--jobs", "1",
+    "--set", "timing.duration_s=0.5", "--set", "timing.contact_stage_s=0.25", "--set", "timing.physics_dt_s=0.004",
+)  # fmt: skip
+
+
+def test_a_warp_study_twice_gives_the_same_table_and_is_never_mixed_with_a_mujoco_one(tmp_path, capsys):
+    import pyarrow.parquet as pq
+    from conftest import cli, one_error_line
+
+    tables = []
+    for k in range(2):
+        out = tmp_path / f"warp{k}"
+        code, err = cli(capsys, *STUDY_ARGS, "--backend", "warp", "--device", "cpu", "--out", str(out))
+        assert code == 0, err
+        tables.append(pq.read_table(out / "study.parquet"))
+    assert tables[0].num_rows == 4 and tables[0].equals(tables[1])
+    mujoco = tmp_path / "mujoco"
+    assert cli(capsys, *STUDY_ARGS, "--out", str(mujoco))[0] == 0
+    assert not pq.read_table(mujoco / "study.parquet").equals(tables[0])  # float32 physics: other last digits
+    # a resumed table must come from the same backend
+    code, err = cli(capsys, *STUDY_ARGS, "--backend", "warp", "--device", "cpu", "--out", str(mujoco), "--resume")
+    assert code == 2 and "--resume" in one_error_line(err)
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (("--device", "cpu"), "--device cpu: only with --backend warp"),
+        (("--backend", "warp", "--device", "cpu", "--engine", "run"), "--backend warp: only with --engine batch"),
+        (("--backend", "warp", "--device", "cuda"), "--device cuda: no CUDA device is present"),
+    ],
+)
+def test_backend_options_refused_with_one_line(tmp_path, capsys, extra, needle):
+    import warp as wp
+    from conftest import cli, one_error_line
+
+    if needle.startswith("--device cuda") and wp.get_cuda_device_count() > 0:
+        pytest.skip("a CUDA device is present: --device cuda is allowed here")
+    code, err = cli(capsys, *STUDY_ARGS, *extra, "--out", str(tmp_path / "s"))
+    assert code == 2
+    assert needle in one_error_line(err)
+    assert not (tmp_path / "s" / "study.parquet").exists()

@@ -92,7 +92,10 @@ def warp_key(plant: Plant) -> tuple | None:
     key = vector_key(plant)
     if key is None:
         return None
-    return (*key, plant.substeps, structure_key(plant.model))
+    structure = getattr(plant, "_structure_key", None)
+    if structure is None:  # once per plant: its model's structure does not change
+        structure = plant._structure_key = structure_key(plant.model)
+    return (*key, plant.substeps, structure)
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -141,8 +144,9 @@ class WarpGroup(VectorGroup):
         self.friction_rows = f0._rows if f0 is not None else None
         written = ["geom_solref"] + (["actuator_gear", "actuator_biasprm", "actuator_forcerange"] if f0 is not None else [])
         with wp.ScopedDevice(device):
-            self.truth = BatchedModel(mjw, wp, [p.model for p in plants], written)
-            self.ctrl_model = BatchedModel(mjw, wp, [self._controller(p) for p in plants])
+            structure = self.warp_key[-1]  # the controller's copies share it: only their masses differ
+            self.truth = BatchedModel(mjw, wp, [p.model for p in plants], written, key=structure)
+            self.ctrl_model = BatchedModel(mjw, wp, [self._controller(p) for p in plants], key=structure)
             self.data = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
             self.cdata = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
         self.truth.device_model.opt.deterministic = int(mjw.DeterminismType.ALL)
@@ -196,8 +200,9 @@ class WarpGroup(VectorGroup):
         if warp_key(p) != self.warp_key:
             raise ValueError(f"WarpGroup: a {type(p).__name__} of another model cannot join this device group")
         with self._wp.ScopedDevice(self.device):
-            self.truth.load(j, p.model)
-            self.ctrl_model.load(j, self._controller(p))
+            structure = self.warp_key[-1]
+            self.truth.load(j, p.model, structure)
+            self.ctrl_model.load(j, self._controller(p), structure)
         self.armature[j] = p.model.dof_armature
         self.clock[j] = p.data.time
         self.ctrl[j] = 0.0

@@ -39,25 +39,26 @@ _OPTION_SCALARS = (
 )  # fmt: skip
 
 
+_FIELDS: list[str] = []
+"""The array fields of ``MjModel`` that :func:`structure_key` hashes (found once)."""
+
+
 def _array_fields(model: mujoco.MjModel) -> list[str]:
-    names = []
-    for name in dir(model):
-        if name.startswith("_") or name in _SKIPPED:
-            continue
-        value = getattr(model, name, None)
-        if isinstance(value, np.ndarray):
-            names.append(name)
-    return names
+    if not _FIELDS:
+        batchable = set(BATCHABLE)
+        for name in dir(model):
+            if name.startswith("_") or name in _SKIPPED or name in batchable:
+                continue
+            if isinstance(getattr(model, name, None), np.ndarray):
+                _FIELDS.append(name)
+    return _FIELDS
 
 
 def structure_key(model: mujoco.MjModel) -> str:
     """A digest of every field of ``model`` that worlds of one device model must share: all but
     :data:`BATCHABLE` and ``opt.timestep``."""
     h = hashlib.sha256()
-    batchable = set(BATCHABLE)
     for name in _array_fields(model):
-        if name in batchable:
-            continue
         value = np.ascontiguousarray(getattr(model, name))
         h.update(name.encode())
         h.update(str(value.shape).encode())
@@ -88,11 +89,13 @@ class BatchedModel:
     device; :meth:`load` gives a world another model's values.
     """
 
-    def __init__(self, mjw, wp, models: Sequence[mujoco.MjModel], written: Sequence[str] = ()) -> None:
+    def __init__(
+        self, mjw, wp, models: Sequence[mujoco.MjModel], written: Sequence[str] = (), key: str | None = None
+    ) -> None:
         self._mjw, self._wp = mjw, wp
         m0 = models[0]
-        self.key = structure_key(m0)
-        for i, m in enumerate(models):
+        self.key = key or structure_key(m0)
+        for i, m in enumerate(models if key is None else ()):  # ``key``: the caller grouped them by it
             if structure_key(m) != self.key:
                 raise ValueError(f"BatchedModel: world {i}'s model differs from world 0's beyond the batched fields")
         n = len(models)
@@ -116,9 +119,9 @@ class BatchedModel:
             target = self.host[f]
             target[j] = np.asarray(getattr(model, f), dtype=float).reshape(target.shape[1:])
 
-    def load(self, j: int, model: mujoco.MjModel) -> None:
-        """World ``j`` takes ``model``'s values (its structure must be this model's)."""
-        if structure_key(model) != self.key:
+    def load(self, j: int, model: mujoco.MjModel, key: str | None = None) -> None:
+        """World ``j`` takes ``model``'s values (its structure, or ``key``, must be this model's)."""
+        if (key or structure_key(model)) != self.key:
             raise ValueError("BatchedModel: a model of another structure cannot join this device model")
         self._fill(j, model)
         self.timestep[j] = model.opt.timestep
