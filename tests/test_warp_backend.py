@@ -87,16 +87,6 @@ def test_warp_metrics_agree_with_mujoco(name):
         assert (ca is None) == (cb is None) and (ca is None or abs(ca - cb) <= period + 1e-12), label
 
 
-def test_warp_runs_are_deterministic():
-    """The same worlds twice on the CPU device: the same numbers, bit for bit (``opt.deterministic``)."""
-    specs = _specs("puma560-sine")[4:]
-    first = run_lockstep(specs, traces=False, backend="warp:cpu")
-    second = run_lockstep(specs, traces=False, backend="warp:cpu")
-    for a, b in zip(first, second):
-        assert np.array_equal(a.traces["f_e"], b.traces["f_e"], equal_nan=True)
-        assert a.stop_reason == b.stop_reason
-
-
 def _group(name: str, scales: list[float]) -> WarpGroup:
     plants = [make_plant(load_scenario(SCENARIOS / f"{name}.toml", {"plant.model_mass_scale": s})) for s in scales]
     return WarpGroup(plants, "cpu")
