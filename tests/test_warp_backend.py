@@ -167,3 +167,25 @@ def test_backend_options_refused_with_one_line(tmp_path, capsys, extra, needle):
     assert code == 2
     assert needle in one_error_line(err)
     assert not (tmp_path / "s" / "study.parquet").exists()
+
+
+def test_the_vector_environment_on_warp_follows_the_mujoco_one_through_its_autoreset():
+    """Offsets chosen by the driver (no strategy to amplify a difference): the true force of every
+    world and step within the force floor of the mujoco backend's, the episodes ending together,
+    the second episode on the device through the restart of each world."""
+    from fuzzy_foaic.gym import PolishingVectorEnv
+
+    kwargs = {"scenario": "puma560-sine", "action_mode": "offset", "timing__duration_s": 0.2,
+              "timing__contact_stage_s": 0.1, "timing__physics_dt_s": 0.004, "sensor__noise_std_n": 0.1}  # fmt: skip
+    envs = [PolishingVectorEnv(2, backend=b, **kwargs) for b in ("mujoco", "warp:cpu")]
+    rng = np.random.default_rng(5)
+    for env in envs:
+        env.reset(seed=4)
+    ends = 0
+    for _ in range(2 * 51 + 1):  # two episodes of at most 50 periods and the autoreset step between
+        actions = rng.uniform(-1.0, 1.0, size=(2, *envs[0].single_action_space.shape)) * 0.2
+        (_, _, te_a, tr_a, info_a), (_, _, te_b, tr_b, info_b) = (env.step(actions) for env in envs)
+        assert np.array_equal(te_a, te_b) and np.array_equal(tr_a, tr_b)
+        assert np.max(np.abs(info_a["f_e"] - info_b["f_e"])) <= FORCE_TOL_N
+        ends += int(np.any(te_a | tr_a))
+    assert ends >= 2  # a world restarted on the device and ran its next episode to its end
