@@ -20,6 +20,7 @@ from fuzzy_foaic.cli import main
 from fuzzy_foaic.plants import make_plant
 from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
 from fuzzy_foaic.study import load_study, make_plan, run_study, write_summary
+from fuzzy_foaic.study.plan import built
 from fuzzy_foaic.study.sampler import run_seed, sample_values, unit_samples
 from fuzzy_foaic.study.sensitivity import sobol_indices
 from fuzzy_foaic.study.spec import Distribution
@@ -108,12 +109,13 @@ def test_distribution_inverse_cdfs():
 def test_every_strategy_sees_the_same_samples_and_seeds(tmp_path):
     study = load_study(study_file(tmp_path, VARY, 'samples = 8\nseed = 2\nsampler = "random"'))
     plan = make_plan(study)
-    rows = plan.rows()
+    assert all(r.scenario is None for r in plan.rows())  # built where they run, from the drawn samples
+    rows = built(plan.bind(plan.rows()))
     assert len(rows) == 8 * 2
     for i in range(8):
         pair = [r for r in rows if r.sample == i]
         assert [r.strategy for r in pair] == ["io-aic", "fuzzy-fo-aic"]
-        assert pair[0].scenario is pair[1].scenario
+        assert pair[0].scenario is pair[1].scenario  # one scenario per sample and batch
         sc = pair[0].scenario
         assert sc.seed == run_seed(2, i)
         s = plan.samples[i]

@@ -5,6 +5,13 @@ pool job), so that the per-task overhead (~1 ms on Ray) stays small against the
 runs (~0.1 s on the 1-DOF). Each row depends only on its scenario (its seed
 included), so the results are the same on one core, many, or a Ray cluster.
 
+A study's rows hold no scenario: a batch carries its samples' values and seeds
+(:class:`~.sampler.Draw`), and the worker that runs it builds and validates each
+sample's scenario (:func:`~.sampler.build_scenario`) and lets it go after the
+batch; a few batches per worker are in flight at a time. A sample that does not
+give a valid scenario stops the study with its one-line error; the rows that
+finished before are in the table, as after an interrupt.
+
 ``DIR/study.parquet`` is rewritten atomically (a temporary file and a rename) as
 batches finish; ``resume`` reads it back and runs only the missing rows. The
 rows are always written in plan order (sample, then strategy), so an
@@ -13,26 +20,22 @@ interrupted and resumed study ends with the same file as an uninterrupted one.
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
 import sys
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, wait
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .._threads import share, thread_environment
-from ..bench.loop import RunResult, RunSpec, check_strategy_tables, run
+from ..bench.loop import RunResult, RunSpec, run
 from ..bench.results import OutputError, atomic_file
-from ..control.registry import resolve
-from ..scenario import Scenario, ScenarioError
+from ..scenario import ScenarioError
 from .columns import RESULT_COLUMNS, RESULT_METRICS
-from .sampler import Sample, make_samples
+from .plan import BATCH_CELLS, Plan, Row, batches, built, make_plan  # noqa: F401 (the names callers import from here)
 from .spec import Study
 
 TABLE_NAME = "study.parquet"
@@ -43,24 +46,10 @@ class StudyRunError(RuntimeError):
     """The executor failed (a Ray cluster cannot be reached, a worker died)."""
 
 
-@dataclass(frozen=True)
-class Row:
-    """One run of the study: sample ``sample`` with strategy ``strategy`` (its table name)."""
-
-    sample: int
-    strategy: str
-    spec: str
-    """What names the strategy for :func:`fuzzy_foaic.bench.loop.run`."""
-    scenario: Scenario
-
-
 ENGINES = ("batch", "run")
 """``batch``: the rows of a batch in lockstep (:func:`fuzzy_foaic.bench.batch.run_lockstep`, the
 default: faster); ``run``: one :func:`fuzzy_foaic.bench.loop.run` after the other. The same numbers
 (``docs/batch.md``)."""
-
-BATCH_CELLS = 4_000_000
-"""The most ``worlds x periods`` of one lockstep batch (its metric traces: ~100 MB)."""
 
 
 def run_row(row: Row) -> dict:
@@ -71,6 +60,7 @@ def run_row(row: Row) -> dict:
     A strategy that raises (or gives a non-number) is a failed row like an unstable one
     (``stable`` false, ``stop_reason`` ``"strategy_error: ..."``, :func:`fuzzy_foaic.bench.loop.run`),
     never an exception that would stop the study; ``KeyboardInterrupt`` goes on."""
+    row = built([row])[0]
     return _record(row, run(RunSpec(row.strategy, row.spec, row.scenario)))
 
 
@@ -93,7 +83,9 @@ def _record(row: Row, result: RunResult) -> dict:
 
 def run_batch(rows: list[Row], engine: str = "batch") -> list[dict]:
     """Run a batch of rows (one pool job or one Ray task): in lockstep (``engine = "batch"``, the rows
-    grouped by control period) or one after the other (``"run"``); the records in the rows' order."""
+    grouped by control period) or one after the other (``"run"``); the records in the rows' order.
+    A drawn sample's scenario is built here, for this batch only (:func:`built`)."""
+    rows = built(rows)
     if engine == "run":
         return [run_row(r) for r in rows]
     from ..bench.batch import run_lockstep
@@ -112,67 +104,6 @@ def run_batch(rows: list[Row], engine: str = "batch") -> list[dict]:
 def check_engine(engine: str) -> None:
     if engine not in ENGINES:
         raise ScenarioError(f"--engine {engine!r} is not allowed: choose {' or '.join(ENGINES)}")
-
-
-# ----------------------------------------------------------------------------- plan
-
-
-@dataclass
-class Plan:
-    study: Study
-    samples: list[Sample]
-    strategies: tuple[str, ...]
-    """Table names of the strategies, in the study's order."""
-    specs: tuple[str, ...]
-    fingerprint: str
-    ran: int = 0
-    """Rows run by the last :func:`run_study` (the others were read back with ``resume``)."""
-
-    def rows(self) -> list[Row]:
-        return [
-            Row(s.index, name, spec, s.scenario)
-            for s in self.samples
-            for name, spec in zip(self.strategies, self.specs)
-        ]
-
-    def order(self) -> dict[tuple[int, str], int]:
-        return {(r.sample, r.strategy): i for i, r in enumerate(self.rows())}
-
-
-def make_plan(study: Study) -> Plan:
-    """Samples, rows and the study's fingerprint (what a resumed table must match)."""
-    samples = make_samples(study)
-    specs = tuple(study.strategies)
-    names = tuple(resolve(s).name for s in specs)
-    if len(set(names)) != len(names):
-        raise ScenarioError(f"--strategy: two of {list(specs)} are the same strategy")
-    # every sample has the same tables (the varied keys only change values): one check
-    check_strategy_tables(samples[0].scenario if samples else study.scenario, specs)
-    doc = {
-        "scenario": study.scenario.raw,
-        "study": {
-            "samples": study.params.samples,
-            "seed": study.params.seed,
-            "sampler": study.params.sampler,
-            "vary": [[d.key, d.kind, list(d.args), list(d.bounds or ())] for d in study.vary],
-        },
-        "strategies": list(specs),
-        "columns": list(RESULT_COLUMNS),  # a table written by a version with other metrics is not resumed
-    }
-    fingerprint = hashlib.sha256(json.dumps(doc, sort_keys=True, default=repr).encode()).hexdigest()
-    return Plan(study, samples, names, specs, fingerprint)
-
-
-def batches(rows: list[Row], workers: int, max_size: int = 16, engine: str = "run") -> list[list[Row]]:
-    """Consecutive rows in batches: about four batches per worker, at most ``max_size`` rows each
-    (the lockstep engine: up to 256, and at most :data:`BATCH_CELLS` worlds x periods)."""
-    if not rows:
-        return []
-    if engine == "batch":
-        longest = max(r.scenario.timing.steps + 1 for r in rows)
-        max_size = max(1, min(256, BATCH_CELLS // longest))
-    size = max(1, min(max_size, math.ceil(len(rows) / (4 * max(1, workers)))))
-    return [rows[i : i + size] for i in range(0, len(rows), size)]
 
 
 # ----------------------------------------------------------------------------- the table
@@ -207,21 +138,22 @@ def build_table(plan: Plan, done: dict[tuple[int, str], dict]):
     import pyarrow as pa
 
     keys = plan.study.keys
-    key_types = {k: _column_type([s.values[k] for s in plan.samples]) for k in keys}
-    by_index = {s.index: s for s in plan.samples}
+    values = plan.columns()
+    key_types = {k: _column_type(values[k]) for k in keys}
+    seeds = plan.samples.seeds
     cols: dict[str, list] = {name: [] for name in ("sample", "strategy", "seed", *keys, *RESULT_COLUMNS)}
-    for row in plan.rows():
-        rec = done.get((row.sample, row.strategy))
-        if rec is None:
-            continue
-        s = by_index[row.sample]
-        cols["sample"].append(row.sample)
-        cols["strategy"].append(row.strategy)
-        cols["seed"].append(s.seed)
-        for k in keys:
-            cols[k].append(_cell(s.values[k], key_types[k]))
-        for name in RESULT_COLUMNS:
-            cols[name].append(rec[name])
+    for i in range(len(plan.samples)):
+        for name in plan.strategies:
+            rec = done.get((i, name))
+            if rec is None:
+                continue
+            cols["sample"].append(i)
+            cols["strategy"].append(name)
+            cols["seed"].append(int(seeds[i]))
+            for k in keys:
+                cols[k].append(_cell(values[k][i], key_types[k]))
+            for name in RESULT_COLUMNS:
+                cols[name].append(rec[name])
     fields = [pa.field("sample", pa.int64()), pa.field("strategy", pa.string()), pa.field("seed", pa.int64())]
     fields += [pa.field(k, key_types[k]) for k in keys]
     fields += [pa.field(m, pa.float64()) for m in RESULT_METRICS]
@@ -273,26 +205,39 @@ def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:
             "choose another --out, or drop --resume to start again"
         )
     rows = table.to_pylist()
-    order = plan.order()
-    return {(r["sample"], r["strategy"]): r for r in rows if (r["sample"], r["strategy"]) in order}
+    return {(r["sample"], r["strategy"]): r for r in rows if plan.holds(r["sample"], r["strategy"])}
 
 
 # ----------------------------------------------------------------------------- executors
 
 
-def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None], engine: str = "batch") -> None:
-    """Run the rows in this process (``jobs == 1``) or in batches in the bench's process pool."""
-    work = batches(rows, jobs, engine=engine)
+IN_FLIGHT = 2
+"""Batches dispatched ahead per worker: a study's samples are drawn only for these (:meth:`Plan.bind`)."""
+
+
+def run_local(
+    rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None], engine: str = "batch", plan: Plan | None = None
+) -> None:
+    """Run the rows in this process (``jobs == 1``) or in batches in the bench's process pool,
+    :data:`IN_FLIGHT` batches per worker at a time. ``plan``: the study whose rows these are
+    (their samples drawn as their batches are dispatched); without, each row holds its scenario."""
+    work = batches(rows, jobs, engine=engine, longest=plan.longest(rows) if plan and rows else None)
+    bind = plan.bind if plan is not None else list
     if jobs <= 1 or len(work) <= 1:
         for b in work:
-            on_batch(run_batch(b, engine))
+            on_batch(run_batch(bind(b), engine))
         return
     from ..bench.runner import _pool
 
     with _pool(jobs) as pool:
-        pending = {pool.submit(run_batch, b, engine) for b in work}
+        queue = iter(work)
+        pending: set = set()
         try:
-            while pending:
+            while True:
+                while len(pending) < IN_FLIGHT * jobs and (b := next(queue, None)) is not None:
+                    pending.add(pool.submit(run_batch, bind(b), engine))
+                if not pending:
+                    break
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in finished:
                     on_batch(fut.result())
@@ -303,11 +248,17 @@ def run_local(rows: list[Row], jobs: int, on_batch: Callable[[list[dict]], None]
 
 
 def run_ray(
-    rows: list[Row], jobs: int, address: str | None, on_batch: Callable[[list[dict]], None], engine: str = "batch"
+    rows: list[Row],
+    jobs: int,
+    address: str | None,
+    on_batch: Callable[[list[dict]], None],
+    engine: str = "batch",
+    plan: Plan | None = None,
 ) -> None:
     """Run the rows as Ray tasks (batches, about four per CPU of the cluster). With ``address`` (``auto``, ``ray://host:10001``, ``host:6379``)
     join that cluster; without, use the Ray instance this process already has, or start a local one
-    with ``jobs`` CPUs (shut down at the end)."""
+    with ``jobs`` CPUs (shut down at the end). :data:`IN_FLIGHT` tasks per CPU at a time; ``plan``
+    as for :func:`run_local`. A sample's scenario error in a task is that :class:`ScenarioError`."""
     try:
         import ray
     except ImportError:
@@ -327,14 +278,23 @@ def run_ray(
     refs: list = []
     try:
         cpus = int(ray.cluster_resources().get("CPU", jobs))
-        refs = [remote.remote(b, engine) for b in batches(rows, cpus, engine=engine)]
-        pending = list(refs)
-        while pending:
+        queue = iter(batches(rows, cpus, engine=engine, longest=plan.longest(rows) if plan and rows else None))
+        bind = plan.bind if plan is not None else list
+        pending: list = []
+        while True:
+            while len(pending) < IN_FLIGHT * max(1, cpus) and (b := next(queue, None)) is not None:
+                refs.append(remote.remote(bind(b), engine))
+                pending.append(refs[-1])
+            if not pending:
+                break
             finished, pending = ray.wait(pending, num_returns=1)
             for ref in finished:
                 try:
                     out = ray.get(ref)
                 except ray.exceptions.RayError as exc:
+                    cause = getattr(exc, "cause", None)
+                    if isinstance(cause, ScenarioError):  # a sample's scenario, built in the task
+                        raise ScenarioError(str(cause)) from None
                     raise StudyRunError(f"--executor ray: a task failed ({_first_line(exc)})") from None
                 on_batch(out)
     except BaseException:
@@ -408,9 +368,9 @@ def run_study(
         if not rows:
             pass
         elif executor == "local":
-            run_local(rows, jobs, on_batch, engine)
+            run_local(rows, jobs, on_batch, engine, plan)
         else:
-            run_ray(rows, jobs, address, on_batch, engine)
+            run_ray(rows, jobs, address, on_batch, engine, plan)
     except BaseException as exc:
         exc.study_rows = (path, len(done), total)  # what the table keeps, for the interrupt message
         raise

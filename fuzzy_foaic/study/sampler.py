@@ -1,20 +1,27 @@
 """Samples of a study: unit samples from ``scipy.stats.qmc`` (or SALib's Saltelli design),
 mapped through each key's inverse CDF, and one scenario per sample.
 
+A study's samples are numbers (:class:`Samples`: the unit design and the run seeds, a few bytes
+per key and row); each sample's scenario is built and validated by :func:`build_scenario` only
+when its runs start, and let go after them, so that planning a study of 65 536 rows costs
+seconds and megabytes, not a scenario per row.
+
 Every strategy runs on the SAME samples and the same per-run seed (common random
 numbers: the comparison between strategies is paired, sample by sample).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from scipy.stats import qmc
 
 from ..bench.loop import strategy_kwargs
-from ..scenario import Scenario, ScenarioError, scenario_from_dict
+from ..scenario import Scenario, ScenarioError, TimingParams, scenario_from_dict, with_override
 from ..scenario.schema import copy_tables, set_dotted
 from .spec import Study
 
@@ -78,37 +85,132 @@ def run_seed(study_seed: int, index: int) -> int:
 
 @dataclass(frozen=True)
 class Sample:
-    """One sample: its index, the values of the varied keys, the run seed and the scenario."""
+    """One sample: its index, the values of the varied keys and the run seed (its scenario is
+    :func:`build_scenario`'s, built when it runs)."""
 
     index: int
     values: dict[str, Any]
     seed: int
-    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class Base:
+    """What every sample's scenario is built from: the study's merged tables, their source and
+    the strategies whose parameters each sample must give (small; shared by a batch's samples)."""
+
+    raw: dict
+    source: str
+    strategies: tuple[str, ...]
+
+
+class Samples(Sequence[Sample]):
+    """The study's samples, held as numbers: the unit design (``rows x keys`` floats) and the run
+    seeds. ``samples[i]`` maps row ``i`` through each key's inverse CDF on demand; no scenario is
+    built here (:func:`build_scenario` builds one sample's, when it runs)."""
+
+    def __init__(self, study: Study) -> None:
+        p = study.params
+        self.vary = study.vary
+        self.study_seed = p.seed
+        self.unit = unit_samples(p.samples, len(study.vary), p.sampler, p.seed)
+        self.seeds = np.array([run_seed(p.seed, i) for i in range(len(self.unit))], dtype=np.int64)
+        self.base = Base(study.scenario.raw, study.scenario.source, tuple(study.strategies))
+
+    def __len__(self) -> int:
+        return len(self.unit)
+
+    @overload
+    def __getitem__(self, i: int) -> Sample: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Sample]: ...
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"sample {i} of {len(self)}")
+        i %= len(self)
+        row = self.unit[i]
+        return Sample(i, {d.key: d.value(row[j]) for j, d in enumerate(self.vary)}, int(self.seeds[i]))
+
+    def draw(self, i: int) -> Draw:
+        """Sample ``i`` with what builds its scenario (what a batch of runs carries to its worker)."""
+        return Draw(self.base, self[i])
+
+    def longest(self, indices: Iterable[int], timing: TimingParams) -> int:
+        """The most control periods of the samples ``indices`` (:attr:`TimingParams.steps`) on the
+        base scenario's ``timing``: that of every sample, unless ``timing.*`` keys vary; then each
+        sample's timing table alone is built (a bad one is reported as :func:`build_scenario` does)."""
+        varied = [(j, d) for j, d in enumerate(self.vary) if d.key.startswith("timing.")]
+        if not varied:
+            return timing.steps
+        most = 0
+        for i in set(indices):
+            try:
+                fields = {d.key.split(".", 1)[1]: float(d.value(self.unit[i, j])) for j, d in varied}
+                most = max(most, dataclasses.replace(timing, **fields).steps)
+            except (TypeError, ValueError):  # a bad timing table: the sample's own error line
+                most = max(most, build_scenario(self.base, self[i]).timing.steps)
+        return most
+
+    def check_ranges(self, scenario: Scenario) -> None:
+        """Each varied number's smallest and largest drawn value, applied alone to ``scenario`` (the
+        base) as ``--set`` applies it: every inverse CDF is monotone, so these are the values of the
+        smallest and largest unit sample of the key's column (an unbounded normal's tails included;
+        the ends of each range and every choice are checked when the study is read). A bad one is
+        one :class:`ScenarioError` line naming the sample and the key."""
+        for j, d in enumerate(self.vary):
+            if d.kind == "choice" or not len(self):
+                continue
+            col = self.unit[:, j]
+            for which, i in (("smallest", int(np.argmin(col))), ("largest", int(np.argmax(col)))):
+                try:
+                    with_override(scenario, d.key, d.value(col[i]))
+                except ScenarioError as exc:
+                    raise ScenarioError(f"study sample {i}: {exc} (the {which} {d.key} drawn, {d.describe()})") from None
+
+    def column(self, key: str) -> list:
+        """The values of the varied ``key`` over every sample, in order."""
+        j, d = next((j, d) for j, d in enumerate(self.vary) if d.key == key)
+        return [d.value(u) for u in self.unit[:, j]]
+
+
+@dataclass(frozen=True)
+class Draw:
+    """A sample and its :class:`Base`: its scenario, not built yet (:meth:`build`)."""
+
+    base: Base
+    sample: Sample
+
+    def build(self) -> Scenario:
+        return build_scenario(self.base, self.sample)
 
 
 def sample_values(study: Study) -> list[dict[str, Any]]:
     """The varied keys' values of every sample, in order (reproducible for a seed)."""
-    p = study.params
-    u = unit_samples(p.samples, len(study.vary), p.sampler, p.seed)
-    return [{d.key: d.value(row[j]) for j, d in enumerate(study.vary)} for row in u]
+    return [s.values for s in Samples(study)]
 
 
-def make_samples(study: Study) -> list[Sample]:
-    """Every sample's scenario, validated (and every strategy's parameters on it) before any run."""
-    base = study.scenario
-    out = []
-    for i, values in enumerate(sample_values(study)):
-        raw = copy_tables(base.raw)
-        for key, value in values.items():
-            set_dotted(raw, key, value)
-        seed = run_seed(study.params.seed, i)
-        raw.setdefault("scenario", {})["seed"] = seed
-        try:
-            scenario = scenario_from_dict(raw, base.source)
-            for s in study.strategies:
-                strategy_kwargs(s, scenario)
-        except ScenarioError as exc:
-            shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
-            raise ScenarioError(f"study sample {i} ({shown}): {exc}") from None
-        out.append(Sample(i, values, seed, scenario))
-    return out
+def build_scenario(base: Base, sample: Sample) -> Scenario:
+    """Sample ``sample``'s scenario, validated with every strategy's parameters on it; a bad one is
+    one :class:`ScenarioError` line naming the sample and the field first, then its values."""
+    raw = copy_tables(base.raw)
+    for key, value in sample.values.items():
+        set_dotted(raw, key, value)
+    raw.setdefault("scenario", {})["seed"] = sample.seed
+    try:
+        scenario = scenario_from_dict(raw, base.source)
+        for s in base.strategies:
+            strategy_kwargs(s, scenario)
+    except ScenarioError as exc:
+        shown = ", ".join(f"{k} = {v!r}" for k, v in sample.values.items())
+        raise ScenarioError(f"study sample {sample.index}: {exc} (its values: {shown})") from None
+    return scenario
+
+
+def make_samples(study: Study) -> list[tuple[Sample, Scenario]]:
+    """Every sample with its scenario, built and validated now, one after the other (a tuning set
+    holds its scenarios; a study builds each when it runs, :mod:`.execute`)."""
+    samples = Samples(study)
+    return [(s, build_scenario(samples.base, s)) for s in samples]

@@ -71,7 +71,7 @@ def _cases_of(path: Path, option: str, strategies: list[str], overrides: dict[st
         from ..study.spec import load_study
 
         study = load_study(path, strategies=strategies, overrides=overrides)
-        cases = [Case(f"{study.name}[{s.index}]", s.scenario) for s in make_samples(study)]
+        cases = [Case(f"{study.name}[{s.index}]", sc) for s, sc in make_samples(study)]  # a set holds its scenarios
         # every sample has the study's tables (the varied keys change values only): one check
         check_strategy_tables(cases[0].scenario if cases else study.scenario, strategies)
         return cases
