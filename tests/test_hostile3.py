@@ -562,6 +562,37 @@ def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_p
     assert not (tmp_path / "s").exists()
 
 
+def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(monkeypatch):
+    """At the cap (65 536 rows, 14 keys), planning builds one scenario (sample 0, checked before any
+    run) where it built and kept one per sample (186 s and 650 MB); each other sample's is built by the
+    worker that runs its batch. The plan's memory is bounded by a small multiple of its design: the
+    ``rows x keys`` floats of the unit cube (SALib's Saltelli design copies them a few times)."""
+    import tracemalloc
+
+    import SALib.sample.sobol  # noqa: F401 (its imports, pandas among them, are not the plan's memory)
+
+    from fuzzy_foaic.study import sampler
+    from fuzzy_foaic.study.execute import make_plan
+    from fuzzy_foaic.study.spec import MAX_ROWS, load_study
+
+    study = load_study(ROOT / "scenarios/studies/onedof-paper-choices.toml", samples=4096)
+    built: list[int] = []
+    real = sampler.scenario_from_dict
+    monkeypatch.setattr(sampler, "scenario_from_dict", lambda raw, source="": built.append(1) or real(raw, source))
+    tracemalloc.start()
+    try:
+        plan = make_plan(study)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    rows, keys = len(plan.samples), len(study.vary)
+    assert (rows, keys) == (MAX_ROWS, 14)
+    assert built == [1]  # sample 0's scenario only
+    design = 8 * rows * keys  # bytes: one float64 per key and row (7.3 MB here)
+    assert peak < 4 * design + (8 << 20), f"{peak / 1e6:.1f} MB"
+    assert plan.samples[rows - 1].index == rows - 1 and len(built) == 1  # a sample's values: still no scenario
+
+
 SLEEPY = '''
 import time
 

@@ -150,6 +150,48 @@ def test_bad_study_files_give_one_line_naming_the_key(tmp_path, capsys, vary, st
     assert code == 2 and len(err) == 1 and err[0].startswith("error: ") and needle in err[0]
 
 
+COMBINED = '"surface.location_error_m" = { uniform = [-0.03, -0.001] }\n"plant.start_offset_m" = { uniform = [0.0, 0.03] }'
+"""Each key valid alone over its range at plant.max_excursion_m = 0.04; together, the tip can start beyond it."""
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_sample_whose_keys_clash_stops_the_study_when_its_batch_runs(tmp_path, capsys, jobs):
+    """A sample's scenario is built (and checked) when its batch runs, not at planning: a clash between
+    two keys that each pass alone is one error line naming the sample and the field, the run stops,
+    and the table keeps only whole rows of the samples before it (written atomically, as after an
+    interrupt)."""
+    path = study_file(tmp_path, COMBINED, 'samples = 16\nseed = 0\nsampler = "random"', extra="[plant]\nmax_excursion_m = 0.04")
+    study = load_study(path)
+    starts = [-s["surface.location_error_m"] + s["plant.start_offset_m"] for s in sample_values(study)]
+    bad = [i for i, x in enumerate(starts) if x >= 0.04]
+    assert bad == [4]  # sample 0 and the keys' extremes alone are fine: planning passes
+    plan = make_plan(study)
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(ScenarioError) as info:
+        run_study(study, out, jobs=jobs)
+    message = str(info.value)
+    assert message.startswith("study sample 4: plant.max_excursion_m = 0.04: the tip starts") and "\n" not in message
+    table = pq.read_table(out / "study.parquet")
+    assert table.num_rows < len(plan.rows()) and all(s < 4 for s in table.column("sample").to_pylist())
+    assert json.loads(table.schema.metadata[b"fuzzy_foaic.study"])["fingerprint"] == plan.fingerprint
+    code = main(["study", str(path), "--out", str(tmp_path / "cli"), "--jobs", str(jobs)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("error: study sample 4: plant.max_excursion_m")
+
+
+def test_an_unbounded_normal_is_refused_at_planning_by_its_drawn_extremes(tmp_path):
+    """Each varied key's smallest and largest drawn value is checked alone before any run (the ends of
+    a normal's range are not its probes): the sample that draws it is named."""
+    path = study_file(tmp_path, '"plant.model_mass_scale" = { normal = [0.5, 1.0] }', 'samples = 64\nsampler = "sobol"')
+    study = load_study(path)
+    lowest = int(np.argmin([s["plant.model_mass_scale"] for s in sample_values(study)]))
+    with pytest.raises(ScenarioError, match=rf"^study sample {lowest}: plant.model_mass_scale = -") as info:
+        make_plan(study)
+    assert "the smallest plant.model_mass_scale drawn, normal(mean 0.5, std 1)" in str(info.value)
+    assert not list(tmp_path.glob("**/study.parquet"))
+
+
 # ----------------------------------------------------------------------------- statistics
 
 

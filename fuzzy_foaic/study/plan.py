@@ -12,7 +12,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..bench.loop import check_strategy_tables
 from ..control.registry import resolve
@@ -25,9 +25,9 @@ BATCH_CELLS = 4_000_000
 """The most ``worlds x periods`` of one lockstep batch (its metric traces: ~100 MB)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Row:
-    """One run of the study: sample ``sample`` with strategy ``strategy`` (its table name)."""
+class Row(NamedTuple):
+    """One run of the study: sample ``sample`` with strategy ``strategy`` (its table name). A tuple:
+    a plan of 65 536 x 6 rows makes them in well under a second, about 80 bytes each."""
 
     sample: int
     strategy: str

@@ -13,6 +13,7 @@ numbers: the comparison between strategies is paired, sample by sample).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, overload
@@ -105,16 +106,21 @@ class Base:
 
 class Samples(Sequence[Sample]):
     """The study's samples, held as numbers: the unit design (``rows x keys`` floats) and the run
-    seeds. ``samples[i]`` maps row ``i`` through each key's inverse CDF on demand; no scenario is
-    built here (:func:`build_scenario` builds one sample's, when it runs)."""
+    seeds (derived from the study's seed and the index when asked). ``samples[i]`` maps row ``i``
+    through each key's inverse CDF on demand; no scenario is built here (:func:`build_scenario`
+    builds one sample's, when it runs)."""
 
     def __init__(self, study: Study) -> None:
         p = study.params
         self.vary = study.vary
         self.study_seed = p.seed
         self.unit = unit_samples(p.samples, len(study.vary), p.sampler, p.seed)
-        self.seeds = np.array([run_seed(p.seed, i) for i in range(len(self.unit))], dtype=np.int64)
         self.base = Base(study.scenario.raw, study.scenario.source, tuple(study.strategies))
+
+    @functools.cached_property
+    def seeds(self) -> np.ndarray:
+        """Every sample's run seed (:func:`run_seed`), computed when first asked (the table's column)."""
+        return np.array([run_seed(self.study_seed, i) for i in range(len(self))], dtype=np.int64)
 
     def __len__(self) -> int:
         return len(self.unit)
@@ -132,7 +138,8 @@ class Samples(Sequence[Sample]):
             raise IndexError(f"sample {i} of {len(self)}")
         i %= len(self)
         row = self.unit[i]
-        return Sample(i, {d.key: d.value(row[j]) for j, d in enumerate(self.vary)}, int(self.seeds[i]))
+        seed = int(self.seeds[i]) if "seeds" in self.__dict__ else run_seed(self.study_seed, i)
+        return Sample(i, {d.key: d.value(row[j]) for j, d in enumerate(self.vary)}, seed)
 
     def draw(self, i: int) -> Draw:
         """Sample ``i`` with what builds its scenario (what a batch of runs carries to its worker)."""

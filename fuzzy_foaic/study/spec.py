@@ -19,9 +19,13 @@
     "force.profile" = { choice = ["constant", "sine"] }
 
 Any scalar scenario key can vary; each is validated like ``--set`` (the ends of
-its range, or every choice, applied to the scenario) when the file is read, and
-every sampled scenario is validated again before any run starts. Errors are one
-:class:`~fuzzy_foaic.scenario.ScenarioError` line naming the key.
+its range, or every choice, applied to the scenario) when the file is read. Before
+any run, the plan (:func:`~fuzzy_foaic.study.plan.make_plan`) checks each key's
+smallest and largest drawn value alone on the scenario and builds sample 0's
+scenario; every sample's scenario (the keys together, every strategy's parameters
+on it) is built and validated when its batch runs, and a bad one stops the study.
+Errors are one :class:`~fuzzy_foaic.scenario.ScenarioError` line naming the key
+(and the sample).
 """
 
 from __future__ import annotations
@@ -46,9 +50,9 @@ MAX_SAMPLES = 1 << 16
 
 MAX_ROWS = 1 << 16
 """The most sample rows a study plans: ``N``, or the design's ``N (D + 2)`` (Saltelli) and
-``N (D + 1)`` (Morris) for ``D`` varied keys. Each is a validated scenario, planned before any
-run (about a millisecond and some kilobytes each on a 2-core machine), so a study stays within a
-minute and a few hundred MB of planning."""
+``N (D + 1)`` (Morris) for ``D`` varied keys. The plan holds them as numbers (``D`` floats a row:
+7 MB for 14 keys at the bound, planned in seconds); each row's scenario is built where it runs
+(about 3 ms on a 2-core machine, :mod:`~fuzzy_foaic.study.plan`)."""
 
 
 @dataclass(frozen=True)
