@@ -562,24 +562,34 @@ def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_p
     assert not (tmp_path / "s").exists()
 
 
-def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(monkeypatch):
-    """At the cap (65 536 rows, 14 keys), planning builds one scenario (sample 0, checked before any
-    run) where it built and kept one per sample (186 s and 650 MB); each other sample's is built by the
-    worker that runs its batch. The plan's memory is bounded by a small multiple of its design: the
-    ``rows x keys`` floats of the unit cube (SALib's Saltelli design copies them a few times)."""
+@pytest.mark.parametrize("sampler, samples", [("saltelli", 4096), ("sobol", 65536)])
+def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(tmp_path, monkeypatch, sampler, samples):
+    """At the cap (65 536 rows of 14 keys: ``onedof-paper-choices``, Saltelli N = 4096 or Sobol
+    N = 65536), planning builds one scenario (sample 0, checked before any run) where it built and
+    kept one per row (minutes and hundreds of MB); each other row's is built by the worker that runs its batch.
+    The plan's memory (traced on the Sobol design: SALib's Python loops are slow to trace) is bounded
+    by a small multiple of its design, the ``rows x keys`` floats of the unit cube."""
     import tracemalloc
 
-    import SALib.sample.sobol  # noqa: F401 (its imports, pandas among them, are not the plan's memory)
-
-    from fuzzy_foaic.study import sampler
+    from fuzzy_foaic.study import sampler as sampler_module
     from fuzzy_foaic.study.execute import make_plan
     from fuzzy_foaic.study.spec import MAX_ROWS, load_study
 
-    study = load_study(ROOT / "scenarios/studies/onedof-paper-choices.toml", samples=4096)
+    src = ROOT / "scenarios/studies/onedof-paper-choices.toml"
+    path = tmp_path / "choices.toml"
+    path.write_text(
+        src.read_text()
+        .replace('extends = "../onedof-constant.toml"', f'extends = "{ROOT / "scenarios/onedof-constant.toml"}"')
+        .replace('sampler = "saltelli"', f'sampler = "{sampler}"')
+    )
+    make_plan(load_study(path, samples=2))  # the modules it imports (SALib, pandas) are not the plan's memory
+    study = load_study(path, samples=samples)
     built: list[int] = []
-    real = sampler.scenario_from_dict
-    monkeypatch.setattr(sampler, "scenario_from_dict", lambda raw, source="": built.append(1) or real(raw, source))
-    tracemalloc.start()
+    real = sampler_module.scenario_from_dict
+    monkeypatch.setattr(sampler_module, "scenario_from_dict", lambda raw, source="": built.append(1) or real(raw, source))
+    traced = sampler == "sobol"
+    if traced:
+        tracemalloc.start()
     try:
         plan = make_plan(study)
         _, peak = tracemalloc.get_traced_memory()
@@ -587,9 +597,9 @@ def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(monkeypat
         tracemalloc.stop()
     rows, keys = len(plan.samples), len(study.vary)
     assert (rows, keys) == (MAX_ROWS, 14)
-    assert built == [1]  # sample 0's scenario only
+    assert built == [1]  # sample 0's scenario only (the old plan: 65 536)
     design = 8 * rows * keys  # bytes: one float64 per key and row (7.3 MB here)
-    assert peak < 4 * design + (8 << 20), f"{peak / 1e6:.1f} MB"
+    assert not traced or peak < 4 * design + (8 << 20), f"{peak / 1e6:.1f} MB"
     assert plan.samples[rows - 1].index == rows - 1 and len(built) == 1  # a sample's values: still no scenario
 
 

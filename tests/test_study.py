@@ -188,7 +188,7 @@ def test_an_unbounded_normal_is_refused_at_planning_by_its_drawn_extremes(tmp_pa
     lowest = int(np.argmin([s["plant.model_mass_scale"] for s in sample_values(study)]))
     with pytest.raises(ScenarioError, match=rf"^study sample {lowest}: plant.model_mass_scale = -") as info:
         make_plan(study)
-    assert "the smallest plant.model_mass_scale drawn, normal(mean 0.5, std 1)" in str(info.value)
+    assert str(info.value).endswith("is out of range: allowed (0, 10) (the smallest plant.model_mass_scale drawn, normal(0.5, 1))")
     assert not list(tmp_path.glob("**/study.parquet"))
 
 

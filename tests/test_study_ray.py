@@ -74,3 +74,24 @@ def test_unreachable_address_is_one_error_line(tmp_path):
     # issue 28: the bounded wait for the cluster comes before Ray's own (exit 2: a bad --address)
     assert proc.returncode == 2 and lines == ["error: --address ray://127.0.0.1:1: no Ray cluster answered within 1 s"]
     assert "Traceback" not in proc.stderr
+
+
+def test_a_sample_that_clashes_in_a_ray_task_is_its_one_line_error(tmp_path, ray_instance):
+    """The task builds its samples' scenarios: a clash between two keys (each valid alone) reaches the
+    driver as the same :class:`ScenarioError` line as on the local pool, not Ray's traceback."""
+    from fuzzy_foaic.scenario import ScenarioError
+
+    path = tmp_path / "clash.toml"
+    path.write_text(
+        f'[scenario]\nextends = "{BASE}"\nname = "clash"\n[timing]\nduration_s = 0.5\ncontact_stage_s = 0.3\n'
+        "[plant]\nmax_excursion_m = 0.04\n"
+        '[study]\nsamples = 16\nseed = 0\nsampler = "random"\nstrategies = ["io-aic", "fuzzy-fo-aic"]\n'
+        '[study.vary]\n"surface.location_error_m" = { uniform = [-0.03, -0.001] }\n'
+        '"plant.start_offset_m" = { uniform = [0.0, 0.03] }\n'
+    )
+    out = tmp_path / "out"
+    out.mkdir()
+    with pytest.raises(ScenarioError) as info:
+        run_study(load_study(path), out, executor="ray", jobs=2)
+    assert str(info.value).startswith("study sample 4: plant.max_excursion_m = 0.04: the tip starts")
+    assert all(s < 4 for s in pq.read_table(out / "study.parquet").column("sample").to_pylist())
