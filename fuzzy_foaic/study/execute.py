@@ -211,8 +211,10 @@ def read_done(path: Path, plan: Plan) -> dict[tuple[int, str], dict]:
 # ----------------------------------------------------------------------------- executors
 
 
-IN_FLIGHT = 2
-"""Batches dispatched ahead per worker: a study's samples are drawn only for these (:meth:`Plan.bind`)."""
+IN_FLIGHT = 4
+"""Batches dispatched at a time per worker (about all of a small study's, :func:`batches`; enough to
+keep the workers busy while the table is rewritten): a study's samples are drawn only for these
+(:meth:`Plan.bind`)."""
 
 
 def run_local(

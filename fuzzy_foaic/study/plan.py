@@ -107,7 +107,7 @@ class Plan:
 def make_plan(study: Study) -> Plan:
     """Samples, rows and the study's fingerprint (what a resumed table must match).
 
-    Cheap (numbers, no scenario per sample): the unit design and the seeds. Checked now, before
+    Cheap (numbers, no scenario per sample): the unit design (the seeds when asked). Checked now, before
     any run: the strategies, each varied key's smallest and largest drawn value on the base
     scenario (:meth:`~.sampler.Samples.check_ranges`), and sample 0's scenario built with every
     strategy's parameters and tables. Each sample's whole scenario (the keys together, every
