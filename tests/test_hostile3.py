@@ -562,6 +562,47 @@ def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_p
     assert not (tmp_path / "s").exists()
 
 
+@pytest.mark.parametrize("sampler, samples", [("saltelli", 4096), ("sobol", 65536)])
+def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(tmp_path, monkeypatch, sampler, samples):
+    """At the cap (65 536 rows of 14 keys: ``onedof-paper-choices``, Saltelli N = 4096 or Sobol
+    N = 65536), planning builds one scenario (sample 0, checked before any run) where it built and
+    kept one per row (minutes and hundreds of MB); each other row's is built by the worker that runs its batch.
+    The plan's memory (traced on the Sobol design: SALib's Python loops are slow to trace) is bounded
+    by a small multiple of its design, the ``rows x keys`` floats of the unit cube."""
+    import tracemalloc
+
+    from fuzzy_foaic.study import sampler as sampler_module
+    from fuzzy_foaic.study.execute import make_plan
+    from fuzzy_foaic.study.spec import MAX_ROWS, load_study
+
+    src = ROOT / "scenarios/studies/onedof-paper-choices.toml"
+    path = tmp_path / "choices.toml"
+    path.write_text(
+        src.read_text()
+        .replace('extends = "../onedof-constant.toml"', f'extends = "{ROOT / "scenarios/onedof-constant.toml"}"')
+        .replace('sampler = "saltelli"', f'sampler = "{sampler}"')
+    )
+    make_plan(load_study(path, samples=2))  # the modules it imports (SALib, pandas) are not the plan's memory
+    study = load_study(path, samples=samples)
+    built: list[int] = []
+    real = sampler_module.scenario_from_dict
+    monkeypatch.setattr(sampler_module, "scenario_from_dict", lambda raw, source="": built.append(1) or real(raw, source))
+    traced = sampler == "sobol"
+    if traced:
+        tracemalloc.start()
+    try:
+        plan = make_plan(study)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    rows, keys = len(plan.samples), len(study.vary)
+    assert (rows, keys) == (MAX_ROWS, 14)
+    assert built == [1]  # sample 0's scenario only (the old plan: 65 536)
+    design = 8 * rows * keys  # bytes: one float64 per key and row (7.3 MB here)
+    assert not traced or peak < 4 * design + (8 << 20), f"{peak / 1e6:.1f} MB"
+    assert plan.samples[rows - 1].index == rows - 1 and len(built) == 1  # a sample's values: still no scenario
+
+
 SLEEPY = '''
 import time
 
