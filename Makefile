@@ -12,12 +12,16 @@ venv: $(STAMP)
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[test,ray]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[test,ray,warp]'
 	touch $(STAMP)
 
 # Two pytest workers (pytest-xdist), each test file on one of them (its module fixtures run once)
 TEST_WORKERS ?= 2
 TEST_ARGS    := -q -n $(TEST_WORKERS) --dist loadfile
+
+# Warp's kernel cache (the warp extra; compiled once for the CPU device) in the git-ignored build/
+# folder, unless WARP_CACHE_PATH is set already
+test test-all: export WARP_CACHE_PATH ?= $(CURDIR)/build/warp-cache
 
 test: $(STAMP)
 	$(PY) -m pytest $(TEST_ARGS)
