@@ -259,6 +259,29 @@ def test_dense_routines_over_lanes_are_mujocos(nv):
         assert np.array_equal(d, dq[k])
 
 
+@pytest.mark.parametrize("n", [1, 3, 4, 5, 7, 8, 9, 12, 13])
+def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
+    """``plants.dense.chol_solve_spd`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve`` for every
+    shape of MuJoCo 4.1.0's solve: rows of fewer than four, whole blocks of four and the rows past them
+    (the IK solves 5 x 5; the sizes above reach the blocks' own update, from 8), a deficient diagonal too."""
+    import mujoco
+
+    from fuzzy_foaic.plants import dense
+
+    rng = np.random.default_rng(100 + n)
+    a = rng.normal(size=(40, n, n + 2))
+    mat = a @ a.transpose(0, 2, 1) + 1e-3 * np.eye(n)
+    mat[0] = 0.0  # every diagonal below mindiag: the factor's deficient branch
+    vec = rng.normal(size=(40, n))
+    mindiag = 1e-6
+    ours = dense.chol_solve_spd(mat, vec, mindiag)
+    for k in range(40):
+        g, x = mat[k].copy(), np.zeros(n)
+        mujoco.mju_cholFactor(g, mindiag)
+        mujoco.mju_cholSolve(x, g, vec[k])
+        assert np.array_equal(x, ours[k]), k
+
+
 class _BatchedPI:
     """A plug-in with both forms, one arithmetic: floats for one world, arrays for ``batch()``."""
 

@@ -1,8 +1,9 @@
 """MuJoCo's small dense routines (``mju_dot``, ``mju_mulMatMatT``, ``mju_cholFactor``,
 ``mju_cholSolve``, ``mju_mulMatTVec``) over lanes: the same operations in the same order as
-MuJoCo's C code, each on a stack of matrices (one per world, leading axis), so that the batched
-IK step equals the single run's bit for bit (:meth:`DampedLeastSquaresIK._solve_axis` calls the
-C routines; a test checks the two against each other).
+MuJoCo's C code (4.1.0, the version of ``requirements.lock``), each on a stack of matrices (one
+per world, leading axis), so that the batched IK step equals the single run's bit for bit
+(:meth:`DampedLeastSquaresIK._solve_axis` calls the C routines; a test checks the two against each
+other).
 """
 
 from __future__ import annotations
@@ -52,7 +53,13 @@ def gram_lower(a: np.ndarray) -> np.ndarray:
 
 def chol_solve_spd(mat: np.ndarray, vec: np.ndarray, mindiag: float) -> np.ndarray:
     """``mju_cholFactor(mat, mindiag)`` then ``mju_cholSolve``: ``x`` with ``mat x = vec`` for a stack
-    of symmetric positive definite matrices (lanes, n, n; the lower triangle read) and vectors (lanes, n)."""
+    of symmetric positive definite matrices (lanes, n, n; the lower triangle read) and vectors (lanes, n).
+
+    The solve is MuJoCo 4.1.0's: each unknown multiplied by its diagonal's reciprocal (4.0 divided);
+    forward, a row's whole blocks of four as one :func:`dot` subtracted, then its last one to three
+    products one at a time; backward, the rows past the last whole block of four one at a time, then
+    each block of four rows within itself and, for the rows above it, as one sum of four products
+    ``(r0 + r1) + (r2 + r3)`` subtracted."""
     lo = mat.copy()
     n = lo.shape[1]
     for j in range(n):
@@ -67,15 +74,27 @@ def chol_solve_spd(mat: np.ndarray, vec: np.ndarray, mindiag: float) -> np.ndarr
             if j:
                 below = below - dot(lo[:, j + 1 :, :j], lo[:, j, None, :j])
             lo[:, j + 1 :, j] = np.where(deficient[:, None], 0.0, below * (1 / diag)[:, None])
+    inv = 1 / np.diagonal(lo, axis1=1, axis2=2)
     res = vec.copy()
     for i in range(n):  # forward: L y = vec, row by row
-        if i:
-            res[:, i] = res[:, i] - dot(lo[:, i, :i], res[:, :i])
-        res[:, i] = res[:, i] / lo[:, i, i]
-    for j in range(n - 1, -1, -1):  # backward, by columns: each unknown subtracts the later ones last first
-        res[:, j] = res[:, j] / lo[:, j, j]
+        whole = i // 4 * 4
+        if whole:
+            res[:, i] = res[:, i] - dot(lo[:, i, :whole], res[:, :whole])
+        for k in range(whole, i):
+            res[:, i] = res[:, i] - lo[:, i, k] * res[:, k]
+        res[:, i] = res[:, i] * inv[:, i]
+    top = n // 4 * 4
+    for j in range(n - 1, top - 1, -1):  # backward: the rows past the blocks, each subtracted from those above
+        res[:, j] = res[:, j] * inv[:, j]
         if j:
             res[:, :j] = res[:, :j] - lo[:, j, :j] * res[:, j, None]
+    for b in range(top - 4, -1, -4):  # then a block of four rows at a time, the last first
+        for j in range(b + 3, b - 1, -1):
+            res[:, j] = res[:, j] * inv[:, j]
+            res[:, b:j] = res[:, b:j] - lo[:, j, b:j] * res[:, j, None]
+        if b:
+            p = [lo[:, j, :b] * res[:, j, None] for j in range(b, b + 4)]
+            res[:, :b] = res[:, :b] - ((p[0] + p[1]) + (p[2] + p[3]))
     return res
 
 
