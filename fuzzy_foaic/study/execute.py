@@ -386,9 +386,9 @@ def run_study(
         if not rows:
             pass
         elif executor == "local":
-            run_local(rows, jobs, on_batch, engine, plan, backend)
+            run_local(rows, jobs, on_batch, engine, plan=plan, backend=backend)
         else:
-            run_ray(rows, jobs, address, on_batch, engine, plan, backend)
+            run_ray(rows, jobs, address, on_batch, engine, plan=plan, backend=backend)
     except BaseException as exc:
         exc.study_rows = (path, len(done), total)  # what the table keeps, for the interrupt message
         raise

@@ -153,9 +153,9 @@ class Executor:
                 out[r["sample"]] = r
 
         if self.kind == "local":
-            run_local(rows, self.jobs, on_batch, self.engine, self.backend)
+            run_local(rows, self.jobs, on_batch, self.engine, backend=self.backend)
         else:
-            run_ray(rows, self.jobs, None, on_batch, self.engine, self.backend)
+            run_ray(rows, self.jobs, None, on_batch, self.engine, backend=self.backend)
         return [out[r.sample] for r in rows]
 
 
