@@ -37,7 +37,10 @@ except ImportError:  # not POSIX: no output lock
 from .faults import signals_held
 from .metrics import METRIC_NAMES
 
-PACKAGES = ("fuzzy_foaic", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "scikit-fuzzy", "networkx", "rerun-sdk")
+PACKAGES = (
+    "fuzzy_foaic", "mujoco", "pin", "example-robot-data", "numpy", "scipy", "scikit-fuzzy", "networkx", "rerun-sdk",
+    "mujoco-warp", "warp-lang",  # the warp backend (an extra: None where not installed)
+)  # fmt: skip
 LOCK_NAME = "requirements.lock"
 """The lock of the tested versions, shipped with the package (a link to the repository's in a checkout)."""
 
