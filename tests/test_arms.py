@@ -99,3 +99,28 @@ def test_strategies_run_on_the_arm(name):
 def test_unknown_arm_lists_the_known_ones(tmp_path):
     with pytest.raises(ScenarioError, match="puma560.*ur5.*panda"):
         load_scenario(SCENARIOS / "ur5-constant.toml", {"plant.model": "kuka"})
+
+
+@pytest.mark.parametrize("name", ["puma560-sine", "ur5-constant"])
+def test_plants_of_one_scene_share_its_compilation_but_never_their_models(name):
+    """The scene is compiled once per process and copied for each plant (as the Pinocchio model is
+    parsed once and copied): a copy is the compiled model, field for field, and what one plant
+    writes into its models (the surface solref each period, its own mass scale) reaches no other."""
+    sc = load_scenario(SCENARIOS / f"{name}.toml")
+    a, b = make_plant(sc), make_plant(sc)
+    assert a.model is not b.model and a.pin_model is not b.pin_model
+    fresh = mujoco.MjSpec.from_file(str(a.model_files(sc)[0]))
+    a._add_friction(fresh)
+    fresh = fresh.compile()
+    fresh.opt.timestep = sc.timing.physics_dt_s
+    for field in ("body_mass", "body_inertia", "geom_size", "geom_pos", "jnt_range", "dof_armature", "dof_damping"):
+        assert np.array_equal(getattr(a.model, field), getattr(fresh, field)), field
+    nv = a.model.nv  # the friction actuators' gears are the plant's to aim (it writes them at reset)
+    assert np.array_equal(a.model.actuator_gear[:nv], fresh.actuator_gear[:nv])
+    g = a.surface.geom_id
+    before = b.model.geom_solref[g].copy()
+    a.surface.set(1234.0)
+    assert np.array_equal(b.model.geom_solref[g], before) and not np.array_equal(a.model.geom_solref[g], before)
+    heavy = make_plant(load_scenario(SCENARIOS / f"{name}.toml", {"plant.model_mass_scale": 1.3}))
+    masses = [p.pin_model.inertias[1].mass for p in (a, b, heavy)]
+    assert masses[0] == masses[1] and masses[2] == pytest.approx(masses[0] * 1.3 / sc.plant.model_mass_scale, rel=1e-12)

@@ -14,6 +14,7 @@ names: :mod:`~fuzzy_foaic.plants.kinds`.
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 from pathlib import Path
 
@@ -26,6 +27,10 @@ from .friction import ACTUATORS as FRICTION_ACTUATORS
 from .friction import TipFriction, add_tip_friction
 from .models import model_path, scaled_pinocchio_model
 from .surface import CompliantSurface
+
+_COMPILED: dict[tuple, mujoco.MjModel] = {}
+"""Each scene compiled in this process, by plant class, file (path, size, mtime), tool tip and
+friction actuators: a study's many plants copy it (``mj_copyModel``) instead of compiling again."""
 
 
 class Plant(ABC):
@@ -120,10 +125,19 @@ class Plant(ABC):
         """Per-plant set-up once the model is loaded, before the first :meth:`reset` (default: none)."""
 
     def _load_model(self, mj_file: Path) -> mujoco.MjModel:
-        """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first)."""
-        spec = mujoco.MjSpec.from_file(str(mj_file))
-        self._add_friction(spec)
-        return spec.compile()
+        """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first), compiled once
+        per process for each file and friction setting and copied for each plant (the plant edits
+        its copy: time step, friction loss, ``solref``)."""
+        stat = mj_file.stat()
+        key = (type(self), str(mj_file), stat.st_size, stat.st_mtime_ns, self.tip_site, self.scenario.surface.friction > 0.0)
+        model = _COMPILED.get(key)
+        if model is None:
+            spec = mujoco.MjSpec.from_file(str(mj_file))
+            self._add_friction(spec)
+            if len(_COMPILED) >= 16:
+                _COMPILED.clear()
+            model = _COMPILED[key] = spec.compile()
+        return copy.copy(model)
 
     def _add_friction(self, spec: mujoco.MjSpec) -> None:
         """With ``surface.friction > 0``: the tip's friction actuators, after the motors."""

@@ -22,9 +22,21 @@ def model_path(file_name: str) -> Path:
     return path
 
 
+_PINOCCHIO_MODELS: dict[tuple[str, int, int], pin.Model] = {}
+"""The unscaled Pinocchio model of each MJCF read in this process (keyed by path, size and mtime):
+a study's many plants copy it (13 us) instead of parsing the file again (1 ms)."""
+
+
 def scaled_pinocchio_model(path: Path, mass_scale: float) -> pin.Model:
     """Pinocchio's model of the MJCF with every body's mass and inertia times ``mass_scale``."""
-    model = pin.buildModelFromMJCF(str(path))
+    stat = path.stat()
+    key = (str(path), stat.st_size, stat.st_mtime_ns)
+    parsed = _PINOCCHIO_MODELS.get(key)
+    if parsed is None:
+        if len(_PINOCCHIO_MODELS) >= 8:
+            _PINOCCHIO_MODELS.clear()
+        parsed = _PINOCCHIO_MODELS[key] = pin.buildModelFromMJCF(str(path))
+    model = pin.Model(parsed)  # a copy: the caller's to scale
     for i in range(1, model.njoints):
         inertia = model.inertias[i]
         model.inertias[i] = pin.Inertia(mass_scale * inertia.mass, inertia.lever.copy(), mass_scale * inertia.inertia)
