@@ -52,11 +52,12 @@ def _specs(name: str, **extra):
     return plan([load_scenario(SCENARIOS / f"{name}.toml", {**SHORT, **extra})], None)  # the six strategies
 
 
-def _sensitivity(name: str, ref) -> list[dict[str, float]]:
+def _sensitivity(name: str, ref, extra: dict) -> list[dict[str, float]]:
     """Per world, how far each metric moves on the mujoco backend under float32-sized sensor noise."""
     out = [dict.fromkeys(FORCE_METRICS + PCT_METRICS, 0.0) for _ in ref]
     for seed in range(SEEDS):
-        noisy = run_lockstep(_specs(name, **{"sensor.noise_std_n": FLOAT32_FORCE_N, "scenario.seed": seed}), traces=False)
+        noise = {"sensor.noise_std_n": FLOAT32_FORCE_N, "scenario.seed": seed}
+        noisy = run_lockstep(_specs(name, **extra, **noise), traces=False)
         for i, (a, b) in enumerate(zip(ref, noisy)):
             for m in out[i]:
                 if a.metrics[m] is not None and b.metrics[m] is not None:
@@ -68,11 +69,35 @@ def _sensitivity(name: str, ref) -> list[dict[str, float]]:
     "name", [pytest.param(n, marks=pytest.mark.slow) if slow else n for n, slow in CASES.items()]
 )
 def test_warp_metrics_agree_with_mujoco(name):
-    specs = _specs(name)
+    _assert_agree(name, {})
+
+
+OPTIONS = {
+    "lowpass-guard": ("ur5-cylinder-sine", {"sensor.lowpass": "first-order", "sensor.filter_coefficient": 0.2,
+                                            "plant.force_guard_n": 15.0}, False),
+    "tilted": ("puma560-sine", {"surface.tilt_error_deg": 3.0}, True),
+    "freeform": ("puma560-freeform-sine", {}, True),
+    "feedforward-delay": ("puma560-constant", {"plant.force_feedforward": True, "sensor.delay_samples": 1}, True),
+}  # fmt: skip
+"""The polishing options on the device (``docs/polishing.md``): the sensor stages and the guard (host
+code on device readings), a tilted wall and the freeform patch (their geometry per world through the
+plant's mirrored data), the ``J^T f`` feed-forward; ``True`` marks ``slow``."""
+
+
+@pytest.mark.parametrize(
+    "case", [pytest.param(c, marks=pytest.mark.slow) if slow else c for c, (_, _, slow) in OPTIONS.items()]
+)
+def test_warp_metrics_agree_with_mujoco_under_the_polishing_options(case):
+    name, extra, _ = OPTIONS[case]
+    _assert_agree(name, extra)
+
+
+def _assert_agree(name: str, extra: dict) -> None:
+    specs = _specs(name, **extra)
     assert len(specs) == 6
     ref = run_lockstep(specs, traces=False)
     dev = run_lockstep(specs, traces=False, backend="warp:cpu")
-    sensitivity = _sensitivity(name, ref)
+    sensitivity = _sensitivity(name, ref, extra)
     period = specs[0].scenario.timing.period_s
     for a, b, s in zip(ref, dev, sensitivity):
         label = a.spec.label
