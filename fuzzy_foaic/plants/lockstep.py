@@ -81,7 +81,7 @@ class PlantBatch:
         keys: dict[tuple, list[int]] = {}
         grouping = vector_key
         if backend == "warp":
-            from .warp import resolve_device, warp_key
+            from .warp import WarpGroup, resolve_device, warp_key
 
             grouping = warp_key
             device = resolve_device(device)
@@ -92,8 +92,6 @@ class PlantBatch:
             elif backend == "warp":
                 raise ValueError(f"--backend warp: world {i}'s plant ({type(p).__name__}) has no batched form")
         if backend == "warp":
-            from .warp import WarpGroup
-
             self.groups = [WarpGroup([self.plants[i] for i in members], device) for members in keys.values()]
         else:
             self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]

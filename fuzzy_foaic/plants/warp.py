@@ -39,6 +39,10 @@ ROWS_PER_WORLD = 64
 """Constraint rows allotted to each world (one per frictionless contact, plus joint limits)."""
 
 
+_INITIALISED = False
+"""Warp is initialised in this process (:func:`modules`)."""
+
+
 class WarpUnavailable(ScenarioError):
     """MuJoCo Warp is not installed, or the asked device is absent (a one-line error of the command)."""
 
@@ -55,9 +59,10 @@ def modules():
         raise WarpUnavailable(
             f"--backend warp: MuJoCo Warp is not installed ({exc.name}); install the extra: pip install 'fuzzy_foaic[warp]'"
         ) from None
-    if not getattr(wp, "_fuzzy_foaic_init", False):
+    global _INITIALISED
+    if not _INITIALISED:
         _init_quietly(wp)
-        wp._fuzzy_foaic_init = True
+        _INITIALISED = True
     return wp, mjw
 
 
@@ -112,6 +117,13 @@ def _quat_to_mat(q: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
+def _assign_rows(arr, rows, values: np.ndarray) -> None:
+    """Rows ``rows`` (indices or a mask) of the device array ``arr`` take ``values``; the others keep theirs."""
+    host = arr.numpy().copy()  # a copy: on the CPU device ``numpy()`` is a view of the array
+    host[rows] = values
+    arr.assign(host)
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack(
         [a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
@@ -142,10 +154,9 @@ class WarpGroup(VectorGroup):
         self.substeps = p0.substeps
         f0 = p0._friction
         self.friction_rows = f0._rows if f0 is not None else None
-        written = ["geom_solref"] + (["actuator_gear", "actuator_biasprm", "actuator_forcerange"] if f0 is not None else [])
         with wp.ScopedDevice(device):
             structure = self.warp_key[-1]  # the controller's copies share it: only their masses differ
-            self.truth = BatchedModel(mjw, wp, [p.model for p in plants], written, key=structure)
+            self.truth = BatchedModel(mjw, wp, [p.model for p in plants], key=structure)
             self.ctrl_model = BatchedModel(mjw, wp, [self._controller(p) for p in plants], key=structure)
             self.data = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
             self.cdata = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
@@ -158,6 +169,7 @@ class WarpGroup(VectorGroup):
         self.tip_body = int(m0.site_bodyid[self.tip_site])
         self.tip_root = int(m0.body_rootid[self.tip_body])
         self._ancestor = self._dof_ancestors(m0) if self.arm else None
+        self._dof_joint = m0.dof_jntid.copy()
         self._h: dict[str, np.ndarray] = {}
         self.mirrored = np.array([self._needs_host(p) for p in plants])
         self._graph = None
@@ -224,14 +236,9 @@ class WarpGroup(VectorGroup):
 
     def _write_state(self, rows, plants) -> None:
         """The device state of ``rows`` from their plants' data (the others' kept)."""
-        d = self.data
-        fields = {"qpos": "qpos", "qvel": "qvel", "qacc_warmstart": "qacc_warmstart", "ctrl": "ctrl"}
-        for dev_name, host_name in fields.items():
-            arr = getattr(d, dev_name)
-            values = arr.numpy().copy()
-            for j, p in zip(rows, plants):
-                values[j] = getattr(p.data, host_name)
-            arr.assign(values)
+        rows = list(rows)
+        for name in ("qpos", "qvel", "qacc_warmstart", "ctrl"):
+            _assign_rows(getattr(self.data, name), rows, np.array([getattr(p.data, name) for p in plants]))
 
     # ------------------------------------------------------------------ the device calls
 
@@ -252,14 +259,9 @@ class WarpGroup(VectorGroup):
 
     def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
         """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``; the other rows keep theirs."""
-        c = self.cdata
         for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)):
-            if values is None:
-                continue
-            arr = getattr(c, name)
-            host = arr.numpy().copy()
-            host[listed] = values
-            arr.assign(host)
+            if values is not None:
+                _assign_rows(getattr(self.cdata, name), listed, values)
 
     def _inverse_dynamics(self, listed, a_cmd):
         wp, mjw = self._wp, self._mjw
@@ -285,7 +287,7 @@ class WarpGroup(VectorGroup):
             anchor = c.xanchor.numpy()[listed].astype(float)
             axis = c.xaxis.numpy()[listed].astype(float)
         rot = _quat_to_mat(quat).reshape(-1, 3, 3)
-        jnt = self.models[listed[0]].dof_jntid
+        jnt = self._dof_joint
         ang = axis[:, jnt] * self._ancestor[None, :, None]  # (n, nv, 3) world
         lin = _cross(ang, site[:, None, :] - anchor[:, jnt])
         rt = np.transpose(rot, (0, 2, 1))
@@ -331,9 +333,7 @@ class WarpGroup(VectorGroup):
             self._steps(truth.device_model, d, self.substeps)
             if saved is not None:  # a world not in ``rows`` keeps its state (as the CPU engine's)
                 for f, values in saved.items():
-                    now = getattr(d, f).numpy().copy()
-                    now[held] = values[held]
-                    getattr(d, f).assign(now)
+                    _assign_rows(getattr(d, f), held, values[held])
             self._read(rows)
         for _ in range(self.substeps):
             self.clock[rows] += self.dt[rows]

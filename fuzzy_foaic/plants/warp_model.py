@@ -84,24 +84,21 @@ def controller_model(model: mujoco.MjModel, mass_scale: float) -> mujoco.MjModel
 class BatchedModel:
     """One MuJoCo Warp model for ``models`` (one per world, :func:`structure_key` equal).
 
-    Every field of :data:`BATCHABLE` and ``opt.timestep`` hold one value per world; ``written``
-    names fields rewritten during the run (the first pushed each period). The host copy :attr:`host` of each batched field ``(n, ...)`` is what :meth:`push` sends to the
-    device; :meth:`load` gives a world another model's values.
+    Every field of :data:`BATCHABLE` and ``opt.timestep`` hold one value per world, whether the
+    worlds differ in it now or not: a world that takes another's place (the next episode of a
+    vector environment) may differ in any of them, and the plant rewrites some each period. The
+    host copy :attr:`host` of each field ``(n, ...)`` is what :meth:`push` sends to the device;
+    :meth:`load` gives a world another model's values.
     """
 
-    def __init__(
-        self, mjw, wp, models: Sequence[mujoco.MjModel], written: Sequence[str] = (), key: str | None = None
-    ) -> None:
-        self._mjw, self._wp = mjw, wp
+    def __init__(self, mjw, wp, models: Sequence[mujoco.MjModel], key: str | None = None) -> None:
         m0 = models[0]
         self.key = key or structure_key(m0)
         for i, m in enumerate(models if key is None else ()):  # ``key``: the caller grouped them by it
             if structure_key(m) != self.key:
                 raise ValueError(f"BatchedModel: world {i}'s model differs from world 0's beyond the batched fields")
         n = len(models)
-        # every batchable field per world, whether the worlds differ in it now or not: a world that
-        # takes another's place (the next episode of a vector environment) may differ in any of them
-        self.fields = tuple(dict.fromkeys([*written, *BATCHABLE]))
+        self.fields = BATCHABLE
         self.device_model = mjw.put_model(m0, batch_sizes={f: n for f in self.fields})
         self.host = {f: np.array(getattr(self.device_model, f).numpy()) for f in self.fields}
         self.timestep = np.array([m.opt.timestep for m in models])
