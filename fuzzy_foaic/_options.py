@@ -77,9 +77,8 @@ def add_backend_options(parser: argparse.ArgumentParser) -> None:
 def backend_option(args: argparse.Namespace) -> str:
     """The checked physics of ``--backend`` and ``--device`` (``mujoco``, ``warp:cpu``, ``warp:cuda``);
     a one-line error for a missing MuJoCo Warp, an absent device or ``--backend warp --engine run``."""
-    from .bench.batch import ScenarioError, backend_name, check_backend
+    from .bench.batch import backend_name, check_backend, check_engine_backend
 
     backend = backend_name(args.backend, args.device)
-    if backend != "mujoco" and getattr(args, "engine", "batch") != "batch":
-        raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
+    check_engine_backend(getattr(args, "engine", "batch"), backend)
     return check_backend(backend)

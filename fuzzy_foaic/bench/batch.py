@@ -71,6 +71,12 @@ def _check_batch(specs: Sequence[RunSpec]) -> float:
     return periods.pop()
 
 
+def check_engine_backend(engine: str, backend: str) -> None:
+    """A device backend needs the batched engine (``--engine batch``): one line otherwise."""
+    if backend != "mujoco" and engine != "batch":
+        raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
+
+
 def run_lockstep(specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco") -> list[RunResult]:
     """Simulate every run of ``specs`` in lockstep; the results in the order given, each what
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can

@@ -353,9 +353,10 @@ def run_study(
         raise ScenarioError("--address: only with --executor ray")
     check_engine(engine)
     plan = make_plan(study)
+    from ..bench.batch import check_engine_backend  # the simulators load with the runs, as run_batch's
+
+    check_engine_backend(engine, backend)
     if backend != "mujoco":  # float32 physics: other numbers, never mixed with the mujoco backend's on --resume
-        if engine != "batch":
-            raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
         plan.fingerprint = hashlib.sha256(f"{plan.fingerprint} backend={backend}".encode()).hexdigest()
     path = out_dir / TABLE_NAME
     done = read_done(path, plan) if resume else {}
