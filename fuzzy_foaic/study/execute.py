@@ -309,15 +309,27 @@ def run_ray(
                     raise StudyRunError(f"--executor ray: a task failed ({_first_line(exc)})") from None
                 on_batch(out)
     except BaseException:
-        for ref in refs:
-            try:
-                ray.cancel(ref, force=True)
-            except Exception:  # already finished
-                pass
+        _cancel_unfinished(ray, refs)
         raise
     finally:
         if started:
             ray.shutdown()
+
+
+def _cancel_unfinished(ray, refs: list) -> None:
+    """Force-cancel the tasks of ``refs`` that have not finished. A finished one is left alone:
+    Ray aborts the driver when a cancellation races with a task's completion ("Tried to complete
+    task that was not pending", ray-project/ray#54785), so only the unfinished are asked, which
+    narrows that window to the tasks finishing at this very moment."""
+    try:
+        _, refs = ray.wait(refs, num_returns=len(refs), timeout=0)
+    except Exception:  # Ray already shutting down: cancel what was sent
+        pass
+    for ref in refs:
+        try:
+            ray.cancel(ref, force=True)
+        except Exception:  # finished meanwhile
+            pass
 
 
 def _first_line(exc: BaseException) -> str:
