@@ -110,7 +110,7 @@ def test_plants_of_one_scene_share_its_compilation_but_never_their_models(name):
     a, b = make_plant(sc), make_plant(sc)
     assert a.model is not b.model and a.pin_model is not b.pin_model
     fresh = mujoco.MjSpec.from_file(str(a.model_files(sc)[0]))
-    a._add_friction(fresh)
+    a._add_instruments(fresh)
     fresh = fresh.compile()
     fresh.opt.timestep = sc.timing.physics_dt_s
     for field in ("body_mass", "body_inertia", "geom_size", "geom_pos", "jnt_range", "dof_armature", "dof_damping"):

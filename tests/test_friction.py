@@ -56,11 +56,14 @@ BLOCK = f"""
 def block(velocity):
     spec = mujoco.MjSpec.from_string(BLOCK)
     add_tip_friction(spec, "tip")
+    site = mujoco.mjtObj.mjOBJ_SITE  # the tip's velocity, as the plants' scenes carry it
+    spec.add_sensor(name="tip_velocity", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL, objtype=site, objname="tip")
     model = spec.compile()
     data = mujoco.MjData(model)
     data.qvel[:] = np.linalg.solve(AXES.T, velocity)
     mujoco.mj_forward(model, data)
-    return model, data, TipFriction(model, data, "tip", MU)
+    velocity_adr = int(model.sensor_adr[model.sensor("tip_velocity").id])
+    return model, data, TipFriction(model, data, "tip", MU, velocity_adr)
 
 
 def velocity(data):
@@ -228,6 +231,7 @@ def test_a_model_with_other_actuators_before_or_after_the_motors_is_refused():
         def _load_model(self, mj_file):
             spec = mujoco.MjSpec.from_file(str(mj_file))
             spec.add_actuator(name="extra", target=JOINT, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            self._add_instruments(spec)  # the contact sensors every plant's scene carries
             return spec.compile()
 
     with pytest.raises(ScenarioError, match="first 1 actuators must be the joint motors, in dof order"):

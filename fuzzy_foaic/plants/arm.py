@@ -6,7 +6,6 @@ through MjSpec before compiling (``docs/polishing.md``).
 
 from __future__ import annotations
 
-import copy
 import math
 from pathlib import Path
 
@@ -69,7 +68,6 @@ class ArmPlant(Plant):
             self.tip_normal_position = self._tip_depth
             self._rotation_buf = np.zeros((3, 3))
             self._depth_key: tuple | None = None
-            self._vel6 = np.zeros(6)  # the tip's (angular, linear) velocity, world frame
 
     # -- the workpiece (docs/polishing.md): the flat wall keeps the MJCF's box; any other shape, or a
     # tilted wall, replaces the surface geom through MjSpec before compiling.
@@ -89,7 +87,7 @@ class ArmPlant(Plant):
                 _WORKPIECE_MODELS.clear()
             _WORKPIECE_MODELS[key] = cached
         model, self._workpiece, self._nominal = cached
-        return copy.copy(model)  # the plant edits its model (time step, friction, solref)
+        return self._copy_of(model)
 
     def _build_workpiece_model(self, mj_file: Path) -> tuple[mujoco.MjModel, Workpiece, Workpiece]:
         """(compiled model, true workpiece, nominal workpiece) for the scenario's surface."""
@@ -126,7 +124,7 @@ class ArmPlant(Plant):
             geom.type = mujoco.mjtGeom.mjGEOM_MESH
             geom.meshname = "workpiece"
             geom.pos = [0.0, 0.0, 0.0]
-        self._add_friction(spec)
+        self._add_instruments(spec)
         return spec.compile(), true, nominal
 
     def normal_world(self) -> np.ndarray:
@@ -192,9 +190,8 @@ class ArmPlant(Plant):
         :attr:`NORMAL_SPEED_RATIO_MAX` of it. In stick the friction has no known direction, and a
         velocity along the normal (the first touch, the force controller moving in or out) would
         tilt the projection by ``atan(v_n / v_t)``: the estimate is then held."""
-        vel = self._vel6
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tip_id, vel, 0)
-        v = vel[3:]
+        a = self.surface.velocity_adr
+        v = self.data.sensordata[a : a + 3]  # the tip's velocity sensor (world frame)
         n = self._normal_estimate
         v_n = float(v @ n)
         v_t = float(np.linalg.norm(v - v_n * n))

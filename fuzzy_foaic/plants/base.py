@@ -26,8 +26,12 @@ from ..scenario import Scenario, ScenarioError
 from .friction import ACTUATORS as FRICTION_ACTUATORS
 from .friction import TipFriction, add_tip_friction
 from .models import model_path, scaled_pinocchio_model
-from .surface import CompliantSurface
+from .surface import CompliantSurface, add_contact_sensors
+from .warp_model import structure_key
 
+_STRUCTURES: dict[int, tuple[mujoco.MjModel, str]] = {}
+"""The structure digest of each compiled scene a plant copied (by the compiled model's id; the model
+kept with it): a plant edits only fields that may differ between the worlds of one batch model."""
 _COMPILED: dict[tuple, mujoco.MjModel] = {}
 """Each scene compiled in this process, by plant class, file (path, size, mtime), tool tip and
 friction actuators: a study's many plants copy it (``mj_copyModel``) instead of compiling again."""
@@ -82,7 +86,11 @@ class Plant(ABC):
         self._tool_id = self.model.body(self.tool_body).id
         self._tool_mass = float(self.model.body_subtreemass[self._tool_id])
         self.friction = scenario.surface.friction
-        self._friction = TipFriction(self.model, self.data, self.tip_site, self.friction) if self.friction else None
+        self._friction = (
+            TipFriction(self.model, self.data, self.tip_site, self.friction, self.surface.velocity_adr)
+            if self.friction
+            else None
+        )
         """The polishing friction's actuators (:mod:`fuzzy_foaic.plants.friction`), ``None`` without friction."""
         self._check_model_layout()
         self.normal = np.array(self.normal_world(), dtype=float)  # (3,) unit, into the surface
@@ -133,14 +141,37 @@ class Plant(ABC):
         model = _COMPILED.get(key)
         if model is None:
             spec = mujoco.MjSpec.from_file(str(mj_file))
-            self._add_friction(spec)
+            self._add_instruments(spec)
             if len(_COMPILED) >= 16:
                 _COMPILED.clear()
             model = _COMPILED[key] = spec.compile()
-        return copy.copy(model)
+        return self._copy_of(model)
 
-    def _add_friction(self, spec: mujoco.MjSpec) -> None:
-        """With ``surface.friction > 0``: the tip's friction actuators, after the motors."""
+    def _copy_of(self, compiled: mujoco.MjModel) -> mujoco.MjModel:
+        """The plant's own copy of a compiled scene (it edits its copy: time step, friction loss,
+        ``solref``); the scene is kept as the source of :attr:`structure`."""
+        self._source_model = compiled
+        return copy.copy(compiled)
+
+    @property
+    def structure(self) -> str:
+        """A digest of the MuJoCo model's structure
+        (:func:`~fuzzy_foaic.plants.warp_model.structure_key`): worlds of one structure share one
+        batch model, their models differing only in per-world fields. Computed once per compiled
+        scene (the plant's edits are all per-world fields)."""
+        source = self._source_model
+        cached = _STRUCTURES.get(id(source))
+        if cached is None or cached[0] is not source:
+            if len(_STRUCTURES) >= 64:
+                _STRUCTURES.clear()
+            cached = _STRUCTURES[id(source)] = (source, structure_key(source))
+        return cached[1]
+
+    def _add_instruments(self, spec: mujoco.MjSpec) -> None:
+        """What the scene's file leaves to the plant: the surface's contact-force and the tip's
+        velocity sensors (:func:`~fuzzy_foaic.plants.surface.add_contact_sensors`) and, with
+        ``surface.friction > 0``, the tip's friction actuators after the motors."""
+        add_contact_sensors(spec, self.surface_geom, self.tip_site)
         if self.scenario.surface.friction > 0.0:
             add_tip_friction(spec, self.tip_site)
 

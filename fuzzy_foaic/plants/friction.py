@@ -68,7 +68,6 @@ SHARE = 1.0 / (1.0 + math.sqrt(2.0))
 """Each damper's limit ``L`` over ``mu f_n``: the octagon's inscribed circle is the Coulomb circle."""
 OCTAGON_BOUND = 1.0 / math.cos(math.pi / 8.0)
 """The largest friction force [in units of ``mu f_n``] the dampers can make together, in any direction."""
-_SITE = mujoco.mjtObj.mjOBJ_SITE
 _R = math.sqrt(0.5)
 
 
@@ -98,9 +97,13 @@ class TipFriction:
         data: its data.
         tip_site: the site the actuators act at.
         coefficient: Coulomb coefficient ``mu`` (dimensionless).
+        velocity_adr: where the tip's linear velocity (3,) [m/s, world frame] is in ``data.sensordata``
+            (the velocity sensor of :func:`~fuzzy_foaic.plants.surface.add_contact_sensors`).
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, tip_site: str, coefficient: float) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, tip_site: str, coefficient: float, velocity_adr: int
+    ) -> None:
         n = len(ACTUATORS)
         ids = [model.actuator(name).id for name in ACTUATORS]
         if ids != list(range(model.nu - n, model.nu)):
@@ -113,7 +116,7 @@ class TipFriction:
         self._gear = model.actuator_gear[self._rows, :3]  # views into the model: written each period
         self._damping = model.actuator_biasprm[self._rows, 2]
         self._range = model.actuator_forcerange[self._rows]
-        self._vel6 = np.zeros(6)
+        self.velocity_adr = velocity_adr
         self._aim(1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
         self.off()
 
@@ -141,8 +144,8 @@ class TipFriction:
             if self._on:
                 self.off()
             return
-        mujoco.mj_objectVelocity(self.model, self.data, _SITE, self._site, self._vel6, 0)
-        _, _, _, vx, vy, vz = self._vel6.tolist()
+        a = self.velocity_adr
+        vx, vy, vz = self.data.sensordata[a : a + 3].tolist()
         nx, ny, nz = normal
         vn = vx * nx + vy * ny + vz * nz
         tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz

@@ -2,10 +2,10 @@
 
 :class:`PlantBatch` holds one :class:`~fuzzy_foaic.plants.base.Plant` per world (built as a
 single run builds it: the same model, the same start) and steps the worlds it is given per
-control period. Worlds whose hot path is vectorised (the 1-DOF, the arms on a flat wall:
-:func:`~fuzzy_foaic.plants.vector.vector_key`) are stepped in :class:`~fuzzy_foaic.plants.vector.VectorGroup` s,
-array operations over the worlds between per-world calls into MuJoCo and Pinocchio; any other
-world (a curved or tilted workpiece) through its plant's own methods.
+control period. The worlds of one plant kind and one MuJoCo model structure
+(:func:`~fuzzy_foaic.plants.vector.group_key`) are stepped in a :class:`~fuzzy_foaic.plants.vector.VectorGroup`:
+their physics one MuJoCo batch (:mod:`~fuzzy_foaic.plants.physics`), the arithmetic between the
+physics calls array operations over the worlds, the calls into Pinocchio world by world.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 from ..scenario import Scenario, ScenarioError
 from .base import Plant
 from .kinds import make_plant
-from .vector import VectorGroup, vector_key
+from .vector import VectorGroup, group_key
 
 MAX_VALUE = Plant.MAX_VALUE
 BACKENDS = ("mujoco", "warp")
@@ -62,12 +62,15 @@ class PlantBatch:
         scenarios: one validated scenario per world.
         vectorise: step the worlds that allow it as arrays (``False``: every world through its
             plant's methods, the single run's own code; for tests).
-        backend: ``"mujoco"`` (C MuJoCo per world, float64) or ``"warp"`` (MuJoCo Warp, every
+        threads: the threads of each group's MuJoCo batch (the ``mujoco`` backend).
+        backend: ``"mujoco"`` (C MuJoCo's batch API, float64) or ``"warp"`` (MuJoCo Warp, every
             group's worlds in one device call, float32: :mod:`~fuzzy_foaic.plants.warp`), with the
             Warp device after a colon (``"warp:cpu"``, ``"warp:cuda"``; ``"warp"``: CUDA where present).
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], vectorise: bool = True, backend: str = "mujoco") -> None:
+    def __init__(
+        self, scenarios: Sequence[Scenario], vectorise: bool = True, backend: str = "mujoco", threads: int = 1
+    ) -> None:
         backend, device = parse_backend(backend)
         self.plants: list[Plant] = [make_plant(sc) for sc in scenarios]
         self.backend = backend
@@ -79,7 +82,7 @@ class PlantBatch:
         for i, p in enumerate(self.plants):
             self._set_approach(i, p)
         keys: dict[tuple, list[int]] = {}
-        grouping = vector_key
+        grouping = group_key
         if backend == "warp":
             from .warp import WarpGroup, resolve_device, warp_key
 
@@ -94,7 +97,7 @@ class PlantBatch:
         if backend == "warp":
             self.groups = [WarpGroup([self.plants[i] for i in members], device) for members in keys.values()]
         else:
-            self.groups = [VectorGroup([self.plants[i] for i in members]) for members in keys.values()]
+            self.groups = [VectorGroup([self.plants[i] for i in members], threads) for members in keys.values()]
         self._group_of = np.full(len(self.plants), -1, dtype=np.intp)
         """Each world's group (-1: stepped through its plant's methods)."""
         self._row_of = np.zeros(len(self.plants), dtype=np.intp)
@@ -207,11 +210,11 @@ class PlantBatch:
 
     def replace(self, i: int, scenario: Scenario) -> None:
         """World ``i`` takes a new plant for ``scenario`` (built as a single run builds it), at rest:
-        its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.vector.vector_key`)."""
+        its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.vector.group_key`)."""
         plant = make_plant(scenario)
         where = self._place(i)
         if where is None:
-            if vector_key(plant) is not None and self._vectorise:
+            if group_key(plant) is not None and self._vectorise:
                 raise ValueError(f"world {i}: a {type(plant).__name__} cannot take the place of a world of another kind")
             self.plants[i] = plant
         else:
@@ -237,4 +240,7 @@ class PlantBatch:
         return self.plants[i].path_metrics(t, contact_stage_s)
 
     def warnings(self, i: int) -> dict[str, int]:
-        return self.plants[i].warnings()
+        """World ``i``'s MuJoCo warnings so far, by name (:meth:`Plant.warnings`)."""
+        where = self._place(i)
+        physics = None if where is None else self.groups[where[0]].physics
+        return self.plants[i].warnings() if physics is None else physics.warnings(where[1])

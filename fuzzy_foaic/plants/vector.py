@@ -6,10 +6,11 @@ wall (the arms on ``surface.shape = "plane"`` without tilt). It performs, for al
 :class:`~fuzzy_foaic.plants.base.Plant`'s ``observed_force``, ``command`` and ``advance`` perform
 for one, in the same order and with the same IEEE operations written on arrays (one row per
 world); the IK's damped 5 x 5 solve is MuJoCo's own arithmetic over lanes (:mod:`~fuzzy_foaic.plants.dense`),
-so every number equals the single run's bit for bit. What stays per world are the calls into
-MuJoCo and Pinocchio (``mj_step``, ``mj_objectVelocity``, the frame Jacobian and placement,
-``rnea``, the feed-forward ``J^T f``) and the writes into each world's model and data (``ctrl``,
-the surface ``solref``, the friction actuators), one loop over the worlds each.
+so every number equals the single run's bit for bit. The physics of a group is one
+``mujoco.batch.Batch`` (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`): the writes (``ctrl``,
+the surface ``solref``, the friction actuators) and the reads (sensors, sites, joints) are array
+operations over the group's worlds. What stays per world are the calls into Pinocchio (the frame
+Jacobian and placement, ``rnea``, the feed-forward ``J^T f``), one loop over the worlds each.
 """
 
 from __future__ import annotations
@@ -27,23 +28,14 @@ from .base import Plant
 from .friction import SHARE, SMOOTHING_M_S
 from .ik import axis_task_error, damped_step
 from .onedof import OneDofPlant
+from .physics import BatchPhysics
 
-_SITE = mujoco.mjtObj.mjOBJ_SITE
 _R = math.sqrt(0.5)
 _SQRT2 = math.sqrt(2.0)
 _ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
 DENSE_LANES_MIN = 160
 """From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.dense`);
 below, MuJoCo's own routines world by world are cheaper. Both give the same numbers."""
-_NO_FORCE = np.zeros(4)
-"""The friction actuators' forces of a world without them."""
-
-
-def _gather(views: list[np.ndarray], rows: list[int]) -> np.ndarray:
-    """The arrays ``views[j]`` of ``rows`` as the rows of one new array (one copy each)."""
-    return np.array([views[j] for j in rows])
-
-
 def vector_key(plant: Plant) -> tuple | None:
     """The group a plant's world can join (the 1-DOF; an arm on the flat wall, or on a workpiece,
     whose geometry each world then computes through its plant's own
@@ -56,10 +48,16 @@ def vector_key(plant: Plant) -> tuple | None:
     return None
 
 
+def group_key(plant: Plant) -> tuple | None:
+    """The batch group a plant's world can join: its :func:`vector_key`, its physics substeps and its
+    MuJoCo model's structure (:attr:`Plant.structure`: one batch model per group); ``None`` for a
+    plant without a batched form."""
+    key = vector_key(plant)
+    return None if key is None else (*key, plant.substeps, plant.structure)
+
+
 _ROW_LISTS = (
-    "plants", "models", "datas", "sensor_views", "xmat_views", "tip_views", "tip_xmat_views",
-    "qpos_views", "qvel_views", "force_views", "gear_views", "bias_views", "range_views", "tip_ids",
-    "half_span", "solref_scales", "solref_damping", "keep_directions", "step_handles", "surface_of", "stiffness",
+    "plants", "datas", "keep_directions", "surface_of", "stiffness",
     "ct_handles", "pin_pairs", "damping_eye",
 )  # fmt: skip
 """A :class:`VectorGroup`'s per-world Python objects (one list entry per world)."""
@@ -67,17 +65,25 @@ _ROW_SCALARS = {
     "dt": float, "kp": float, "kd": float, "compensate": bool, "feedforward": bool, "tool_mass": float, "offset": float,
     "friction_on": bool, "mu": float, "time_s": float, "x_c": float, "started": bool, "reset_flag": bool, "fn": float,
     "lambda2": float, "tolerance": float, "surface_x": float, "path_of": np.intp, "height": float,
-    "path_count": np.intp, "joint_offset": float,
+    "path_count": np.intp, "joint_offset": float, "half_span": float, "solref_scales": float, "solref_damping": float,
 }  # fmt: skip
 """A :class:`VectorGroup`'s per-world numbers (one array entry per world)."""
 
 
 class VectorGroup:
-    """Worlds of one :func:`vector_key`, stepped as arrays (module docstring)."""
+    """Worlds of one :func:`group_key`, stepped as arrays (module docstring).
 
-    def __init__(self, plants: Sequence[Plant]) -> None:
+    Args:
+        plants: the worlds' plants, at rest.
+        threads: the threads of the group's MuJoCo batch (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`).
+    """
+
+    cpu_physics = True
+    """The group's physics is MuJoCo's batch on the CPU (a device group brings its own)."""
+
+    def __init__(self, plants: Sequence[Plant], threads: int = 1) -> None:
         p0 = plants[0]
-        self.key = vector_key(p0)
+        self.key = group_key(p0)
         self.arm = isinstance(p0, ArmPlant)
         self.curved = self.arm and p0._workpiece is not None
         """On a workpiece (not the flat wall): the target, the normals and the depth per world."""
@@ -101,18 +107,21 @@ class VectorGroup:
             self._strokes: dict[tuple, int] = {}
             self.paths: list[tuple] = []
             self.path_log = np.full((n, max(p.scenario.timing.steps for p in plants) + 1, 3), np.nan)
+        self.physics = BatchPhysics(plants, threads) if self.cpu_physics else None
         for j, p in enumerate(plants):
             self.load(j, p)
 
     def load(self, j: int, p: Plant) -> None:
         """Give row ``j`` to the plant ``p`` at rest (a world of the batch, or its next episode's
         plant): every per-world value and view, the state the single run keeps in its plant."""
-        if vector_key(p) != self.key or p.period_s != self.period_s:
+        if group_key(p) != self.key or p.period_s != self.period_s:
             raise ValueError(f"VectorGroup: a {type(p).__name__} of another kind cannot join this group")
         if p._force_adr != self.force_adr or p._accel_adr != self.accel_adr:
             raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
+        if self.physics is not None and self.plants[j] is not None and self.plants[j] is not p:
+            self.physics.load(j, p)  # a world's next run (at construction the batch is built from the plants)
         self.plants[j] = p
-        self.models[j], self.datas[j] = p.model, p.data
+        self.datas[j] = p.data
         self.dt[j] = p.model.opt.timestep
         self.kp[j], self.kd[j] = p.kp, p.kd
         self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0
@@ -125,17 +134,6 @@ class VectorGroup:
         f = p._friction
         self.friction_on[j] = f is not None
         self.mu[j] = f.coefficient if f is not None else 0.0
-        # views into the world's MjData and MjModel (stable for its episode)
-        self.sensor_views[j] = p._sensordata
-        self.xmat_views[j] = p._sensor_xmat
-        self.tip_views[j] = p._tip_xpos
-        self.tip_xmat_views[j] = p.data.site_xmat[p._tip_id]
-        self.qpos_views[j], self.qvel_views[j] = p._qpos, p._qvel
-        self.force_views[j] = p.data.actuator_force[f._rows] if f is not None else _NO_FORCE
-        self.gear_views[j] = f._gear if f is not None else None
-        self.bias_views[j] = f._damping if f is not None else None
-        self.range_views[j] = f._range if f is not None else None
-        self.tip_ids[j] = p._tip_id
         self.directions[j] = f._directions if f is not None else 0.0
         self.time_s[j] = p.time_s
         self.x_c[j] = p.x_c
@@ -145,16 +143,15 @@ class VectorGroup:
         self.reset_flag[j] = False
         self.fn[j] = p.contact_force()
         self.vel6[j] = 0.0
-        self._tip_velocity(j)
+        va = p.surface.velocity_adr
+        self.vel6[j, 3:] = p.data.sensordata[va : va + 3]  # the tip's velocity at rest (the friction's aim)
         self.half_span[j] = 0.5 * (p.substeps - 1) * p.model.opt.timestep
-        self.solref_scales[j] = float(p.surface._scale)
-        self.solref_damping[j] = -p.scenario.surface.damping_n_s_per_m * p.surface._scale
+        self.solref_scales[j] = p.surface.solref_scale
+        self.solref_damping[j] = -p.scenario.surface.damping_n_s_per_m * p.surface.solref_scale
         self.keep_directions[j] = f is not None and (
             bool(p.force_feedforward) or p.scenario.surface.normal_estimate != "nominal"
         )
-        self.step_handles[j] = (p.model, p.data, p._motor_ctrl, p.surface._solref, self.solref_damping[j], p.substeps,
-                                p._tip_id, self.vel6[j] if f is not None else None, p.surface.only_contact)  # fmt: skip
-        self.surface_of[j] = self._surfaces.setdefault((p.scenario.surface, p.surface._scale), len(self._surfaces))
+        self.surface_of[j] = self._surfaces.setdefault((p.scenario.surface, p.surface.solref_scale), len(self._surfaces))
         self.stiffness[j] = p.scenario.surface.stiffness
         self.ct_handles[j] = (p.pin_model, p.pin_data, p._qpos, p._qvel)
         if self.arm:
@@ -180,14 +177,6 @@ class VectorGroup:
             self.path_count[j] = 0
         else:
             self.joint_offset[j] = p._offset
-
-    # ------------------------------------------------------------------ per world, in C
-
-    def _tip_velocity(self, j: int) -> None:
-        """The tip's linear velocity (world frame) of world ``j`` at the period's start, for the
-        friction's aim (what :meth:`TipFriction.update` reads with ``mj_objectVelocity``)."""
-        if self.friction_on[j]:
-            mujoco.mj_objectVelocity(self.models[j], self.datas[j], _SITE, self.tip_ids[j], self.vel6[j], 0)
 
     # ------------------------------------------------------------------ the period
 
@@ -327,31 +316,35 @@ class VectorGroup:
         self.time_s[rows] += self.period_s
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
 
-    # ------------------------------------------------------------------ the calls into MuJoCo and Pinocchio
-    # (one loop over the worlds each; :class:`~fuzzy_foaic.plants.warp.WarpGroup` makes them device calls)
+    # ------------------------------------------------------------------ the physics and the calls into Pinocchio
+    # (MuJoCo's batch over the group's worlds; :class:`~fuzzy_foaic.plants.warp.WarpGroup` makes them device calls)
 
     def _sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The worlds' sensor data ``(n, nsensordata)``, the sensor site's rotation (n, 9, row-major)
         and the tip's position (n, 3) [m, world]."""
-        return _gather(self.sensor_views, listed), _gather(self.xmat_views, listed), _gather(self.tip_views, listed)
+        ph = self.physics
+        return ph.sensordata[listed], ph.sensor_xmat[listed], ph.tip_xpos[listed]
 
     def _friction_forces(self, listed: list[int]) -> np.ndarray:
-        """The friction actuators' forces (n, 4) [N] (zeros for a world without them)."""
-        return _gather(self.force_views, listed)
+        """The friction actuators' forces (n, 4) [N] (the group's worlds all have them, or none is asked)."""
+        ph = self.physics
+        return ph.actuator_force[listed][:, ph.friction_rows]
 
     def _joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
         """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
-        return _gather(self.qpos_views, listed), _gather(self.qvel_views, listed)
+        return self.physics.qpos[listed], self.physics.qvel[listed]
 
     def _tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
         """The tip's position (n, 3) [m, world] and its axis' world-x component (n,)."""
-        return _gather(self.tip_views, listed), _gather(self.tip_xmat_views, listed)[:, 2]
+        ph = self.physics
+        return ph.tip_xpos[listed], ph.tip_xmat[listed, 2]
 
     def _inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
         """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state
         (Pinocchio's ``rnea``, the scaled masses)."""
+        qpos, qvel = self._joint_state(listed)
         rnea, handles = pin.rnea, self.ct_handles
-        return np.array([rnea(*handles[j], a) for j, a in zip(listed, a_cmd)])
+        return np.array([rnea(handles[j][0], handles[j][1], q, v, a) for j, q, v, a in zip(listed, qpos, qvel, a_cmd)])
 
     def _frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)."""
@@ -366,43 +359,29 @@ class VectorGroup:
 
     def _midpoints(self, listed: list[int]) -> list[float]:
         """Each world's physics clock at its period's midpoint [s] (where ``k_e`` is taken)."""
-        datas = self.datas
-        return [datas[j].time + self.half_span[j] for j in listed]
+        return (self.physics.time[listed] + self.half_span[listed]).tolist()
 
     def _physics(self, rows, listed, tau, solref0, on, off, friction) -> np.ndarray:
         """Write the torques, the surface ``solref`` and the friction's aim (``friction``: gears,
-        dampers and ranges where ``on``; zeroed where ``off``), run each world's period, read its
+        dampers and ranges where ``on``; zeroed where ``off``), run the worlds' period, read their
         normal force and tip velocity; returns the worlds' physics clocks [s]."""
-        datas, step, velocity = self.datas, mujoco.mj_step, mujoco.mj_objectVelocity
+        ph = self.physics
+        ph.solref[rows, 0] = solref0
+        ph.solref[rows, 1] = self.solref_damping[rows]
         if friction is not None:
             gear, damping, ranges = friction
-        on_l, off_l = on.tolist(), off.tolist()
-        fn_out = self.fn
-        handles = self.step_handles
-        for k, j in enumerate(listed):
-            m, d, ctrl, solref, damping_s, substeps, tip, vel6, contact_only = handles[j]
-            ctrl[:] = tau[k]
-            solref[0] = solref0[k]
-            solref[1] = damping_s
-            if on_l[k]:
-                self.gear_views[j][:] = gear[k]
-                self.bias_views[j][:] = damping[k]
-                self.range_views[j][:] = ranges[k]
-            elif off_l[k]:
-                self.bias_views[j][:] = 0.0
-                self.range_views[j][:] = 0.0
-            step(m, d, substeps)
-            ncon = d.ncon  # CompliantSurface.normal_force, inlined
-            if ncon == 0:
-                fn_out[j] = 0.0
-            elif contact_only:
-                efc = d.efc_force
-                fn_out[j] = float(efc[-1]) if ncon == 1 else float(efc[-ncon:].sum())
-            else:
-                fn_out[j] = self.plants[j].surface.normal_force(d)
-            if vel6 is not None:
-                velocity(m, d, _SITE, tip, vel6, 0)
-        return np.array([datas[j].time for j in listed])
+            lit = rows[on]
+            ph.gear[lit] = gear[on]
+            ph.bias[lit] = damping[on]
+            ph.range[lit] = ranges[on]
+        if off.any():
+            dark = rows[off]
+            ph.bias[dark] = 0.0
+            ph.range[dark] = 0.0
+        ph.step(rows, tau)
+        self.fn[rows] = ph.contact_force(rows)
+        self.vel6[rows, 3:] = ph.tip_velocity(rows)
+        return ph.time[rows]
 
     def _solref0(self, rows: list[int], midpoints: list[float]) -> list[float]:
         """The surface ``solref[0]`` of each world for its period's midpoint: ``-k_e(t) s``

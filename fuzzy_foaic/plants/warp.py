@@ -30,8 +30,8 @@ import numpy as np
 
 from ..scenario import ScenarioError
 from .base import Plant
-from .vector import VectorGroup, vector_key
-from .warp_model import BatchedModel, controller_model, structure_key
+from .vector import VectorGroup, group_key
+from .warp_model import BatchedModel, controller_model
 
 CONTACTS_PER_WORLD = 16
 """Contacts allotted to each world on the device (the arms touch the surface with one tip geom)."""
@@ -92,15 +92,9 @@ def resolve_device(device: str | None) -> str:
 
 
 def warp_key(plant: Plant) -> tuple | None:
-    """The device group a plant's world can join: its :func:`vector_key`, its substeps and its
-    model's structure (:func:`~fuzzy_foaic.plants.warp_model.structure_key`)."""
-    key = vector_key(plant)
-    if key is None:
-        return None
-    structure = getattr(plant, "_structure_key", None)
-    if structure is None:  # once per plant: its model's structure does not change
-        structure = plant._structure_key = structure_key(plant.model)
-    return (*key, plant.substeps, structure)
+    """The device group a plant's world can join: its batch group (:func:`~fuzzy_foaic.plants.vector.group_key`:
+    its kind, its substeps and its model's structure)."""
+    return group_key(plant)
 
 
 def _quat_to_mat(q: np.ndarray) -> np.ndarray:
@@ -139,6 +133,8 @@ class WarpGroup(VectorGroup):
         plants: the worlds' plants (built as a single run builds them), at rest.
         device: ``"cpu"`` or ``"cuda"`` (:func:`resolve_device`).
     """
+
+    cpu_physics = False
 
     def __init__(self, plants: Sequence[Plant], device: str) -> None:
         self._ready = False

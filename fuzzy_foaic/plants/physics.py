@@ -1,0 +1,134 @@
+"""The CPU physics of a batch: many worlds of one model structure on MuJoCo's own batch API.
+
+:class:`BatchPhysics` steps the worlds of one :class:`~fuzzy_foaic.plants.vector.VectorGroup` on
+``mujoco.batch.Batch`` (MuJoCo's ``mjb_*`` calls, on its own thread pool): one shared model for the
+group, whose per-world fields are *expanded* (one row per world: the physics step, every field of
+:data:`~fuzzy_foaic.plants.warp_model.BATCHABLE` in which the worlds differ, and the fields the
+plant rewrites each control period, the surface ``solref`` and the friction actuators' aim), and one
+state row per world. MuJoCo documents the batch as bit-identical to a loop of ``mj_step`` over one
+``MjData`` per world at any thread count, so each world's numbers are its single run's.
+
+What the engine reads between the physics calls comes from *bound* arrays, ``(worlds, ...)`` views
+refreshed by every call: the sensor data (the wrist sensor, the accelerometer, the surface's
+contact force and the tip's velocity, :func:`~fuzzy_foaic.plants.surface.add_contact_sensors`),
+the sites' poses, the actuators' forces, the joints' state and the clocks. A world whose plant code
+reads its own ``MjData`` each period (a workpiece's geometry, the force feed-forward, a force-based
+normal estimate: :func:`needs_host_data`) gets it written after each call (``get_data``, the batch
+being persistent: one ``MjData`` per world, derived fields of its last call).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+from .base import Plant
+from .friction import ACTUATORS as FRICTION_ACTUATORS
+from .warp_model import BATCHABLE
+
+PERIOD_FIELDS = ("geom_solref", "actuator_gear", "actuator_biasprm", "actuator_forcerange")
+"""The model fields the engine writes each control period (surface stiffness, friction's aim)."""
+_BOUND = ("sensordata", "site_xpos", "site_xmat", "actuator_force")
+"""The derived fields the engine reads after each call."""
+_INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+def needs_host_data(p: Plant) -> bool:
+    """The world's own plant code reads its ``MjData`` each period (a workpiece's geometry, the
+    force feed-forward, a force-based normal estimate): it is written after each call."""
+    return bool(getattr(p, "_workpiece", None) is not None or p.force_feedforward
+                or p.scenario.surface.normal_estimate != "nominal")  # fmt: skip
+
+
+class BatchPhysics:
+    """The MuJoCo worlds of ``plants`` (one model structure, :func:`~fuzzy_foaic.plants.warp.warp_key`)
+    in one ``mujoco.batch.Batch`` (module docstring).
+
+    Args:
+        plants: the worlds' plants, at rest (their model and data are each world's start).
+        threads: the batch's threads (1: the calling thread only).
+    """
+
+    def __init__(self, plants: Sequence[Plant], threads: int = 1) -> None:
+        p0 = plants[0]
+        m0 = p0.model
+        n = len(plants)
+        self.batch = batch = Batch(m0, n, threads, persistent=True)
+        friction = m0.nu > m0.nv
+        differing = [f for f in BATCHABLE if f not in PERIOD_FIELDS and _differs(plants, f)]
+        self.fields = ["opt.timestep", *differing, "geom_solref"]
+        if friction:
+            self.fields += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
+        self.expanded = {f: batch.expand(f) for f in self.fields}
+        self.solref = self.expanded["geom_solref"][:, p0.surface.geom_id]
+        """(n, 2) views of each world's surface ``solref``."""
+        if friction:
+            rows = slice(m0.nu - len(FRICTION_ACTUATORS), m0.nu)
+            self.gear = self.expanded["actuator_gear"][:, rows, :3]
+            self.bias = self.expanded["actuator_biasprm"][:, rows, 2]
+            self.range = self.expanded["actuator_forcerange"][:, rows]
+            self.friction_rows = rows
+        self.time = batch.bind("time")
+        self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
+        bound = {name: batch.bind(name) for name in _BOUND}
+        self.sensordata = bound["sensordata"]
+        self.sensor_xmat = bound["site_xmat"][:, p0._site_id]
+        self.tip_xpos = bound["site_xpos"][:, p0._tip_id]
+        self.tip_xmat = bound["site_xmat"][:, p0._tip_id]
+        self.actuator_force = bound["actuator_force"]
+        self.touch_adr = p0.surface.touch_adr
+        self.velocity_adr = p0.surface.velocity_adr
+        self.substeps = p0.substeps
+        self.host = np.zeros(n, dtype=bool)
+        self.plants: list[Plant] = list(plants)
+        for j, p in enumerate(plants):
+            self._load_row(j, p)
+        batch.forward()
+
+    def load(self, j: int, p: Plant) -> None:
+        """World ``j`` takes plant ``p`` at rest (its next run): its model's values and its state."""
+        self._load_row(j, p)
+        self.batch.forward([j])
+
+    def _load_row(self, j: int, p: Plant) -> None:
+        m = p.model
+        for f in BATCHABLE:
+            if f not in self.expanded and not np.array_equal(getattr(m, f), getattr(self.batch.model, f)):
+                raise ValueError(f"BatchPhysics: world {j}'s model differs from the group's in {f}")
+        for f, values in self.expanded.items():
+            values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
+        mujoco.mj_getState(m, p.data, self.batch.state[j], _INTEGRATION)
+        self.host[j] = needs_host_data(p)
+        self.plants[j] = p
+
+    def step(self, rows: np.ndarray, tau: np.ndarray) -> None:
+        """``tau`` (len(rows), nv) as the motors' controls, then one control period of ``rows``
+        (``substeps`` MuJoCo steps each, the model values written before held over it)."""
+        nv = tau.shape[1]
+        self.ctrl[rows, :nv] = tau
+        self.batch.step(rows, self.substeps)
+        for j in rows[self.host[rows]].tolist():
+            self.batch.get_data(j, self.plants[j].data)
+
+    def contact_force(self, rows: np.ndarray) -> np.ndarray:
+        """The surface's normal contact force (len(rows),) [N] of the last physics step (its touch sensor)."""
+        return self.sensordata[rows, self.touch_adr]
+
+    def tip_velocity(self, rows: np.ndarray) -> np.ndarray:
+        """The tip's linear velocity (len(rows), 3) [m/s, world] of the last physics step."""
+        a = self.velocity_adr
+        return self.sensordata[rows, a : a + 3]
+
+    def warnings(self, j: int) -> dict[str, int]:
+        """World ``j``'s MuJoCo warnings so far, by name (:meth:`Plant.warnings`)."""
+        counts = self.batch.warning[j, :, 1]
+        return {mujoco.mjtWarning(i).name: int(c) for i, c in enumerate(counts.tolist()) if c}
+
+
+def _differs(plants: Sequence[Plant], field: str) -> bool:
+    """The worlds' models differ in ``field`` (one of :data:`~fuzzy_foaic.plants.warp_model.BATCHABLE`)."""
+    first = getattr(plants[0].model, field)
+    return any(not np.array_equal(getattr(p.model, field), first) for p in plants[1:])
