@@ -2,15 +2,22 @@
 
 Reports, on this machine:
 
-* per world and control period, at N = 1, 16, 64, 256 PUMA 560 worlds (fuzzy-fo-aic, the flat
+* per world and control period, at N = 1, 64, 256 PUMA 560 worlds (fuzzy-fo-aic, the flat
   wall and the cylinder): the full batched step, the bare physics of the same N worlds (their
-  ``mj_step`` calls replayed from the recorded start states with the recorded inputs written
-  before each period's calls, untimed, as ``bench_loop.py`` replays one run) and their ratio
-  (target <= 1.5 at N = 64 and 256);
+  ``mj_step`` calls, recorded from their single runs, replayed from the recorded start states
+  over one ``MjData`` per world in a Python loop, with the recorded inputs written before each
+  period's calls, untimed, as ``bench_loop.py`` replays one run) and their ratio (targets: 4.0 at
+  N = 1, 1.5 at N = 64, 1.3 at N = 256 on the flat wall, 1.5 on the cylinder);
+* ``threads_speedup``: one batch of 256 flat-wall worlds, the whole engine with its MuJoCo batch
+  on 2 threads against 1 (target >= 1.4);
+* ``setup_ms_per_world``: building 1 024 PUMA worlds (target <= 1 ms a world);
 * a ``--puma-runs``-run PUMA 560 study (1 002 runs: 167 samples x 6 strategies) on ``--jobs``
-  workers with ``--engine run`` and ``--engine batch``, side by side: the speed-up (target >= 3);
+  workers with ``--engine run`` and ``--engine batch``, side by side (``study_speedup``), and
+  ``study_overhead``: the batched study's wall time times its workers over the bare physics of its
+  runs (the periods it stepped times the bare cost per world-period measured above at N = 256 on
+  the flat wall; target <= 1.6);
 * the peak memory of N = 1 024 PUMA worlds with metrics only, in a process of its own (the
-  full run's tables allocated; ``--memory-periods`` periods stepped): target <= 2 GB;
+  full run's tables allocated; ``--memory-periods`` periods stepped): target <= 1 GB;
 * with ``--equal``: every default run (all 144 of ``make bench``) in lockstep, compared with its
   single run: traces, metrics and stop reasons equal, bit for bit (not a speed figure; a check).
 
@@ -49,8 +56,10 @@ def worlds(name: str, n: int, duration: float, strategy: str = "fuzzy-fo-aic") -
 
 
 class Recorder:
-    """Wraps ``mujoco.mj_step`` during one batched run: per world (its MjData) the start state and
-    every call's inputs (``ctrl`` and :data:`MODEL_INPUTS`), to replay them."""
+    """Wraps ``mujoco.mj_step`` during single runs: per world (its MjData) the start state and
+    every call's inputs (``ctrl`` and :data:`MODEL_INPUTS`), to replay them. (The batched engine
+    steps on MuJoCo's batch API; its worlds' single runs make the same calls with the same inputs,
+    bit for bit.)"""
 
     def __enter__(self):
         self._step = mujoco.mj_step
@@ -100,9 +109,9 @@ def _state(m, d):
     return state
 
 
-def full_us(specs: list[RunSpec]) -> float:
+def full_us(specs: list[RunSpec], threads: int = 1) -> float:
     """Microseconds per world and period of the batched run (set-up excluded)."""
-    batch = Lockstep(specs, traces=False)
+    batch = Lockstep(specs, traces=False, threads=threads)
     start = time.perf_counter()
     results = batch.run()
     wall = time.perf_counter() - start
@@ -110,23 +119,53 @@ def full_us(specs: list[RunSpec]) -> float:
     return wall / periods * 1e6
 
 
-def step_figures(checks: targets.Checks, args) -> None:
+RATIO_SIZES = (1, 64, 256)
+"""The batch sizes whose ratio to the bare physics has a target."""
+
+
+def step_figures(checks: targets.Checks, args) -> float:
+    """The ratios to the bare physics; returns the bare cost per world-period [us] of the flat wall's
+    largest batch (the study's reference)."""
     print(f"per world and period ({args.duration:g} s runs, fuzzy-fo-aic, best of {args.repeat}):")
     print(f"  {'scenario':<26} {'N':>5} {'full [us]':>10} {'bare [us]':>10} {'ratio':>7}")
     shapes = {"flat": "puma560-constant", "cylinder": "puma560-cylinder-constant"}
+    reference = float("nan")
     for key in args.shapes:
         name = shapes[key]
         for n in args.sizes:
             specs = worlds(name, n, args.duration)
             with Recorder() as rec:
-                Lockstep(specs, traces=False).run()
+                for spec in specs:
+                    run(spec)
             full = bare = float("inf")
             for _ in range(args.repeat):  # interleaved, best of each: the same machine conditions
                 full = min(full, full_us(specs))
                 bare = min(bare, rec.replay_us())
             print(f"  {name:<26} {n:>5} {full:>10.1f} {bare:>10.1f} {full / bare:>7.2f}")
-            if n in (64, 256):
+            if n in RATIO_SIZES:
                 checks.add(f"ratio_{key}_{n}", f"batched step / bare physics, {name}, N = {n}", full / bare, "x")
+            if key == "flat":
+                reference = bare
+    return reference
+
+
+def threads_figure(checks: targets.Checks, args) -> None:
+    specs = worlds("puma560-constant", 256, min(args.duration, 1.0))
+    one = two = float("inf")
+    for _ in range(args.repeat):
+        one = min(one, full_us(specs, threads=1))
+        two = min(two, full_us(specs, threads=2))
+    print(f"256 flat-wall worlds: {one:.1f} us per world-period on 1 thread, {two:.1f} on 2")
+    checks.add("threads_speedup", "one batch of 256 worlds, 2 threads against 1", one / two, "x")
+
+
+def setup_figure(checks: targets.Checks, args) -> None:
+    specs = worlds("puma560-constant", 1024, 0.1)
+    start = time.perf_counter()
+    Lockstep(specs, traces=False)
+    ms = (time.perf_counter() - start) / len(specs) * 1e3
+    print(f"building 1 024 PUMA worlds: {ms:.2f} ms a world")
+    checks.add("setup_ms_per_world", "building 1 024 PUMA worlds, per world", ms, "ms")
 
 
 STUDY = """[scenario]
@@ -144,7 +183,7 @@ sampler = "lhs"
 """
 
 
-def study_figure(checks: targets.Checks, args) -> None:
+def study_figure(checks: targets.Checks, args, bare_us: float) -> None:
     from fuzzy_foaic.study import load_study, run_study
 
     samples = max(1, round(args.puma_runs / 6))
@@ -160,10 +199,27 @@ def study_figure(checks: targets.Checks, args) -> None:
             run_study(study, out, jobs=args.jobs, engine=engine)
             walls[engine] = time.perf_counter() - start
             tables[engine] = (out / "study.parquet").read_bytes()
+        periods = _study_periods(out / "study.parquet", study.scenario.timing.steps)
     runs = samples * 6
     print(f"{runs}-run PUMA 560 study, {args.jobs} workers: --engine run {walls['run']:.1f} s, "
           f"--engine batch {walls['batch']:.1f} s; tables byte for byte equal: {tables['run'] == tables['batch']}")
     checks.add("study_speedup", f"{runs}-run PUMA study, --engine run / --engine batch wall time", walls["run"] / walls["batch"], "x")
+    overhead = walls["batch"] * args.jobs / (periods * bare_us * 1e-6)
+    print(f"  batched: {periods} world-periods, {walls['batch'] * args.jobs / periods * 1e6:.1f} us of a core each "
+          f"against {bare_us:.1f} us of bare physics")
+    checks.add("study_overhead", f"{runs}-run PUMA study, batched: wall time x workers / bare physics", overhead, "x")
+
+
+def _study_periods(table: Path, steps: int) -> int:
+    """The control periods of a study's runs, each counted at its full length ``steps`` (a failed
+    run stops early: with failures the figure is an upper bound, and the overhead a lower one)."""
+    import pyarrow.parquet as pq
+
+    stable = pq.read_table(table, columns=["stable"]).column("stable").to_pylist()
+    failed = sum(1 for s in stable if not s)
+    if failed:
+        print(f"  {failed} of {len(stable)} runs failed: the study's periods are an upper bound")
+    return len(stable) * steps
 
 
 MEMORY = """
@@ -213,7 +269,7 @@ def equal_check(checks: targets.Checks) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",")], default=[1, 16, 64, 256])
+    parser.add_argument("--sizes", type=lambda s: [int(x) for x in s.split(",")], default=list(RATIO_SIZES))
     parser.add_argument("--duration", type=float, default=2.0, help="simulated time [s] of the speed runs")
     parser.add_argument("--repeat", type=int, default=2, help="runs timed, interleaved with the bare physics (best of)")
     parser.add_argument("--shapes", type=lambda s: s.split(","), default=["flat", "cylinder"],
@@ -221,25 +277,35 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=2, help="workers of the study comparison")
     parser.add_argument("--puma-runs", type=int, default=1002, help="runs of the PUMA study comparison")
     parser.add_argument("--memory-periods", type=int, default=25, help="periods stepped in the memory measurement")
-    parser.add_argument("--skip", action="append", default=[], choices=("steps", "study", "memory"))
+    parser.add_argument("--skip", action="append", default=[], choices=("steps", "threads", "setup", "study", "memory"))
     parser.add_argument("--equal", action="store_true", help="also check all 144 default runs bit for bit")
     targets.add_arguments(
         parser,
         {
+            "ratio_flat_1": ("<=", 4.0),
             "ratio_flat_64": ("<=", 1.5),
-            "ratio_flat_256": ("<=", 1.5),
+            "ratio_flat_256": ("<=", 1.3),
+            "ratio_cylinder_1": ("<=", 4.0),
             "ratio_cylinder_64": ("<=", 1.5),
             "ratio_cylinder_256": ("<=", 1.5),
+            "threads_speedup": (">=", 1.4),
+            "setup_ms_per_world": ("<=", 1.0),
             "study_speedup": (">=", 3.0),
-            "memory_gb": ("<=", 2.0),
+            "study_overhead": ("<=", 1.6),
+            "memory_gb": ("<=", 1.0),
         },
     )
     args = parser.parse_args()
     checks = targets.Checks("bench_batch", args)
+    bare_us = float("nan")
     if "steps" not in args.skip:
-        step_figures(checks, args)
+        bare_us = step_figures(checks, args)
+    if "threads" not in args.skip:
+        threads_figure(checks, args)
+    if "setup" not in args.skip:
+        setup_figure(checks, args)
     if "study" not in args.skip:
-        study_figure(checks, args)
+        study_figure(checks, args, bare_us)
     if "memory" not in args.skip:
         memory_figure(checks, args)
     if args.equal:

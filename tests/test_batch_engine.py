@@ -108,6 +108,17 @@ def test_worlds_do_not_depend_on_their_batch():
         assert_same(alone, backwards[i])
 
 
+def test_a_batch_gives_the_same_numbers_on_any_number_of_threads():
+    """MuJoCo's batch steps the worlds on its own threads: one thread or two, every world's numbers
+    are its single run's (a flat wall with friction, and a workpiece whose plant reads its data)."""
+    specs = expand_runs(_short("puma560-sine", 0.3)) + expand_runs(_short("ur5-cylinder-sine", 0.3))[:2]
+    one, two = run_lockstep(specs, threads=1), run_lockstep(specs, threads=2)
+    for spec, a, b in zip(specs, one, two):
+        single = run(spec)
+        assert_same(single, a)
+        assert_same(single, b)
+
+
 def test_metrics_only_keeps_the_metric_traces():
     specs = expand_runs(_short("onedof-constant", 0.6))[:2]
     full, lean = run_lockstep(specs), run_lockstep(specs, traces=False)

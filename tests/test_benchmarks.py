@@ -18,7 +18,8 @@ from conftest import SAFETY_S
 
 BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
 TINY = {
-    "bench_batch": ["--skip", "study", "--skip", "memory", "--shapes", "flat", "--sizes", "64", "--duration", "0.02",
+    "bench_batch": ["--skip", "study", "--skip", "memory", "--skip", "threads", "--skip", "setup", "--shapes", "flat",
+                    "--sizes", "64", "--duration", "0.02",
                     "--repeat", "1"],  # fmt: skip
     "bench_fuzzy": ["--reference-calls", "2", "--fast-calls", "200"],
     "bench_loop": ["--duration", "0.3"],

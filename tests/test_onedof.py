@@ -45,6 +45,26 @@ def test_effective_stiffness_follows_k_e_of_t():
     assert np.ptp(ratio) > 1000.0
 
 
+def test_contact_force_sensor_is_mujocos_constraint_force():
+    """The plant reads the contact force from its touch sensor: each period it is, bit for bit, the
+    sum of MuJoCo's constraint forces of the contacts with the surface geom (one row each), and the
+    tip's velocity sensor is ``mj_objectVelocity``'s."""
+    plant = OneDofPlant(load_scenario(SCENARIO))
+    d, m = plant.data, plant.model
+    geom, tip = plant.surface.geom_id, m.site("tool_tip").id
+    va = plant.surface.velocity_adr
+    vel, touching = np.zeros(6), 0
+    for k in range(400):
+        d.ctrl[:] = 15.0 * np.sin(0.02 * k)  # in and out of contact
+        plant.advance()
+        efc = sum(d.efc_force[c.efc_address] for c in d.contact if geom in (c.geom1, c.geom2))
+        assert plant.contact_force() == efc
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, tip, vel, 0)
+        assert np.array_equal(d.sensordata[va : va + 3], vel[3:])
+        touching += d.ncon > 0
+    assert 50 < touching < 350  # both in and out of contact
+
+
 def test_wrist_sensor_gives_the_contact_force():
     plant = OneDofPlant(load_scenario(SCENARIO))
     s = _push(plant, 12.0, 3.0)

@@ -77,13 +77,16 @@ def check_engine_backend(engine: str, backend: str) -> None:
         raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
 
 
-def run_lockstep(specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco") -> list[RunResult]:
+def run_lockstep(
+    specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco", threads: int = 1
+) -> list[RunResult]:
     """Simulate every run of ``specs`` in lockstep; the results in the order given, each what
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can
     differ in the last bits). ``traces = False`` keeps only what the metrics need (``t``, ``f_e``,
     ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``:
-    the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``)."""
-    return Lockstep(specs, traces, backend=backend).run()
+    the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``);
+    ``threads``: the threads of the ``mujoco`` backend's batches (the numbers do not depend on it)."""
+    return Lockstep(specs, traces, backend=backend, threads=threads).run()
 
 
 class Lockstep:
@@ -100,6 +103,7 @@ class Lockstep:
         traces: bool = True,
         strategies: bool = True,
         backend: str = "mujoco",
+        threads: int = 1,
     ) -> None:
         self.period_s = _check_batch(specs)
         self.start = time.perf_counter()
@@ -107,7 +111,7 @@ class Lockstep:
         self.traces = traces
         scenarios = [s.scenario for s in specs]
         self.groups = StrategyGroups(specs, signals=traces) if strategies else None
-        self.plants = PlantBatch(scenarios, backend=backend)
+        self.plants = PlantBatch(scenarios, backend=backend, threads=threads)
         n = self.n = len(specs)
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
         self.steps = np.zeros(n, dtype=np.intp)

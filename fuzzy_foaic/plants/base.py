@@ -154,6 +154,11 @@ class Plant(ABC):
         return copy.copy(compiled)
 
     @property
+    def compiled_scene(self) -> mujoco.MjModel:
+        """The compiled scene this plant's model is a copy of (shared by the plants of one scene; not to be edited)."""
+        return self._source_model
+
+    @property
     def structure(self) -> str:
         """A digest of the MuJoCo model's structure
         (:func:`~fuzzy_foaic.plants.warp_model.structure_key`): worlds of one structure share one

@@ -31,6 +31,10 @@ from .warp_model import BATCHABLE
 
 PERIOD_FIELDS = ("geom_solref", "actuator_gear", "actuator_biasprm", "actuator_forcerange")
 """The model fields the engine writes each control period (surface stiffness, friction's aim)."""
+PLANT_FIELDS = ("dof_frictionloss", "geom_solimp")
+"""The fields of :data:`~fuzzy_foaic.plants.warp_model.BATCHABLE` a plant edits in its copy of a
+compiled scene (besides the time step and :data:`PERIOD_FIELDS`): the only ones in which two plants
+of one scene can differ."""
 _BOUND = ("sensordata", "site_xpos", "site_xmat", "actuator_force")
 """The derived fields the engine reads after each call."""
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -58,7 +62,10 @@ class BatchPhysics:
         n = len(plants)
         self.batch = batch = Batch(m0, n, threads, persistent=True)
         friction = m0.nu > m0.nv
-        differing = [f for f in BATCHABLE if f not in PERIOD_FIELDS and _differs(plants, f)]
+        self.scene = p0.compiled_scene
+        one_scene = all(p.compiled_scene is self.scene for p in plants)
+        candidates = PLANT_FIELDS if one_scene else BATCHABLE
+        differing = [f for f in candidates if f not in PERIOD_FIELDS and _differs(plants, f)]
         self.fields = ["opt.timestep", *differing, "geom_solref"]
         if friction:
             self.fields += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
@@ -95,7 +102,7 @@ class BatchPhysics:
 
     def _load_row(self, j: int, p: Plant) -> None:
         m = p.model
-        for f in BATCHABLE:
+        for f in PLANT_FIELDS if p.compiled_scene is self.scene else BATCHABLE:
             if f not in self.expanded and not np.array_equal(getattr(m, f), getattr(self.batch.model, f)):
                 raise ValueError(f"BatchPhysics: world {j}'s model differs from the group's in {f}")
         for f, values in self.expanded.items():
