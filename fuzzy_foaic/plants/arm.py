@@ -139,6 +139,31 @@ class ArmPlant(Plant):
         centre = self.model.body(g.bodyid[0]).pos + g.pos
         return np.array([centre[0] - g.size[0], centre[1], centre[2]])
 
+    @property
+    def ik(self) -> DampedLeastSquaresIK:
+        """The damped-least-squares IK the joint references come from (one step a period)."""
+        return self._ik
+
+    @property
+    def ik_reference(self) -> np.ndarray:
+        """The IK's last joint reference (nv,) [rad]: the warm start of its next step."""
+        return self._q_ik
+
+    @property
+    def surface_x_m(self) -> float:
+        """World x of the flat wall's face [m] (its normal is world +x)."""
+        return self._surface_x
+
+    @property
+    def workpiece(self) -> Workpiece | None:
+        """The true workpiece that replaced the flat wall, ``None`` on the flat wall."""
+        return self._workpiece
+
+    def keep_path_log(self, rows: list[tuple[float, float, float]]) -> None:
+        """Take ``rows`` ``(t [s], squared tangential error [m^2], cos of the tool axis' angle)`` as the
+        path log :meth:`path_metrics` reads (the batched engine logs the flat wall's path itself)."""
+        self._path_log = rows
+
     def _path_coordinates(self, t: float) -> tuple[float, float]:
         """Surface coordinates ``(s, v)`` [m] of the stroke at time ``t``: ``s`` along the strokes
         from their start (the triangle wave of :class:`~fuzzy_foaic.scenario.schema.PathParams`)."""

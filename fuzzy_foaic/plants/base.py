@@ -329,6 +329,44 @@ class Plant(ABC):
         jac = pin.computeFrameJacobian(self.pin_model, self.pin_data, self.data.qpos, fid, pin.LOCAL_WORLD_ALIGNED)
         return jac[:3].T @ (self.normal * self.observed_force())
 
+    # ----------------------------------------------------------------- views for the batched engine
+
+    @property
+    def sensor_addresses(self) -> tuple[int, int]:
+        """Where the wrist force sensor's and the accelerometer's readings (3 each, the sensor
+        frame) start in ``data.sensordata``."""
+        return int(self._force_adr), int(self._accel_adr)
+
+    @property
+    def site_ids(self) -> tuple[int, int]:
+        """The MuJoCo ids of the wrist sensor's site and of the tool tip's site."""
+        return int(self._site_id), int(self._tip_id)
+
+    @property
+    def tool_mass_kg(self) -> float:
+        """The sensed tool's mass [kg] (its subtree's): what the wrist reading's inertia term scales."""
+        return self._tool_mass
+
+    @property
+    def observed_normal(self) -> tuple[float, float, float]:
+        """The unit normal [world] the observed force is taken along (the controller's)."""
+        return self._normal_tuple
+
+    @property
+    def friction_normal(self) -> tuple[float, float, float]:
+        """The TRUE unit surface normal [world] at the tip, whose tangent plane the friction acts in."""
+        return self._friction_normal
+
+    @property
+    def surface_offset_m(self) -> float:
+        """``n . p`` [m] of a point ``p`` of the true flat surface: the tip's normal coordinate is ``n . x`` less it."""
+        return self._surface_offset
+
+    @property
+    def tip_friction(self) -> TipFriction | None:
+        """The polishing friction's actuators, ``None`` without friction."""
+        return self._friction
+
     MAX_VALUE = 1e10
     """MuJoCo's ``mjMAXVAL``: a larger control is refused as unstable (``mjWARN_BADCTRL``)."""
 

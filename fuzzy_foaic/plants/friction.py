@@ -166,6 +166,22 @@ class TipFriction:
         self._on = True
 
     @property
+    def rows(self) -> slice:
+        """The friction actuators' rows in the model's actuator arrays (the last four)."""
+        return self._rows
+
+    @property
+    def directions(self) -> tuple[tuple[float, float, float], ...]:
+        """The four dampers' unit directions [world] (:data:`ACTUATORS` order) of the last aim."""
+        return self._directions
+
+    def hold(self, directions: tuple[tuple[float, float, float], ...]) -> None:
+        """Take ``directions`` as the last aim, the dampers having been aimed elsewhere (the batched
+        engine writes their gears into its own model): :meth:`force_world` then reads this data's
+        actuator forces along them."""
+        self._directions = directions
+
+    @property
     def sliding_direction(self) -> np.ndarray:
         """``t_1`` (3,), unit, world frame: the tip's tangential velocity direction at the period's start."""
         return np.array(self._directions[0])

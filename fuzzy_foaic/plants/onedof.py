@@ -27,6 +27,11 @@ class OneDofPlant(Plant):
         self._offset = tip_at_zero - float(self.surface_point[0])
         """Tip normal coordinate at ``q = 0`` [m]: the joint is the tip's x minus this."""
 
+    @property
+    def joint_offset_m(self) -> float:
+        """The tip's normal coordinate at ``q = 0`` [m]: the joint is the tip's coordinate less it."""
+        return self._offset
+
     def initial_qpos(self, x_start: float) -> np.ndarray:
         return np.array([x_start - self._offset])
 

@@ -43,7 +43,7 @@ _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 def needs_host_data(p: Plant) -> bool:
     """The world's own plant code reads its ``MjData`` each period (a workpiece's geometry, the
     force feed-forward, a force-based normal estimate): it is written after each call."""
-    return bool(getattr(p, "_workpiece", None) is not None or p.force_feedforward
+    return bool(getattr(p, "workpiece", None) is not None or p.force_feedforward
                 or p.scenario.surface.normal_estimate != "nominal")  # fmt: skip
 
 
@@ -82,9 +82,10 @@ class BatchPhysics:
         self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
         bound = {name: batch.bind(name) for name in _BOUND}
         self.sensordata = bound["sensordata"]
-        self.sensor_xmat = bound["site_xmat"][:, p0._site_id]
-        self.tip_xpos = bound["site_xpos"][:, p0._tip_id]
-        self.tip_xmat = bound["site_xmat"][:, p0._tip_id]
+        sensor_site, tip_site = p0.site_ids
+        self.sensor_xmat = bound["site_xmat"][:, sensor_site]
+        self.tip_xpos = bound["site_xpos"][:, tip_site]
+        self.tip_xmat = bound["site_xmat"][:, tip_site]
         self.actuator_force = bound["actuator_force"]
         self.touch_adr = p0.surface.touch_adr
         self.velocity_adr = p0.surface.velocity_adr

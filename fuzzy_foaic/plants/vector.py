@@ -44,7 +44,7 @@ def vector_key(plant: Plant) -> tuple | None:
     if isinstance(plant, OneDofPlant):
         return (type(plant), plant.model.nv)
     if isinstance(plant, ArmPlant):
-        return (type(plant), plant.model.nv, plant._workpiece is not None)
+        return (type(plant), plant.model.nv, plant.workpiece is not None)
     return None
 
 
@@ -85,11 +85,11 @@ class VectorGroup:
         p0 = plants[0]
         self.key = group_key(p0)
         self.arm = isinstance(p0, ArmPlant)
-        self.curved = self.arm and p0._workpiece is not None
+        self.curved = self.arm and p0.workpiece is not None
         """On a workpiece (not the flat wall): the target, the normals and the depth per world."""
         self.nv = nv = p0.model.nv
         self.period_s = p0.period_s
-        self.force_adr, self.accel_adr = p0._force_adr, p0._accel_adr
+        self.force_adr, self.accel_adr = p0.sensor_addresses
         n = len(plants)
         for name in _ROW_LISTS:
             setattr(self, name, [None] * n)
@@ -101,7 +101,7 @@ class VectorGroup:
         self.directions = np.zeros((n, 4, 3))
         self._surfaces: dict[tuple, int] = {}
         if self.arm:
-            self.frame_id = p0._ik.frame_id
+            self.frame_id = p0.ik.frame_id
             self.q_ik = np.zeros((n, nv))
             self.axis = np.zeros((n, 3))
             self._strokes: dict[tuple, int] = {}
@@ -116,7 +116,7 @@ class VectorGroup:
         plant): every per-world value and view, the state the single run keeps in its plant."""
         if group_key(p) != self.key or p.period_s != self.period_s:
             raise ValueError(f"VectorGroup: a {type(p).__name__} of another kind cannot join this group")
-        if p._force_adr != self.force_adr or p._accel_adr != self.accel_adr:
+        if p.sensor_addresses != (self.force_adr, self.accel_adr):
             raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
         if self.physics is not None and self.plants[j] is not None and self.plants[j] is not p:
             self.physics.load(j, p)  # a world's next run (at construction the batch is built from the plants)
@@ -127,14 +127,14 @@ class VectorGroup:
         self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0
         self.compensate[j] = p.joint_damping is not None
         self.feedforward[j] = bool(p.force_feedforward)
-        self.tool_mass[j] = p._tool_mass
-        self.normal[j] = p._normal_tuple  # the observed force's direction
-        self.friction_normal[j] = p._friction_normal  # the true normal the friction acts in
-        self.offset[j] = p._surface_offset
-        f = p._friction
+        self.tool_mass[j] = p.tool_mass_kg
+        self.normal[j] = p.observed_normal  # the observed force's direction
+        self.friction_normal[j] = p.friction_normal  # the true normal the friction acts in
+        self.offset[j] = p.surface_offset_m
+        f = p.tip_friction
         self.friction_on[j] = f is not None
         self.mu[j] = f.coefficient if f is not None else 0.0
-        self.directions[j] = f._directions if f is not None else 0.0
+        self.directions[j] = f.directions if f is not None else 0.0
         self.time_s[j] = p.time_s
         self.x_c[j] = p.x_c
         self.q_ref_prev[j] = 0.0
@@ -153,15 +153,16 @@ class VectorGroup:
         )
         self.surface_of[j] = self._surfaces.setdefault((p.scenario.surface, p.surface.solref_scale), len(self._surfaces))
         self.stiffness[j] = p.scenario.surface.stiffness
-        self.ct_handles[j] = (p.pin_model, p.pin_data, p._qpos, p._qvel)
+        self.ct_handles[j] = (p.pin_model, p.pin_data)
         if self.arm:
-            self.pin_pairs[j] = (p._ik.model, p._ik.data)
-            self.q_ik[j] = p._q_ik
-            self.lambda2[j] = p._ik.lambda2
-            self.damping_eye[j] = p._ik._damping_eye5
-            self.tolerance[j] = p._ik.tolerance
+            ik = p.ik
+            self.pin_pairs[j] = (ik.model, ik.data)
+            self.q_ik[j] = p.ik_reference
+            self.lambda2[j] = ik.lambda2
+            self.damping_eye[j] = ik.lambda2 * np.eye(5)  # the IK's own lambda^2 I, the same product
+            self.tolerance[j] = ik.tolerance
             self.axis[j] = p.tool_rotation[:, 2]
-            self.surface_x[j] = p._surface_x
+            self.surface_x[j] = p.surface_x_m
             stroke = (p.scenario.path, p.scenario.timing.contact_stage_s)
             if stroke not in self._strokes:
                 self._strokes[stroke] = len(self.paths)
@@ -176,7 +177,7 @@ class VectorGroup:
             self.path_log[j] = np.nan
             self.path_count[j] = 0
         else:
-            self.joint_offset[j] = p._offset
+            self.joint_offset[j] = p.joint_offset_m
 
     # ------------------------------------------------------------------ the period
 
@@ -204,7 +205,7 @@ class VectorGroup:
                 total = total + forces[:, a] * (d[:, a, 0] * nx + d[:, a, 1] * ny + d[:, a, 2] * nz)
             pressing = np.where(on, pressing - total, pressing)
         if self.curved:  # the depth in the true workpiece along its local normal
-            x_n = np.array([self.plants[j]._tip_depth() for j in listed])
+            x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
         else:
             x_n = tip[:, 0] * nx + tip[:, 1] * ny + tip[:, 2] * nz - self.offset[rows]
         return self.fn[rows].copy(), x_n, pressing
@@ -246,7 +247,7 @@ class VectorGroup:
             target = np.array([tg for tg, _ in targets])
             axis = np.array([n for _, n in targets])
             self.normal[rows] = axis
-            self.friction_normal[rows] = [self.plants[j]._friction_normal for j in listed]
+            self.friction_normal[rows] = [self.plants[j].friction_normal for j in listed]
             return self._ik_step(rows, target[:, 0], target[:, 1], target[:, 2], axis)
         strokes = self.path_of[rows]
         if len(self.paths) == 1 and t_now.min() == t_now.max():  # one stroke, one clock: one y
@@ -312,7 +313,7 @@ class VectorGroup:
             for k in np.nonzero(on)[0].tolist():
                 j = listed[k]
                 if self.keep_directions[j]:
-                    self.plants[j]._friction._directions = tuple(tuple(g) for g in gear[k].tolist())
+                    self.plants[j].tip_friction.hold(tuple(tuple(g) for g in gear[k].tolist()))
         self.time_s[rows] += self.period_s
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
 
@@ -439,4 +440,4 @@ class VectorGroup:
         """Give world ``j``'s plant the path log the single run would have kept (for its path metrics)."""
         if self.arm and not self.curved:  # a workpiece's plant kept its own log
             c = int(self.path_count[j])
-            self.plants[j]._path_log = [tuple(row) for row in self.path_log[j, :c].tolist()]
+            self.plants[j].keep_path_log([tuple(row) for row in self.path_log[j, :c].tolist()])
