@@ -1,9 +1,10 @@
-"""The batched strategies: the six built-ins stacked over worlds give each world's single run.
+"""The batched strategies: the six built-ins constructed from many worlds' parameters give each world's single run.
 
-``AdmittanceStrategy.stack`` runs the same step code on arrays (one lane per world); every
-operation but the Grunwald-Letnikov dot product is the same IEEE arithmetic lane by lane, so
-the lanes must equal the single runs bit for bit (GL: to a few ulp, BLAS's summation order).
-The fuzzy kernels' float twins (``lanes.kernel``) are checked against their lane form too.
+``BuiltinLaw.batch`` constructs the law from arrays of parameters (one lane per world) and runs
+the same step code on arrays; every operation but the Grunwald-Letnikov dot product is the same
+IEEE arithmetic lane by lane, so the lanes must equal the single runs bit for bit (GL: to a few
+ulp, BLAS's summation order). The fuzzy kernels' one-world form is checked against their lane
+form too.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fuzzy_foaic.control import lanes
 from fuzzy_foaic.control.fuzzy import FastFuzzyRule
 from fuzzy_foaic.control.strategies import (
     BUILTINS,
@@ -50,8 +50,12 @@ def _config(seed: int, operator: str, inference: str) -> StrategyConfig:
     )
 
 
+def _groups(config: StrategyConfig) -> dict:
+    return {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
+
+
 def _build(law, config: StrategyConfig) -> AdmittanceStrategy:
-    return law(0.004, **{f.name: getattr(config, f.name) for f in dataclasses.fields(config)})
+    return law(0.004, **_groups(config))
 
 
 def _plant(u, k: int, lane):
@@ -68,7 +72,7 @@ def test_stacked_lanes_equal_single_runs(law, operator, inference):
     for i, s in enumerate(worlds):
         groups.setdefault(s.structure(), []).append(i)
     for idx in groups.values():
-        batch = AdmittanceStrategy.stack([worlds[i] for i in idx])
+        batch = law.batch(0.004, [_groups(_config(i, operator, inference)) for i in idx])
         singles = [_build(law, _config(i, operator, inference)) for i in idx]
         batch.reset()
         lane = np.arange(len(idx), dtype=float)
@@ -93,10 +97,10 @@ def test_stacked_lanes_equal_single_runs(law, operator, inference):
 
 def test_structures_that_differ_are_refused():
     law = {b.name: b for b in BUILTINS}["fo-aic"]
-    a = _build(law, StrategyConfig(fractional=FractionalParams(operator="gl", gl_memory=10)))
-    b = _build(law, StrategyConfig(fractional=FractionalParams(operator="gl", gl_memory=20)))
-    with pytest.raises(ValueError, match="structures"):
-        AdmittanceStrategy.stack([a, b])
+    a = StrategyConfig(fractional=FractionalParams(operator="gl", gl_memory=10))
+    b = StrategyConfig(fractional=FractionalParams(operator="gl", gl_memory=20))
+    with pytest.raises(ValueError, match=r"^fractional\.gl_memory: 10 and 20 cannot share a batch"):
+        law.batch(0.004, [_groups(a), _groups(b)])
 
 
 @pytest.mark.parametrize("inference", ["mamdani", "weighted-centre"])
@@ -109,24 +113,94 @@ def test_fuzzy_float_twin_equals_lanes_and_scikit_grid(inference):
     de = np.concatenate([np.tile(grid, grid.size), rng.uniform(-11, 11, 4000)])
     for n in (1, 3, 10):
         one = FastFuzzyRule(inference, n)
-        many = FastFuzzyRule.stack([FastFuzzyRule(inference, n)] * e.size)
+        many = FastFuzzyRule(inference, np.full(e.size, n))
         lanes_out = many(e, de)
         floats = np.array([one(float(a), float(b)) for a, b in zip(e, de)])
         assert np.array_equal(lanes_out, floats)
 
 
-def test_kernel_inlines_helpers():
-    """``lanes.kernel`` compiles a float twin with the helpers as conditionals: no helper call left."""
+STRUCTURE = frozenset({
+    "fractional.operator", "fractional.ioa_form", "fractional.gl_memory", "fractional.oustaloup_order",
+    "fuzzy.inference",
+})  # fmt: skip
+"""What is not a number: one value for every world of a batch (docs/batch.md)."""
+OTHER = {
+    "impedance.mass": 2.5, "impedance.damping": 61.0, "impedance.stiffness": 900.0,
+    "fractional.alpha": 1.35, "fractional.oustaloup_w_b": 0.05, "fractional.oustaloup_w_h": 60.0,
+    "adaptive.sigma_fraction": 0.9,
+    "fuzzy.error_range_n": 4.0, "fuzzy.rate_range_n_per_s": 150.0, "fuzzy.output_map": "affine",
+    "fuzzy.universe_subdivisions": 3,
+    "pre_pid.kp": 1.6, "pre_pid.ki": 3.0, "pre_pid.kd": 2e-3,
+}  # fmt: skip
+"""A second value, inside its allowed range, of every other field of ``StrategyConfig``."""
 
-    @lanes.kernel
-    def pick(a, b, ops=lanes.FLOAT_OPS):
-        return ops.select(a > b, ops.less(a, 2.0 * b), ops.negate(ops.anywhere(b)))
 
-    names = pick.floats.__code__.co_names
-    assert "select" not in names and "less" not in names and "anywhere" not in names
-    for a, b in ((1.0, 0.5), (0.2, 0.0), (3.0, 1.0), (0.0, 1.0)):
-        assert pick.floats(a, b) == pick(a, b)
-    x = np.array([1.0, 0.2, 3.0, 0.0])
-    y = np.array([0.5, 0.0, 1.0, 1.0])
-    out = pick(x, y, lanes.LANE_OPS)
-    assert np.array_equal(out, [pick.floats(float(a), float(b)) for a, b in zip(x, y)])
+def _with(config: StrategyConfig, changes: dict) -> StrategyConfig:
+    groups = _groups(config)
+    for key, value in changes.items():
+        group, name = key.split(".")
+        groups[group] = dataclasses.replace(groups[group], **{name: value})
+    return StrategyConfig(**groups)
+
+
+def _trace(strategy, steps: int, lanes: int | None = None):
+    """``u``, ``sigma``, ``rho`` of ``steps`` periods against a stiff wall 1 mm in (floats or lanes)."""
+    strategy.reset()
+    u = np.zeros(lanes) if lanes is not None else 0.0
+    rows = []
+    for k in range(steps):
+        f_e = _plant(u, k, 0.0)
+        u = strategy.step(f_e if lanes is not None else float(f_e), 10.0 + 0.5 * np.sin(0.1 * k))
+        sig = strategy.signals()
+        rows.append(np.stack(np.broadcast_arrays(u, sig["sigma"], sig["rho"])))
+    return np.array(rows)  # (steps, 3) or (steps, 3, lanes)
+
+
+def _combinations():
+    for law in BUILTINS:
+        forms = [("ioa", "parallel"), ("ioa", "effective"), ("gl", "paper"), ("oustaloup", "paper")]
+        for operator, form in forms if law.fractional else [("ioa", "paper")]:
+            for inference in ("mamdani", "weighted-centre") if law.sigma == "fuzzy" else ("mamdani",):
+                yield law, operator, form, inference
+
+
+def test_every_number_of_a_batch_is_its_own_worlds():
+    """Each lane of a batch takes its own world's value of every numeric parameter, none world 0's:
+    lane 0 the base parameters, lane ``j`` the base with field ``j`` changed (the last lane all of
+    them at once), each lane against its own single run; and each field changes some law's run,
+    so a lane given world 0's value of it would differ there."""
+    from fuzzy_foaic.control.params import flatten
+
+    assert set(flatten(StrategyConfig())) == STRUCTURE | set(OTHER)  # a new field needs a value here
+    keys = list(OTHER)
+    mattered: set[str] = set()
+    for law, operator, form, inference in _combinations():
+        base = StrategyConfig(
+            fractional=FractionalParams(operator=operator, ioa_form=form, gl_memory=30, oustaloup_order=3),
+            fuzzy=FuzzyParams(inference=inference),
+        )
+        configs = [base] + [_with(base, {key: OTHER[key]}) for key in keys] + [_with(base, OTHER)]
+        lanes = _trace(law.batch(0.004, [_groups(c) for c in configs]), 120, len(configs))
+        singles = [_trace(_build(law, c), 120) for c in configs]
+        for j, single in enumerate(singles):
+            if operator == "gl":  # BLAS's dot product against the row-wise one: a few ulp, kept well
+                # below the 1e-9 by which a field's change moves a run (the check on ``mattered``)
+                np.testing.assert_allclose(lanes[:, :, j], single, rtol=1e-10, atol=1e-14 * np.abs(single).max())
+            else:
+                assert np.array_equal(lanes[:, :, j], single), (law.name, operator, form, inference, j)
+        for key, single in zip(keys, singles[1:]):
+            if not np.allclose(single, singles[0], rtol=1e-9, atol=0.0):
+                mattered.add(key)
+    assert mattered == set(OTHER), f"fields that changed no run: {set(OTHER) - mattered}"
+
+
+def test_parameters_of_many_worlds_are_checked_value_by_value():
+    from fuzzy_foaic.control.params import columns
+
+    many = columns([ImpedanceParams(mass=1.0), ImpedanceParams(mass=2.0, damping=50.0)])
+    assert np.array_equal(many.mass, [1.0, 2.0]) and np.array_equal(many.damping, [44.0, 50.0])
+    assert many.mass.dtype == np.float64
+    with pytest.raises(ValueError, match=r"^mass = -1\.0 is out of range: allowed \(0, 1e\+06\)$"):
+        ImpedanceParams(mass=np.array([1.0, -1.0]))
+    with pytest.raises(ValueError, match=r"^output_map = 'linear' is not allowed"):
+        FuzzyParams(output_map=np.array(["paper", "linear"]))

@@ -1,11 +1,12 @@
-"""The strategies of a batch: built-ins stacked by structure, any other strategy world by world.
+"""The strategies of a batch: built-ins batched by structure, any other strategy world by world.
 
 :class:`StrategyGroups` builds every world's strategy as :func:`~fuzzy_foaic.bench.loop.run` does
 (the same validation, the same errors), then groups them:
 
 * the built-ins of one :meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.structure` become
-  one batched strategy (:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`): one
-  ``step(f_e[n], f_d[n])`` call a period for all its worlds;
+  one batched strategy, the law constructed from their parameters as arrays
+  (:meth:`~fuzzy_foaic.control.strategies.BuiltinLaw.batch`): one ``step(f_e[n], f_d[n])`` call
+  a period for all its worlds;
 * a plug-in whose factory offers ``batch(period_s, parameters)`` runs in its own batched form
   (:class:`PluginBatch`), one call a period for its worlds;
 * any other strategy (a plug-in with the scalar interface) runs in a :class:`ScalarAdapter`: its
@@ -24,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..control.registry import builtin_names
-from ..control.strategies import AdmittanceStrategy
+from ..control.strategies import AdmittanceStrategy, builtin
 from ..scenario import ScenarioError
 from .construct import _TRACE_SET as TRACE_SET
 from .construct import (
@@ -49,7 +50,9 @@ class BuiltinGroup:
 
     def __init__(self, worlds: list[int], strategies: list[AdmittanceStrategy], steps: int) -> None:
         self.worlds = np.array(worlds, dtype=np.intp)
-        self.strategy = AdmittanceStrategy.stack(strategies)
+        (period_s,) = {s.period_s for s in strategies}  # one period a batch (run_lockstep checks it)
+        groups = [{f.name: getattr(s.params, f.name) for f in dataclasses.fields(s.params)} for s in strategies]
+        self.strategy = builtin(strategies[0].name).batch(period_s, groups)  # each world's resolved parameters
         self.strategy.reset()
         self.names = ("sigma", "rho") if steps else ()
         self.tables = {name: np.full((len(worlds), steps), np.nan) for name in self.names}

@@ -15,6 +15,10 @@ Discretisation: implicit (backward) differences at period ``T`` with the input
 of the current sample, ``u'_k = (u_k - u_{k-1}) / T``. For the integer-order
 law this is exactly the Grunwald-Letnikov operator of order 2, so the
 fractional forms reduce to it sample for sample at ``alpha = 2``.
+
+Every numeric argument may be a float (one world) or an array of one value per world (a batch,
+:mod:`~fuzzy_foaic.control.lanes`): the constructors compute the coefficients, and ``step``
+advances the state, with the same operations for both.
 """
 
 from __future__ import annotations
@@ -35,26 +39,7 @@ class Admittance(ABC):
     period_s: float
 
     lanes: int | None = None
-    """``None`` for one world; the number of worlds of a batch made by :meth:`stack`."""
-
-    _STACKED: tuple[str, ...] = ()
-    """The coefficients that become one lane per world in :meth:`stack`."""
-
-    @classmethod
-    def stack(cls, parts: list[Admittance]) -> Admittance:
-        """One law stepping ``len(parts)`` worlds in lockstep (the same class, each world's
-        coefficients as its lane; the step's arithmetic is the same code)."""
-        out = object.__new__(cls)
-        out.__dict__.update(parts[0].__dict__)
-        out.lanes = len(parts)
-        for name in cls._STACKED:
-            setattr(out, name, lanes.stack([getattr(p, name) for p in parts]))
-        out._stack_parts(parts)
-        out.reset()
-        return out
-
-    def _stack_parts(self, parts: list[Admittance]) -> None:  # noqa: B027 (an optional hook)
-        """Stack what the law is composed of (default: nothing)."""
+    """``None`` for one world; for a batch (its numbers given as arrays), the number of worlds."""
 
     def structure(self) -> tuple:
         """What worlds sharing a batch must have in common (a hashable key)."""
@@ -80,8 +65,8 @@ class Admittance(ABC):
         change mid-run continues from the current state: a variable impedance whose
         gains are held over each period. ``rho_gain`` follows the new damping.
         """
-        check_range("mass", mass, 0.0, lo_open=False)
-        check_range("damping", damping, 0.0)
+        lanes.check_range("mass", mass, 0.0, lo_open=False)
+        lanes.check_range("damping", damping, 0.0)
         self._apply_gains(mass, damping)
 
     def _apply_gains(self, mass: float, damping: float) -> None:
@@ -103,10 +88,11 @@ class MassDamperSpring(Admittance):
     """
 
     def __init__(self, mass: float, damping: float, stiffness: float, period_s: float) -> None:
-        check_range("mass", mass, 0.0, lo_open=False)
-        check_range("damping", damping, 0.0)
-        check_range("stiffness", stiffness, 0.0, lo_open=False)
+        lanes.check_range("mass", mass, 0.0, lo_open=False)
+        lanes.check_range("damping", damping, 0.0)
+        lanes.check_range("stiffness", stiffness, 0.0, lo_open=False)
         check_range("period_s", period_s, 0.0)
+        self.lanes = lanes.count(mass, damping, stiffness)
         self.stiffness, self.period_s = stiffness, period_s
         self._apply_gains(mass, damping)
         self.reset()
@@ -118,8 +104,6 @@ class MassDamperSpring(Admittance):
         self._c1 = 2.0 * mass / t**2 + damping / t  # coefficient of u_{k-1}
         self._c2 = -mass / t**2  # coefficient of u_{k-2}
         self._inv = 1.0 / (mass / t**2 + damping / t + self.stiffness)
-
-    _STACKED = ("mass", "damping", "stiffness", "rho_gain", "_c1", "_c2", "_inv")
 
     def step(self, w: float) -> float:
         u = (w + self._c1 * self._u1 + self._c2 * self._u2) * self._inv
@@ -142,9 +126,10 @@ class FractionalMassDamperSpring(Admittance):
     """
 
     def __init__(self, operator: FractionalOperator, mass: float, damping: float, stiffness: float) -> None:
-        check_range("mass", mass, 0.0, lo_open=False)
-        check_range("damping", damping, 0.0)
-        check_range("stiffness", stiffness, 0.0, lo_open=False)
+        lanes.check_range("mass", mass, 0.0, lo_open=False)
+        lanes.check_range("damping", damping, 0.0)
+        lanes.check_range("stiffness", stiffness, 0.0, lo_open=False)
+        self.lanes = lanes.joined("operator", lanes.count(mass, damping, stiffness), operator)
         self.operator = operator
         self.mass, self.damping, self.stiffness = mass, damping, stiffness
         self.period_s = operator.period_s
@@ -156,14 +141,6 @@ class FractionalMassDamperSpring(Admittance):
         self.rho_gain = damping
         self._b_t = damping / self.operator.period_s
         self._inv = 1.0 / (mass * self.operator.feedthrough + self._b_t + self.stiffness)
-
-    _STACKED = ("mass", "damping", "stiffness", "rho_gain", "_b_t", "_inv")
-
-    def _stack_parts(self, parts: list[Admittance]) -> None:
-        operators = [p.operator for p in parts]
-        if len({op.structure() for op in operators}) != 1:
-            raise ValueError("FractionalMassDamperSpring: operators of different structure cannot share a batch")
-        self.operator = type(operators[0]).stack(operators)
 
     def structure(self) -> tuple:
         return (type(self), self.operator.structure())
@@ -189,18 +166,14 @@ class IOAParallel(Admittance):
     """
 
     def __init__(self, mass: float, damping: float, stiffness: float, beta: float, period_s: float) -> None:
-        check_range("beta", beta, 0.0, 1.0)
+        lanes.check_range("beta", beta, 0.0, 1.0)
+        self.lanes = n = lanes.count(mass, damping, stiffness, beta)
         self.beta = beta
         self.period_s = period_s
+        mass, damping, stiffness = (lanes.spread(v, n) for v in (mass, damping, stiffness))
         self._io = MassDamperSpring(mass, damping, stiffness, period_s)
         self._damper = MassDamperSpring(0.0, damping, stiffness, period_s)
         self.rho_gain = damping
-
-    _STACKED = ("beta", "rho_gain")
-
-    def _stack_parts(self, parts: list[Admittance]) -> None:
-        self._io = MassDamperSpring.stack([p._io for p in parts])
-        self._damper = MassDamperSpring.stack([p._damper for p in parts])
 
     @property
     def gains(self) -> tuple[float, float]:
@@ -235,13 +208,11 @@ class IOAEffective(MassDamperSpring):
     """
 
     def __init__(self, mass: float, damping: float, stiffness: float, beta: float, period_s: float) -> None:
-        check_range("beta", beta, 0.0, 1.0)
+        lanes.check_range("beta", beta, 0.0, 1.0)
         self.beta = beta
         self._nominal = (mass, damping)
         scale = 1.0 / (beta * (1.0 - beta))
         super().__init__(mass / beta, damping * scale, stiffness * scale, period_s)
-
-    _STACKED = (*MassDamperSpring._STACKED, "beta")
 
     @property
     def gains(self) -> tuple[float, float]:
@@ -250,7 +221,7 @@ class IOAEffective(MassDamperSpring):
 
     def set_gains(self, mass: float, damping: float) -> None:
         """New nominal ``m_d``, ``b_d``: the law takes ``m_d / beta`` and ``b_d / (beta (1 - beta))`` (eq. 9)."""
-        check_range("mass", mass, 0.0, lo_open=False)
-        check_range("damping", damping, 0.0)
+        lanes.check_range("mass", mass, 0.0, lo_open=False)
+        lanes.check_range("damping", damping, 0.0)
         self._nominal = (mass, damping)
         super()._apply_gains(mass / self.beta, damping * (1.0 / (self.beta * (1.0 - self.beta))))

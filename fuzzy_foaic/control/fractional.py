@@ -38,13 +38,13 @@ def gl_coefficients(alpha: float, count: int) -> np.ndarray:
     """Grunwald-Letnikov weights ``C_0 .. C_{count-1}`` by the recursion of eq. (2).
 
     ``C_0 = 1``, ``C_i = C_{i-1} (1 - (alpha + 1) / i)``; they equal
-    ``(-1)^i binom(alpha, i)``.
+    ``(-1)^i binom(alpha, i)``. For lanes of ``alpha``, one row of weights per lane.
     """
-    c = np.empty(count)
+    c = np.empty((count, *np.shape(alpha)))
     c[0] = 1.0
     for i in range(1, count):
         c[i] = c[i - 1] * (1.0 - (alpha + 1.0) / i)
-    return c
+    return np.ascontiguousarray(np.moveaxis(c, 0, -1))
 
 
 class FractionalOperator(ABC):
@@ -71,13 +71,7 @@ class FractionalOperator(ABC):
         """Forget the history (all past samples zero)."""
 
     lanes: int | None = None
-    """``None`` for one world; the number of worlds of a batch made by :meth:`stack`."""
-
-    @classmethod
-    def stack(cls, parts: list[FractionalOperator]) -> FractionalOperator:
-        """One operator stepping ``len(parts)`` worlds in lockstep, each with its part's
-        coefficients (its lanes); the parts must share their structure (memory, order)."""
-        raise NotImplementedError(f"{cls.__name__} has no batched form")
+    """``None`` for one world; for a batch (its numbers given as arrays), the number of worlds."""
 
     def structure(self) -> tuple:
         """What worlds sharing a batch must have in common (a hashable key)."""
@@ -91,26 +85,30 @@ class GrunwaldLetnikov(FractionalOperator):
 
     Args:
         alpha: order, ``0 <= alpha <= 2`` (``alpha = 1`` is the first difference,
-            ``alpha = 2`` the second difference, ``alpha = 0`` the identity).
+            ``alpha = 2`` the second difference, ``alpha = 0`` the identity); or an array of
+            one order per world (a batch).
         period_s: sample period ``T`` [s].
         memory: ``L``, the number of past samples kept (``L >= 1``); a memory at
-            least as long as the run is the full-memory definition.
+            least as long as the run is the full-memory definition. One for a batch.
     """
 
     def __init__(self, alpha: float, period_s: float, memory: int) -> None:
-        check_range("alpha", alpha, 0.0, 2.0, lo_open=False, hi_open=False)
+        lanes.check_range("alpha", alpha, 0.0, 2.0, lo_open=False, hi_open=False)
         check_range("period_s", period_s, 0.0)
+        memory = lanes.one("memory", memory)
         check_int("memory", memory, 1)
-        self.alpha = float(alpha)
+        self.lanes = lanes.count(alpha)
+        self.alpha = alpha if self.lanes is not None else float(alpha)
         self.period_s = float(period_s)
         self.memory = memory
-        scale = period_s ** (-alpha)
+        scale = lanes.each(_power, period_s, -alpha)  # T^-alpha
         n = memory + 1
         self._n = n
-        self._coef = gl_coefficients(alpha, n) * scale  # (L+1,) weights incl. T^-alpha
-        self._coef_past = self._coef[1:].copy()  # (L,)
-        self._feed = float(self._coef[0])
-        self._buf = np.zeros(2 * n)  # doubled ring buffer: a contiguous window always exists
+        coef = gl_coefficients(alpha, n) * np.reshape(scale, (*np.shape(scale), 1))
+        self._coef = coef  # (L+1,) weights incl. T^-alpha; (lanes, L+1) for a batch
+        self._coef_past = self._coef[..., 1:].copy()  # (L,) or (lanes, L), contiguous
+        self._feed = float(coef[0]) if self.lanes is None else coef[:, 0].copy()
+        self._buf = np.zeros((*coef.shape[:-1], 2 * n))  # doubled ring buffer: a contiguous window always exists
         self._pos = 0
 
     @property
@@ -119,20 +117,6 @@ class GrunwaldLetnikov(FractionalOperator):
 
     def structure(self) -> tuple:
         return (type(self), self.memory)
-
-    @classmethod
-    def stack(cls, parts: list[GrunwaldLetnikov]) -> GrunwaldLetnikov:
-        lanes.same(parts, "memory")
-        out = object.__new__(cls)
-        out.__dict__.update(parts[0].__dict__)
-        out.lanes = len(parts)
-        out.alpha = lanes.stack([p.alpha for p in parts])
-        out._coef = np.stack([p._coef for p in parts])  # (lanes, L+1)
-        out._coef_past = np.ascontiguousarray(out._coef[:, 1:])
-        out._feed = lanes.stack([p._feed for p in parts])
-        out._buf = np.zeros((out.lanes, 2 * out._n))
-        out._pos = 0
-        return out
 
     # ``...`` indexes the samples' axis: the last of a 1-D buffer (one world) or of a
     # (lanes, 2 n) one (a batch), whose rows step together
@@ -200,6 +184,9 @@ class Oustaloup(FractionalOperator):
         order: ``N``, giving ``2N + 1`` pole/zero pairs (``N >= 1``).
         w_b, w_h: band edges [rad/s], ``0 < w_b < w_h < pi / T``.
         variant: ``"refined"`` or ``"classic"``.
+
+    ``alpha``, ``w_b`` and ``w_h`` may be arrays of one value per world (a batch); the worlds
+    of a batch share ``order``, ``variant`` and the number of sections.
     """
 
     VARIANTS = ("refined", "classic")
@@ -213,76 +200,48 @@ class Oustaloup(FractionalOperator):
         w_h: float = 100.0,
         variant: str = "refined",
     ) -> None:
-        check_range("alpha", alpha, 0.0, 2.0, lo_open=False, hi_open=False)
+        lanes.check_range("alpha", alpha, 0.0, 2.0, lo_open=False, hi_open=False)
         check_range("period_s", period_s, 0.0)
+        order = lanes.one("order", order)
         check_int("order", order, 1)
-        check_range("w_h", w_h, 0.0, math.pi / period_s)
-        check_range("w_b", w_b, 0.0, w_h)
+        lanes.check_range("w_h", w_h, 0.0, math.pi / period_s)
+        lanes.check_range("w_b", w_b, 0.0, w_h)
+        variant = lanes.one("variant", variant)
         check_choice("variant", variant, self.VARIANTS)
-        self.alpha = float(alpha)
+        self.lanes = lanes.count(alpha, w_b, w_h)
+        if self.lanes is None:
+            alpha, w_b, w_h = float(alpha), float(w_b), float(w_h)
+        self.alpha = alpha
         self.period_s = float(period_s)
-        self.order, self.w_b, self.w_h, self.variant = order, float(w_b), float(w_h), variant
-        n_int = int(math.floor(alpha))
-        nu = alpha - n_int
-        self.integer_order = n_int
-        self.nu = nu
-        # Sections y = b0 x + b1 x_prev - a1 y_prev, as (b0, b1, a1).
-        sections: list[tuple[float, float, float]] = []
-        if nu > 0.0:
-            zeros, poles, gain = oustaloup_zpk(nu, order, w_b, w_h)
-            pairs = list(zip(zeros, poles))
-            if variant == "refined":
-                b, d = 10.0, 9.0
-                # d (1-nu) s^2 + b w_h s + d nu = d (1-nu) (s + p1)(s + p2)
-                disc = math.sqrt((b * w_h) ** 2 - 4.0 * d * d * nu * (1.0 - nu))
-                p1 = (b * w_h - disc) / (2.0 * d * (1.0 - nu))
-                p2 = (b * w_h + disc) / (2.0 * d * (1.0 - nu))
-                pairs += [(0.0, p1), (b * w_h / d, p2)]
-            sections = [_bilinear_first_order(float(wz), float(wp), period_s) for wz, wp in pairs]
-            if variant == "refined":
-                w_c = math.sqrt(w_b * w_h)
-                gain = w_c**nu / float(abs(_cascade_response(sections, np.array([w_c]), period_s)[0]))
-            b0, b1, a1 = sections[0]
-            sections[0] = (gain * b0, gain * b1, a1)
-        inv_t = 1.0 / period_s
-        for _ in range(n_int):
-            sections.append((inv_t, -inv_t, 0.0))
-        if not sections:  # alpha == 0: identity
-            sections.append((1.0, 0.0, 0.0))
-        self._sections = sections
-        self._b0 = [sec[0] for sec in sections]
-        self._b1 = [sec[1] for sec in sections]
-        self._a1 = [sec[2] for sec in sections]
-        self._feed = math.prod(self._b0)
-        self._x_prev = [0.0] * len(sections)
-        self._y_prev = [0.0] * len(sections)
+        self.order, self.w_b, self.w_h, self.variant = order, w_b, w_h, variant
+        self.integer_order = lanes.each(math.floor, alpha)
+        self.nu = alpha - self.integer_order
+
+        def design(a: float, low: float, high: float) -> tuple[list[tuple[float, float, float]], float]:
+            sections = _oustaloup_sections(a, self.period_s, order, low, high, variant)
+            return sections, math.prod(sec[0] for sec in sections)
+
+        # one world's design per lane (pow, tan, sqrt, a complex response: lanes.each)
+        self._sections, self._feed = lanes.each(design, alpha, w_b, w_h)
+        self._b0 = [sec[0] for sec in self._sections]
+        self._b1 = [sec[1] for sec in self._sections]
+        self._a1 = [sec[2] for sec in self._sections]
+        self.reset()
 
     @property
     def feedthrough(self) -> float:
         return self._feed
 
     def frequency_response(self, w_rad_s: np.ndarray) -> np.ndarray:
-        """Complex response of the discrete operator at ``z = exp(j w T)``."""
-        return _cascade_response(self._sections, np.asarray(w_rad_s, dtype=float), self.period_s)
+        """Complex response of the discrete operator at ``z = exp(j w T)`` (for a batch, one row per world)."""
+        w = np.asarray(w_rad_s, dtype=float)
+        if self.lanes is None:
+            return _cascade_response(self._sections, w, self.period_s)
+        rows = [[tuple(float(c[i]) for c in sec) for sec in self._sections] for i in range(self.lanes)]
+        return np.array([_cascade_response(sections, w, self.period_s) for sections in rows])
 
     def structure(self) -> tuple:
         return (type(self), len(self._b0))
-
-    @classmethod
-    def stack(cls, parts: list[Oustaloup]) -> Oustaloup:
-        out = object.__new__(cls)
-        out.__dict__.update(parts[0].__dict__)
-        if len({len(p._b0) for p in parts}) != 1:
-            raise ValueError("Oustaloup: worlds with different numbers of sections cannot share a batch")
-        out.lanes = len(parts)
-        out.alpha = lanes.stack([p.alpha for p in parts])
-        out._sections = None  # per lane: frequency_response() is for one world
-        out._b0 = [lanes.stack(col) for col in zip(*(p._b0 for p in parts))]
-        out._b1 = [lanes.stack(col) for col in zip(*(p._b1 for p in parts))]
-        out._a1 = [lanes.stack(col) for col in zip(*(p._a1 for p in parts))]
-        out._feed = lanes.stack([p._feed for p in parts])
-        out.reset()
-        return out
 
     def free_response(self) -> float:
         v = 0.0
@@ -304,6 +263,42 @@ class Oustaloup(FractionalOperator):
         n = len(self._b0)
         self._x_prev = [lanes.zeros(self.lanes) for _ in range(n)]
         self._y_prev = [lanes.zeros(self.lanes) for _ in range(n)]
+
+
+def _oustaloup_sections(alpha: float, period_s: float, order: int, w_b: float, w_h: float,
+                        variant: str) -> list[tuple[float, float, float]]:  # fmt: skip
+    """One world's cascade: sections ``y = b0 x + b1 x_prev - a1 y_prev`` as ``(b0, b1, a1)``
+    (:class:`Oustaloup`)."""
+    n_int = int(math.floor(alpha))
+    nu = alpha - n_int
+    sections: list[tuple[float, float, float]] = []
+    if nu > 0.0:
+        zeros, poles, gain = oustaloup_zpk(nu, order, w_b, w_h)
+        pairs = list(zip(zeros, poles))
+        if variant == "refined":
+            b, d = 10.0, 9.0
+            # d (1-nu) s^2 + b w_h s + d nu = d (1-nu) (s + p1)(s + p2)
+            disc = math.sqrt((b * w_h) ** 2 - 4.0 * d * d * nu * (1.0 - nu))
+            p1 = (b * w_h - disc) / (2.0 * d * (1.0 - nu))
+            p2 = (b * w_h + disc) / (2.0 * d * (1.0 - nu))
+            pairs += [(0.0, p1), (b * w_h / d, p2)]
+        sections = [_bilinear_first_order(float(wz), float(wp), period_s) for wz, wp in pairs]
+        if variant == "refined":
+            w_c = math.sqrt(w_b * w_h)
+            gain = w_c**nu / float(abs(_cascade_response(sections, np.array([w_c]), period_s)[0]))
+        b0, b1, a1 = sections[0]
+        sections[0] = (gain * b0, gain * b1, a1)
+    inv_t = 1.0 / period_s
+    for _ in range(n_int):
+        sections.append((inv_t, -inv_t, 0.0))
+    if not sections:  # alpha == 0: identity
+        sections.append((1.0, 0.0, 0.0))
+    return sections
+
+
+def _power(base: float, exponent: float) -> float:
+    """``base ** exponent`` (C's ``pow``), one lane at a time (:func:`~fuzzy_foaic.control.lanes.each`)."""
+    return base**exponent
 
 
 def _bilinear_first_order(w_zero: float, w_pole: float, period_s: float) -> tuple[float, float, float]:

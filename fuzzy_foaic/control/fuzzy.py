@@ -59,41 +59,29 @@ def universe(subdivisions: int) -> np.ndarray:
     return np.linspace(-UNIVERSE_HALF_WIDTH, UNIVERSE_HALF_WIDTH, 6 * subdivisions + 1)
 
 
-@lanes.kernel
 def _memberships(x: float, ops=lanes.FLOAT_OPS) -> tuple[int, float, float]:
     """Index ``i`` and the grades of sets ``i`` and ``i+1`` at ``x`` (clipped to the universe);
-    with ``ops = lanes.LANE_OPS`` and an array ``x``, one of each per lane."""
-    low = x <= -UNIVERSE_HALF_WIDTH
-    high = x >= UNIVERSE_HALF_WIDTH
-    if not ops.anywhere(low | high):  # inside the universe (every lane): no clipping
-        t = (x + UNIVERSE_HALF_WIDTH) / _SPACING
-        i = ops.less(ops.floor(t), 5)
-        f = t - i
-        return i, 1.0 - f, f
-    x = ops.select(low, -UNIVERSE_HALF_WIDTH, ops.select(high, UNIVERSE_HALF_WIDTH, x))
+    with ``ops = lanes.LANE_OPS`` and an array ``x``, one of each per lane.
+
+    The universe's edges fall on exact numbers: ``(10 + 10) / S`` is ``6.0`` and ``(-10 + 10) / S``
+    ``0.0``, so a clipped ``x`` gives the edge sets' grades ``0`` and ``1`` exactly."""
+    x = ops.clip(x, -UNIVERSE_HALF_WIDTH, UNIVERSE_HALF_WIDTH)
     t = (x + UNIVERSE_HALF_WIDTH) / _SPACING
     i = ops.less(ops.floor(t), 5)
     f = t - i
-    g0 = ops.select(low, 1.0, ops.select(high, 0.0, 1.0 - f))
-    g1 = ops.select(low, 0.0, ops.select(high, 1.0, f))
-    return ops.select(low, 0, ops.select(high, 5, i)), g0, g1
+    return i, 1.0 - f, f
 
 
-@lanes.kernel
-def _strengths(a0, a1, b0, b1, k00, k01, k10, k11, lanes_: int | None = None, ops=lanes.FLOAT_OPS):
-    """Activation of each output set from the grades of the cell's four rules (consequents ``k..``):
+def _strengths(a0, a1, b0, b1, cell, lanes_: int | None = None, ops=lanes.FLOAT_OPS):
+    """Activation of each output set from the grades of the cell's four rules (max of their mins):
     a list of 7 for one world, a (7, lanes) array for a batch."""
+    less, more = ops.less, ops.more
+    k00, k01, k10, k11 = ops.cells(_CELL_RULES, cell)  # the four rules' consequents
     w = lanes.slots(7, lanes_)
-    ops.put(w, k00, ops.less(a0, b0))
-    s = ops.less(a0, b1)
-    cur = ops.at(w, k01)
-    ops.put(w, k01, ops.select(s > cur, s, cur))
-    s = ops.less(a1, b0)
-    cur = ops.at(w, k10)
-    ops.put(w, k10, ops.select(s > cur, s, cur))
-    s = ops.less(a1, b1)
-    cur = ops.at(w, k11)
-    ops.put(w, k11, ops.select(s > cur, s, cur))
+    w[k00] = less(a0, b0)
+    w[k01] = more(w[k01], less(a0, b1))
+    w[k10] = more(w[k10], less(a1, b0))
+    w[k11] = more(w[k11], less(a1, b1))
     return w
 
 
@@ -133,7 +121,8 @@ def _cell(i: int, j: int) -> _Cell:
 
 
 LANE_FORM_MIN = 96
-"""From this many lanes on, a batch evaluates the fuzzy kernels as array operations (below, lane by lane)."""
+"""From this many lanes on, a batch evaluates the fuzzy kernels as array operations (below, lane by
+lane through one world's form, the same numbers)."""
 
 _CELLS = tuple(_cell(i, j) for i in range(6) for j in range(6))  # cell (i, j) at 6 i + j
 _CELL_RULES = tuple(c[:4] for c in _CELLS)
@@ -155,35 +144,35 @@ class FastFuzzyRule:
     Args:
         inference: ``"mamdani"`` or ``"weighted-centre"``.
         universe_subdivisions: ``n``; the output universe has ``6 n + 1`` points,
-            as in :func:`build_skfuzzy_system` (only Mamdani uses it).
+            as in :func:`build_skfuzzy_system` (only Mamdani uses it). An array of one ``n``
+            per world makes the evaluator of a batch (one inference), called with arrays.
+
+    The kernels are written once over ``ops`` (:mod:`~fuzzy_foaic.control.lanes`): Python's
+    builtins for one world, NumPy's operations for lanes.
     """
 
     def __init__(self, inference: str = "mamdani", universe_subdivisions: int = 10) -> None:
+        inference = lanes.one("inference", inference)
         check_choice("inference", inference, INFERENCES)
-        check_int("universe_subdivisions", universe_subdivisions, 1)
+        lanes.check_int("universe_subdivisions", universe_subdivisions, 1)
         self.inference = inference
         self.subdivisions = universe_subdivisions
-        self.lanes: int | None = None
-        self._ops = lanes.FLOAT_OPS
-        kernel = FastFuzzyRule._mamdani if inference == "mamdani" else FastFuzzyRule._weighted_centre
-        self.evaluate = kernel.floats.__get__(self)
-
-    @classmethod
-    def stack(cls, rules: list[FastFuzzyRule]) -> FastFuzzyRule:
-        """One evaluator for ``len(rules)`` worlds (one inference; each world's subdivisions its lane)."""
-        lanes.same(rules, "inference")
-        out = cls(rules[0].inference, rules[0].subdivisions)
-        out.subdivisions = lanes.stack([r.subdivisions for r in rules])
-        out.lanes = len(rules)
-        out._ops = lanes.LANE_OPS
-        out._rules = list(rules)
-        kernel = out._mamdani if out.inference == "mamdani" else out._weighted_centre
-        out.evaluate = kernel if len(rules) >= LANE_FORM_MIN else out._lane_by_lane
-        return out
+        self.lanes = lanes.count(universe_subdivisions)
+        kernel = self._mamdani if inference == "mamdani" else self._weighted_centre
+        if self.lanes is None:
+            self._ops = lanes.FLOAT_OPS
+            self.evaluate = kernel
+        elif self.lanes >= LANE_FORM_MIN:
+            self._ops = lanes.LANE_OPS
+            self.evaluate = kernel
+        else:
+            self._ops = lanes.LANE_OPS
+            self._rules = [FastFuzzyRule(inference, n) for n in universe_subdivisions.tolist()]
+            self.evaluate = self._lane_by_lane
 
     def _lane_by_lane(self, e, de):
-        """A small batch: each lane through its own rule's float twin (the same kernel, and the
-        same numbers as the lane form: a few hundred NumPy calls a step cost more below
+        """A small batch: each lane through one world's form (the same kernel, and the same
+        numbers as the lane form: a few hundred NumPy calls a step cost more below
         :data:`LANE_FORM_MIN` lanes)."""
         return np.array([rule.evaluate(a, b) for rule, a, b in zip(self._rules, e.tolist(), np.broadcast_to(de, e.shape).tolist())])
 
@@ -196,9 +185,8 @@ class FastFuzzyRule:
         ops = self._ops
         i, a0, a1 = _memberships(e, ops)
         j, b0, b1 = _memberships(de, ops)
-        return _strengths(a0, a1, b0, b1, *ops.take(_CELL_RULES, 6 * i + j), self.lanes, ops)
+        return _strengths(a0, a1, b0, b1, 6 * i + j, self.lanes, ops)
 
-    @lanes.kernel
     def _weighted_centre(self, e: float, de: float) -> float:
         """Eq. (22): ``sum_r p_r c_r / sum_r p_r`` over the cell's four rules, ``p_r`` the product of their grades."""
         ops = self._ops
@@ -211,7 +199,6 @@ class FastFuzzyRule:
         p11 = a1 * b1
         return (p00 * c00 + p01 * c01 + p10 * c10 + p11 * c11) / (p00 + p01 + p10 + p11)
 
-    @lanes.kernel
     def _mamdani(self, e: float, de: float) -> float:
         """Centroid of the max of the clipped consequents, as scikit-fuzzy integrates it.
 
@@ -255,24 +242,25 @@ class FastFuzzyRule:
         i, a0, a1 = _memberships(e, ops)
         j, b0, b1 = _memberships(de, ops)
         cell = 6 * i + j
-        w = _strengths(a0, a1, b0, b1, *ops.take(_CELL_RULES, cell), self.lanes, ops)  # min AND, max per consequent
+        w = _strengths(a0, a1, b0, b1, cell, self.lanes, ops)  # min AND, max per consequent
         sets, has_nb, has_pb, pairs = _ALL if self.lanes is not None else _CELL_DOMAINS[cell]
+        anywhere = ops.anywhere
         # whole clipped sets (area in units of the spacing S; moment in [-10, 10] units times that)
         area = 0.0
         moment = 0.0
         for k in sets:
             x = w[k]
-            if not ops.anywhere(x > 0.0):
+            if not anywhere(x > 0.0):
                 continue
             x = x * (2.0 - x)
             area = area + x
             moment = moment + CENTRES[k] * x
-        if has_nb and ops.anywhere(w[0] > 0.0):
+        if has_nb and anywhere(w[0] > 0.0):
             x = w[0]
             a_t = x - 0.5 * x * x
             area = area + a_t
             moment = moment + (CENTRES[0] * a_t + _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
-        if has_pb and ops.anywhere(w[6] > 0.0):
+        if has_pb and anywhere(w[6] > 0.0):
             x = w[6]
             a_t = x - 0.5 * x * x
             area = area + a_t
@@ -284,7 +272,7 @@ class FastFuzzyRule:
             a = w[q]
             b = w[q + 1]
             active = (a > 0.0) & (b > 0.0)
-            if not ops.anywhere(active):
+            if not anywhere(active):
                 continue
             both = (a >= 0.5) & (b >= 0.5)
             first = a <= b
@@ -295,18 +283,18 @@ class FastFuzzyRule:
             g = ts * n
             m = ops.floor(g)  # g > 0
             ca = 1.0 - a
-            on_cut = (g - m <= 1e-9) | (m + 1 - g <= 1e-9) | (abs(ts - ca) <= 1e-12) | (abs(ts - b) <= 1e-12)
-            bridged = active & ops.negate(on_cut)  # t* on the grid or a cut point: nothing is bridged
-            if not ops.anywhere(bridged):
+            # t* on the grid or a cut point: nothing is bridged (the values are finite: the
+            # comparisons' complements are their negations)
+            off_cut = (g - m > 1e-9) & (m + 1 - g > 1e-9) & (abs(ts - ca) > 1e-12) & (abs(ts - b) > 1e-12)
+            bridged = active & off_cut
+            if not anywhere(bridged):
                 continue
             lo = m / n
             hi = (m + 1) / n
-            left = ca < ts
-            lo = select(left & (lo < ca), ca, lo)
-            hi = select(ops.negate(left) & (ca < hi), ca, hi)
-            left = b < ts
-            lo = select(left & (lo < b), b, lo)
-            hi = select(ops.negate(left) & (b < hi), b, hi)
+            lo = select((ca < ts) & (lo < ca), ca, lo)
+            hi = select((ca >= ts) & (ca < hi), ca, hi)
+            lo = select((b < ts) & (lo < b), b, lo)
+            hi = select((b >= ts) & (b < hi), b, hi)
             tri = select(bridged, select(both, 1.0, 0.5) * (ts - lo) * (hi - ts), 0.0)
             area = area + tri
             moment = moment + tri * (CENTRES[q] + _SPACING * (lo + ts + hi) / 3.0)
@@ -368,37 +356,28 @@ class FuzzySigma(SigmaSource):
         params: :class:`FuzzyParams`.
         bound: ``B_sigma``, the stability bound the output is scaled to (eq. 23).
         period_s: sample period ``T`` [s] for the rate ``de_f = (e_f,k - e_f,k-1) / T``.
+
+    For a batch, ``bound`` and the numbers of ``params`` (the output map too) are arrays of one
+    value per world, the inference one for all.
     """
 
     def __init__(self, params: FuzzyParams, bound: float, period_s: float) -> None:
-        check_range("sigma_bound", bound, 0.0)
+        lanes.check_range("sigma_bound", bound, 0.0)
         check_range("period_s", period_s, 0.0)
+        n = lanes.count(bound, params.error_range_n, params.rate_range_n_per_s, params.universe_subdivisions,
+                        params.output_map)
+        self.lanes = n
         self.params = params
-        self.bound = float(bound)
+        self.bound = bound if n is not None else float(bound)
         self.period_s = period_s
-        self.rule = FastFuzzyRule(params.inference, params.universe_subdivisions)
+        self.rule = FastFuzzyRule(params.inference, lanes.spread(params.universe_subdivisions, n))
         self._evaluate = self.rule.evaluate  # bound once: sigma() runs every sample
         self._k_e = UNIVERSE_HALF_WIDTH / params.error_range_n
         self._k_de = UNIVERSE_HALF_WIDTH / params.rate_range_n_per_s
-        if params.output_map == "paper":
-            self._scale, self._offset = bound / UNIVERSE_HALF_WIDTH, 0.0
-        else:
-            self._scale, self._offset = bound / (2.0 * UNIVERSE_HALF_WIDTH), bound / 2.0
+        paper = params.output_map == "paper"
+        self._scale = lanes.where(paper, bound / UNIVERSE_HALF_WIDTH, bound / (2.0 * UNIVERSE_HALF_WIDTH))
+        self._offset = lanes.where(paper, 0.0, bound / 2.0)
         self.reset()
-
-    @classmethod
-    def stack(cls, parts: list[FuzzySigma]) -> FuzzySigma:
-        """One source for ``len(parts)`` worlds (one inference; every other value per lane)."""
-        out = object.__new__(cls)
-        out.__dict__.update(parts[0].__dict__)
-        out.lanes = len(parts)
-        out.params = None  # per world: the parts' own
-        for name in ("bound", "_k_e", "_k_de", "_scale", "_offset"):
-            setattr(out, name, lanes.stack([getattr(p, name) for p in parts]))
-        out.rule = FastFuzzyRule.stack([p.rule for p in parts])
-        out._evaluate = out.rule.evaluate
-        out.reset()
-        return out
 
     def structure(self) -> tuple:
         return (type(self), self.rule.inference)

@@ -1,25 +1,138 @@
-"""One world or many: the few operations a law needs beyond ``+ - * /``, for a float or for lanes.
+"""One world or many: a law's numbers as floats or as lanes, and the few operations beyond ``+ - * /``.
 
-A law's arithmetic is written once (``docs/batch.md``). Its coefficients and state are
-plain floats for one world, or 1-D NumPy arrays with one *lane* per world for a batch
-(:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`); ``+ - * /`` need
-nothing more, and every other operation goes through a helper of ``ops`` (:data:`FLOAT_OPS`
-for one world: a plain Python expression, which :func:`kernel` inlines; :data:`LANE_OPS` for
-lanes: the array operation). Each array form performs the same IEEE operations as the
-float form, lane by lane, so a batch gives the single runs' numbers bit for bit, except
-where noted (:func:`rowdot`).
+A law's arithmetic is written once (``docs/batch.md``). A part is built from the control period
+and its parameters, each numeric parameter a float (one world) or a 1-D NumPy array with one
+*lane* per world (a batch); ``+ - * /`` then work element by element, on the coefficients the
+constructor computes and on the state the step advances. What is not a number (a law's form, the
+Grunwald-Letnikov memory, the Oustaloup order, the fuzzy inference) is one value for a batch
+(:func:`one`). Every other operation goes through a helper: the construction-time ones here
+(:func:`count`, :func:`each`, :func:`where`, the checks), the step-time ones as ``ops.<name>``
+(:data:`FLOAT_OPS` for one world: Python's builtins where one does the job; :data:`LANE_OPS`
+for lanes: the NumPy operation). Each array form performs the same IEEE operations as the float
+form, lane by lane, so a batch gives the single runs' numbers bit for bit, except where noted
+(:func:`rowdot`).
 """
 
 from __future__ import annotations
 
-import ast
-import inspect
 import math
-import textwrap
-from collections.abc import Callable, Sequence
+import operator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from .._check import check_int as _check_int
+from .._check import check_range as _check_range
+
+# ----------------------------------------------------------------------------- construction
+
+
+def count(*values: Any) -> int | None:
+    """The number of lanes of ``values``: ``None`` when none is an array (one world), else the
+    length shared by the arrays among them (floats among them hold for every lane)."""
+    n = None
+    for v in values:
+        if isinstance(v, np.ndarray):
+            if v.ndim != 1:
+                raise ValueError(f"lanes: expected a float or a 1-D array of one value per world, got shape {v.shape}")
+            if n is not None and v.shape[0] != n:
+                raise ValueError(f"lanes: arrays of {n} and {v.shape[0]} worlds cannot share a batch")
+            n = v.shape[0]
+    return n
+
+
+def joined(name: str, own: int | None, part: Any) -> int | None:
+    """The lanes of a part made of ``part`` (another part, its ``lanes``): ``own`` and the part's
+    must agree, the part's holding its own state (``ValueError`` naming ``name`` if not)."""
+    theirs = part.lanes
+    if own is not None and theirs != own:
+        raise ValueError(f"{name}: built for {theirs} worlds, the law around it for {own}")
+    return theirs
+
+
+def spread(value: Any, lanes: int | None) -> Any:
+    """``value`` for every lane: unchanged for one world or an array, else ``lanes`` copies."""
+    if lanes is None or isinstance(value, np.ndarray):
+        return value
+    return np.full(lanes, value)
+
+
+def one(name: str, value: Any) -> Any:
+    """The one value of a structure parameter (not a number: it shapes the law): ``value`` for
+    one world, else the value every lane holds (``ValueError`` naming ``name`` if two differ)."""
+    if not isinstance(value, np.ndarray):
+        return value
+    values = value.tolist()
+    first = values[0]
+    for v in values[1:]:
+        if v != first:
+            raise ValueError(
+                f"{name}: {first!r} and {v!r} cannot share a batch (group the worlds by their structure)"
+            )
+    return first
+
+
+def each(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` for one world; for lanes, ``fn`` on each lane's Python floats, its results
+    gathered into arrays (a tuple or list of results into a tuple or list of arrays).
+
+    For the construction's transcendental functions (``pow`` with a per-lane exponent, ``tan``,
+    Oustaloup's design): NumPy's vectorised forms need not round as the C library does, so each
+    lane takes the float path itself."""
+    n = count(*args)
+    if n is None:
+        return fn(*args)
+    columns = [a.tolist() if isinstance(a, np.ndarray) else [a] * n for a in args]
+    return _gather([fn(*lane) for lane in zip(*columns)])
+
+
+def _gather(results: list[Any]) -> Any:
+    first = results[0]
+    if isinstance(first, (tuple, list)):
+        if len({len(r) for r in results}) != 1:
+            raise ValueError("lanes: worlds whose parts have different sizes cannot share a batch")
+        return type(first)(_gather(list(col)) for col in zip(*results))
+    return np.array(results)
+
+
+def where(cond: Any, a: Any, b: Any) -> Any:
+    """``a if cond else b`` for one world, lane by lane for an array ``cond`` (at construction)."""
+    if isinstance(cond, np.ndarray):
+        return np.where(cond, a, b)
+    return a if cond else b
+
+
+def check_range(name: str, value: Any, lo: Any = -math.inf, hi: Any = math.inf, *, lo_open: bool = True,
+                hi_open: bool = True) -> None:  # fmt: skip
+    """:func:`fuzzy_foaic._check.check_range` for a float, for every lane of an array (the bounds
+    floats or lanes too): the one-line error names the field and the range."""
+    n = count(value, lo, hi)
+    if n is None:
+        _check_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
+        return
+    for v, low, high in zip(*(spread(x, n).tolist() for x in (value, lo, hi))):
+        _check_range(name, v, low, high, lo_open=lo_open, hi_open=hi_open)
+
+
+def check_int(name: str, value: Any, lo: int, hi: int | None = None) -> None:
+    """:func:`fuzzy_foaic._check.check_int` for an integer, for every lane of an array."""
+    for v in value.tolist() if isinstance(value, np.ndarray) else (value,):
+        _check_int(name, v, lo, hi)
+
+
+def zeros(lanes: int | None) -> Any:
+    """``0.0`` for one world (``lanes is None``), else an array of ``lanes`` zeros."""
+    return 0.0 if lanes is None else np.zeros(lanes)
+
+
+def slots(count_: int, lanes: int | None) -> Any:
+    """``count_`` zeros to fill by subscripts (:meth:`_LaneOps.cells`): a list for one world, a
+    ``(count_, lanes)`` array."""
+    return [0.0] * count_ if lanes is None else np.zeros((count_, lanes))
+
+
+# ----------------------------------------------------------------------------- stepping
 
 
 def anywhere(cond: Any) -> bool:
@@ -27,11 +140,6 @@ def anywhere(cond: Any) -> bool:
     if isinstance(cond, np.ndarray):
         return bool(cond.any())
     return bool(cond)
-
-
-def slots(count: int, lanes: int | None) -> Any:
-    """``count`` zeros to fill by ``ops.put``: a list for one world, a (count, lanes) array."""
-    return [0.0] * count if lanes is None else np.zeros((count, lanes))
 
 
 def rowdot(a: np.ndarray, b: np.ndarray) -> Any:
@@ -45,78 +153,58 @@ def rowdot(a: np.ndarray, b: np.ndarray) -> Any:
     return (a * b).sum(axis=-1)
 
 
-def zeros(lanes: int | None) -> Any:
-    """``0.0`` for one world (``lanes is None``), else an array of ``lanes`` zeros."""
-    return 0.0 if lanes is None else np.zeros(lanes)
+def _select(cond, a, b):
+    """``a if cond else b``."""
+    return a if cond else b
 
 
-def stack(values: Sequence[float]) -> np.ndarray:
-    """The lanes of a batch from one float per world."""
-    return np.array([float(v) for v in values], dtype=float)
+def _less(a, b):
+    """``a if a < b else b``: the smaller (``b`` on a tie); a NaN ``b`` gives ``b``."""
+    return a if a < b else b
 
 
-def same(parts: Sequence[Any], *attrs: str) -> None:
-    """Raise ``ValueError`` unless every part has equal ``attrs`` (what a batch cannot vary)."""
-    first = parts[0]
-    for name in attrs:
-        ref = getattr(first, name)
-        for p in parts[1:]:
-            if getattr(p, name) != ref:
-                raise ValueError(
-                    f"{type(first).__name__}.{name}: {ref!r} and {getattr(p, name)!r} cannot share a batch "
-                    "(group the worlds by their structure)"
-                )
+def _more(a, b):
+    """``b if b > a else a``: the larger (``a`` on a tie); a NaN ``a`` gives ``a``."""
+    return b if b > a else a
+
+
+def _clip(x, lo, hi):
+    """``x`` clipped to ``[lo, hi]`` (a NaN stays NaN)."""
+    return lo if x < lo else hi if x > hi else x
 
 
 class _FloatOps:
-    """The helpers for one world: plain Python expressions (:func:`kernel` inlines most of them)."""
+    """The step's helpers for one world: plain Python (a conditional in a function, or a builtin:
+    a call costs about as much as the operation; ``min``/``max`` cost three times more)."""
 
-    @staticmethod
-    def select(cond, a, b):
-        """``a if cond else b``."""
-        return a if cond else b
-
-    @staticmethod
-    def less(a, b):
-        """``a if a < b else b`` (not ``min``: the same operand wins a tie)."""
-        return a if a < b else b
-
-    anywhere = staticmethod(bool)
-    negate = staticmethod(lambda cond: not cond)
-    floor = staticmethod(math.floor)
-
-    @staticmethod
-    def take(table, index):
-        """``table[index]``."""
-        return table[index]
-
-    @staticmethod
-    def at(slots_, index):
-        """``slots_[index]``."""
-        return slots_[index]
-
-    @staticmethod
-    def put(slots_, index, value):
-        """``slots_[index] = value``."""
-        slots_[index] = value
+    select = staticmethod(_select)
+    less = staticmethod(_less)
+    more = staticmethod(_more)
+    clip = staticmethod(_clip)
+    anywhere = bool
+    floor = math.floor
+    take = operator.getitem
+    """``table[index]``: a row of a table of constants."""
+    cells = operator.getitem
+    """``table[index]``: a row of subscripts into :func:`slots` (one world: plain integers)."""
 
 
 class _LaneOps:
-    """The same helpers for lanes: the NumPy operations, lane by lane."""
+    """The same helpers for lanes: the NumPy operations, lane by lane (where they differ from the
+    float form, only between ``0.0`` and ``-0.0`` on a tie, which the laws never compare)."""
+
+    select = staticmethod(np.where)
+    less = staticmethod(np.minimum)
+    more = staticmethod(np.maximum)
 
     @staticmethod
-    def select(cond, a, b):
-        return np.where(cond, a, b)
-
-    @staticmethod
-    def less(a, b):
-        return np.where(a < b, a, b)
+    def clip(x, lo, hi):
+        return np.minimum(np.maximum(x, lo), hi)
 
     @staticmethod
     def anywhere(cond):
         return bool(cond.any())
 
-    negate = staticmethod(np.logical_not)
     floor = staticmethod(np.floor)
 
     @staticmethod
@@ -126,88 +214,14 @@ class _LaneOps:
         return np.asarray(table)[index.astype(np.intp)].T
 
     @staticmethod
-    def at(slots_, index):
-        """``slots_[index]`` with one index per lane (each lane reads its own slot)."""
-        return slots_[index.astype(np.intp), np.arange(index.shape[0])]
-
-    @staticmethod
-    def put(slots_, index, value):
-        """``slots_[index] = value`` with one index per lane."""
-        slots_[index.astype(np.intp), np.arange(index.shape[0])] = value
+    def cells(table, index):
+        """Each lane's row of ``table`` as subscripts of a ``(count, lanes)`` :func:`slots`
+        array: entry ``k`` of the row is ``(k_per_lane, lane)``, so that ``w[k]`` reads and
+        ``w[k] = v`` writes each lane's own slot."""
+        rows = np.asarray(table)[index.astype(np.intp)].T
+        lane = np.arange(rows.shape[1])
+        return tuple((r, lane) for r in rows)
 
 
 FLOAT_OPS = _FloatOps()
 LANE_OPS = _LaneOps()
-
-
-# ----------------------------------------------------------------------------- kernels
-
-_KERNELS: set[str] = set()
-"""Names of the functions made by :func:`kernel` (a kernel's float twin calls their twins)."""
-
-
-class _Inline(ast.NodeTransformer):
-    """``ops.select(c, a, b)`` -> ``(a if c else b)``, ``ops.less(a, b)`` -> ``(a if a < b else b)``,
-    ``ops.anywhere(x)`` -> ``x``, ``ops.negate(x)`` -> ``(not x)``, ``ops.take(t, i)`` and
-    ``ops.at(s, i)`` -> ``t[i]``, ``ops.put(s, i, v)`` -> ``s[i] = v``; a call of another kernel
-    ``f(...)`` -> ``f.floats(...)``. Every other expression is left as written."""
-
-    count = 0
-    """Operands named so far (each inlined ``less`` names its two)."""
-
-    @staticmethod
-    def _helper(node: ast.AST) -> str | None:
-        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
-            owner = node.func.value
-            if isinstance(owner, ast.Name) and owner.id == "ops" and not node.keywords:
-                return node.func.attr
-        return None
-
-    def visit_Call(self, node: ast.Call) -> ast.AST:
-        self.generic_visit(node)
-        name, args = self._helper(node), node.args
-        if name == "select":
-            return ast.IfExp(test=args[0], body=args[1], orelse=args[2])
-        if name == "less":  # each operand evaluated once: (a if (a := x) < (b := y) else b)
-            self.count += 1
-            a, b = f"_less_a{self.count}", f"_less_b{self.count}"
-            test = ast.Compare(
-                ast.NamedExpr(ast.Name(a, ast.Store()), args[0]), [ast.Lt()], [ast.NamedExpr(ast.Name(b, ast.Store()), args[1])]
-            )
-            return ast.IfExp(test=test, body=ast.Name(a, ast.Load()), orelse=ast.Name(b, ast.Load()))
-        if name == "anywhere":
-            return args[0]
-        if name == "negate":
-            return ast.UnaryOp(ast.Not(), args[0])
-        if name in ("take", "at"):
-            return ast.Subscript(value=args[0], slice=args[1], ctx=ast.Load())
-        if isinstance(node.func, ast.Name) and node.func.id in _KERNELS:
-            node.func = ast.Attribute(value=node.func, attr="floats", ctx=ast.Load())
-        return node
-
-    def visit_Expr(self, node: ast.Expr) -> ast.AST:
-        self.generic_visit(node)
-        if self._helper(node.value) == "put":
-            target, index, value = node.value.args
-            return ast.Assign(targets=[ast.Subscript(value=target, slice=index, ctx=ast.Store())], value=value)
-        return node
-
-
-def kernel(fn: Callable) -> Callable:
-    """Mark ``fn`` as a law's kernel: written once with the helpers as ``ops.<name>(...)``
-    (``ops`` :data:`FLOAT_OPS` or :data:`LANE_OPS`), it runs as written on lanes, and
-    ``fn.floats`` is its twin for one world: the same source compiled with the helpers
-    inlined as Python conditionals and subscripts (:class:`_Inline`), so a single run pays no
-    helper calls. The two forms perform the same arithmetic; a test checks them against each
-    other."""
-    _KERNELS.add(fn.__name__)
-    source = textwrap.dedent(inspect.getsource(fn))
-    tree = ast.parse(source)
-    (definition,) = tree.body
-    definition.decorator_list = []
-    tree = ast.fix_missing_locations(_Inline().visit(tree))
-    ast.increment_lineno(tree, fn.__code__.co_firstlineno - 1)
-    namespace: dict[str, Any] = {}
-    exec(compile(tree, inspect.getsourcefile(fn) or "<kernel>", "exec"), fn.__globals__, namespace)
-    fn.floats = namespace[definition.name]
-    return fn

@@ -14,6 +14,9 @@ allowed range, the same message the scenario keys give. The declared search
 ranges are what the equal-budget tuner explores (:func:`search_space`).
 Nested groups (a field whose type is another :class:`Validated` dataclass)
 are allowed; their parameters are named with dots (``impedance.mass``).
+
+:func:`columns` makes the parameters of many worlds one object of the same class, each field an
+array of one value per world (what a built-in's batched form is constructed from).
 """
 
 from __future__ import annotations
@@ -22,9 +25,11 @@ import dataclasses
 import functools
 import math
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from .._check import check_choice, check_int, check_range, did_you_mean
 
@@ -92,24 +97,71 @@ def info(cls_or_obj: Any, name: str) -> ParamInfo | None:
 
 def validate(obj: Any) -> None:
     """Check every :func:`param` field of the parameter dataclass ``obj`` against its declared
-    range, choices and type: a one-line ``ValueError`` naming the field and the allowed range."""
+    range, choices and type: a one-line ``ValueError`` naming the field and the allowed range.
+    A field holding an array (:func:`columns`) is checked value by value."""
     hints = _hints(type(obj))
     for f in dataclasses.fields(obj):
         meta: ParamInfo | None = f.metadata.get(_META)
         if meta is None:
             continue
         value = getattr(obj, f.name)
+        for v in value.tolist() if isinstance(value, np.ndarray) else (value,):
+            _check_value(f.name, v, meta, hints.get(f.name))
+
+
+def _check_value(name: str, value: Any, meta: ParamInfo, kind: Any) -> None:
+    """One value of field ``name`` against its declaration (:func:`validate`)."""
+    if meta.choices is not None:
+        check_choice(name, value, meta.choices)
+    elif kind is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{name} = {value!r} must be true or false")
+    elif kind is int:
+        hi = None if math.isinf(meta.high) else int(meta.high)
+        check_int(name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
+    elif kind is float:
+        check_range(name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+
+
+_DTYPES = {float: np.float64, int: np.int64, bool: np.bool_, str: np.str_}
+"""The array type of a field of each declared type in :func:`columns` (any other: ``object``)."""
+
+
+def columns(items: Sequence[Any]) -> Any:
+    """The parameters of ``len(items)`` worlds as one object: the items' own dataclass, every
+    field a 1-D array of the items' values, one lane per world (nested groups likewise).
+
+    Every field is taken from the dataclass itself, none from a list kept by hand, so no world's
+    value can be left out; the object is built, and validated value by value, as any other. A
+    part constructed from it is the batched form of the part that one item makes
+    (:mod:`~fuzzy_foaic.control.lanes`); what must be one value for a batch (a law's form, a
+    memory length) the part reads with :func:`~fuzzy_foaic.control.lanes.one`."""
+    if not items:
+        raise ValueError("columns: expected the parameters of at least one world")
+    cls = type(items[0])
+    if not dataclasses.is_dataclass(cls) or any(type(it) is not cls for it in items):
+        raise ValueError(f"columns: expected instances of one dataclass, got {sorted({type(it).__name__ for it in items})}")
+    hints = _hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        if not f.init:
+            continue
+        values = [getattr(it, f.name) for it in items]
         kind = hints.get(f.name)
-        if meta.choices is not None:
-            check_choice(f.name, value, meta.choices)
-        elif kind is bool:
-            if not isinstance(value, bool):
-                raise ValueError(f"{f.name} = {value!r} must be true or false")
-        elif kind is int:
-            hi = None if math.isinf(meta.high) else int(meta.high)
-            check_int(f.name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
-        elif kind is float:
-            check_range(f.name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+        if is_group(kind) or dataclasses.is_dataclass(values[0]):
+            kwargs[f.name] = columns(values)
+        else:
+            kwargs[f.name] = _lanes(values, _DTYPES.get(kind, object))
+    return cls(**kwargs)
+
+
+def _lanes(values: list[Any], dtype: Any) -> np.ndarray:
+    if dtype is not object:
+        return np.array(values, dtype=dtype)
+    out = np.empty(len(values), dtype=object)  # one entry per world, whatever each value is
+    for i, v in enumerate(values):
+        out[i] = v
+    return out
 
 
 class Validated:

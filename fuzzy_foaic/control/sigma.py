@@ -4,13 +4,13 @@ The adaptive term (eq. 4, eq. 10) is ``rho_k = rho_{k-1} + sigma_k gamma c_{k-1}
 its update rate ``sigma`` is limited for stability. A *sigma source* gives
 ``sigma_k`` from the force error ``e_f = f_e - f_d`` [N] each sample: a constant
 (IO-AIC, FO-AIC) or the fuzzy system of section 3.3.2 (:mod:`fuzzy_foaic.control.fuzzy`).
+The bounds and the sources take floats (one world) or arrays of one value per world (a batch).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
-from .._check import check_range
 from . import lanes
 
 
@@ -32,8 +32,8 @@ def sigma_bound_eq38(mass: float, damping: float, period_s: float, beta: float, 
     value times ``gamma beta (1 - beta)`` (see :func:`sigma_bound_eq38_rederived`).
     """
     _check_mbt(mass, damping, period_s)
-    check_range("beta", beta, 0.0, 1.0)
-    check_range("gamma", gamma, 0.0)
+    lanes.check_range("beta", beta, 0.0, 1.0)
+    lanes.check_range("gamma", gamma, 0.0)
     return damping * period_s * gamma * beta * (1.0 - beta) / ((1.0 - beta) * mass + damping * period_s)
 
 
@@ -42,14 +42,14 @@ def sigma_bound_eq38_rederived(mass: float, damping: float, period_s: float, bet
     ``b T / ((1 - beta) m + b T)``, i.e. the IO-AIC bound of the effective law
     ``(M, B) = (m / (gamma beta), b / (gamma beta (1 - beta)))``. Same approximations as the paper."""
     _check_mbt(mass, damping, period_s)
-    check_range("beta", beta, 0.0, 1.0)
+    lanes.check_range("beta", beta, 0.0, 1.0)
     return damping * period_s / ((1.0 - beta) * mass + damping * period_s)
 
 
 def _check_mbt(mass: float, damping: float, period_s: float) -> None:
-    check_range("mass", mass, 0.0)
-    check_range("damping", damping, 0.0)
-    check_range("period_s", period_s, 0.0)
+    lanes.check_range("mass", mass, 0.0)
+    lanes.check_range("damping", damping, 0.0)
+    lanes.check_range("period_s", period_s, 0.0)
 
 
 class SigmaSource(ABC):
@@ -64,12 +64,7 @@ class SigmaSource(ABC):
         """Forget any history."""
 
     lanes: int | None = None
-    """``None`` for one world; the number of worlds of a batch made by :meth:`stack`."""
-
-    @classmethod
-    def stack(cls, parts: list[SigmaSource]) -> SigmaSource:
-        """One source for ``len(parts)`` worlds in lockstep (each world's values as its lane)."""
-        raise NotImplementedError(f"{cls.__name__} has no batched form")
+    """``None`` for one world; for a batch (its numbers given as arrays), the number of worlds."""
 
     def structure(self) -> tuple:
         """What worlds sharing a batch must have in common (a hashable key)."""
@@ -80,15 +75,9 @@ class ConstantSigma(SigmaSource):
     """A fixed update rate (IO-AIC, FO-AIC)."""
 
     def __init__(self, value: float) -> None:
-        check_range("sigma", value, 0.0, lo_open=False)
-        self.value = float(value)
-
-    @classmethod
-    def stack(cls, parts: list[SigmaSource]) -> SigmaSource:
-        out = object.__new__(cls)
-        out.lanes = len(parts)
-        out.value = lanes.stack([p.value for p in parts])
-        return out
+        lanes.check_range("sigma", value, 0.0, lo_open=False)
+        self.lanes = lanes.count(value)
+        self.value = value if self.lanes is not None else float(value)
 
     def sigma(self, e_f: float) -> float:
         return self.value

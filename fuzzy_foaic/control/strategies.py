@@ -25,12 +25,17 @@ Per sample ``k`` (eq. 9-10 in the convention ``c = f_d - f_e``):
 
 With ``gamma = k_p`` and the effective IOA this is eq. (9)-(10) exactly; with
 ``gamma = 1`` and the integer-order law it is IO-AIC (Jung 2004).
+
+A built-in's batched form, for the batched engine, is the same law constructed from the
+parameters of many worlds (:meth:`BuiltinLaw.batch`): every number an array of one value per
+world (:func:`~fuzzy_foaic.control.params.columns`), stepped by the same code.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +50,7 @@ from .admittance import (
 )
 from .fractional import GL_MEMORY_MAX, OUSTALOUP_ORDER_MAX, GrunwaldLetnikov, Oustaloup
 from .fuzzy import FuzzyParams, FuzzySigma
-from .params import Validated, param
+from .params import Validated, columns, param
 from .sigma import ConstantSigma, SigmaSource, sigma_bound_eq38, sigma_bound_io
 
 # --------------------------------------------------------------------------- parameters
@@ -83,7 +88,7 @@ class FractionalParams(Validated):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_range("oustaloup_w_b", self.oustaloup_w_b, 0.0, self.oustaloup_w_h)
+        lanes.check_range("oustaloup_w_b", self.oustaloup_w_b, 0.0, self.oustaloup_w_h)
 
     @property
     def beta(self) -> float:
@@ -129,25 +134,14 @@ class StrategyConfig(Validated):
 
 
 class PrePID:
-    """``gamma(c)_k = k_p c_k + k_i T sum c + k_d (c_k - c_{k-1}) / T``."""
-
-    lanes: int | None = None
+    """``gamma(c)_k = k_p c_k + k_i T sum c + k_d (c_k - c_{k-1}) / T`` (gains floats, or arrays of
+    one value per world)."""
 
     def __init__(self, params: PIDParams, period_s: float) -> None:
         self.kp, self.ki, self.kd = params.kp, params.ki, params.kd
+        self.lanes = lanes.count(self.kp, self.ki, self.kd)
         self.period_s = period_s
         self.reset()
-
-    @classmethod
-    def stack(cls, parts: list[PrePID]) -> PrePID:
-        """One regulator for ``len(parts)`` worlds (each world's gains its lane)."""
-        out = object.__new__(cls)
-        out.lanes = len(parts)
-        out.period_s = parts[0].period_s
-        for name in ("kp", "ki", "kd"):
-            setattr(out, name, lanes.stack([getattr(p, name) for p in parts]))
-        out.reset()
-        return out
 
     def step(self, c: float) -> float:
         self._sum = self._sum + c * self.period_s
@@ -194,27 +188,13 @@ class AdmittanceStrategy:
         self._rho_gain = admittance.rho_gain
         self._rho_rate = pre_pid.kp / admittance.rho_gain
         self.lanes = admittance.lanes
+        """``None`` for one world; for a batch (parts built from arrays), the number of worlds:
+        then :meth:`step` takes and gives arrays, ``step(f_e[n], f_d[n]) -> u[n]``, and
+        :meth:`signals` gives arrays."""
+        for name, part in (("pre_pid", pre_pid), ("sigma_source", sigma_source)):
+            if part is not None and part.lanes != self.lanes:
+                raise ValueError(f"{name}: built for {part.lanes} worlds, the admittance for {self.lanes}")
         self.reset()
-
-    @classmethod
-    def stack(cls, parts: list[AdmittanceStrategy]) -> AdmittanceStrategy:
-        """The batched form: one strategy stepping ``len(parts)`` worlds in lockstep, each world
-        with its part's parameters. Its :meth:`step` is the same code on arrays of one lane per
-        world (:mod:`~fuzzy_foaic.control.lanes`): ``step(f_e[n], f_d[n]) -> u[n]``,
-        :meth:`signals` gives arrays. The parts must share :meth:`structure` (their laws' forms)."""
-        keys = {p.structure() for p in parts}
-        if len(keys) != 1:
-            raise ValueError(f"AdmittanceStrategy.stack: parts of {len(keys)} structures cannot share a batch")
-        first = parts[0]
-        admittance = type(first.admittance).stack([p.admittance for p in parts])
-        source = None
-        if first.sigma_source is not None:
-            source = type(first.sigma_source).stack([p.sigma_source for p in parts])
-        pre_pid = PrePID.stack([p.pre_pid for p in parts])
-        out = cls(admittance, source, pre_pid, name=first.name, params=first.params)
-        out.parameters = [p.params for p in parts]
-        """Each world's :class:`StrategyConfig` (``params`` is the first world's)."""
-        return out
 
     def structure(self) -> tuple:
         """What worlds sharing a batch must have in common (a hashable key)."""
@@ -305,11 +285,25 @@ class BuiltinLaw:
     def resolve(self, config: StrategyConfig) -> StrategyConfig:
         """``config`` with ``ioa_form = "paper"`` replaced by the form this law actually uses."""
         fr = config.fractional
-        if not self.fractional or fr.ioa_form != "paper":
+        paper = fr.ioa_form == "paper"
+        if not self.fractional or not lanes.anywhere(paper):
             return config
-        return replace(config, fractional=replace(fr, ioa_form=self.paper_ioa_form))
+        return replace(config, fractional=replace(fr, ioa_form=lanes.where(paper, self.paper_ioa_form, fr.ioa_form)))
+
+    def batch(self, period_s: float, parameters: Sequence[Mapping[str, Any]]) -> AdmittanceStrategy:
+        """The batched form for ``len(parameters)`` worlds in lockstep, ``parameters`` one keyword
+        dict of groups per world (what :meth:`__call__` takes): the same constructor, given every
+        field as the array of the worlds' values (:func:`~fuzzy_foaic.control.params.columns`).
+        Lane ``i`` gives world ``i``'s single run bit for bit. The worlds must share what is not a
+        number (:meth:`AdmittanceStrategy.structure`); else a ``ValueError`` names the field."""
+        if not parameters:
+            raise ValueError("parameters: expected one keyword dict per world, got none")
+        config = columns([self.resolve(StrategyConfig(**groups)) for groups in parameters])
+        return self(period_s, **{f.name: getattr(config, f.name) for f in fields(config)})
 
     def __call__(self, period_s: float, **groups) -> AdmittanceStrategy:
+        """The law at period ``period_s`` [s] with the parameter groups ``groups``; groups whose
+        fields are arrays of one value per world (:meth:`batch`) make its batched form."""
         check_range("period_s", period_s, 0.0, 1.0)
         config = self.resolve(StrategyConfig(**groups))
         return AdmittanceStrategy(
@@ -327,14 +321,17 @@ class BuiltinLaw:
         if not self.fractional:
             return MassDamperSpring(imp.mass, imp.damping, k, period_s)
         fr = config.fractional
-        if fr.operator == "ioa":
-            cls = IOAParallel if fr.ioa_form == "parallel" else IOAEffective
+        operator = lanes.one("fractional.operator", fr.operator)
+        if operator == "ioa":
+            form = lanes.one("fractional.ioa_form", fr.ioa_form)
+            cls = IOAParallel if form == "parallel" else IOAEffective
             return cls(imp.mass, imp.damping, k, fr.beta, period_s)
         operator_factories: dict[str, Callable[[], object]] = {
-            "gl": lambda: GrunwaldLetnikov(fr.alpha, period_s, fr.gl_memory),
-            "oustaloup": lambda: Oustaloup(fr.alpha, period_s, fr.oustaloup_order, fr.oustaloup_w_b, fr.oustaloup_w_h),
+            "gl": lambda: GrunwaldLetnikov(fr.alpha, period_s, lanes.one("fractional.gl_memory", fr.gl_memory)),
+            "oustaloup": lambda: Oustaloup(fr.alpha, period_s, lanes.one("fractional.oustaloup_order", fr.oustaloup_order),
+                                           fr.oustaloup_w_b, fr.oustaloup_w_h),
         }
-        return FractionalMassDamperSpring(operator_factories[fr.operator](), imp.mass, imp.damping, k)
+        return FractionalMassDamperSpring(operator_factories[operator](), imp.mass, imp.damping, k)
 
     def sigma_bound(self, config: StrategyConfig, period_s: float) -> float:
         """``B_sigma`` of the law: ``b T/(m + b T)`` (IO) or eq. (38) (FO, ``gamma = k_p``)."""
@@ -363,10 +360,15 @@ BUILTINS: tuple[BuiltinLaw, ...] = (
 """The six laws of the paper, in its order."""
 
 
-def build(name: str, config: StrategyConfig | None = None, period_s: float = 0.004) -> AdmittanceStrategy:
-    """The built-in law ``name`` with ``config`` (defaults: the paper's 1-DOF) at period ``period_s`` [s]."""
+def builtin(name: str) -> BuiltinLaw:
+    """The built-in law named ``name`` (``ValueError`` listing the six if none is)."""
     law = {b.name: b for b in BUILTINS}.get(name)
     if law is None:
         raise ValueError(f"strategy = {name!r} is not a built-in: choose one of {', '.join(b.name for b in BUILTINS)}")
+    return law
+
+
+def build(name: str, config: StrategyConfig | None = None, period_s: float = 0.004) -> AdmittanceStrategy:
+    """The built-in law ``name`` with ``config`` (defaults: the paper's 1-DOF) at period ``period_s`` [s]."""
     config = config or StrategyConfig()
-    return law(period_s, **{f.name: getattr(config, f.name) for f in fields(config)})
+    return builtin(name)(period_s, **{f.name: getattr(config, f.name) for f in fields(config)})
