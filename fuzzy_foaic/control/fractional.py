@@ -20,6 +20,7 @@ Samples before the first one are zero (lower terminal ``a = 0``).
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 
@@ -217,7 +218,7 @@ class Oustaloup(FractionalOperator):
         self.integer_order = lanes.each(math.floor, alpha)
         self.nu = alpha - self.integer_order
 
-        def design(a: float, low: float, high: float) -> tuple[list[tuple[float, float, float]], float]:
+        def design(a: float, low: float, high: float) -> tuple[tuple[tuple[float, float, float], ...], float]:
             sections = _oustaloup_sections(a, self.period_s, order, low, high, variant)
             return sections, math.prod(sec[0] for sec in sections)
 
@@ -265,10 +266,12 @@ class Oustaloup(FractionalOperator):
         self._y_prev = [lanes.zeros(self.lanes) for _ in range(n)]
 
 
+@functools.lru_cache(maxsize=8192)
 def _oustaloup_sections(alpha: float, period_s: float, order: int, w_b: float, w_h: float,
-                        variant: str) -> list[tuple[float, float, float]]:  # fmt: skip
+                        variant: str) -> tuple[tuple[float, float, float], ...]:  # fmt: skip
     """One world's cascade: sections ``y = b0 x + b1 x_prev - a1 y_prev`` as ``(b0, b1, a1)``
-    (:class:`Oustaloup`)."""
+    (:class:`Oustaloup`). Kept for the process: a batch's lanes reuse the designs their worlds'
+    single forms made (about 0.1 ms each)."""
     n_int = int(math.floor(alpha))
     nu = alpha - n_int
     sections: list[tuple[float, float, float]] = []
@@ -293,7 +296,7 @@ def _oustaloup_sections(alpha: float, period_s: float, order: int, w_b: float, w
         sections.append((inv_t, -inv_t, 0.0))
     if not sections:  # alpha == 0: identity
         sections.append((1.0, 0.0, 0.0))
-    return sections
+    return tuple(sections)
 
 
 def _power(base: float, exponent: float) -> float:

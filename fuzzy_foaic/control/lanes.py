@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .._check import check_choice as _check_choice
 from .._check import check_int as _check_int
 from .._check import check_range as _check_range
 
@@ -106,19 +107,42 @@ def where(cond: Any, a: Any, b: Any) -> Any:
 def check_range(name: str, value: Any, lo: Any = -math.inf, hi: Any = math.inf, *, lo_open: bool = True,
                 hi_open: bool = True) -> None:  # fmt: skip
     """:func:`fuzzy_foaic._check.check_range` for a float, for every lane of an array (the bounds
-    floats or lanes too): the one-line error names the field and the range."""
+    floats or lanes too): the one-line error names the field and the range (the first lane out
+    of it)."""
     n = count(value, lo, hi)
     if n is None:
         _check_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
         return
-    for v, low, high in zip(*(spread(x, n).tolist() for x in (value, lo, hi))):
-        _check_range(name, v, low, high, lo_open=lo_open, hi_open=hi_open)
+    v, low, high = (spread(x, n) for x in (value, lo, hi))
+    if all(x.dtype.kind in "fiu" for x in (v, low, high)):  # at once (a real lane is a number)
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(v) & ((v > low) if lo_open else (v >= low)) & ((v < high) if hi_open else (v <= high))
+        if ok.all():
+            return
+    for lane in zip(v.tolist(), low.tolist(), high.tolist()):  # the first lane out of range raises
+        _check_range(name, *lane, lo_open=lo_open, hi_open=hi_open)
 
 
 def check_int(name: str, value: Any, lo: int, hi: int | None = None) -> None:
     """:func:`fuzzy_foaic._check.check_int` for an integer, for every lane of an array."""
-    for v in value.tolist() if isinstance(value, np.ndarray) else (value,):
+    if not isinstance(value, np.ndarray):
+        _check_int(name, value, lo, hi)
+        return
+    if value.dtype.kind in "iu" and (value >= lo).all() and (hi is None or (value <= hi).all()):
+        return
+    for v in value.tolist():
         _check_int(name, v, lo, hi)
+
+
+def check_choice(name: str, value: Any, choices: tuple[str, ...]) -> None:
+    """:func:`fuzzy_foaic._check.check_choice` for a string, for every lane of an array."""
+    if not isinstance(value, np.ndarray):
+        _check_choice(name, value, choices)
+        return
+    if value.dtype.kind == "U" and np.isin(value, choices).all():
+        return
+    for v in value.tolist():
+        _check_choice(name, v, choices)
 
 
 def zeros(lanes: int | None) -> Any:

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .._check import check_choice, check_int, check_range, did_you_mean
+from . import lanes
 
 _META = "fuzzy_foaic"
 
@@ -105,8 +106,10 @@ def validate(obj: Any) -> None:
         if meta is None:
             continue
         value = getattr(obj, f.name)
-        for v in value.tolist() if isinstance(value, np.ndarray) else (value,):
-            _check_value(f.name, v, meta, hints.get(f.name))
+        if isinstance(value, np.ndarray):
+            _check_lanes(f.name, value, meta, hints.get(f.name))
+        else:
+            _check_value(f.name, value, meta, hints.get(f.name))
 
 
 def _check_value(name: str, value: Any, meta: ParamInfo, kind: Any) -> None:
@@ -121,6 +124,20 @@ def _check_value(name: str, value: Any, meta: ParamInfo, kind: Any) -> None:
         check_int(name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
     elif kind is float:
         check_range(name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+
+
+def _check_lanes(name: str, value: np.ndarray, meta: ParamInfo, kind: Any) -> None:
+    """Every value of an array field (:func:`columns`): the checks of :func:`_check_value`, at once."""
+    if meta.choices is not None:
+        lanes.check_choice(name, value, meta.choices)
+    elif kind is int:
+        hi = None if math.isinf(meta.high) else int(meta.high)
+        lanes.check_int(name, value, int(meta.low) if math.isfinite(meta.low) else -(2**63), hi)
+    elif kind is float:
+        lanes.check_range(name, value, meta.low, meta.high, lo_open=meta.low_open, hi_open=meta.high_open)
+    else:
+        for v in value.tolist():
+            _check_value(name, v, meta, kind)
 
 
 _DTYPES = {float: np.float64, int: np.int64, bool: np.bool_, str: np.str_}
