@@ -147,8 +147,8 @@ class FastFuzzyRule:
             as in :func:`build_skfuzzy_system` (only Mamdani uses it). An array of one ``n``
             per world makes the evaluator of a batch (one inference), called with arrays.
 
-    The kernels are written once over ``ops`` (:mod:`~fuzzy_foaic.control.lanes`): Python's
-    builtins for one world, NumPy's operations for lanes.
+    The kernels are written once over ``ops`` (:mod:`~fuzzy_foaic.control.lanes`): plain Python
+    for one world, NumPy's operations for lanes.
     """
 
     def __init__(self, inference: str = "mamdani", universe_subdivisions: int = 10) -> None:

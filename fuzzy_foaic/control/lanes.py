@@ -7,10 +7,10 @@ constructor computes and on the state the step advances. What is not a number (a
 Grunwald-Letnikov memory, the Oustaloup order, the fuzzy inference) is one value for a batch
 (:func:`one`). Every other operation goes through a helper: the construction-time ones here
 (:func:`count`, :func:`each`, :func:`where`, the checks), the step-time ones as ``ops.<name>``
-(:data:`FLOAT_OPS` for one world: Python's builtins where one does the job; :data:`LANE_OPS`
-for lanes: the NumPy operation). Each array form performs the same IEEE operations as the float
-form, lane by lane, so a batch gives the single runs' numbers bit for bit, except where noted
-(:func:`rowdot`).
+(:data:`FLOAT_OPS` for one world: plain Python, a conditional in a small function or a builtin;
+:data:`LANE_OPS` for lanes: the NumPy operation). Each array form performs the same IEEE
+operations as the float form, lane by lane, so a batch gives the single runs' numbers bit for
+bit, except where noted (:func:`rowdot`).
 """
 
 from __future__ import annotations
