@@ -204,3 +204,39 @@ def test_parameters_of_many_worlds_are_checked_value_by_value():
         ImpedanceParams(mass=np.array([1.0, -1.0]))
     with pytest.raises(ValueError, match=r"^output_map = 'linear' is not allowed"):
         FuzzyParams(output_map=np.array(["paper", "linear"]))
+
+
+@pytest.mark.parametrize("operator", ["gl", "oustaloup"])
+def test_an_operator_built_from_arrays_steps_each_world_as_its_own(operator):
+    """The fractional operators' constructors take an array of orders (and band edges): each lane
+    is the operator of its own world, its response, feedthrough and outputs (GL: to BLAS's few ulp)."""
+    from fuzzy_foaic.control.fractional import GrunwaldLetnikov, Oustaloup, gl_coefficients
+
+    alpha = np.array([1.05, 1.3, 1.7, 1.95])
+    w_h = np.array([50.0, 100.0, 150.0, 300.0])
+    if operator == "gl":
+        many, ones = GrunwaldLetnikov(alpha, 0.004, 40), [GrunwaldLetnikov(a, 0.004, 40) for a in alpha]
+    else:
+        many = Oustaloup(alpha, 0.004, 4, 0.02, w_h)
+        ones = [Oustaloup(a, 0.004, 4, 0.02, h) for a, h in zip(alpha, w_h)]
+        w = np.logspace(-1, 2, 7)
+        assert np.array_equal(many.frequency_response(w), [o.frequency_response(w) for o in ones])
+    assert np.array_equal(many.feedthrough, [o.feedthrough for o in ones])
+    x = np.sin(0.05 * np.arange(200))
+    # GL: two summation orders of a 41-term dot product differ by at most 41 eps sum |C_i x_i|
+    bound = 0.0
+    if operator == "gl":
+        bound = 41 * np.finfo(float).eps * np.abs(gl_coefficients(alpha, 41)).sum(axis=1) * 0.004**-alpha * (1.0 + alpha)
+    for k in range(200):
+        got = many.step(x[k] * (1.0 + alpha))
+        want = [o.step(float(x[k] * (1.0 + a))) for o, a in zip(ones, alpha)]
+        assert np.all(np.abs(got - want) <= bound), (k, got, want)
+
+
+def test_worlds_of_another_oustaloup_structure_are_refused():
+    from fuzzy_foaic.control.fractional import Oustaloup
+
+    with pytest.raises(ValueError, match="cannot share a batch"):
+        Oustaloup(np.array([0.5, 1.5]), 0.004)  # one more backward difference: one more section
+    with pytest.raises(ValueError, match=r"^order: 3 and 4 cannot share a batch"):
+        Oustaloup(np.array([1.5, 1.5]), 0.004, np.array([3, 4]))
