@@ -66,7 +66,7 @@ def _plant(u, k: int, lane):
 @pytest.mark.parametrize("operator", ["ioa", "gl", "oustaloup"])
 @pytest.mark.parametrize("inference", ["mamdani", "weighted-centre"])
 @pytest.mark.parametrize("law", BUILTINS, ids=lambda b: b.name)
-def test_stacked_lanes_equal_single_runs(law, operator, inference):
+def test_batched_lanes_equal_single_runs(law, operator, inference):
     worlds = [_build(law, _config(i, operator, inference)) for i in range(10)]
     groups: dict[tuple, list[int]] = {}
     for i, s in enumerate(worlds):

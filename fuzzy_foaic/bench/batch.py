@@ -8,7 +8,7 @@ period ``k`` every world still running
 
 1. is observed (its plant's wrist force, the seeded noise, its sensor stages, ``f_d``);
 2. gets its offset from its strategy: the built-ins of one structure are one batched strategy
-   (:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`), each stepping all its
+   (:meth:`~fuzzy_foaic.control.strategies.BuiltinLaw.batch`), each stepping all its
    worlds in one call; any other strategy (a plug-in with the scalar interface only) runs world
    by world (:class:`~fuzzy_foaic.bench.strategies.ScalarAdapter`);
 3. is checked (divergence, limits, contact loss), recorded, commanded and advanced by

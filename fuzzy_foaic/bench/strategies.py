@@ -198,7 +198,7 @@ class StrategyGroups:
         self.failed: dict[int, str] = {}
         """World -> ``strategy_error`` stop reason of a strategy that failed before ``t = 0``."""
         self._identity: list[tuple[str, dict]] = []
-        stacked: dict[tuple, list[tuple[int, AdmittanceStrategy]]] = {}
+        batched: dict[tuple, list[tuple[int, AdmittanceStrategy]]] = {}
         scalar: list[tuple[int, object, str]] = []
         plugins: dict[tuple, list[tuple[int, dict]]] = {}
         factories: dict[tuple, tuple] = {}
@@ -223,7 +223,7 @@ class StrategyGroups:
             self._identity.append((built.name, built.parameters))
             strategy = built.strategy
             if spec.strategy in builtins and type(strategy) is AdmittanceStrategy:
-                stacked.setdefault(strategy.structure(), []).append((i, strategy))
+                batched.setdefault(strategy.structure(), []).append((i, strategy))
             elif callable(getattr(factory, "batch", None)):  # a plug-in's own batched form
                 key = (spec.strategy, spec.scenario.timing.period_s)
                 plugins.setdefault(key, []).append((i, kwargs))
@@ -231,7 +231,7 @@ class StrategyGroups:
             else:
                 scalar.append((i, strategy, name))
         self.groups: list[BuiltinGroup | PluginBatch | ScalarAdapter] = [
-            BuiltinGroup([i for i, _ in members], [s for _, s in members], builtin_steps) for members in stacked.values()
+            BuiltinGroup([i for i, _ in members], [s for _, s in members], builtin_steps) for members in batched.values()
         ]
         for key, members in plugins.items():
             factory, name = factories[key]
