@@ -17,7 +17,15 @@ It checks what the loop relies on (see :mod:`fuzzy_foaic.control.interface`):
 4. after ``reset()`` the same inputs give the same outputs, bit for bit;
 5. ``signals()``, when present, maps non-empty strings (none of the loop's trace names) to
    finite real scalars and keeps the same names every step;
-6. a closed-loop run on the reference plant (the 1-DOF scenario ``onedof-constant``,
+6. several instances side by side, as the batched engine steps them (built and reset one after
+   the other, then stepped in turn each period, each with other parameters and other inputs),
+   give what each gives alone, bit for bit: a law whose state lives outside its instance (a
+   class attribute, a module variable) is shared between the worlds of a batch;
+7. when the factory offers ``batch(period_s, parameters)`` (the batched form,
+   ``docs/batch.md``), it gives those instances' numbers: ``step()`` returns ``n`` floats, shape
+   ``(n,)``, equal to the scalar form's within :data:`BATCH_RTOL`, and ``signals()`` the scalar
+   form's names, ``n`` values each;
+8. a closed-loop run on the reference plant (the 1-DOF scenario ``onedof-constant``,
    ``closed_loop_s`` long) is stable: it reaches its end with no stop (a wrong-sign law loses
    contact, a runaway gain hits a limit).
 
@@ -27,6 +35,7 @@ together as one :class:`ConformanceError` (``raise_on_failure=False`` returns th
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import inspect
 import math
@@ -41,7 +50,7 @@ import numpy as np
 from .assets import scenarios_dir
 from .bench.loop import TRACE_NAMES, Episode
 from .control.interface import StrategyFactory
-from .control.params import build_params
+from .control.params import build_params, search_space
 from .control.registry import StrategyError, resolve
 from .scenario import load_scenario
 
@@ -50,6 +59,15 @@ PERIOD_S = 0.004
 
 REFERENCE_SCENARIO = "onedof-constant"
 """The reference plant of the closed-loop check (a shipped scenario's name)."""
+
+SIDE_BY_SIDE = 3
+"""Instances stepped side by side (the first with the given parameters, the others with other
+values inside each tunable parameter's ``search`` range, and each with inputs of its own)."""
+
+BATCH_RTOL = 1e-9
+"""How far the batched form's offsets may be from the scalar form's, relative to the largest
+offset of the instance (the same IEEE operations in the same order give 0; ``numpy`` and ``math``
+functions may differ in the last bits)."""
 
 
 class ConformanceError(AssertionError):
@@ -67,6 +85,10 @@ class ConformanceReport:
     closed_loop_rms_error_n: float | None
     failures: tuple[str, ...] = ()
     """One line per failed check (empty: the strategy passes)."""
+    side_by_side: int = 0
+    """How many instances were checked side by side against each alone (0: not reached)."""
+    batch_checked: bool = False
+    """Whether the factory's ``batch()`` was checked against the scalar form."""
 
     @property
     def ok(self) -> bool:
@@ -107,23 +129,45 @@ def period_first(factory: Any) -> str | None:
     return None
 
 
+def bench_kwargs(factory: StrategyFactory, params: dict) -> dict:
+    """The keyword arguments the bench passes to ``factory`` (and to its ``batch()``): ``params``
+    validated through ``Params`` if declared, every field given."""
+    params_cls = getattr(factory, "Params", None)
+    if params_cls is None:
+        return dict(params)
+    validated = build_params(params_cls, params, "params")
+    return {f.name: getattr(validated, f.name) for f in dataclasses.fields(validated) if f.init}
+
+
 def build(factory: StrategyFactory, period_s: float = PERIOD_S, **params: Any):
     """Build the strategy as the bench does: ``params`` validated through ``Params`` if declared."""
-    params_cls = getattr(factory, "Params", None)
-    if params_cls is not None:
-        validated = build_params(params_cls, params, "params")
-        params = {f.name: getattr(validated, f.name) for f in dataclasses.fields(validated) if f.init}
-    return factory(period_s, **params)
+    return factory(period_s, **bench_kwargs(factory, params))
+
+
+def _short(value: Any) -> str:
+    return " ".join(repr(value).split())[:60]
 
 
 def _scalar(where: str, value: Any, k: int) -> float:
     """``value`` as a finite float, else :class:`_Failed` naming ``where`` (``step()``, ``signals()[...]``)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        text = " ".join(repr(value).split())[:60]
-        raise _Failed(f"{where} gave {type(value).__name__} {text} at step {k}; expected a finite real scalar")
+        raise _Failed(f"{where} gave {type(value).__name__} {_short(value)} at step {k}; expected a finite real scalar")
     if not math.isfinite(float(value)):
         raise _Failed(f"{where} gave {value!r} at step {k}; expected a finite value")
     return float(value)
+
+
+def _offset(u: Any, when: str) -> float:
+    """``step()``'s return value as the offset [m] (a Python or NumPy int or float, as the bench
+    takes it), else :class:`_Failed` saying what it returned and what is expected."""
+    if isinstance(u, np.ndarray):
+        raise _Failed(
+            f"step() returned an array ({u.dtype} of shape {u.shape}: {_short(u)}) {when}; expected one float, "
+            "the offset u [m] (a batched form of many worlds is the factory's batch(), docs/batch.md)"
+        )
+    if isinstance(u, (bool, np.bool_)) or not isinstance(u, (float, int, np.floating, np.integer)):
+        raise _Failed(f"step() returned {type(u).__name__} {_short(u)} {when}; expected a float [m]")
+    return float(u)
 
 
 def _run_open_loop(strategy, f_e: np.ndarray, f_d: np.ndarray) -> tuple[list[float], list[dict]]:
@@ -131,27 +175,139 @@ def _run_open_loop(strategy, f_e: np.ndarray, f_d: np.ndarray) -> tuple[list[flo
     us, sigs = [], []
     has_signals = callable(getattr(strategy, "signals", None))
     for k, (fe, fd) in enumerate(zip(f_e.tolist(), f_d.tolist())):
-        u = strategy.step(fe, fd)
-        if isinstance(u, (bool, np.bool_)) or not isinstance(u, (float, int, np.floating, np.integer)):
-            text = " ".join(repr(u).split())[:60]
-            raise _Failed(f"step() returned {type(u).__name__} {text} at step {k}; expected a float [m]")
-        if not math.isfinite(float(u)):
+        u = _offset(strategy.step(fe, fd), f"at step {k}")
+        if not math.isfinite(u):
             raise _Failed(f"step() returned {u!r} at step {k} for f_e = {fe:.3g} N, f_d = {fd:.3g} N")
-        us.append(float(u))
+        us.append(u)
         if has_signals:
-            sig = strategy.signals()
-            if not isinstance(sig, Mapping):
-                text = " ".join(repr(sig).split())[:60]
-                raise _Failed(f"signals() returned {type(sig).__name__} {text}; expected a mapping of names to numbers")
-            row = {}
-            for name, value in sig.items():
-                if not isinstance(name, str) or not name or name in (*TRACE_NAMES, "force_error"):
-                    raise _Failed(f"signals(): name {name!r} is empty, not a string, or a loop trace name")
-                row[name] = _scalar(f"signals()[{name!r}]", value, k)
-            if sigs and set(row) != set(sigs[0]):
-                raise _Failed(f"signals() changed its names at step {k}: {sorted(row)} vs {sorted(sigs[0])}")
-            sigs.append(row)
+            sigs.append(_signals_row(strategy.signals(), k, sigs[0] if sigs else None))
     return us, sigs
+
+
+def _signals_row(sig: Any, k: int, first: dict | None) -> dict:
+    """One step's ``signals()``, checked (names, finite real scalars, the first step's names)."""
+    if not isinstance(sig, Mapping):
+        raise _Failed(f"signals() returned {type(sig).__name__} {_short(sig)}; expected a mapping of names to numbers")
+    row = {}
+    for name, value in sig.items():
+        if not isinstance(name, str) or not name or name in (*TRACE_NAMES, "force_error"):
+            raise _Failed(f"signals(): name {name!r} is empty, not a string, or a loop trace name")
+        row[name] = _scalar(f"signals()[{name!r}]", value, k)
+    if first is not None and set(row) != set(first):
+        raise _Failed(f"signals() changed its names at step {k}: {sorted(row)} vs {sorted(first)}")
+    return row
+
+
+def _variants(factory: Any, params: dict, n: int) -> list[dict]:
+    """``n`` parameter sets: ``params``, then ``params`` with each tunable parameter (a ``search``
+    range of ``Params``) at another point of its range, each set kept only if it validates."""
+    params_cls = getattr(factory, "Params", None)
+    out = [dict(params)]
+    space = {}
+    if params_cls is not None and dataclasses.is_dataclass(params_cls):
+        groups = getattr(factory, "groups", None)
+        space = search_space(params_cls, tuple(groups) if groups is not None else None)
+    for j in range(1, n):
+        frac = j / n
+        variant = copy.deepcopy(params)
+        for key, (lo, hi, scale, kind) in space.items():
+            value = lo * (hi / lo) ** frac if scale == "log" else lo + (hi - lo) * frac
+            *path, last = key.split(".")
+            table = variant
+            for part in path:
+                table = table.setdefault(part, {})
+                if not isinstance(table, dict):
+                    break
+            else:
+                table.setdefault(last, round(value) if kind is int else value)
+        try:
+            bench_kwargs(factory, variant)
+        except Exception:
+            variant = dict(params)
+        out.append(variant)
+    return out
+
+
+def _describe(params: dict) -> str:
+    text = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v!r}"
+                     for k, v in params.items() if not isinstance(v, Mapping))
+    return f" ({text})" if text else ""
+
+
+def _side_by_side(factory: Any, variants: list[dict], steps: int) -> list[tuple[list[float], list[dict]]]:
+    """Each variant alone, then all side by side as a batch steps them; :class:`_Failed` where an
+    instance gives other numbers beside the others than alone. Returns the runs alone."""
+    inputs = [_inputs(steps, 12345 + j) for j in range(len(variants))]
+    alone = [_run_open_loop(build(factory, PERIOD_S, **p), *io) for p, io in zip(variants, inputs)]
+    instances = []
+    for p in variants:  # built and reset one after the other, as the engine builds its worlds
+        instances.append(build(factory, PERIOD_S, **p))
+        instances[-1].reset()
+    n = len(instances)
+    for k in range(steps):
+        for j, s in enumerate(instances):
+            u = _offset(s.step(float(inputs[j][0][k]), float(inputs[j][1][k])), f"at step {k}")
+            row = dict(s.signals()) if callable(getattr(s, "signals", None)) else None
+            ref, ref_sig = alone[j][0][k], (alone[j][1][k] if alone[j][1] else None)
+            if u != ref or (row is not None and ref_sig is not None and row != ref_sig):
+                what = f"u = {u!r} instead of {ref!r}" if u != ref else "other signals() than"
+                raise _Failed(
+                    f"side by side: instance {j + 1} of {n}{_describe(variants[j])} gave {what} alone at step {k}, "
+                    "stepped in turn with others of other parameters and inputs: the instances share state "
+                    "(a class attribute or a module variable?); keep the state on the instance (self.x, set in reset())"
+                )
+    return alone
+
+
+def _batch_form(factory: Any, variants: list[dict], alone: list, steps: int) -> bool:
+    """The factory's ``batch(period_s, parameters)`` against the scalar instances ``alone``."""
+    n = len(variants)
+    inputs = [_inputs(steps, 12345 + j) for j in range(n)]
+    f_e, f_d = np.array([i[0] for i in inputs]), np.array([i[1] for i in inputs])
+    where = f"batch(period_s, parameters) of {n} instances"
+    try:
+        batch = factory.batch(PERIOD_S, [bench_kwargs(factory, p) for p in variants])
+        batch.reset()
+    except Exception as exc:
+        raise _Failed(f"{where}: batch() or reset() raised {type(exc).__name__}: {exc}") from None
+    signals = getattr(batch, "signals", None)
+    for k in range(steps):
+        try:
+            out = batch.step(f_e[:, k].copy(), f_d[:, k].copy())
+            sig = signals() if callable(signals) else None
+        except Exception as exc:
+            raise _Failed(f"{where}: step() raised {type(exc).__name__}: {exc} at step {k}") from None
+        u = np.asarray(out)
+        if u.shape != (n,) or u.dtype.kind != "f":
+            raise _Failed(
+                f"{where}: step() returned {type(out).__name__} {u.dtype} of shape {u.shape} at step {k}; "
+                f"expected a float array of shape ({n},), one offset u [m] per instance"
+            )
+        for j in range(n):
+            ref = alone[j][0][k]
+            scale = max(abs(x) for x in alone[j][0]) or 1.0
+            if not abs(float(u[j]) - ref) <= BATCH_RTOL * scale:
+                raise _Failed(
+                    f"{where}: instance {j + 1}{_describe(variants[j])} gave u = {float(u[j])!r} at step {k}, its "
+                    f"scalar form {ref!r}; the batched form must give the scalar form's numbers"
+                )
+        _batch_signals(where, sig, alone, k, n)
+    return True
+
+
+def _batch_signals(where: str, sig: Any, alone: list, k: int, n: int) -> None:
+    names = set(alone[0][1][k]) if alone[0][1] else set()
+    got = {} if sig is None else sig
+    if not isinstance(got, Mapping) or set(got) != names:
+        shown = sorted(got) if isinstance(got, Mapping) else type(got).__name__
+        raise _Failed(f"{where}: signals() gave {shown} at step {k}; the scalar form's are {sorted(names)}")
+    for name, value in got.items():
+        v = np.asarray(value)
+        if v.shape != (n,) or v.dtype.kind not in "fiub":
+            raise _Failed(f"{where}: signals()[{name!r}] is {v.dtype} of shape {v.shape}; expected ({n},) numbers")
+        ref = np.array([alone[j][1][k][name] for j in range(n)])
+        if not np.allclose(v, ref, rtol=BATCH_RTOL, atol=0.0):
+            raise _Failed(f"{where}: signals()[{name!r}] = {_short(v)} at step {k}, the scalar form's {_short(ref)}")
 
 
 def _closed_loop(factory: Any, closed_loop_s: float, params: dict) -> tuple[Episode, float | None]:
@@ -165,9 +321,10 @@ def _closed_loop(factory: Any, closed_loop_s: float, params: dict) -> tuple[Epis
     while not episode.done:
         obs = episode.observe()
         try:
-            u = float(strategy.step(obs.f_obs, obs.f_d))
+            out = strategy.step(obs.f_obs, obs.f_d)
         except Exception as exc:
             raise _Failed(f"closed loop: step() raised {type(exc).__name__}: {exc} at t = {obs.t:.3f} s") from None
+        u = _offset(out, f"in the closed loop at t = {obs.t:.3f} s")
         if not math.isfinite(u):
             episode.fail(f"strategy_error: step() returned {u!r} at t = {obs.t:.3f} s")
             break
@@ -176,6 +333,24 @@ def _closed_loop(factory: Any, closed_loop_s: float, params: dict) -> tuple[Epis
     err = (episode.traces["f_e"] - episode.traces["f_d"])[: episode.k][tracking]
     rms = float(np.sqrt(np.mean(err * err))) if err.size and np.all(np.isfinite(err)) else None
     return episode, rms
+
+
+def _built(factory: Any, params: dict, failures: list[str]):
+    """The strategy built with ``params``, or ``None`` with the reason appended to ``failures``."""
+    why = period_first(factory)
+    if why is not None:
+        failures.append(why)
+        return None
+    try:
+        strategy = build(factory, PERIOD_S, **params)
+    except Exception as exc:
+        failures.append(f"{factory!r}(period_s, **params) raised {type(exc).__name__}: {exc}")
+        return None
+    missing = [m for m in ("reset", "step") if not callable(getattr(strategy, m, None))]
+    if missing:
+        failures.append(f"{factory!r} built {strategy!r}, which has no {' and no '.join(m + '()' for m in missing)}")
+        return None
+    return strategy
 
 
 def check_strategy(
@@ -194,6 +369,7 @@ def check_strategy(
     failures: list[str] = []
     sig1: list[dict] = []
     episode, rms = None, None
+    side, batched = 0, False
 
     def check(fn, *args):
         try:
@@ -201,24 +377,11 @@ def check_strategy(
         except _Failed as exc:
             failures.append(str(exc))
         except Exception as exc:  # the strategy's own exception: one line naming where
-            where = "open loop" if fn is _run_open_loop else "closed loop"
+            where = "closed loop" if fn is _closed_loop else "open loop"
             failures.append(f"{where}: the strategy raised {type(exc).__name__}: {exc}")
         return None
 
-    why = period_first(factory)
-    strategy = None
-    if why is not None:
-        failures.append(why)
-    else:
-        try:
-            strategy = build(factory, PERIOD_S, **params)
-        except Exception as exc:
-            failures.append(f"{factory!r}(period_s, **params) raised {type(exc).__name__}: {exc}")
-    if strategy is not None:
-        missing = [m for m in ("reset", "step") if not callable(getattr(strategy, m, None))]
-        if missing:
-            failures.append(f"{factory!r} built {strategy!r}, which has no {' and no '.join(m + '()' for m in missing)}")
-            strategy = None
+    strategy = _built(factory, params, failures)
     if strategy is not None:
         f_e, f_d = _inputs(steps)
         first = check(_run_open_loop, strategy, f_e, f_d)
@@ -230,13 +393,20 @@ def check_strategy(
                 failures.append(f"after reset() step {k} gave {us2[k]!r} instead of {us1[k]!r}: state survives reset()")
             elif sig1 != sig2:
                 failures.append("after reset() signals() differ for the same inputs: state survives reset()")
-        closed = check(_closed_loop, factory, closed_loop_s, params)
-        if closed is not None:
-            episode, rms = closed
-            if not episode.stable:
-                failures.append(
-                    f"closed loop on {REFERENCE_SCENARIO} ({closed_loop_s:g} s) not stable: {episode.stop_reason}"
-                )
+            else:
+                variants = _variants(factory, params, SIDE_BY_SIDE)
+                alone = check(_side_by_side, factory, variants, steps)
+                side = len(variants) if alone is not None else 0
+                if alone is not None and callable(getattr(factory, "batch", None)):
+                    batched = check(_batch_form, factory, variants, alone, steps) is not None
+        if not any(line.startswith("step() returned") for line in failures):  # else the same line again
+            closed = check(_closed_loop, factory, closed_loop_s, params)
+            if closed is not None:
+                episode, rms = closed
+                if not episode.stable:
+                    failures.append(
+                        f"closed loop on {REFERENCE_SCENARIO} ({closed_loop_s:g} s) not stable: {episode.stop_reason}"
+                    )
     report = ConformanceReport(
         steps,
         tuple(sig1[0]) if sig1 else (),
@@ -244,6 +414,8 @@ def check_strategy(
         episode.stop_reason if episode is not None else None,
         rms,
         tuple(" ".join(line.split()) for line in failures),
+        side,
+        batched,
     )
     if failures and raise_on_failure:
         raise ConformanceError("\n".join(report.failures))
@@ -270,5 +442,7 @@ def check_command(spec: str, sets: list[str]) -> int:
         return 1
     rms = f", rms error {report.closed_loop_rms_error_n:.3g} N" if report.closed_loop_rms_error_n is not None else ""
     signals = ", ".join(report.signal_names) or "none"
-    print(f"OK {factory.name}: {report.steps_checked} steps, signals: {signals}; closed loop stable{rms}")
+    batch = " and its batch()" if report.batch_checked else ""
+    print(f"OK {factory.name}: {report.steps_checked} steps, {report.side_by_side} instances side by side{batch}, "
+          f"signals: {signals}; closed loop stable{rms}")
     return 0

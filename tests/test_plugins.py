@@ -7,12 +7,16 @@ import re
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import SAFETY_S
 
 from fuzzy_foaic.bench.loop import RunSpec, build_strategy, run
+from fuzzy_foaic.cli import main
+from fuzzy_foaic.control import param
 from fuzzy_foaic.control.registry import StrategyError, builtin_names, resolve
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
 from fuzzy_foaic.testing import ConformanceError, check_strategy
@@ -70,6 +74,7 @@ def _cli(*args, cwd=None, extra_path=None, start_method=None, timeout=SAFETY_S):
 def test_every_builtin_passes_the_conformance_check(name):
     report = check_strategy(resolve(name).factory)
     assert report.closed_loop_stable, report.closed_loop_stop_reason
+    assert report.side_by_side == 3  # three instances of other parameters side by side, each as alone
     assert "sigma" in report.signal_names and "rho" in report.signal_names
 
 
@@ -81,6 +86,7 @@ def test_the_example_passes_the_conformance_check():
         sys.path.remove(str(EXAMPLE))
     report = check_strategy(PIForceControl)
     assert report.closed_loop_stable and report.signal_names == ("integral_n_s",)
+    assert report.ok and report.side_by_side == 3
     # integral action: the tracking error on the spring is far below the impedance law's k_d offset (2 N)
     assert report.closed_loop_rms_error_n < 0.5
 
@@ -114,6 +120,135 @@ class _NaN:
 def test_the_conformance_check_catches_broken_strategies(factory, words):
     with pytest.raises(ConformanceError, match=words):
         check_strategy(factory)
+
+
+@dataclass(frozen=True)
+class _PIParams:
+    kp: float = param(2e-5, unit="m/N", low=0.0, high=1e-2, low_open=False, search=(1e-6, 1e-3, "log"))
+    ki: float = param(2e-3, unit="m/(N s)", low=0.0, high=1.0, low_open=False, search=(1e-4, 1e-1, "log"))
+
+
+class _PI:
+    """A PI force law with both forms, one arithmetic: floats for one world, arrays for ``batch()``."""
+
+    Params = _PIParams
+
+    def __init__(self, period_s, kp=2e-5, ki=2e-3):
+        self.period_s, self.kp, self.ki = period_s, kp, ki
+
+    @classmethod
+    def batch(cls, period_s, parameters):
+        return cls(period_s, *(np.array([p[k] for p in parameters]) for k in ("kp", "ki")))
+
+    def reset(self):
+        self.integral = 0.0 * self.kp
+
+    def step(self, f_e, f_d):
+        c = f_d - f_e
+        self.integral = self.integral + c * self.period_s
+        return self.kp * c + self.ki * self.integral
+
+    def signals(self):
+        return {"integral_n_s": self.integral}
+
+
+class _SharedPI(_PI):
+    """The trap: its integrator is a class attribute, one for every instance (every world of a batch)."""
+
+    batch = None
+    integral = 0.0
+
+    def reset(self):
+        _SharedPI.integral = 0.0
+
+    def step(self, f_e, f_d):
+        c = f_d - f_e
+        _SharedPI.integral += c * self.period_s
+        return self.kp * c + self.ki * _SharedPI.integral
+
+
+class _LastGain(_PI):
+    """Its gain is a class attribute set by the constructor: the last instance built wins."""
+
+    batch = None
+
+    def __init__(self, period_s, kp=2e-5, ki=2e-3):
+        super().__init__(period_s, kp, ki)
+        type(self).kp = kp
+        del self.kp
+
+
+class _ColumnPI(_PI):
+    """The trap: its batched form gives a column of shape (n, 1)."""
+
+    @classmethod
+    def batch(cls, period_s, parameters):
+        inner = _PI.batch(period_s, parameters)
+        column = type("Column", (), {"reset": inner.reset, "signals": inner.signals,
+                                     "step": lambda self, f_e, f_d: inner.step(f_e, f_d)[:, None]})
+        return column()
+
+
+class _OneGainPI(_PI):
+    """Its batched form takes the first world's gains for every world."""
+
+    @classmethod
+    def batch(cls, period_s, parameters):
+        return _PI.batch(period_s, [parameters[0]] * len(parameters))
+
+
+class _ArrayOut(_PI):
+    batch = None
+
+    def step(self, f_e, f_d):
+        u = super().step(f_e, f_d)
+        return np.array([u, u])
+
+
+def test_the_check_passes_a_law_with_its_state_on_the_instance_and_a_batch_of_the_scalar_numbers():
+    report = check_strategy(_PI, steps=100, closed_loop_s=0.6)
+    assert report.ok and report.side_by_side == 3 and report.batch_checked
+    assert report.signal_names == ("integral_n_s",)
+
+
+@pytest.mark.parametrize("factory", [_SharedPI, _LastGain])
+def test_the_check_fails_state_shared_between_instances_in_one_line(monkeypatch, capsys, factory):
+    # correct alone (open loop, reset, closed loop); wrong beside another instance, as in a batch
+    report = check_strategy(factory, steps=100, closed_loop_s=0.6, raise_on_failure=False)
+    assert report.closed_loop_stable
+    assert len(report.failures) == 1 and report.failures[0].startswith("side by side: instance ")
+    assert "share state" in report.failures[0]
+    monkeypatch.setitem(sys.modules, "ff_trap", type(sys)("ff_trap"))
+    sys.modules["ff_trap"].Trap = factory
+    assert main(["check", "ff_trap:Trap"]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and out[0].startswith("FAIL Trap: side by side:"), out
+
+
+def test_the_check_fails_a_batched_form_of_the_wrong_shape_in_one_line(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ff_trap", type(sys)("ff_trap"))
+    sys.modules["ff_trap"].Column = _ColumnPI
+    assert main(["check", "ff_trap:Column"]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1, out
+    assert "batch(period_s, parameters) of 3 instances: step() returned ndarray float64 of shape (3, 1)" in out[0]
+    assert "expected a float array of shape (3,)" in out[0]
+
+
+def test_the_check_fails_a_batched_form_that_gives_other_numbers_than_the_scalar_form():
+    report = check_strategy(_OneGainPI, steps=50, closed_loop_s=0.6, raise_on_failure=False)
+    assert len(report.failures) == 1 and "instance 2 (kp = " in report.failures[0]
+    assert report.failures[0].endswith("the batched form must give the scalar form's numbers")
+
+
+def test_the_check_says_what_a_step_that_returns_an_array_returned(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "ff_trap", type(sys)("ff_trap"))
+    sys.modules["ff_trap"].ArrayOut = _ArrayOut
+    assert main(["check", "ff_trap:ArrayOut"]) == 1
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and "raised" not in out[0], out
+    assert out[0].startswith("FAIL ArrayOut: step() returned an array (float64 of shape (2,)")
+    assert "expected one float, the offset u [m]" in out[0]
 
 
 def test_installed_plugin_is_listed_by_name(example_site):
