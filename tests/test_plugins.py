@@ -251,6 +251,49 @@ def test_the_check_says_what_a_step_that_returns_an_array_returned(monkeypatch, 
     assert "expected one float, the offset u [m]" in out[0]
 
 
+class _Named(_PI):
+    batch = None
+
+
+def _clash_module(monkeypatch):
+    module = type(sys)("ff_names")
+    module.Clash = type("Clash", (_Named,), {"name": "io-ic"})  # a built-in's name
+    module.Twin = type("Twin", (_Named,), {"name": "twin"})
+    module.Twin2 = type("Twin2", (_Named,), {"name": "twin"})
+    monkeypatch.setitem(sys.modules, "ff_names", module)
+
+
+_COMMANDS = {
+    "run": lambda out, specs: ["run", "onedof-constant", *(a for s in specs for a in ("--strategy", s)), "--out", out],
+    "bench": lambda out, specs: ["bench", "onedof-constant", *(a for s in specs for a in ("--strategy", s)),
+                                 "--out", out],
+    "study": lambda out, specs: ["study", "onedof-paper-choices", "--samples", "2",
+                                 *(a for s in specs for a in ("--strategy", s)), "--out", out],
+    "tune": lambda out, specs: ["tune", "--train", "onedof-constant", "--test", "onedof-sine", "--budget", "2",
+                                *(a for s in specs for a in ("--strategy", s)), "--out", out],
+    "evaluate": lambda out, specs: ["evaluate", *specs, "--protocol", "smoke", "--out", out],
+}
+
+
+@pytest.mark.parametrize("command", list(_COMMANDS))
+@pytest.mark.parametrize(
+    "specs, words",
+    [
+        (["ff_names:Clash", "io-ic"], r"the built-in io-ic and ff_names:Clash \(\S+test_plugins.py\) are both named 'io-ic'"),
+        (["ff_names:Clash"], r"the built-in io-ic and ff_names:Clash \(\S+\) are both named 'io-ic'"),
+        (["ff_names:Twin", "ff_names:Twin2"], r"ff_names:Twin \(\S+\) and ff_names:Twin2 \(\S+\) are both named 'twin'"),
+    ],
+)
+def test_one_name_is_one_controller_in_every_command(monkeypatch, capsys, tmp_path, command, specs, words):
+    _clash_module(monkeypatch)
+    out = tmp_path / "out"
+    assert main(_COMMANDS[command](str(out), specs)) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(words, err[0]), err  # the two sources: the file of each plug-in
+    assert "one name is one controller" in err[0]
+    assert not any(out.glob("*.json")) and not any(out.glob("*.parquet"))  # refused before any run
+
+
 def test_installed_plugin_is_listed_by_name(example_site):
     proc = _cli("list", extra_path=example_site)
     assert proc.returncode == 0, proc.stderr

@@ -188,6 +188,18 @@ def test_a_rerun_adds_no_trial_and_a_larger_budget_tops_up(tmp_path):
         run_tuning(["io-ic"], train, test, _settings(budget=6, objective="rms_error_pct"), out)
 
 
+def test_a_refused_tuning_prints_its_error_alone(tmp_path, capsys):
+    train, test = _sets(tmp_path, duration=0.4, contact=0.2)
+    args = ["tune", "--strategy", "io-ic", "--train", train[0], "--test", *test, "--batch", "2", "--jobs", "1",
+            "--out", str(tmp_path / "out")]  # fmt: skip
+    assert main([*args, "--budget", "2"]) == 0
+    assert "warning: --budget 2 is not above --startup-trials 10" in capsys.readouterr().err  # it runs, TPE never does
+    assert main([*args, "--budget", "1"]) == 2  # the folder holds 2 trials: refused, with no warning before
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"error: --budget 1: {tmp_path / 'out'} already holds 2 trials of io-ic; give --budget >= 2, or another --out"
+    ]
+
+
 # ----------------------------------------------------------------------------- reproducibility
 
 

@@ -17,6 +17,7 @@ import math
 import numbers
 import os
 import signal
+import sys
 import threading
 import typing
 from collections.abc import Iterable, Iterator, Mapping
@@ -167,6 +168,44 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = (), impor
             f"strategy.{key}: no such strategy (available: {', '.join(names)}; "
             f"or a group: {', '.join(GROUP_NAMES)}){hint}"
         )
+
+
+def _source(resolved: Any) -> str:
+    """Where a resolved strategy comes from, in a few words (for a clash of names)."""
+    if resolved.source == "builtin":
+        return f"the built-in {resolved.spec}" if resolved.spec in builtin_names() else f"{resolved.spec} (registered)"
+    if resolved.source.startswith("entry-point"):
+        return f"the entry point {resolved.spec} of {resolved.source.split(' ', 1)[1]}"
+    module = sys.modules.get(getattr(resolved.factory, "__module__", None) or resolved.spec.partition(":")[0])
+    file = getattr(module, "__file__", None)
+    return f"{resolved.spec} ({file})" if file else resolved.spec
+
+
+def distinct_strategies(specs: Iterable[str], option: str = "--strategy") -> list[str]:
+    """The table names of ``specs`` (each resolved), refusing before any run a plug-in that takes a
+    built-in's name and two strategies of one name (a :class:`StrategyError` naming both sources):
+    a name is one controller, its ``[strategy.<name>]`` table, its ``--set`` keys and its rows.
+    A spec given twice counts once."""
+    builtins = builtin_names()
+    seen: dict[str, Any] = {}
+    names: list[str] = []
+    for spec in dict.fromkeys(specs):
+        r = resolve(spec)
+        other = seen.get(r.name)
+        if other is None and r.name in builtins and r.source != "builtin":
+            other = resolve(r.name)
+        if other is not None:
+            if other.factory is r.factory:
+                raise StrategyError(f"{option}: {other.spec} and {spec} are the same strategy ({r.name!r}); give it once")
+            raise StrategyError(
+                f"{option}: {_source(other)} and {_source(r)} are both named {r.name!r}; one name is one controller "
+                f"(its table [strategy.{r.name}], its --set keys, its rows): "
+                + ("give the plug-in another name" if other.source == "builtin" else "rename one of them")
+                + " (its factory's name attribute)"
+            )
+        seen[r.name] = r
+        names.append(r.name)
+    return names
 
 
 # ----------------------------------------------------------------------------- a strategy's faults

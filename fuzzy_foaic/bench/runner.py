@@ -33,6 +33,7 @@ from pathlib import Path
 
 from ..control.registry import provenance
 from ..scenario import Scenario, scenario_parameters
+from .construct import distinct_strategies
 from .faults import BenchError, Interrupted, SignalState, WorkerLost, stop_on_signals
 from .lookup import default_scenarios, resolve_scenario, scenario_names
 from .loop import (
@@ -105,7 +106,10 @@ def check_plan(specs: list[RunSpec]) -> None:
     Per scenario, also every ``[strategy.<name>]`` table that none of its runs reads: a name
     that is no strategy (a misspelling) is refused, a built-in's table validated
     (:func:`~fuzzy_foaic.bench.loop.check_strategy_tables`). A factory without ``Params`` must
-    take its table's keys. Nothing is built: a plug-in's own code runs only in the runs."""
+    take its table's keys. Nothing is built: a plug-in's own code runs only in the runs. Two
+    strategies of one name, or a plug-in under a built-in's name, are refused
+    (:func:`~fuzzy_foaic.bench.construct.distinct_strategies`)."""
+    distinct_strategies(spec.strategy for spec in specs)
     seen = set()
     running: dict[int, tuple[Scenario, set[str]]] = {}
     for spec in specs:

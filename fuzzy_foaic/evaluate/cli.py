@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from .._options import folder_option, jobs_option
+from ..bench.construct import distinct_strategies
 from ..bench.results import OutputError, ensure_writable, lock_output, write_atomic
 from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import builtin_names, resolve
@@ -88,14 +89,14 @@ def evaluate_command(args: argparse.Namespace) -> int:
         raise ScenarioError("evaluate: give a STRATEGY to evaluate, or --builtins to compute the built-ins' results")
     builtins = builtin_names()
     args.strategies = [plugin_folder(s) for s in args.strategies]
-    names = []
-    for spec in args.strategies:
-        name = resolve(spec).name
-        if name in builtins:
-            raise ScenarioError(f"STRATEGY {spec}: a built-in; the built-ins' results come with --builtins")
-        if name in names:
+    for i, spec in enumerate(args.strategies):
+        if spec in args.strategies[:i]:
             raise ScenarioError(f"STRATEGY {spec}: named twice")
-        names.append(name)
+    names = distinct_strategies(args.strategies, "STRATEGY")  # a plug-in under a built-in's name, two of one name
+    for spec in args.strategies:
+        resolved = resolve(spec)
+        if resolved.source == "builtin" and resolved.name in builtins:
+            raise ScenarioError(f"STRATEGY {spec}: a built-in; the built-ins' results come with --builtins")
     if args.builtins and args.baseline:
         raise ScenarioError("--baseline: not with --builtins (the built-ins are computed into --out)")
     protocol = load_protocol(protocol_path(args.protocol))

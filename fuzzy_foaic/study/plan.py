@@ -14,9 +14,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
+from ..bench.construct import distinct_strategies
 from ..bench.loop import check_strategy_tables
-from ..control.registry import resolve
-from ..scenario import Scenario, ScenarioError
+from ..scenario import Scenario
 from .columns import RESULT_COLUMNS
 from .sampler import Draw, Samples, build_scenario
 from .spec import Study
@@ -118,9 +118,7 @@ def make_plan(study: Study) -> Plan:
     strategy's parameters on it) is checked when its batch runs (:func:`built`)."""
     samples = Samples(study)
     specs = tuple(study.strategies)
-    names = tuple(resolve(s).name for s in specs)
-    if len(set(names)) != len(names):
-        raise ScenarioError(f"--strategy: two of {list(specs)} are the same strategy")
+    names = tuple(distinct_strategies(specs))  # one name, one controller: a plug-in under a built-in's name refused
     samples.check_ranges(study.scenario)  # each key's drawn extremes, alone on the base scenario
     # every sample has the same tables (the varied keys only change values): one check
     first = build_scenario(samples.base, samples[0]) if len(samples) else study.scenario

@@ -8,6 +8,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..bench.construct import distinct_strategies
 from ..bench.results import write_atomic
 from .compare import evaluate_test, startup_warning, write_comparison
 from .fragment import fragment_text
@@ -39,6 +40,7 @@ def run_tuning(
 ) -> Outcome:
     """Tune ``strategies`` on ``train`` with ``settings`` and compare on ``test``; every file in ``out_dir``.
     ``overrides`` (dotted key -> value, as ``--set``) apply to every scenario of both sets."""
+    distinct_strategies(strategies)  # one name, one controller: before any set is loaded
     train_cases = load_set(train, "--train", strategies, overrides)
     test_cases = load_set(test, "--test", strategies, overrides)
     overlap = {c.label for c in train_cases} & {c.label for c in test_cases}
@@ -46,12 +48,15 @@ def run_tuning(
         raise_overlap(sorted(overlap))
     targets = [make_target(s, train_cases) for s in strategies]
     warning = startup_warning(settings.budget, settings.startup_trials)
-    if warning:  # the inputs are valid: the tuning starts, to no use of TPE
-        print(f"warning: {warning}", file=sys.stderr)
+
+    def warn() -> None:  # once every check passed (a refused command prints its error alone)
+        if warning:  # the inputs are valid: the tuning starts, to no use of TPE
+            print(f"warning: {warning}", file=sys.stderr)
+
     if backend != "mujoco":
         meta = {**(meta or {}), "backend": backend}  # float32 physics: the tuning says which
     with Executor(executor, jobs, address, engine, backend) as ex:
-        doc = tune(targets, train_cases, settings, out_dir, ex, progress_printer(settings.budget), meta)
+        doc = tune(targets, train_cases, settings, out_dir, ex, progress_printer(settings.budget), meta, on_start=warn)
         test_doc = evaluate_test(targets, doc, test_cases, settings.objective, ex)
     doc["test"] = test_doc
     write_atomic(out_dir / RESULTS_NAME, json.dumps(doc, indent=2, allow_nan=False) + "\n")

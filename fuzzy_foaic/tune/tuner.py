@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from .._threads import share, thread_environment
+from ..bench.construct import distinct_strategies
 from ..bench.results import OutputError, environment_metadata, write_atomic
 from ..control.registry import provenance
 from ..scenario import ScenarioError
@@ -264,23 +265,25 @@ def tune(
     executor: Executor,
     on_round: Callable[[dict[str, int]], None] | None = None,
     meta: dict | None = None,
+    on_start: Callable[[], None] | None = None,
 ) -> dict:
     """Run the missing trials of every strategy; keep ``DIR/tuning.json`` up to date after each
-    round; return its content."""
+    round; return its content. ``on_start`` is called once the folder's trials are accepted, before
+    the first trial runs (a warning printed there is never followed by a refusal)."""
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    names = [t.name for t in targets]
-    if len(set(names)) != len(names):
-        raise ScenarioError(f"--strategy: two of {[t.spec for t in targets]} are the same strategy")
+    distinct_strategies(t.spec for t in targets)  # one name, one controller
     try:
         storage = JournalStorage(JournalFileBackend(str(out_dir / STORAGE_NAME)))
     except OSError as exc:
         raise OutputError(f"--out {out_dir}: cannot keep the study file there ({exc.strerror or exc})") from None
     studies = {t.name: open_study(storage, t, train, settings, out_dir) for t in targets}
     base_meta = {**environment_metadata(), "strategies": {t.spec: provenance(t.spec) for t in targets}, **(meta or {})}
+    if on_start is not None:
+        on_start()
     while True:
         rows: list[Row] = []
         plan: list[tuple[Target, Any, int]] = []
