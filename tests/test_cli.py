@@ -48,6 +48,17 @@ def test_list_names_run_as_printed(tmp_path, capsys):
     assert json.loads((out / "results.json").read_text())["runs"][0]["scenario"] == Path(printed[0]).stem
 
 
+@pytest.mark.parametrize("name", ["onedof-paper-choices", "studies/onedof-paper-choices.toml", "own"])
+def test_run_on_a_study_file_says_to_use_study(tmp_path, capsys, name):
+    if name == "own":  # a file of one's own that extends a shipped study by name
+        name = str(tmp_path / "mine.toml")
+        Path(name).write_text('[scenario]\nextends = "onedof-paper-choices"\nname = "mine"\n')
+    assert main(["run", name, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith(f"run it with `fuzzy-foaic study {name}`"), err
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_path_to_a_file_of_ones_own_is_taken_as_is(tmp_path):
     mine = tmp_path / "onedof-constant.toml"  # same name as a shipped one: the path wins
     mine.write_text((ROOT / "scenarios/onedof-constant.toml").read_text())

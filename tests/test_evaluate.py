@@ -203,6 +203,24 @@ def test_a_changed_protocol_file_or_code_changes_the_hash(tmp_path, monkeypatch)
     assert identity(protocol, code=other)["hash"] != shipped["hash"]
 
 
+def test_a_protocol_s_files_extend_shipped_scenarios_by_name(tmp_path, capsys):
+    copy = tmp_path / "protocols" / "smoke.toml"  # the smoke protocol, its files extending by name
+    shutil.copytree(ROOT / "scenarios" / "protocols", copy.parent)
+    for name, parent in (("train-constant.toml", "onedof-constant"), ("test.toml", "onedof-sine")):
+        f = copy.parent / "smoke" / name
+        f.write_text(f.read_text().replace(f'extends = "../../{parent}.toml"', f'extends = "{parent}"'))
+        assert f'extends = "{parent}"' in f.read_text()
+    shipped = identity(load_protocol(protocol_path("smoke")))
+    ident = identity(load_protocol(copy))
+    by_name = {Path(k).name: v for k, v in ident["files"].items()}
+    for f in ("onedof-constant.toml", "onedof-sine.toml"):  # read through the chains as the scenario reader reads them
+        assert by_name[f] == shipped["files"][f"../{f}"]
+    assert len(ident["files"]) == len(shipped["files"])
+    # evaluate reads the protocol and its identity, then refuses (no built-in results in --out) in one line
+    status, err = _main(capsys, "evaluate", EXAMPLE, "--protocol", copy, "--out", tmp_path / "o")
+    assert status == 2 and err.count("\n") == 1 and "--builtins --protocol" in err, err
+
+
 def _forge(src: Path, dst: Path, field: str = "hash") -> None:
     """A copy of an evaluate folder whose results claim another protocol hash."""
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("*.parquet", "*.log", "*.png"))

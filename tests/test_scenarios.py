@@ -26,6 +26,19 @@ def test_extends_overrides_only_what_it_names():
     assert sine.strategy == base.strategy and sine.plant == base.plant and sine.timing == base.timing
 
 
+def test_extends_names_a_shipped_scenario_and_refuses_a_study(tmp_path):
+    mine = tmp_path / "mine.toml"  # no such file beside it: the shipped scenario of that name
+    mine.write_text('[scenario]\nextends = "onedof-sine"\nname = "mine"\n[surface]\nstiffness_n_per_m = 8000.0\n')
+    sine = load_scenario(ROOT / "scenarios/onedof-sine.toml")
+    sc = load_scenario(mine)
+    assert sc.force == sine.force and sc.surface.stiffness_n_per_m == 8000.0 and sc.plant == sine.plant
+    on_study = tmp_path / "on-study.toml"  # a study is no scenario: its [study] comes along
+    on_study.write_text('[scenario]\nextends = "onedof-paper-choices"\nname = "x"\n')
+    with pytest.raises(ScenarioError, match=r"a study file \(it has a \[study\] table, or extends a study\): run it "
+                                            r"with `fuzzy-foaic study "):
+        load_scenario(on_study)
+
+
 def test_paper_parameters_reach_the_strategy():
     sc = load_scenario(ROOT / "scenarios/onedof-constant.toml")
     built = build_strategy("io-aic", sc).strategy

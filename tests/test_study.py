@@ -532,3 +532,42 @@ def test_a_failed_run_ranks_last_whatever_its_partial_metrics():
     assert sample_costs(rows, ["a", "b"], ("overshoot_pct",))[0]["overshoot_pct"] == {"a": math.inf, "b": 25.0}
     first = probability_first(as_costs([[ranked_value(r, "overshoot_pct") for r in rows]]))
     assert [f["p"] for f in first] == [0.0, 1.0]
+
+
+def test_a_study_extends_a_shipped_study_and_overrides_what_it_names(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(
+        '[scenario]\nextends = "puma560-paper-choices"\nname = "my-choices"\n'
+        '[study]\nsampler = "sobol"\nsamples = 4\n'
+        '[study.vary]\n"plant.kp" = { uniform = [500.0, 1500.0] }\n'
+    )
+    shipped = load_study(ROOT / "scenarios" / "studies" / "puma560-paper-choices.toml")
+    mine = load_study(path)
+    assert (mine.params.sampler, mine.params.samples, mine.params.seed) == ("sobol", 4, shipped.params.seed)
+    assert mine.name == "my-choices" and mine.keys == shipped.keys  # every varied key inherited, in its place
+    for d, e in zip(mine.vary, shipped.vary):
+        if d.key == "plant.kp":  # replaced whole: the parent's loguniform is not merged into it
+            assert (d.kind, d.args, d.bounds) == ("uniform", (500.0, 1500.0), None) and e.kind == "loguniform"
+        else:
+            assert d == e
+    assert mine.scenario.plant == shipped.scenario.plant and mine.scenario.surface == shipped.scenario.surface
+
+
+def test_study_takes_sampler_and_seed_on_the_command_line(tmp_path, capsys):
+    path = study_file(tmp_path, VARY)
+    study = load_study(path, sampler="random", seed=7, samples=3)
+    assert (study.params.sampler, study.params.seed, study.params.samples) == ("random", 7, 3)
+    assert make_plan(study).fingerprint != make_plan(load_study(path, sampler="random", seed=8, samples=3)).fingerprint
+    cases = [
+        (["--sampler", "sobl"], "error: --sampler = 'sobl' is not allowed: choose one of 'sobol', 'lhs'"),
+        (["--sampler", "sobol", "--samples", "6"], "error: --samples = 6 is not allowed with sampler = 'sobol'"),
+    ]
+    for extra, start in cases:
+        assert main(["study", str(path), *extra, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(start), (extra, err)
+    with pytest.raises(SystemExit) as exc:  # a usage error of the parser
+        main(["study", str(path), "--seed", "-1", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1
+    assert err[0].startswith("error: argument --seed: '-1' is out of range: allowed whole numbers in [0, 4294967295]")

@@ -200,6 +200,17 @@ def test_a_refused_tuning_prints_its_error_alone(tmp_path, capsys):
     ]
 
 
+def test_a_tuning_set_s_files_extend_shipped_scenarios_and_studies_by_name(tmp_path):
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text('[scenario]\nextends = "onedof-sine"\nname = "mine"\n[timing]\nduration_s = 0.8\ncontact_stage_s = 0.4\n')
+    study = tmp_path / "my-study.toml"  # a shipped study by name: its [study] and [study.vary] inherited
+    study.write_text('[scenario]\nextends = "onedof-paper-choices"\nname = "my-study"\n[study]\nsamples = 2\nsampler = "random"\n')
+    cases = load_set([str(scenario), str(study)], "--train", ["io-ic"])
+    assert cases[0].label == "mine" and cases[0].scenario.force.profile == "sine"
+    assert cases[0].scenario.timing.duration_s == 0.8
+    assert [c.label for c in cases[1:]] == ["my-study[0]", "my-study[1]"]
+
+
 # ----------------------------------------------------------------------------- reproducibility
 
 

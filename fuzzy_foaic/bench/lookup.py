@@ -40,6 +40,9 @@ def resolve_scenario(name: str) -> Path:
         return folder / f"{stem}.toml"
     if f"sweeps/{stem}.toml" in known:
         return folder / "sweeps" / f"{stem}.toml"
+    study = folder / "studies" / f"{stem.removeprefix('studies/')}.toml"
+    if "/" not in stem.removeprefix("studies/") and study.is_file():  # a shipped study's name
+        raise ScenarioError(f"{name}: a shipped study, not a scenario: run it with `fuzzy-foaic study {name}`")
     if p.exists():
         what = "a folder" if p.is_dir() else "not a regular file (a pipe or device)"
         raise ScenarioError(f"{name}: {what}, not a scenario file")

@@ -32,14 +32,13 @@ import hashlib
 import json
 import os
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..assets import scenarios_dir
 from ..scenario import ScenarioError
-from ..scenario.schema import read_toml
+from ..scenario.schema import extends_chain, read_toml
 
 PROTOCOLS = "protocols"
 """The folder of the shipped protocols, in ``scenarios/``."""
@@ -200,15 +199,9 @@ def _sha256(path: Path) -> str:
 
 
 def _chain(path: Path) -> list[Path]:
-    """A scenario or study file and every file its ``scenario.extends`` chain reads."""
-    out: list[Path] = []
-    p: Path | None = path.resolve()
-    while p is not None and p not in out:
-        out.append(p)
-        head = tomllib.loads(p.read_text(encoding="utf-8-sig")).get("scenario", {})
-        parent = head.get("extends") if isinstance(head, dict) else None
-        p = (p.parent / parent).resolve() if isinstance(parent, str) else None
-    return out
+    """A scenario or study file and every file its ``scenario.extends`` chain reads (a path or a
+    shipped scenario's or study's name, resolved as the scenario reader resolves it)."""
+    return extends_chain(path)
 
 
 def files_read(protocol: Protocol) -> list[Path]:

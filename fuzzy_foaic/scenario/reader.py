@@ -18,25 +18,15 @@ def _read_merged(path: Path, seen: tuple[Path, ...]) -> dict:
 
 
 def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
-    """The tables ``data`` of the file ``path`` over those of the scenario it ``extends`` (if any)."""
+    """The tables ``data`` of the file ``path`` over those of the file it ``extends`` (if any):
+    key by key, a ``[study]`` table too (a study extends a study), save that a ``[study.vary]``
+    key's distribution replaces the parent's whole; the parent's name, description and sweep are
+    its own."""
     head = data.get("scenario", {})
     parent = head.get("extends") if isinstance(head, dict) else None
     if parent is None:
         return data
-    if not isinstance(parent, str):
-        raise ScenarioError(f"{path}: scenario.extends must be a file name (string)")
-    try:
-        parent_path = (path.parent / parent).resolve()
-        if not parent_path.is_file():  # not beside the file: a shipped scenario by name, as `run` takes it
-            parent_path = _shipped(parent) or parent_path
-        found = parent_path.exists()
-    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
-        raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} is not a usable path ({exc})") from None
-    if not found:
-        raise ScenarioError(
-            f"{path}: scenario.extends = {_show(parent)}: no such file beside it, nor a shipped scenario "
-            "of that name (`fuzzy-foaic list`)"
-        )
+    parent_path = extends_path(path, parent)
     if parent_path in seen or parent_path == path.resolve():
         raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} makes a cycle")
     base = _read_merged(parent_path, (*seen, path.resolve()))
@@ -45,15 +35,57 @@ def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
     base.pop("sweep", None)
     merged = _merge(base, data)
     merged["scenario"].pop("extends", None)
+    vary = data.get("study", {}).get("vary") if isinstance(data.get("study"), dict) else None
+    if isinstance(vary, dict) and isinstance(merged["study"].get("vary"), dict):
+        merged["study"]["vary"].update(_deepcopy(vary))  # a distribution is one value, not a table to merge
     return merged
 
 
+def extends_path(path: Path, parent: Any) -> Path:
+    """The file that ``extends = parent`` in the file ``path`` names: a path relative to ``path``'s
+    folder, else a shipped scenario or study by name as the commands take it (``puma560-sine``,
+    ``sweeps/onedof-alpha``, ``puma560-paper-choices``); the one resolver of ``extends`` for every
+    TOML file built on scenarios (scenarios, studies, tuning sets, a protocol's files)."""
+    if not isinstance(parent, str):
+        raise ScenarioError(f"{path}: scenario.extends must be a file name (string)")
+    try:
+        parent_path = (path.parent / parent).resolve()
+        if not parent_path.is_file():  # not beside the file: a shipped scenario by name, as `run` takes it
+            parent_path = _shipped(parent) or parent_path
+        found = parent_path.is_file()
+    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
+        raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} is not a usable path ({exc})") from None
+    if not found:
+        raise ScenarioError(
+            f"{path}: scenario.extends = {_show(parent)}: no such file beside it, nor a shipped scenario "
+            "or study of that name (`fuzzy-foaic list`)"
+        )
+    return parent_path
+
+
+def extends_chain(path: Path) -> list[Path]:
+    """``path`` and every file its ``extends`` chain reads, resolved as :func:`extends_path` does
+    (each once, the file first); the chain's errors are the loader's one-line ones."""
+    out: list[Path] = []
+    p: Path | None = Path(path).resolve()
+    while p is not None:
+        if p in out:
+            raise ScenarioError(f"{out[-1]}: scenario.extends makes a cycle")
+        if len(out) > EXTENDS_DEPTH_MAX:
+            raise ScenarioError(f"{path}: the scenario.extends chain is longer than {EXTENDS_DEPTH_MAX} files")
+        out.append(p)
+        head = _read_toml(p).get("scenario", {})
+        parent = head.get("extends") if isinstance(head, dict) else None
+        p = extends_path(p, parent) if parent is not None else None
+    return out
+
+
 def _shipped(name: str) -> Path | None:
-    """The shipped scenario ``name`` names (``puma560-sine``, ``puma560-sine.toml``,
-    ``sweeps/onedof-alpha``), or ``None``."""
+    """The shipped scenario or study ``name`` names (``puma560-sine``, ``puma560-sine.toml``,
+    ``sweeps/onedof-alpha``, ``studies/puma560-paper-choices``, ``puma560-paper-choices``), or ``None``."""
     stem = name.replace("\\", "/").removeprefix("./").removeprefix("scenarios/").removesuffix(".toml")
     folder = scenarios_dir()
-    for candidate in (folder / f"{stem}.toml", folder / "sweeps" / f"{stem}.toml"):
+    for candidate in (folder / f"{stem}.toml", folder / "sweeps" / f"{stem}.toml", folder / "studies" / f"{stem}.toml"):
         if ".." not in stem.split("/") and candidate.is_file():
             return candidate.resolve()
     return None

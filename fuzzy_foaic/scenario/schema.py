@@ -61,7 +61,7 @@ from .bounds import (
 from .consistency import _check_consistency, desired_force_range
 from .errors import ScenarioError, _show, _show_key
 from .overrides import _set_dotted, _split_key, _with_path, parse_override, set_dotted
-from .reader import _check_document, _deepcopy, _read_merged, copy_tables, extend_tables, read_toml
+from .reader import _check_document, _deepcopy, _read_merged, copy_tables, extend_tables, extends_chain, read_toml
 from .reader import _extend as _extend
 from .reader import _merge as _merge
 from .reader import _read_toml as _read_toml
@@ -108,6 +108,7 @@ __all__ = [  # this module's own names and those it re-exports from the modules 
     "copy_tables",
     "desired_force_range",
     "extend_tables",
+    "extends_chain",
     "load_scenario",
     "parse_override",
     "read_toml",
@@ -143,6 +144,10 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     """Load and validate a scenario file; ``overrides`` maps dotted keys to values (``--set``)."""
     path = Path(path)
     raw = _read_merged(path, seen=())
+    if "study" in raw:  # its own [study], or one it extends
+        raise ScenarioError(
+            f"{path}: a study file (it has a [study] table, or extends a study): run it with `fuzzy-foaic study {path}`"
+        )
     for key, value in (overrides or {}).items():
         if key == "scenario.extends":
             raise ScenarioError("--set scenario.extends: not allowed (extends is read from the file)")

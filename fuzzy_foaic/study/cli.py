@@ -1,5 +1,5 @@
 """``fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--jobs N]
-[--out DIR] [--resume] [--samples N] [--engine batch|run] [--set KEY=VALUE ...]``."""
+[--out DIR] [--resume] [--samples N] [--sampler NAME] [--seed N] [--engine batch|run] [--set KEY=VALUE ...]``."""
 
 from __future__ import annotations
 
@@ -76,6 +76,8 @@ def add_study_parser(subparsers) -> argparse.ArgumentParser:
     )
     add_backend_options(p)
     p.add_argument("--samples", type=whole_option(1), metavar="N", help="override study.samples")
+    p.add_argument("--sampler", metavar="NAME", help="override study.sampler (sobol, lhs, random, saltelli, morris)")
+    p.add_argument("--seed", type=whole_option(0, 2**32 - 1), metavar="N", help="override study.seed")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a key of the base scenario")
     p.set_defaults(func=study_command)
     return p
@@ -92,7 +94,8 @@ def study_command(args: argparse.Namespace) -> int:
         raise ScenarioError("--address: only with --executor ray")
     overrides = dict(parse_override(s) for s in args.set or [])
     backend = backend_option(args)
-    study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides)
+    study = load_study(study_path(args.file), samples=args.samples, strategies=args.strategy, overrides=overrides,
+                       sampler=args.sampler, seed=args.seed)
     out_dir = Path(args.out) if args.out else Path("results") / study.name
     out_dir = ensure_writable(out_dir.absolute(), STUDY_FILES)  # checked, and absolute, before any run
     try:

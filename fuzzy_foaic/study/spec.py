@@ -159,25 +159,31 @@ def load_study(
     samples: int | None = None,
     strategies: list[str] | None = None,
     overrides: dict[str, Any] | None = None,
+    sampler: str | None = None,
+    seed: int | None = None,
 ) -> Study:
-    """Read and validate a study file; ``samples`` and ``strategies`` override ``[study]``,
-    ``overrides`` (dotted key -> value, as ``--set``) the base scenario."""
+    """Read and validate a study file; ``samples``, ``strategies``, ``sampler`` and ``seed`` override
+    ``[study]`` (the command's ``--samples`` ...), ``overrides`` (dotted key -> value, as ``--set``) the
+    base scenario."""
     path = check_input_path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: study file not found")
     data = read_toml(path)
-    if "study" not in data:
-        raise ScenarioError(f"{path}: no [study] table (a study file is a scenario plus [study] and [study.vary])")
-    table = data.pop("study")
-    if not isinstance(table, dict):
-        raise ScenarioError("study: expected a table")
     if "sweep" in data:
         raise ScenarioError("sweep: not allowed in a study file (vary the key in [study.vary] instead)")
-    raw = extend_tables(path, data)
+    if not isinstance(data.get("study", {}), dict):
+        raise ScenarioError("study: expected a table")
+    raw = extend_tables(path, data)  # a study it extends: its [study] and [study.vary] under this file's
+    if "study" not in raw:
+        raise ScenarioError(
+            f"{path}: no [study] table (a study file is a scenario plus [study] and [study.vary], or extends a study)"
+        )
+    table = raw.pop("study")
     for key, value in (overrides or {}).items():
         _set_dotted(raw, key, value)
     scenario = scenario_from_dict(raw, source=str(path))
-    params = _study_params(table, samples, strategies)
+    given = {k: v for k, v in (("sampler", sampler), ("seed", seed)) if v is not None}
+    params = _study_params({**table, **given}, samples, strategies, tuple(given))
     vary = _distributions(table.get("vary"), scenario)
     check_rows(params, len(vary), "--samples" if samples is not None else "study.samples")
     return Study(scenario.name, scenario, params, vary, str(path), {k: v for k, v in table.items()})
@@ -203,7 +209,9 @@ def _largest_n(sampler: str, n: int) -> int:
     return 1 << (n.bit_length() - 1) if sampler in ("sobol", "saltelli") else n
 
 
-def _study_params(table: dict, samples: int | None, strategies: list[str] | None) -> StudyParams:
+def _study_params(table: dict, samples: int | None, strategies: list[str] | None, given: tuple[str, ...] = ()) -> StudyParams:
+    """The ``[study]`` table's parameters; ``given``: the keys the command line set (an error on one
+    of them names its option, ``--seed``)."""
     allowed = ("samples", "seed", "sampler", "strategies", "vary")
     for key in table:
         if key not in allowed:
@@ -229,7 +237,7 @@ def _study_params(table: dict, samples: int | None, strategies: list[str] | None
         return StudyParams(n, table.get("seed", 0), table.get("sampler", "sobol"), tuple(names))
     except ValueError as exc:
         text = str(exc)
-        if samples is not None and text.startswith("samples "):  # the user's --samples N
+        if samples is not None and text.startswith("samples ") or text.split(" ")[0] in given:  # --samples N, ...
             raise ScenarioError(f"--{text}") from None
         raise ScenarioError(f"study.{text}") from None
 

@@ -24,7 +24,7 @@ from ..control.params import flatten, search_space
 from ..control.registry import StrategyError, resolve
 from ..control.strategies import BuiltinLaw
 from ..scenario import Scenario, ScenarioError, check_input_path, load_scenario, with_override
-from ..scenario.schema import read_toml
+from ..scenario.schema import extend_tables, read_toml
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def _cases_of(path: Path, option: str, strategies: list[str], overrides: dict[st
 
 def _is_study(path: Path) -> bool:
     try:
-        return "study" in read_toml(path)  # the scenario reader: its bounds, a byte-order mark allowed
+        return "study" in extend_tables(path, read_toml(path))  # its own [study], or a study's it extends
     except ScenarioError:
         return False  # load_scenario reports it
 
