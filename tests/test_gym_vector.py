@@ -15,6 +15,16 @@ from fuzzy_foaic.gym import ENV_ID, PolishingEnv, PolishingVectorEnv
 SHORT = {"timing__duration_s": 0.5, "timing__contact_stage_s": 0.25, "sensor__noise_std_n": 0.1}
 
 
+def _same_conditions(info: dict, i: int, single: dict) -> None:
+    """The single env's reset info ``conditions`` (with ``randomize``) in world ``i`` of the vector info."""
+    if "conditions" not in single:
+        assert not info.get("_conditions", np.zeros(i + 1, dtype=bool))[i]
+        return
+    assert info["_conditions"][i]
+    mine = {k: v[i] for k, v in info["conditions"].items() if not k.startswith("_")}
+    assert mine == single["conditions"] and all(info["conditions"][f"_{k}"][i] for k in mine)
+
+
 def _compare(venv: PolishingVectorEnv, singles: list[PolishingEnv], seed: int, episodes: int = 2) -> None:
     n = venv.num_envs
     obs, info = venv.reset(seed=seed)
@@ -22,6 +32,7 @@ def _compare(venv: PolishingVectorEnv, singles: list[PolishingEnv], seed: int, e
         o1, i1 = env.reset(seed=seed + i)
         assert np.array_equal(obs[i], o1)
         assert info["seed"][i] == i1["seed"] and info["f_e"][i] == i1["f_e"]
+        _same_conditions(info, i, i1)
     rng = np.random.default_rng(seed)
     finished = np.zeros(n, dtype=int)
     pending = np.zeros(n, dtype=bool)  # the single env's reset is due (the vector env resets by itself)
@@ -35,6 +46,7 @@ def _compare(venv: PolishingVectorEnv, singles: list[PolishingEnv], seed: int, e
                 o1, i1 = env.reset()
                 assert np.array_equal(obs[i], o1) and reward[i] == 0.0 and not terminated[i] and not truncated[i]
                 assert info["seed"][i] == i1["seed"]
+                _same_conditions(info, i, i1)
                 pending[i] = False
                 continue
             o1, r1, te1, tr1, i1 = env.step(actions[i])
@@ -64,7 +76,7 @@ def test_each_world_is_the_single_environment(scenario, mode):
 def test_randomised_worlds_draw_their_own_conditions():
     kwargs = {"randomize": "onedof-paper-choices", **SHORT}
     venv = PolishingVectorEnv(2, **kwargs)
-    _compare(venv, [PolishingEnv(**kwargs) for _ in range(2)], seed=3, episodes=1)
+    _compare(venv, [PolishingEnv(**kwargs) for _ in range(2)], seed=3, episodes=2)  # through an autoreset
     assert venv.conditions[0] != venv.conditions[1]
 
 

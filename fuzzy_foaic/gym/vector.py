@@ -80,6 +80,8 @@ class PolishingVectorEnv(VectorEnv):
         self.backend = check_backend(backend)
         """The physics (``mujoco``, ``warp:cpu``, ``warp:cuda``: ``docs/warp.md``)."""
         self.conditions: list[dict[str, Any]] = [{} for _ in range(num_envs)]
+        """With ``randomize``: world ``i``'s drawn values of its current episode (varied key -> value;
+        ``info["conditions"]`` of the step that began it)."""
         self.last_results: list[RunResult | None] = [None] * num_envs
 
     # ----------------------------------------------------------------- worlds
@@ -131,7 +133,15 @@ class PolishingVectorEnv(VectorEnv):
         full = {key: _spread(value, worlds, n) for key, value in info.items()}
         full["u"] = np.zeros(n)
         full["seed"] = np.array([s.seed for s in self._scenarios])
+        self._add_conditions(full, worlds)
         return out, full
+
+    def _add_conditions(self, info: dict, worlds: np.ndarray) -> None:
+        """``info["conditions"]`` of the worlds that began an episode, as the single env's reset
+        gives it, stacked as Gymnasium's vector envs stack a dict (arrays and ``_key`` masks)."""
+        for i in worlds.tolist():
+            if self.conditions[i]:
+                self._add_info(info, {"conditions": dict(self.conditions[i])}, int(i))
 
     def step(self, actions):
         ls = self._lockstep
@@ -157,6 +167,7 @@ class PolishingVectorEnv(VectorEnv):
         if going.size:
             self._step_worlds(going, actions, obs, reward, terminated, truncated, info)
         info["seed"] = np.array([s.seed for s in self._scenarios])
+        self._add_conditions(info, restart)
         return obs, reward, terminated, truncated, info
 
     def _step_worlds(self, going, actions, obs, reward, terminated, truncated, info) -> None:
