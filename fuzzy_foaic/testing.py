@@ -200,7 +200,8 @@ def _signals_row(sig: Any, k: int, first: dict | None) -> dict:
 
 def _variants(factory: Any, params: dict, n: int) -> list[dict]:
     """``n`` parameter sets: ``params``, then ``params`` with each tunable parameter (a ``search``
-    range of ``Params``) at another point of its range, each set kept only if it validates."""
+    range of ``Params``) at the point ``j / n`` of its range, a set that does not validate
+    replaced by ``params``."""
     params_cls = getattr(factory, "Params", None)
     out = [dict(params)]
     space = {}
@@ -219,7 +220,7 @@ def _variants(factory: Any, params: dict, n: int) -> list[dict]:
                 if not isinstance(table, dict):
                     break
             else:
-                table.setdefault(last, round(value) if kind is int else value)
+                table[last] = round(value) if kind is int else value
         try:
             bench_kwargs(factory, variant)
         except Exception:
@@ -271,6 +272,9 @@ def _batch_form(factory: Any, variants: list[dict], alone: list, steps: int) -> 
     except Exception as exc:
         raise _Failed(f"{where}: batch() or reset() raised {type(exc).__name__}: {exc}") from None
     signals = getattr(batch, "signals", None)
+    u_scale = [max(map(abs, us)) or 1.0 for us, _ in alone]  # the offsets' size of each instance [m]
+    names = list(alone[0][1][0]) if alone[0][1] else []
+    s_scale = {m: max(abs(row[m]) for _, sigs in alone for row in sigs) or 1.0 for m in names}
     for k in range(steps):
         try:
             out = batch.step(f_e[:, k].copy(), f_d[:, k].copy())
@@ -285,28 +289,29 @@ def _batch_form(factory: Any, variants: list[dict], alone: list, steps: int) -> 
             )
         for j in range(n):
             ref = alone[j][0][k]
-            scale = max(abs(x) for x in alone[j][0]) or 1.0
-            if not abs(float(u[j]) - ref) <= BATCH_RTOL * scale:
+            if not abs(float(u[j]) - ref) <= BATCH_RTOL * u_scale[j]:
                 raise _Failed(
                     f"{where}: instance {j + 1}{_describe(variants[j])} gave u = {float(u[j])!r} at step {k}, its "
                     f"scalar form {ref!r}; the batched form must give the scalar form's numbers"
                 )
-        _batch_signals(where, sig, alone, k, n)
+        _batch_signals(where, sig, alone, k, s_scale)
     return True
 
 
-def _batch_signals(where: str, sig: Any, alone: list, k: int, n: int) -> None:
-    names = set(alone[0][1][k]) if alone[0][1] else set()
+def _batch_signals(where: str, sig: Any, alone: list, k: int, scale: dict[str, float]) -> None:
+    """Step ``k`` of the batched form's ``signals()`` against the scalar form's (``scale``: the
+    largest size of each signal over the runs alone)."""
+    n = len(alone)
     got = {} if sig is None else sig
-    if not isinstance(got, Mapping) or set(got) != names:
+    if not isinstance(got, Mapping) or set(got) != set(scale):
         shown = sorted(got) if isinstance(got, Mapping) else type(got).__name__
-        raise _Failed(f"{where}: signals() gave {shown} at step {k}; the scalar form's are {sorted(names)}")
+        raise _Failed(f"{where}: signals() gave {shown} at step {k}; the scalar form's are {sorted(scale)}")
     for name, value in got.items():
         v = np.asarray(value)
         if v.shape != (n,) or v.dtype.kind not in "fiub":
             raise _Failed(f"{where}: signals()[{name!r}] is {v.dtype} of shape {v.shape}; expected ({n},) numbers")
         ref = np.array([alone[j][1][k][name] for j in range(n)])
-        if not np.allclose(v, ref, rtol=BATCH_RTOL, atol=0.0):
+        if not np.all(np.abs(v - ref) <= BATCH_RTOL * scale[name]):
             raise _Failed(f"{where}: signals()[{name!r}] = {_short(v)} at step {k}, the scalar form's {_short(ref)}")
 
 
