@@ -38,6 +38,7 @@ from typing import Any
 from scipy.special import ndtr, ndtri
 
 from .._check import check_choice, check_int, did_you_mean
+from ..bench.construct import distinct_strategies
 from ..control.registry import builtin_names, resolve
 from ..scenario import Scenario, ScenarioError, check_input_path, scenario_from_dict, with_override
 from ..scenario.schema import extend_tables, read_toml
@@ -233,6 +234,7 @@ def _study_params(table: dict, samples: int | None, strategies: list[str] | None
             raise ScenarioError(f"study.strategies: {exc}") from None
     if len(set(names)) != len(names):
         raise ScenarioError(f"study.strategies: a strategy is named twice in {names}")
+    distinct_strategies(names, "--strategy" if strategies else "study.strategies")  # one name, one controller
     try:
         return StudyParams(n, table.get("seed", 0), table.get("sampler", "sobol"), tuple(names))
     except ValueError as exc:
