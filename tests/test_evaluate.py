@@ -212,9 +212,8 @@ def test_a_protocol_s_files_extend_shipped_scenarios_by_name(tmp_path, capsys):
         assert f'extends = "{parent}"' in f.read_text()
     shipped = identity(load_protocol(protocol_path("smoke")))
     ident = identity(load_protocol(copy))
-    by_name = {Path(k).name: v for k, v in ident["files"].items()}
     for f in ("onedof-constant.toml", "onedof-sine.toml"):  # read through the chains as the scenario reader reads them
-        assert by_name[f] == shipped["files"][f"../{f}"]
+        assert ident["files"][f"shipped:{f}"] == shipped["files"][f"../{f}"]  # named wherever the package is
     assert len(ident["files"]) == len(shipped["files"])
     # evaluate reads the protocol and its identity, then refuses (no built-in results in --out) in one line
     status, err = _main(capsys, "evaluate", EXAMPLE, "--protocol", copy, "--out", tmp_path / "o")

@@ -215,6 +215,18 @@ def files_read(protocol: Protocol) -> list[Path]:
     return out
 
 
+def _file_key(p: Path, protocol_file: Path) -> str:
+    """A file's name in the identity: its path relative to the protocol file; a shipped scenario or
+    study that a protocol outside the package reaches (by name: ``extends = "onedof-constant"``)
+    by its path in the shipped folder, ``shipped:onedof-constant.toml``, the same wherever the
+    package is installed."""
+    shipped = scenarios_dir().resolve()
+    p = p.resolve()
+    if p.is_relative_to(shipped) and not protocol_file.resolve().is_relative_to(shipped):
+        return f"shipped:{p.relative_to(shipped).as_posix()}"
+    return _rel(p, protocol_file)
+
+
 def code_digest() -> dict:
     """The code's digest: :func:`fuzzy_foaic.bench.results.source_digest`, the sha256 of every file
     of the installed package (modules, models, shipped scenarios, the lock) by relative path and
@@ -228,7 +240,7 @@ def code_digest() -> dict:
 def identity(protocol: Protocol, code: dict | None = None) -> dict:
     """The protocol's identity: name, version, the sha256 of each file it reads (by its path
     relative to the protocol file), the code digest, and ``hash``: the sha256 of all of these."""
-    files = {_rel(p, protocol.path): _sha256(p) for p in files_read(protocol)}
+    files = {_file_key(p, protocol.path): _sha256(p) for p in files_read(protocol)}
     doc = {"name": protocol.name, "version": protocol.version, "files": files,
            "code": code if code is not None else code_digest()}
     doc["hash"] = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
