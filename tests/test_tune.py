@@ -188,6 +188,29 @@ def test_a_rerun_adds_no_trial_and_a_larger_budget_tops_up(tmp_path):
         run_tuning(["io-ic"], train, test, _settings(budget=6, objective="rms_error_pct"), out)
 
 
+def test_a_refused_tuning_prints_its_error_alone(tmp_path, capsys):
+    train, test = _sets(tmp_path, duration=0.4, contact=0.2)
+    args = ["tune", "--strategy", "io-ic", "--train", train[0], "--test", *test, "--batch", "2", "--jobs", "1",
+            "--out", str(tmp_path / "out")]  # fmt: skip
+    assert main([*args, "--budget", "2"]) == 0
+    assert "warning: --budget 2 is not above --startup-trials 10" in capsys.readouterr().err  # it runs, TPE never does
+    assert main([*args, "--budget", "1"]) == 2  # the folder holds 2 trials: refused, with no warning before
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"error: --budget 1: {tmp_path / 'out'} already holds 2 trials of io-ic; give --budget >= 2, or another --out"
+    ]
+
+
+def test_a_tuning_set_s_files_extend_shipped_scenarios_and_studies_by_name(tmp_path):
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text('[scenario]\nextends = "onedof-sine"\nname = "mine"\n[timing]\nduration_s = 0.8\ncontact_stage_s = 0.4\n')
+    study = tmp_path / "my-study.toml"  # a shipped study by name: its [study] and [study.vary] inherited
+    study.write_text('[scenario]\nextends = "onedof-paper-choices"\nname = "my-study"\n[study]\nsamples = 2\nsampler = "random"\n')
+    cases = load_set([str(scenario), str(study)], "--train", ["io-ic"])
+    assert cases[0].label == "mine" and cases[0].scenario.force.profile == "sine"
+    assert cases[0].scenario.timing.duration_s == 0.8
+    assert [c.label for c in cases[1:]] == ["my-study[0]", "my-study[1]"]
+
+
 # ----------------------------------------------------------------------------- reproducibility
 
 

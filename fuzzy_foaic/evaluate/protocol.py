@@ -32,14 +32,13 @@ import hashlib
 import json
 import os
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..assets import scenarios_dir
 from ..scenario import ScenarioError
-from ..scenario.schema import read_toml
+from ..scenario.schema import extends_chain, read_toml
 
 PROTOCOLS = "protocols"
 """The folder of the shipped protocols, in ``scenarios/``."""
@@ -200,15 +199,9 @@ def _sha256(path: Path) -> str:
 
 
 def _chain(path: Path) -> list[Path]:
-    """A scenario or study file and every file its ``scenario.extends`` chain reads."""
-    out: list[Path] = []
-    p: Path | None = path.resolve()
-    while p is not None and p not in out:
-        out.append(p)
-        head = tomllib.loads(p.read_text(encoding="utf-8-sig")).get("scenario", {})
-        parent = head.get("extends") if isinstance(head, dict) else None
-        p = (p.parent / parent).resolve() if isinstance(parent, str) else None
-    return out
+    """A scenario or study file and every file its ``scenario.extends`` chain reads (a path or a
+    shipped scenario's or study's name, resolved as the scenario reader resolves it)."""
+    return extends_chain(path)
 
 
 def files_read(protocol: Protocol) -> list[Path]:
@@ -220,6 +213,18 @@ def files_read(protocol: Protocol) -> list[Path]:
             if p not in out:
                 out.append(p)
     return out
+
+
+def _file_key(p: Path, protocol_file: Path) -> str:
+    """A file's name in the identity: its path relative to the protocol file; a shipped scenario or
+    study that a protocol outside the package reaches (by name: ``extends = "onedof-constant"``)
+    by its path in the shipped folder, ``shipped:onedof-constant.toml``, the same wherever the
+    package is installed."""
+    shipped = scenarios_dir().resolve()
+    p = p.resolve()
+    if p.is_relative_to(shipped) and not protocol_file.resolve().is_relative_to(shipped):
+        return f"shipped:{p.relative_to(shipped).as_posix()}"
+    return _rel(p, protocol_file)
 
 
 def code_digest() -> dict:
@@ -235,7 +240,7 @@ def code_digest() -> dict:
 def identity(protocol: Protocol, code: dict | None = None) -> dict:
     """The protocol's identity: name, version, the sha256 of each file it reads (by its path
     relative to the protocol file), the code digest, and ``hash``: the sha256 of all of these."""
-    files = {_rel(p, protocol.path): _sha256(p) for p in files_read(protocol)}
+    files = {_file_key(p, protocol.path): _sha256(p) for p in files_read(protocol)}
     doc = {"name": protocol.name, "version": protocol.version, "files": files,
            "code": code if code is not None else code_digest()}
     doc["hash"] = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
