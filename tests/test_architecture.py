@@ -138,3 +138,54 @@ def test_no_import_cycle_between_modules():
     for node in graph:
         if node not in state:
             visit(node, [node])
+
+
+PRIVATE_READS_ALLOWED = {
+    ("bench/pool.py", "_exit"): "os._exit: the standard library's exit without clean-up, for a worker whose parent died",
+    ("tune/tuner.py", "_trial_id"): "Optuna's trial number within its storage, which its public API does not give",
+    ("plants/warp_model.py", "_is_batched"): "Warp's flag that marks an array as one value per world",
+    ("plants/warp.py", "_friction"): "the device group still reads its plants' friction layout (to become a provider)",
+    ("plants/warp.py", "_rows"): "the device group still reads its plants' friction layout (to become a provider)",
+    ("plants/warp.py", "_site_id"): "the device group still reads its plants' site ids (to become a provider)",
+    ("plants/warp.py", "_tip_id"): "the device group still reads its plants' site ids (to become a provider)",
+}
+"""The private attributes a module may read on an object other than ``self``/``cls``/``super()``, each
+with its reason (at most 15)."""
+
+
+def _private_reads(path: Path) -> set[str]:
+    """The private attributes (``_name``, not dunders) a file reads or writes on objects other than
+    ``self``, ``cls`` and ``super()``."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not isinstance(node, ast.Attribute) or not node.attr.startswith("_") or node.attr.startswith("__"):
+            continue
+        owner = node.value
+        if isinstance(owner, ast.Name) and owner.id in ("self", "cls"):
+            continue
+        if isinstance(owner, ast.Call) and isinstance(owner.func, ast.Name) and owner.func.id == "super":
+            continue
+        out.add(node.attr)
+    return out
+
+
+def test_no_module_reads_another_objects_private_attributes():
+    """A class's private state is its own: other code uses its public views. The exceptions are
+    listed above with their reasons, and there are few."""
+    assert len(PRIVATE_READS_ALLOWED) <= 15
+    found = {}
+    for path in _sources():
+        rel = path.relative_to(PACKAGE).as_posix()
+        for attr in _private_reads(path):
+            if (rel, attr) not in PRIVATE_READS_ALLOWED:
+                found.setdefault(rel, []).append(attr)
+    assert not found, f"private attributes read on other objects: {found}"
+    # every exception still exists (a stale one would hide a new read of the same name)
+    stale = [key for key in PRIVATE_READS_ALLOWED if key[1] not in _private_reads(PACKAGE / key[0])]
+    assert not stale, f"listed exceptions no longer needed: {stale}"
+
+
+def test_the_private_attribute_rule_can_fail(tmp_path):
+    source = tmp_path / "m.py"
+    source.write_text("class A:\n    def f(self, other):\n        return self._x + other._y + super()._z\n")
+    assert _private_reads(source) == {"_y"}
