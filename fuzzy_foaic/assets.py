@@ -9,11 +9,14 @@ behave the same from any working directory.
 
 from __future__ import annotations
 
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
 
+@cache
 def _folder(name: str) -> Path:
+    """The package's folder ``name`` (found once per process: a study builds thousands of plants)."""
     return Path(str(resources.files("fuzzy_foaic").joinpath(name)))
 
 
