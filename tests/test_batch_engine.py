@@ -110,8 +110,12 @@ def test_worlds_do_not_depend_on_their_batch():
 
 def test_a_batch_gives_the_same_numbers_on_any_number_of_threads():
     """MuJoCo's batch steps the worlds on its own threads: one thread or two, every world's numbers
-    are its single run's (a flat wall with friction, and a workpiece whose plant reads its data)."""
+    are its single run's: a flat wall with friction, and worlds whose plant code reads its own data
+    each period (a workpiece; force-based normal estimates on a tilted wall with friction)."""
     specs = expand_runs(_short("puma560-sine", 0.3)) + expand_runs(_short("ur5-cylinder-sine", 0.3))[:2]
+    for estimate in ("force", "force_compensated"):
+        tilted = _short("puma560-sine", 0.6, surface__tilt_error_deg=5.0, surface__normal_estimate=estimate)
+        specs += [RunSpec(f"{estimate}-{s}", s, tilted) for s in ("fo-aic", "fuzzy-fo-aic")]
     one, two = run_lockstep(specs, threads=1), run_lockstep(specs, threads=2)
     for spec, a, b in zip(specs, one, two):
         single = run(spec)

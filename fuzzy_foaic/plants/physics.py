@@ -13,8 +13,8 @@ refreshed by every call: the sensor data (the wrist sensor, the accelerometer, t
 contact force and the tip's velocity, :func:`~fuzzy_foaic.plants.surface.add_contact_sensors`),
 the sites' poses, the actuators' forces, the joints' state and the clocks. A world whose plant code
 reads its own ``MjData`` each period (a workpiece's geometry, the force feed-forward, a force-based
-normal estimate: :func:`needs_host_data`) gets it written after each call (``get_data``, the batch
-being persistent: one ``MjData`` per world, derived fields of its last call).
+normal estimate: :func:`needs_host_data`) gets the fields that code reads written into its
+``MjData`` after each call (:data:`MIRRORED`: state, sensors, sites, actuator forces, the clock).
 """
 
 from __future__ import annotations
@@ -37,6 +37,10 @@ compiled scene (besides the time step and :data:`PERIOD_FIELDS`): the only ones 
 of one scene can differ."""
 _BOUND = ("sensordata", "site_xpos", "site_xmat", "actuator_force")
 """The derived fields the engine reads after each call."""
+MIRRORED = ("time", "qpos", "qvel", *_BOUND)
+"""The fields a plant's own per-period code reads in its ``MjData`` (:func:`needs_host_data`): the
+wrist reading, the tip's pose and velocity, the friction's forces, the joints (the feed-forward's
+Jacobian), written from the batch after each call."""
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
@@ -60,7 +64,7 @@ class BatchPhysics:
         p0 = plants[0]
         m0 = p0.model
         n = len(plants)
-        self.batch = batch = Batch(m0, n, threads, persistent=True)
+        self.batch = batch = Batch(m0, n, threads)
         friction = m0.nu > m0.nv
         self.scene = p0.compiled_scene
         one_scene = all(p.compiled_scene is self.scene for p in plants)
@@ -80,7 +84,7 @@ class BatchPhysics:
             self.friction_rows = rows
         self.time = batch.bind("time")
         self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
-        bound = {name: batch.bind(name) for name in _BOUND}
+        bound = self.bound = {name: batch.bind(name) for name in MIRRORED}
         self.sensordata = bound["sensordata"]
         sensor_site, tip_site = p0.site_ids
         self.sensor_xmat = bound["site_xmat"][:, sensor_site]
@@ -119,7 +123,12 @@ class BatchPhysics:
         self.ctrl[rows, :nv] = tau
         self.batch.step(rows, self.substeps)
         for j in rows[self.host[rows]].tolist():
-            self.batch.get_data(j, self.plants[j].data)
+            data = self.plants[j].data
+            for name, values in self.bound.items():
+                if name == "time":
+                    data.time = values[j]
+                else:
+                    getattr(data, name)[:] = values[j]
 
     def contact_force(self, rows: np.ndarray) -> np.ndarray:
         """The surface's normal contact force (len(rows),) [N] of the last physics step (its touch sensor)."""
