@@ -28,7 +28,7 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .construct import nonfinite_offset, strategy_error
+from .construct import check_runs, nonfinite_offset, strategy_error
 from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, lost_share_limit_s, run_metrics, stop_message
 from .strategies import StrategyGroups
 
@@ -86,6 +86,7 @@ def run_lockstep(
     ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``:
     the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``);
     ``threads``: the threads of the ``mujoco`` backend's batches (the numbers do not depend on it)."""
+    check_runs(specs)  # what the plan refuses (bench.construct.check_runs)
     return Lockstep(specs, traces, backend=backend, threads=threads).run()
 
 

@@ -28,7 +28,7 @@ import numpy as np
 from ..control.interface import Strategy
 from ..control.params import build_params
 from ..control.registry import GROUP_NAMES, IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
-from ..scenario import Scenario, ScenarioError
+from ..scenario import Scenario, ScenarioError, scenario_tables, validate_scenario
 
 TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
 """Sampled signals of a run, one value per control period: time [s], true and observed
@@ -167,6 +167,43 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = (), impor
             f"strategy.{key}: no such strategy (available: {', '.join(names)}; "
             f"or a group: {', '.join(GROUP_NAMES)}){hint}"
         )
+
+
+def check_runs(specs: Iterable[Any]) -> None:
+    """Before a run (:func:`~fuzzy_foaic.bench.loop.run`, :func:`~fuzzy_foaic.bench.batch.run_lockstep`):
+    what the bench's plan refuses is refused here too, as one :class:`ScenarioError` line. A
+    scenario not built by the loader (``dataclasses.replace``) is validated as loading does; every
+    ``[strategy.<name>]`` table must belong to a strategy (:func:`check_strategy_tables`: a
+    misspelled one would silently do nothing); and each ``RunSpec.overrides`` pair must hold in
+    the run's scenario (it is recorded as the run's sweep key, never applied by the run)."""
+    running: dict[int, tuple[Scenario, set[str]]] = {}
+    for spec in specs:
+        sc = validate_scenario(spec.scenario)
+        for key, value in spec.overrides:
+            found = _lookup(sc, key)
+            if found != value:
+                shown = "absent" if found is _ABSENT else repr(found)
+                raise ScenarioError(
+                    f"RunSpec.overrides: {key} = {value!r} is not in the run's scenario ({key} there: {shown}); "
+                    "change the scenario (scenario.with_values) and name the key there"
+                )
+        running.setdefault(id(spec.scenario), (sc, set()))[1].add(spec.strategy)
+    for sc, strategies in running.values():
+        check_strategy_tables(sc, strategies)
+
+
+_ABSENT = object()
+
+
+def _lookup(scenario: Scenario, key: str) -> Any:
+    """The value of the dotted ``key`` in ``scenario`` (given in its tables, else its default)."""
+    for tables in (scenario.raw, None):
+        node: Any = tables if tables is not None else scenario_tables(scenario)
+        for part in key.split("."):
+            node = node.get(part, _ABSENT) if isinstance(node, Mapping) else _ABSENT
+        if node is not _ABSENT:
+            return node
+    return _ABSENT
 
 
 # ----------------------------------------------------------------------------- a strategy's faults

@@ -49,6 +49,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     _short,
     build_strategy,
     check_factory_takes,
+    check_runs,
     check_strategy_tables,
     check_workdir,
     check_workdir_quietly,
@@ -63,7 +64,6 @@ from .metrics import METRIC_NAMES, compute_metrics
 
 STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost", "strategy_error")
 """The first word of every ``stop_reason`` (``"runaway: the tip is ..."``)."""
-
 
 
 @dataclass(frozen=True)
@@ -413,8 +413,9 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
     directory (changed back at once) makes a failed run (``stable = false``, ``stop_reason``
     ``"strategy_error: ..."``, the traces up to the period before); a ``KeyboardInterrupt`` (the
     user's SIGINT / SIGTERM) goes on. A bad name or table (what
-    :func:`strategy_kwargs` refuses) is raised, as before any run.
+    :func:`strategy_kwargs` or :func:`check_runs` refuses) is raised, as before any run.
     """
+    check_runs([spec])
     with wall_clock_limit(spec.timeout_s) as armed:
         result = _run(spec, capture_scene, armed)
     return result
@@ -493,7 +494,7 @@ def expand_runs(scenario: Scenario, strategies: list[str] | None = None) -> list
     if not strategies or sw.strategy in strategies:
         key = sw.parameter.rsplit(".", 1)[-1]
         for value in sw.values:
-            variant = with_override(scenario, sw.parameter, value)
+            variant = with_override(scenario, sw.parameter, value, record=False)
             label = f"{resolve(sw.strategy).name}[{key}={value:g}]"
             runs.append(RunSpec(label, sw.strategy, variant, ((sw.parameter, value),)))
     return runs

@@ -21,6 +21,7 @@ import functools
 import hashlib
 import importlib
 import importlib.metadata
+import inspect
 import os
 import sys
 from dataclasses import dataclass
@@ -70,26 +71,85 @@ class Resolved:
     """The table name (``factory.name``, else the entry-point name or ``attr``)."""
     factory: StrategyFactory
     source: str
-    """``builtin``, ``entry-point <dist>`` or ``module:attr``."""
+    """``builtin``, ``registered`` (added with :func:`register`), ``entry-point <dist>`` or ``module:attr``."""
     spec: str
     """What was asked for (a name or ``module:attr``): workers resolve it again."""
 
 
-_REGISTRY: dict[str, StrategyFactory] = {b.name: b for b in BUILTINS}
+_BUILTINS: dict[str, StrategyFactory] = {b.name: b for b in BUILTINS}
+_REGISTRY: dict[str, StrategyFactory] = dict(_BUILTINS)
 
 
-def register(factory: StrategyFactory, name: str | None = None) -> StrategyFactory:
-    """Add ``factory`` to this process's registry under ``name`` (default ``factory.name``).
+def register(factory: StrategyFactory, name: str | None = None, *, replace: bool = False) -> StrategyFactory:
+    """Add ``factory`` (a class or function called as ``factory(period_s, **params)``) to this
+    process's registry under ``name`` (default ``factory.name``, else its ``__name__``); returns it.
 
-    Only for factories defined in code that every worker imports; installed
-    packages should use the entry point instead.
+    Registering the same factory again is a no-op, and so is a class defined again from the same
+    code (a notebook cell run twice); a different factory under a taken name is refused, the
+    message naming both sources, unless ``replace`` is true. A built-in's name is never taken.
+    An instance (an object with ``step()`` made from a class) is refused with a line saying to
+    pass the class. Only for factories defined in code that every worker imports (under the
+    ``fork`` start method, any); installed packages should use the entry point instead.
     """
+    check_factory(factory, "factory")
     key = name or getattr(factory, "name", None) or getattr(factory, "__name__", "")
     _check_name(key)
-    if key in _REGISTRY:
-        raise ValueError(f"strategy {key!r} is registered twice")
+    old = _REGISTRY.get(key)
+    if old is not None and key in builtin_names():
+        raise StrategyError(f"strategy name {key!r} is a built-in's ({describe(old)}); register it under another name")
+    if old is not None and old is not factory and not replace and not _same_code(old, factory):
+        raise StrategyError(
+            f"strategy {key!r} is registered already, from {describe(old)}; this one is from {describe(factory)}: "
+            "give it another name, or register(..., replace=True)"
+        )
     _REGISTRY[key] = factory
     return factory
+
+
+def check_factory(factory: Any, what: str = "strategy") -> None:
+    """A :class:`StrategyError` line unless ``factory`` is callable as a factory: an instance of a
+    strategy (something with ``step()``, not a class) or any other object is refused."""
+    if isinstance(factory, type) or (callable(factory) and not callable(getattr(factory, "step", None))):
+        return
+    kind = type(factory).__name__
+    if callable(getattr(factory, "step", None)):
+        raise StrategyError(
+            f"{what} = {_short(factory)}: an instance of {kind}; pass the class itself ({kind}, "
+            f"not {kind}(...)), or a function period_s -> strategy"
+        )
+    raise StrategyError(
+        f"{what} = {_short(factory)}: a {kind}, not a strategy; pass a name, 'module:attr', a class or a factory function"
+    )
+
+
+def _short(value: Any) -> str:
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def describe(factory: Any) -> str:
+    """Where ``factory`` is defined, for messages: ``module:qualname (file:line)``."""
+    module = getattr(factory, "__module__", "?")
+    where = f"{module}:{getattr(factory, '__qualname__', getattr(factory, '__name__', '?'))}"
+    try:
+        file = inspect.getsourcefile(factory)
+        line = inspect.getsourcelines(factory)[1]
+    except (TypeError, OSError):
+        return where
+    return f"{where} ({file}:{line})"
+
+
+def _same_code(a: Any, b: Any) -> bool:
+    """The same class or function defined again from the same code (a re-run notebook cell)."""
+    if (getattr(a, "__module__", None), getattr(a, "__qualname__", None)) != (
+        getattr(b, "__module__", None),
+        getattr(b, "__qualname__", None),
+    ):
+        return False
+    try:
+        return inspect.getsource(a) == inspect.getsource(b)
+    except (TypeError, OSError):
+        return False
 
 
 def builtin_names() -> list[str]:
@@ -114,7 +174,8 @@ def resolve(spec: str) -> Resolved:
         raise StrategyNotFound(f"strategy = {spec!r}: expected a name or module:attr")
     if spec in _REGISTRY:
         factory = _REGISTRY[spec]
-        return Resolved(getattr(factory, "name", spec), factory, "builtin", spec)
+        source = "builtin" if _BUILTINS.get(spec) is factory else "registered"
+        return Resolved(getattr(factory, "name", spec), factory, source, spec)
     eps = _entry_points()
     if spec in eps:
         ep = eps[spec]
@@ -178,7 +239,9 @@ def provenance(spec: str) -> dict[str, Any]:
     """Where the strategy ``spec`` comes from, for the run records: ``{"source", "distribution",
     "version"}`` (a built-in: this package; an entry point: its distribution), and for
     ``module:attr`` the distribution that holds the module when one does, else ``module``,
-    ``file`` and the file's ``sha256`` (a script of one's own has no version)."""
+    ``file`` and the file's ``sha256`` (a script of one's own has no version). A factory added
+    with :func:`register` is found the same way (``source: "registered"``); where it has no file
+    (a notebook), ``code_sha256`` is the hash of its source code."""
     resolved = resolve(spec)
     factory = resolved.factory
     if resolved.source == "builtin":
@@ -186,11 +249,12 @@ def provenance(spec: str) -> dict[str, Any]:
     if resolved.source.startswith("entry-point"):
         dist = resolved.source.split(" ", 1)[1]
         return {"source": "entry-point", "distribution": dist, "version": _version(dist)}
+    source = "registered" if resolved.source == "registered" else "module:attr"
     module_name = getattr(factory, "__module__", None) or spec.partition(":")[0]
     top = module_name.split(".")[0]
-    dists = _module_distributions().get(top, [])
+    dists = _module_distributions().get(top, []) if top != "__main__" else []
     if dists:
-        return {"source": "module:attr", "spec": spec, "distribution": dists[0], "version": _version(dists[0])}
+        return {"source": source, "spec": spec, "distribution": dists[0], "version": _version(dists[0])}
     module = sys.modules.get(module_name)
     file = getattr(module, "__file__", None)
     digest = None
@@ -200,7 +264,13 @@ def provenance(spec: str) -> dict[str, Any]:
                 digest = hashlib.sha256(fh.read()).hexdigest()
         except OSError:
             digest = None
-    return {"source": "module:attr", "spec": spec, "module": module_name, "file": file, "sha256": digest}
+    out = {"source": source, "spec": spec, "module": module_name, "file": file, "sha256": digest}
+    if digest is None:  # no file (a notebook, an interactive session): the hash of the class's own code
+        try:
+            out["code_sha256"] = hashlib.sha256(inspect.getsource(factory).encode()).hexdigest()
+        except (TypeError, OSError):
+            pass
+    return out
 
 
 @functools.cache

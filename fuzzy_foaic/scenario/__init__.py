@@ -17,7 +17,10 @@ from .schema import (
     parse_override,
     scenario_from_dict,
     scenario_parameters,
+    scenario_tables,
+    validate_scenario,
     with_override,
+    with_values,
 )
 
 __all__ = [
@@ -37,5 +40,8 @@ __all__ = [
     "parse_override",
     "scenario_from_dict",
     "scenario_parameters",
+    "scenario_tables",
+    "validate_scenario",
     "with_override",
+    "with_values",
 ]

@@ -60,3 +60,16 @@ def _with_path(raw: dict, parts: list[str], value: Any, key: str) -> dict:
 
 
 set_dotted = _set_dotted
+
+
+def plain_value(value: Any) -> Any:
+    """``value`` as a TOML-like Python value: a NumPy scalar as the Python number it holds
+    (``numpy.int64(3)`` as ``3``, ``numpy.bool_`` as a bool), a NumPy array or a tuple as a list,
+    the items of lists and tables likewise; anything else as it is."""
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [plain_value(v) for v in value]
+    if isinstance(value, dict):
+        return {k: plain_value(v) for k, v in value.items()}
+    return value

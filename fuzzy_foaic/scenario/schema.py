@@ -60,7 +60,7 @@ from .bounds import (
 )
 from .consistency import _check_consistency, desired_force_range
 from .errors import ScenarioError, _show, _show_key
-from .overrides import _set_dotted, _split_key, _with_path, parse_override, set_dotted
+from .overrides import _set_dotted, _split_key, _with_path, parse_override, plain_value, set_dotted
 from .reader import _check_document, _deepcopy, _read_merged, copy_tables, extend_tables, read_toml
 from .reader import _extend as _extend
 from .reader import _merge as _merge
@@ -113,8 +113,11 @@ __all__ = [  # this module's own names and those it re-exports from the modules 
     "read_toml",
     "scenario_from_dict",
     "scenario_parameters",
+    "scenario_tables",
     "set_dotted",
+    "validate_scenario",
     "with_override",
+    "with_values",
 ]
 
 
@@ -143,33 +146,58 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     """Load and validate a scenario file; ``overrides`` maps dotted keys to values (``--set``)."""
     path = Path(path)
     raw = _read_merged(path, seen=())
-    for key, value in (overrides or {}).items():
+    overrides = {key: plain_value(value) for key, value in (overrides or {}).items()}
+    for key, value in overrides.items():
         if key == "scenario.extends":
             raise ScenarioError("--set scenario.extends: not allowed (extends is read from the file)")
         _check_document(value, key, depth=len(key.split(".")))
         _set_dotted(raw, key, value)
     scenario = scenario_from_dict(raw, source=str(path))
-    return dataclasses.replace(scenario, overrides=dict(overrides or {}))
+    return _checked(dataclasses.replace(scenario, overrides=overrides))
+
+
+def _checked(scenario: Scenario) -> Scenario:
+    """``scenario``, marked as built by the loader (:attr:`Scenario.checked`)."""
+    object.__setattr__(scenario, "checked", True)
+    return scenario
 
 
 def scenario_from_dict(raw: dict, source: str = "") -> Scenario:
     """Validate merged TOML tables into a :class:`Scenario`.
 
     A ``[sweep]`` is checked value by value, rebuilding only the table the swept key is in
-    (the time is linear in the number of values)."""
+    (the time is linear in the number of values). What :func:`scenario_parameters` gives (the
+    scenario's name, description and seed at the top, ``strategy_tables`` beside ``strategy``)
+    is taken too, so the parameters of a record build its scenario again."""
     if not isinstance(raw, dict):
         raise ScenarioError("scenario: expected a table")
+    if "strategy_tables" in raw or "name" in raw:
+        raw = _from_parameters(raw)
     _check_document(raw, "", 0)
     scenario = _scenario_core({k: v for k, v in raw.items() if k != "sweep"}, source)
     if "sweep" not in raw:
-        return dataclasses.replace(scenario, raw=raw)
+        return _checked(dataclasses.replace(scenario, raw=raw))
     sweep = _build_sweep(raw["sweep"])
     for i, value in enumerate(sweep.values):  # every swept value must give a valid scenario
         try:
             _replace_key(scenario, sweep.parameter, value)
         except ScenarioError as exc:
             raise ScenarioError(f"sweep.values[{i}] = {value!r}: {exc}") from None
-    return dataclasses.replace(scenario, sweep=sweep, raw=raw)
+    return _checked(dataclasses.replace(scenario, sweep=sweep, raw=raw))
+
+
+def _from_parameters(params: dict) -> dict:
+    """The TOML tables of what :func:`scenario_parameters` gives."""
+    raw = plain_value({k: v for k, v in params.items() if k not in ("name", "description", "seed", "strategy_tables")})
+    head = {k: params[k] for k in ("name", "description", "seed") if k in params}
+    raw["scenario"] = {**head, **raw.get("scenario", {})}
+    tables = params.get("strategy_tables", {})
+    if not isinstance(tables, dict):
+        raise ScenarioError("strategy_tables: expected a table")
+    raw["strategy"] = {**raw.get("strategy", {}), **plain_value(tables)}
+    if isinstance(raw.get("sweep"), dict) and not raw["sweep"].get("include"):
+        raw["sweep"].pop("include", None)
+    return raw
 
 
 def _scenario_core(raw: dict, source: str) -> Scenario:
@@ -239,11 +267,78 @@ def _check_name(name: str, from_file: bool) -> None:
         )
 
 
-def with_override(scenario: Scenario, key: str, value: Any) -> Scenario:
+def with_override(scenario: Scenario, key: str, value: Any, *, record: bool = True) -> Scenario:
     """The same scenario with one dotted key changed (validated again), without its sweep.
 
-    Only the table holding ``key`` is rebuilt; the rest is shared with ``scenario``."""
-    return dataclasses.replace(_replace_key(scenario, key, value), overrides=scenario.overrides)
+    Only the table holding ``key`` is rebuilt; the rest is shared with ``scenario``. The key joins
+    the scenario's :attr:`~Scenario.overrides` (what the records and captions report), unless
+    ``record`` is false (a sweep's variants: their key is the run's own, ``RunSpec.overrides``).
+    A scenario not built by the loader (``dataclasses.replace``, :attr:`Scenario.checked`) is
+    first validated whole from its tables. NumPy scalars are taken as Python numbers."""
+    value = plain_value(value)
+    if not scenario.checked:
+        scenario = validate_scenario(scenario)
+    new = _replace_key(scenario, key, value)
+    overrides = {**scenario.overrides, key: value} if record else scenario.overrides
+    return _checked(dataclasses.replace(new, overrides=overrides))
+
+
+def with_values(scenario: Scenario, values: Any) -> Scenario:
+    """The same scenario with the dotted keys of ``values`` changed, e.g.
+    ``sc.with_values({"force.magnitude_n": 12.0, "timing.duration_s": 2.0})`` (also the method
+    ``Scenario.with_values``).
+
+    The one checked way to change a scenario: the keys are applied together and the whole
+    scenario is validated as loading a file validates it (every table and the checks across
+    tables: the desired force below ``plant.force_limit_n``, ...); a bad key or value is one
+    :class:`ScenarioError` line naming it; the keys join :attr:`Scenario.overrides` (so the
+    records and the tables' captions say what changed). NumPy scalars and arrays are taken as
+    Python numbers and lists. A sweep is kept (and checked)."""
+    if not isinstance(values, dict):
+        if not hasattr(values, "items"):
+            raise ScenarioError(f"values = {_show(values)}: expected a mapping of dotted keys to values")
+        values = dict(values.items())
+    values = {key: plain_value(value) for key, value in values.items()}
+    raw = copy_tables(scenario.raw) if scenario.checked else scenario_tables(scenario)
+    for key, value in values.items():
+        if not isinstance(key, str):
+            raise ScenarioError(f"values: key {_show(key)}: expected a dotted key such as force.magnitude_n")
+        if key == "scenario.extends":
+            raise ScenarioError("scenario.extends: not allowed (extends is read from the file)")
+        parts = _split_key(key)
+        _check_document(value, key, depth=len(parts))
+        _set_dotted(raw, key, value)
+    new = scenario_from_dict(raw, source=scenario.source)
+    return _checked(dataclasses.replace(new, overrides={**scenario.overrides, **values}))
+
+
+Scenario.with_values = with_values  # the method form; defined here, where the loader is
+
+
+def scenario_tables(scenario: Scenario) -> dict:
+    """The scenario's values as the merged TOML tables a file gives (every field, defaults
+    included): what :func:`scenario_from_dict` builds the same scenario from."""
+    raw: dict[str, Any] = {"scenario": {"name": scenario.name, "description": scenario.description, "seed": scenario.seed}}
+    for key in _TABLES:
+        raw[key] = plain_value(dataclasses.asdict(getattr(scenario, key)))
+    strategy = {g: plain_value(dataclasses.asdict(getattr(scenario.strategy, g))) for g in _STRATEGY_TABLES}
+    raw["strategy"] = {**strategy, **_deepcopy(scenario.strategy_tables)}
+    if scenario.sweep is not None:
+        sweep = plain_value(dataclasses.asdict(scenario.sweep))
+        if not sweep["include"]:
+            del sweep["include"]
+        raw["sweep"] = sweep
+    return raw
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """``scenario`` if the loader built it (:attr:`Scenario.checked`), else the same scenario
+    rebuilt from its tables and validated as loading does (every table and the checks across
+    tables; a :class:`ScenarioError` line naming the key), its overrides kept."""
+    if scenario.checked:
+        return scenario
+    rebuilt = scenario_from_dict(scenario_tables(scenario), source=scenario.source)
+    return _checked(dataclasses.replace(rebuilt, overrides=dict(scenario.overrides)))
 
 
 def _replace_key(sc: Scenario, key: str, value: Any) -> Scenario:

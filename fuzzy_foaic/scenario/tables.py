@@ -399,6 +399,14 @@ class Scenario:
     """The ``--set`` overrides applied on load (dotted key -> value)."""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
     """The merged TOML tables (for re-applying overrides and for the results' metadata)."""
+    checked: bool = field(default=False, init=False, compare=False, repr=False)
+    """Whether the scenario was built by the loader (:func:`~fuzzy_foaic.scenario.load_scenario`,
+    :func:`~fuzzy_foaic.scenario.scenario_from_dict`, :meth:`with_values`), its tables checked
+    together and ``raw`` in step with them. A scenario made otherwise (``Scenario(...)``,
+    ``dataclasses.replace``) is not: the runs validate it as loading does, and :meth:`with_values`
+    starts from its tables, not from a ``raw`` that may be out of step. ``Scenario.with_values``
+    (:func:`fuzzy_foaic.scenario.with_values`, attached by :mod:`.schema`) is the checked way to
+    change one."""
 
     def desired_force(self, t: float) -> float:
         return self.force.desired(t, self.timing.contact_stage_s)
