@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-all bench record report view speed venv clean
+.PHONY: test test-all bench record report view speed venv clean docs
 
 venv: $(STAMP)
 
@@ -14,6 +14,16 @@ $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[test,ray,warp]'
 	touch $(STAMP)
+
+# The API reference from the docstrings (Sphinx, the docs extra; warnings are errors): build/docs/index.html
+DOCS_STAMP := $(VENV)/.installed-docs
+
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs/reference build/docs
 
 # Two pytest workers (pytest-xdist), each test file on one of them (its module fixtures run once)
 TEST_WORKERS ?= 2

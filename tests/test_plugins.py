@@ -394,3 +394,68 @@ def test_a_builtin_strategys_bug_is_a_traceback_not_a_failed_run(monkeypatch):
     monkeypatch.setattr(cls, "step", broken)
     with pytest.raises(RuntimeError, match="a bug"):
         run(RunSpec("io-ic", "io-ic", sc))
+
+
+# ----------------------------------------------------------------------------- register() from a script or notebook
+
+
+def _controller_class(gain: float = 2e-5):
+    class Reregistered:
+        name = "reregistered"
+
+        def __init__(self, period_s, gain=gain):
+            self.gain = gain
+
+        def reset(self):
+            pass
+
+        def step(self, f_e, f_d):
+            return self.gain * (f_d - f_e)
+
+    return Reregistered
+
+
+def test_register_again_is_a_no_op_and_a_different_class_is_refused_with_both_sources():
+    from fuzzy_foaic.control import registry
+
+    first = _controller_class()
+    try:
+        assert registry.register(first) is first
+        assert registry.register(first) is first  # the same class again (a cell run twice)
+        assert registry.register(_controller_class()) is not None  # the same code defined again
+        other = type("Reregistered", (), {"name": "reregistered", "step": lambda s, f_e, f_d: 0.0,
+                                           "reset": lambda s: None, "__init__": lambda s, period_s: None})
+        with pytest.raises(StrategyError, match=r"registered already, from .*test_plugins.*; this one is from "):
+            registry.register(other)
+        registry.register(other, replace=True)
+        assert resolve("reregistered").factory is other
+        with pytest.raises(StrategyError, match=r"a built-in's"):
+            registry.register(first, name="io-ic")
+    finally:
+        registry._REGISTRY.pop("reregistered", None)
+
+
+def test_register_refuses_an_instance_in_one_line():
+    from fuzzy_foaic.control import registry
+
+    with pytest.raises(StrategyError, match=r"an instance of Reregistered; pass the class itself") as err:
+        registry.register(_controller_class()(0.004))
+    assert "\n" not in str(err.value)
+
+
+def test_a_registered_class_is_recorded_with_its_file_and_sha256():
+    import hashlib
+
+    from fuzzy_foaic.bench.runner import record_of
+    from fuzzy_foaic.control import registry
+
+    cls = _controller_class()
+    try:
+        registry.register(cls)
+        sc = load_scenario(ROOT / "scenarios" / "onedof-constant.toml",
+                           {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1})
+        source = record_of(run(RunSpec("reregistered", "reregistered", sc)))["strategy_source"]
+    finally:
+        registry._REGISTRY.pop("reregistered", None)
+    assert source["source"] == "registered" and source["file"] == __file__
+    assert source["sha256"] == hashlib.sha256(Path(__file__).read_bytes()).hexdigest()

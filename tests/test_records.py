@@ -53,3 +53,37 @@ def test_git_revision_is_none_outside_a_checkout(tmp_path):
     env = {**os.environ, "GIT_DIR": str(tmp_path / "no-such-repo")}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=SAFETY_S)
     assert proc.stdout.strip() == "None"
+
+
+def test_a_run_refuses_what_the_plan_refuses():
+    """A misspelled [strategy.<name>] table (set with with_override) and a RunSpec override its
+    scenario does not hold are refused by run() and run_lockstep(), as plan() refuses them."""
+    import pytest
+
+    from fuzzy_foaic.bench.batch import run_lockstep
+    from fuzzy_foaic.bench.loop import RunSpec, run
+    from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
+
+    sc = load_scenario(ROOT / "scenarios" / "onedof-sine.toml", {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1})
+    typo = with_override(sc, "strategy.fuzzy-foaic.fractional.alpha", 1.5)
+    for engine in (lambda spec: run(spec), lambda spec: run_lockstep([spec])):
+        with pytest.raises(ScenarioError, match=r"strategy.fuzzy-foaic: no such strategy.*did you mean fuzzy-fo-aic\?"):
+            engine(RunSpec("f", "fuzzy-fo-aic", typo))
+        with pytest.raises(ScenarioError, match=r"RunSpec.overrides: bogus.key = 1.0 is not in the run's scenario"):
+            engine(RunSpec("f", "fuzzy-fo-aic", sc, overrides=(("bogus.key", 1.0),)))
+        runaway = dataclasses.replace(sc, force=dataclasses.replace(sc.force, magnitude_n=5000.0))
+        with pytest.raises(ScenarioError, match=r"beyond plant.force_limit_n"):  # replace skipped the checks
+            engine(RunSpec("f", "fuzzy-fo-aic", runaway))
+
+
+def test_an_overridden_force_is_in_the_record_and_the_caption():
+    from fuzzy_foaic.bench.loop import RunSpec, run
+    from fuzzy_foaic.bench.results import table_caption
+    from fuzzy_foaic.bench.runner import record_of
+    from fuzzy_foaic.scenario import load_scenario, with_override
+
+    sc = load_scenario(ROOT / "scenarios" / "onedof-constant.toml", {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1})
+    rec = record_of(run(RunSpec("io-ic", "io-ic", with_override(sc, "force.magnitude_n", 12.0))))
+    assert rec["overrides"]["force.magnitude_n"] == 12.0
+    caption = table_caption(rec)
+    assert "f_d = 12 N" in caption and "10 N" not in caption

@@ -1,5 +1,6 @@
 """Scenario files: the shipped ones load, malformed ones give one clear line and exit code 2."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -169,3 +170,68 @@ def test_a_normal_estimate_where_the_normal_is_known_is_refused_not_ignored():
             load_scenario(SCENARIOS / f"{name}.toml", {"surface.normal_estimate": "force"})
     tilted = {"surface.normal_estimate": "force_compensated", "surface.tilt_error_deg": 5.0}
     assert load_scenario(SCENARIOS / "puma560-constant.toml", tilted).surface.normal_estimate == "force_compensated"
+
+
+# ----------------------------------------------------------------------------- changing a scenario in Python
+
+
+def _short_sine():
+    return load_scenario(ROOT / "scenarios" / "onedof-sine.toml")
+
+
+def test_with_values_validates_across_tables_and_records_the_keys():
+    sc = _short_sine()
+    changed = sc.with_values({"force.magnitude_n": 12.0, "timing.duration_s": 2.0})
+    assert changed.force.magnitude_n == 12.0 and changed.timing.duration_s == 2.0
+    assert changed.overrides == {"force.magnitude_n": 12.0, "timing.duration_s": 2.0}
+    assert changed.checked
+    with pytest.raises(ScenarioError, match=r"force_limit_n"):  # the cross-table check, as loading does
+        sc.with_values({"force.magnitude_n": 5000.0})
+    with pytest.raises(ScenarioError, match=r"force\.magnitud: unknown key.*did you mean magnitude_n"):
+        sc.with_values({"force.magnitud": 1.0})
+
+
+def test_with_override_after_dataclasses_replace_keeps_the_replaced_values():
+    """A scenario changed with dataclasses.replace is not the loader's: the next change starts
+    from its tables (not from a raw out of step with them), and its cross-table checks run."""
+    from fuzzy_foaic.scenario import validate_scenario, with_override
+
+    sc = _short_sine()
+    replaced = dataclasses.replace(sc, timing=dataclasses.replace(sc.timing, duration_s=2.0))
+    assert not replaced.checked
+    again = with_override(replaced, "timing.contact_stage_s", 0.8)
+    assert (again.timing.duration_s, again.timing.contact_stage_s) == (2.0, 0.8)
+    runaway = dataclasses.replace(sc, force=dataclasses.replace(sc.force, magnitude_n=5000.0))
+    with pytest.raises(ScenarioError, match=r"5003 N, beyond plant.force_limit_n"):
+        validate_scenario(runaway)
+    with pytest.raises(ScenarioError, match=r"5003 N"):
+        runaway.with_values({"timing.duration_s": 2.0})
+
+
+def test_with_override_records_its_key():
+    from fuzzy_foaic.scenario import with_override
+
+    sc = with_override(_short_sine(), "force.magnitude_n", 12.0)
+    assert sc.overrides == {"force.magnitude_n": 12.0}
+    assert with_override(_short_sine(), "force.magnitude_n", 12.0, record=False).overrides == {}
+
+
+def test_numpy_scalars_are_taken_as_numbers():
+    import numpy as np
+
+    from fuzzy_foaic.scenario import with_override
+
+    sc = _short_sine().with_values({"scenario.seed": np.int64(7), "force.magnitude_n": np.float32(12.0),
+                                     "sensor.noise_std_n": np.float64(0.1)})
+    assert sc.seed == 7 and type(sc.seed) is int and sc.force.magnitude_n == 12.0
+    assert with_override(sc, "scenario.seed", np.uint32(9)).seed == 9
+
+
+def test_scenario_parameters_round_trip_through_scenario_from_dict():
+    from fuzzy_foaic.scenario import scenario_from_dict, scenario_parameters, scenario_tables
+
+    for name in ("onedof-sine", "puma560-freeform-sine", "sweeps/onedof-alpha"):
+        sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
+        for form in (scenario_parameters(sc), scenario_tables(sc)):
+            again = scenario_from_dict(json.loads(json.dumps(form)), sc.source)
+            assert again == sc and again.strategy_tables == sc.strategy_tables

@@ -1,0 +1,115 @@
+"""The Python API (fuzzy_foaic.run and the rest): inputs as names, paths, classes and NumPy
+scalars, one-line errors naming the argument, result objects, and the docs/python.md walkthrough."""
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import SAFETY_S
+
+import fuzzy_foaic as ff
+from fuzzy_foaic.bench.loop import RunSpec
+from fuzzy_foaic.bench.loop import run as run_engine
+from fuzzy_foaic.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT = {"timing.duration_s": 0.3, "timing.contact_stage_s": 0.1}
+
+
+class Gain:
+    """A proportional force law (a class of the test module: found again as module:attr)."""
+
+    name = "gain"
+
+    def __init__(self, period_s, kp=2e-5):
+        self.kp = kp
+
+    def reset(self):
+        pass
+
+    def step(self, f_e, f_d):
+        return self.kp * (f_d - f_e)
+
+
+def test_every_public_name_is_there_and_documented():
+    for name in ff.__all__:
+        obj = getattr(ff, name)
+        assert name == "__version__" or (getattr(obj, "__doc__", None) or "").strip(), name
+    assert {"run", "run_many", "run_study", "run_tuning", "run_evaluation", "RunResult"} <= set(ff.__all__)
+    assert "[N]" in ff.RunResult.__doc__ or "[N]" in ff.RunResult.f_e.__doc__
+
+
+def test_a_run_equals_the_engines_run_of_the_same_scenario():
+    r = ff.run("onedof-sine", "io-aic", SHORT)
+    sc = load_scenario(ROOT / "scenarios" / "onedof-sine.toml", SHORT)
+    ref = run_engine(RunSpec("io-aic", "io-aic", sc))
+    assert np.array_equal(r.f_e, ref.traces["f_e"]) and r.t.shape == (sc.timing.steps + 1,)
+    assert np.array_equal(r["force_error"], ref.traces["f_d"] - ref.traces["f_e"])
+    assert r.metrics["rms_error_n"] == ref.metrics["rms_error_n"] and r.stable
+    assert r.to_pandas()["f_e"].to_numpy().tolist() == ref.traces["f_e"].tolist()
+
+
+def test_shipped_names_paths_and_numpy_scalars_are_taken(tmp_path):
+    by_name = ff.run("onedof-sine", "io-ic", duration_s=np.float64(0.3), contact_stage_s=0.1, seed=np.int64(3))
+    by_path = ff.run(Path(ROOT / "scenarios" / "onedof-sine.toml"), "io-ic", SHORT, seed=3)
+    assert np.array_equal(by_name.f_e, by_path.f_e) and by_name.scenario.seed == 3
+    out = tmp_path / "new" / "folder"
+    runs = ff.run_many(str(ROOT / "scenarios" / "onedof-sine.toml"), [Gain, "io-ic"], SHORT, out=os.fspath(out))
+    assert (out / "results.json").is_file() and [r.label for r in runs] == ["gain", "io-ic"]
+    assert runs["gain"].record["strategy_source"]["file"] == __file__
+    assert list(runs.to_pandas()["label"]) == ["gain", "io-ic"]
+    assert ff.load_scenario("onedof-alpha").sweep is not None
+
+
+def test_errors_name_the_argument_in_one_line(tmp_path):
+    cases = [
+        (lambda: ff.run("onedof-sin", "io-ic"), r"^scenario: onedof-sin: .*did you mean onedof-sine"),
+        (lambda: ff.run("onedof-sine", Gain(0.004)), r"^strategy = .*an instance of Gain; pass the class itself"),
+        (lambda: ff.run("onedof-sine", "io-ic", seed=-1), r"^seed = -1: expected a whole number"),
+        (lambda: ff.run("onedof-sine", "nope:Thing"), r"^strategy = nope:Thing: cannot import nope"),
+        (lambda: ff.run("onedof-sine", "io-ic", magnitude_n=5000.0), r"^values: .*force_limit_n"),
+        (lambda: ff.run("onedof-sine", "io-ic", stiffness=1.0), r"^stiffness=1.0: not one scenario key"),
+        (lambda: ff.run_many("onedof-sine", "io-ic", jobs=0), r"^jobs = 0"),
+        (lambda: ff.run_study("onedof-paper-choices", "io-ic", samples=1), r"^samples = 1 is out of range"),
+    ]
+    (tmp_path / "file").write_text("")
+    cases.append((lambda: ff.run("onedof-sine", "io-ic", SHORT, out=tmp_path / "file"), r"^out = .*a file, where a folder"))
+    for call, pattern in cases:
+        with pytest.raises(ValueError) as err:
+            call()
+        assert re.search(pattern, str(err.value)) and "\n" not in str(err.value), str(err.value)
+        assert "--" not in str(err.value), str(err.value)
+
+
+def test_a_spawned_script_without_the_main_guard_is_refused_naming_it(tmp_path):
+    script = tmp_path / "unguarded.py"
+    script.write_text("import fuzzy_foaic as ff\n"
+                      "ff.run_many('onedof-sine', 'io-ic', {'timing.duration_s': 0.2, 'timing.contact_stage_s': 0.1},"
+                      " seeds=[0, 1], jobs=2)\n")
+    env = {**os.environ, "FUZZY_FOAIC_START_METHOD": "spawn", "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=SAFETY_S, env=env)
+    assert proc.returncode != 0 and 'if __name__ == "__main__":' in proc.stderr.splitlines()[-1], proc.stderr
+
+
+def test_the_walkthrough_runs_and_draws_its_figure(tmp_path, monkeypatch):
+    text = (ROOT / "docs" / "python.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 4
+    monkeypatch.chdir(tmp_path)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    namespace: dict = {"__name__": "__main__"}
+    try:
+        for block in blocks:
+            exec(compile(block, str(ROOT / "docs" / "python.md"), "exec"), namespace)
+    finally:
+        from fuzzy_foaic.control import registry
+
+        registry._REGISTRY.pop("pi-force", None)
+    assert (tmp_path / "forces.png").stat().st_size > 1000
+    assert (tmp_path / "results" / "python" / "results.json").is_file()
