@@ -113,3 +113,31 @@ def test_the_walkthrough_runs_and_draws_its_figure(tmp_path, monkeypatch):
         registry._REGISTRY.pop("pi-force", None)
     assert (tmp_path / "forces.png").stat().st_size > 1000
     assert (tmp_path / "results" / "python" / "results.json").is_file()
+
+
+def test_many_runs_in_lockstep_and_on_workers_equal_one_after_the_other():
+    one = ff.run_many("onedof-sine", ["io-aic", "fo-aic"], SHORT, seeds=[0, np.int32(1)])
+    batch = ff.run_many("onedof-sine", ["io-aic", "fo-aic"], SHORT, seeds=[0, 1], engine="batch", jobs=2)
+    assert [r.label for r in one] == [r.label for r in batch] and len(one) == 4
+    for a, b in zip(one, batch):
+        assert a.scenario.seed == b.scenario.seed
+        assert np.allclose(a.f_e, b.f_e, rtol=0, atol=1e-9)  # docs/batch.md: equal up to the last bits
+
+
+def test_a_shipped_study_by_name_into_a_table(tmp_path):
+    study = ff.run_study("puma560-uncertainty", "io-aic", {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1},
+                         samples=2, out=tmp_path / "study")
+    df = study.to_pandas()
+    assert len(df) == 2 and set(df["strategy"]) == {"io-aic"} and (tmp_path / "study" / "study.parquet").is_file()
+    assert study.summary and study.plot("rms_error_pct").axes
+
+
+def test_a_tuning_returns_its_best_parameters_and_trials(tmp_path):
+    out = tmp_path / "tuning" / "io-ic"
+    tuning = ff.run_tuning("io-ic", "onedof-constant", ["onedof-sine"], budget=2, values=SHORT, out=out)
+    trials = tuning.to_pandas()
+    assert list(trials["number"]) == [0, 1] and (out / "io-ic.toml").is_file()
+    best = trials.loc[trials["objective"].idxmin()]
+    assert tuning.best["io-ic"]["impedance.stiffness"] == best["impedance.stiffness"]
+    with pytest.raises(ValueError, match=r"^budget = 0: expected a whole number"):
+        ff.run_tuning("io-ic", "onedof-constant", "onedof-sine", budget=0)

@@ -19,6 +19,7 @@ from typing import Any
 
 from ..bench.batch import run_lockstep
 from ..bench.loop import RunSpec, expand_runs
+from ..bench.pool import _pool
 from ..bench.results import environment_metadata, lock_output, write_results
 from ..bench.runner import check_plan, lockstep_batches, record_of
 from ..bench.runner import run_many as run_many_engine
@@ -146,8 +147,15 @@ def _execute(specs: list[RunSpec], jobs: int, engine: str):
     if engine == "run":
         return run_many_engine(specs, jobs)
     out: list = [None] * len(specs)
-    for idx in lockstep_batches(specs, jobs):
-        for i, r in zip(idx, run_lockstep([specs[i] for i in idx])):
+    batches = lockstep_batches(specs, jobs)
+    groups = [[specs[i] for i in idx] for idx in batches]
+    if jobs <= 1 or len(batches) <= 1:
+        done = map(run_lockstep, groups)
+    else:
+        with _pool(min(jobs, len(batches))) as pool:
+            done = list(pool.map(run_lockstep, groups))
+    for idx, results in zip(batches, done):
+        for i, r in zip(idx, results):
             out[i] = r
     return out
 

@@ -59,8 +59,15 @@ def _figure(ax):
 class RunResult:
     """One run: its traces as arrays, its metrics, and everything it was run with.
 
-    ``result["f_e"]`` (or ``result.traces["f_e"]``) is a trace; :data:`TRACE_UNITS` lists the
-    loop's, ``result.signals`` the strategy's own. The metrics (:data:`fuzzy_foaic.bench.METRIC_NAMES`)
+    ``result["f_e"]`` (or ``result.traces["f_e"]``) is a trace, a ``(n,)`` float64 array with one
+    value per control period reached: ``t`` [s], ``f_e`` (the true normal contact force), ``f_obs``
+    (what the controller sees), ``f_d`` (desired) and ``force_error = f_d - f_e`` [N], ``k_e`` [N/m]
+    (the surface stiffness), ``x`` and ``x_c`` (the tip and the commanded tip along the normal from
+    the true surface, > 0 penetrating) and ``u`` (the strategy's offset) [m] (:data:`TRACE_UNITS`),
+    and the strategy's own, named in ``result.signals``. The fields: ``label``, ``strategy``,
+    ``spec``, ``scenario``, ``traces``, ``metrics``, ``parameters`` (every parameter the strategy was
+    built with), ``stop_reason``, ``signals``, ``record`` (as ``results.json`` holds it) and
+    ``engine_result``. The metrics (:data:`fuzzy_foaic.bench.METRIC_NAMES`)
     are over the TRUE contact force: ``contact_time_s`` [s], ``peak_force_n`` [N], ``overshoot_pct``
     [%] (the contact stage's peak over ``f_d``), ``overshoot_settled_pct`` [%], ``settling_time_s``
     [s] (2 % band; ``None`` when not settled), ``rms_error_n``, ``max_abs_error_n`` [N],
