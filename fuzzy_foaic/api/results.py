@@ -2,8 +2,8 @@
 
 Every trace is a 1-D ``numpy.ndarray`` of ``float64``, one value per control period the run
 reached (shape ``(n,)``, ``n <= duration_s / period_s + 1``; a run stopped early is shorter), in SI
-units: :data:`TRACE_UNITS`. ``to_pandas()`` needs pandas (installed with this package's
-dependencies' test environment, not required by it: an :class:`ImportError` naming it otherwise);
+units: :data:`TRACE_UNITS`. ``to_pandas()`` needs pandas (installed with SALib, a dependency; an
+:class:`ImportError` naming it where it is missing);
 ``plot()`` needs matplotlib (a dependency) and returns the :class:`matplotlib.figure.Figure`.
 """
 
