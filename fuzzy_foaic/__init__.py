@@ -42,3 +42,8 @@ def __getattr__(name: str):
 
         return getattr(api, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The module's names and the lazily imported public ones (for completion in a notebook)."""
+    return sorted({*globals(), *__all__})
