@@ -141,3 +141,33 @@ def test_a_tuning_returns_its_best_parameters_and_trials(tmp_path):
     assert tuning.best["io-ic"]["impedance.stiffness"] == best["impedance.stiffness"]
     with pytest.raises(ValueError, match=r"^budget = 0: expected a whole number"):
         ff.run_tuning("io-ic", "onedof-constant", "onedof-sine", budget=0)
+
+
+def test_a_strategys_own_parameters_by_params():
+    r = ff.run("onedof-sine", Gain, SHORT, params={"kp": 1e-5})
+    assert r.parameters == {"kp": 1e-5} and r.scenario.overrides["strategy.gain.kp"] == 1e-5
+    alpha = ff.run("onedof-sine", "fo-aic", SHORT, params={"fractional": {"alpha": 1.5}})
+    assert alpha.parameters["fractional"]["alpha"] == 1.5
+    with pytest.raises(ValueError, match=r"^strategy.fo-aic.fractional.alpha = 5.0 is out of range"):
+        ff.run("onedof-sine", "fo-aic", SHORT, params={"fractional": {"alpha": 5.0}})
+
+
+def test_an_evaluation_names_what_is_missing(tmp_path):
+    with pytest.raises(ValueError, match=r"^strategy = None: give a strategy to evaluate, or builtins=True"):
+        ff.run_evaluation(out=tmp_path)
+    with pytest.raises(ValueError, match=r"^strategy = 'io-ic': a built-in; .* builtins=True"):
+        ff.run_evaluation("io-ic", protocol="smoke", out=tmp_path)
+
+
+@pytest.mark.slow
+def test_an_evaluation_of_a_class_beside_the_builtins(tmp_path, monkeypatch):
+    """The smoke protocol (tiny; its numbers say nothing of a controller): the built-ins' results
+    once, then the example plug-in's class against them, into a folder created on the way."""
+    monkeypatch.syspath_prepend(str(ROOT / "examples" / "pi_force_control"))
+    from pi_force_control import PIForceControl
+
+    out = tmp_path / "evaluate" / "smoke"
+    builtins = ff.run_evaluation(builtins=True, protocol="smoke", out=out)
+    assert set(builtins.scorecard["strategies"]) == set(ff.api.calls.builtin_names())
+    card = ff.run_evaluation(PIForceControl, protocol="smoke", out=out)
+    assert card.scorecard["evaluated"] == ["pi"] and "pi" in card.sentences and (out / "scorecard.json").is_file()

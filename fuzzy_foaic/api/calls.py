@@ -23,7 +23,7 @@ from ..bench.pool import _pool
 from ..bench.results import environment_metadata, lock_output, write_results
 from ..bench.runner import check_plan, lockstep_batches, record_of
 from ..bench.runner import run_many as run_many_engine
-from ..control.registry import provenance
+from ..control.registry import builtin_names, provenance, resolve
 from ..scenario import Scenario
 from .inputs import (
     ApiError,
@@ -57,6 +57,7 @@ def run(
     strategy: Any = "fuzzy-fo-aic",
     values: Mapping[str, Any] | None = None,
     *,
+    params: Mapping[str, Any] | None = None,
     seed: Any = None,
     out: Any = None,
     **keywords: Any,
@@ -70,6 +71,8 @@ def run(
             factory function ``(period_s, **params) -> strategy``.
         values: dotted scenario keys to change (``{"timing.duration_s": 2.0}``, a strategy's own
             ``{"strategy.<name>.<key>": v}``); validated as loading a file validates them.
+        params: the strategy's own parameters (``{"kp": 1e-5}``: its ``[strategy.<name>]`` table,
+            validated against its ``Params``; the built-ins' shared groups as ``"fractional.alpha"``).
         seed: the scenario's seed (``scenario.seed``: the sensor noise), a whole number in
             ``[0, 2**32 - 1]`` (NumPy integers too).
         out: a folder (created where missing) for ``results.json``, ``results.csv`` and ``table.md``.
@@ -78,9 +81,20 @@ def run(
     Deterministic: the same arguments give the same traces and metrics."""
     with python_words():
         strategy = strategy_spec(strategy, "strategy")
+        values = _with_params(strategy, values, params)
     runs = run_many([scenario], [strategy], values, seeds=None if seed is None else [seed], out=out,
                     _function="run", **keywords)
     return runs.runs[0]
+
+
+def _with_params(spec: str, values: Mapping[str, Any] | None, params: Mapping[str, Any] | None) -> Mapping | None:
+    """``values`` with the strategy's ``params`` as its ``strategy.<name>.<key>`` keys."""
+    if params is None:
+        return values
+    if not isinstance(params, Mapping):
+        raise ApiError(f"params = {params!r}: expected a mapping of the strategy's parameters, e.g. {{'kp': 1e-5}}")
+    name = resolve(spec).name
+    return {**(values or {}), **{f"strategy.{name}.{k}": v for k, v in params.items()}}
 
 
 def run_many(
@@ -271,7 +285,11 @@ def run_evaluation(
     with python_words():
         jobs = as_int(jobs, "jobs", 1, 256)
         check_main_guard("run_evaluation", jobs)
+        if strategy is None and not builtins:
+            raise ApiError("strategy = None: give a strategy to evaluate, or builtins=True for the built-ins' results")
         specs = [] if strategy is None else [strategy if isinstance(strategy, str) else strategy_spec(strategy)]
+        if specs and not Path(specs[0]).is_dir() and resolve(specs[0]).name in builtin_names():
+            raise ApiError(f"strategy = {specs[0]!r}: a built-in; the built-ins' results come with builtins=True")
         folder = out_folder("results/evaluate" if out is None else out)
         args = argparse.Namespace(strategies=specs, protocol=str(protocol), builtins=bool(builtins),
                                   baseline=None if baseline is None else str(as_path(baseline, "baseline")),

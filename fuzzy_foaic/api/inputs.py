@@ -24,6 +24,7 @@ from typing import Any
 
 from ..bench.lookup import resolve_scenario
 from ..bench.pool import START_METHOD_ENV
+from ..bench.results import OutputError
 from ..control.registry import StrategyError, check_factory, register, resolve
 from ..scenario import Scenario, ScenarioError, load_scenario, validate_scenario
 from ..scenario.schema import _TABLES
@@ -44,7 +45,7 @@ def python_words() -> Iterator[None]:
     again with the argument's name (``strategy = X``, ``samples``), the same exception otherwise."""
     try:
         yield
-    except (ScenarioError, StrategyError, ApiError) as exc:
+    except (ScenarioError, StrategyError, ApiError, OutputError) as exc:
         if exc.args and isinstance(exc.args[0], str):
             text = re.sub(r"(?<![\w-])--strategy (\S+?):", r"strategy = \1:", exc.args[0])
             text = _FLAG.sub(lambda m: _RENAMED.get(m.group(1), m.group(1).replace("-", "_")), text)
