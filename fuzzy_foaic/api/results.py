@@ -72,8 +72,8 @@ class RunResult:
     [%] (the contact stage's peak over ``f_d``), ``overshoot_settled_pct`` [%], ``settling_time_s``
     [s] (2 % band; ``None`` when not settled), ``rms_error_n``, ``max_abs_error_n`` [N],
     ``rms_error_pct``, ``max_error_pct`` [%], ``contact_lost_s`` [s], ``stable`` (bool),
-    ``wall_time_s`` [s] and ``real_time_factor`` [1], and for the arms ``path_error_rms_m`` [m] and
-    ``tool_axis_error_rms_deg`` [deg]."""
+    ``wall_time_s`` [s] and ``real_time_factor`` [1], the force guard's ``guard_trips`` [1] and
+    ``guarded_s`` [s], and for the arms ``path_error_rms_m`` [m] and ``tool_axis_error_rms_deg`` [deg]."""
 
     label: str
     """The run's label in tables (the strategy's name, or ``name[key=value]`` for a sweep's run)."""
