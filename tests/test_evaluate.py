@@ -42,6 +42,7 @@ def smoke(tmp_path_factory):
     out = tmp_path_factory.mktemp("smoke") / "eval"
     proc = _cli("evaluate", EXAMPLE, "--builtins", "--protocol", "smoke", "--jobs", "2", "--out", out, *FAST)
     assert proc.returncode == 0, proc.stderr
+    (out.parent / "stderr.txt").write_text(proc.stderr)  # not a terminal: the progress lines, no bars
     return out, json.loads((out / "scorecard.json").read_text())
 
 
@@ -80,7 +81,10 @@ def test_smoke_scorecard_holds_every_strategy_and_the_protocol_identity(smoke):
         if agg["n"] >= 2:
             lo, hi = agg["iqm_ci"]
             assert f"interquartile mean of {agg['iqm']:.3g} (95 % interval {lo:.3g} to {hi:.3g}" in text
-        assert "95 % interval" in text  # against the best built-in, at least
+        if card["ranking"][m]:
+            assert "95 % interval" in text  # against the best built-in, at least
+        else:  # no strategy has a value: no rank, no comparison, and it says so
+            assert "no values" in text and "rank 1" not in text
     assert card["strategies"]["pi"]["metrics"]["rms_error_pct"]["n"] == 4  # tracking is always measured
     pi = card["strategies"]["pi"]
     assert set(pi["tuned"]["params"]) == {"kp", "ki"} and pi["tuned"]["trials"] == 4
@@ -363,3 +367,240 @@ def test_cli_refuses_bad_input_before_running(tmp_path, capsys):
     status, err = _main(capsys, "evaluate", project, "--protocol", "smoke", "--out", tmp_path / "o")
     assert status == 2 and err.count("\n") == 1 and "exactly one entry point" in err and "(found 0)" in err
     assert not (tmp_path / "o").exists()
+
+
+# ----------------------------------------------------------------------------- scorecards that cannot mislead
+
+
+def test_scorecard_and_results_record_where_each_controller_comes_from(smoke):
+    """``strategy_source`` as ``bench`` records it: the built-ins by this package's version, the
+    plug-in by its distribution or by its module file and that file's sha256."""
+    import hashlib
+
+    import fuzzy_foaic
+
+    out, card = smoke
+    for b in BUILTINS:
+        want = {"source": "builtin", "distribution": "fuzzy_foaic", "version": fuzzy_foaic.__version__}
+        assert card["strategies"][b]["strategy_source"] == want
+        assert json.loads((out / "strategies" / f"{b}.json").read_text())["strategy_source"] == want
+    pi = card["strategies"]["pi"]["strategy_source"]
+    assert pi == json.loads((out / "strategies" / "pi.json").read_text())["strategy_source"]
+    if "sha256" in pi:  # a module of one's own: its file and content
+        module = EXAMPLE / "pi_force_control" / "__init__.py"
+        assert Path(pi["file"]).resolve() == module.resolve()
+        assert pi["sha256"] == hashlib.sha256(module.read_bytes()).hexdigest()
+    else:  # the example installed: its distribution
+        assert pi["distribution"] == "pi-force-control"
+
+
+def test_leaderboard_refuses_two_controllers_under_one_name(smoke, tmp_path, capsys):
+    out, card = smoke
+    other = json.loads((out / "scorecard.json").read_text())
+    other["strategies"]["pi"]["strategy_source"] = {"source": "module:attr", "spec": "x:PI", "module": "x",
+                                                    "file": "/elsewhere/x.py", "sha256": "ab" * 32}
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    for order in ((out, tmp_path / "other.json"), (tmp_path / "other.json", out)):
+        status, err = _main(capsys, "leaderboard", *order, "--out", tmp_path / "board")
+        assert status == 2 and err.count("\n") == 1, err
+        assert "'pi' names two different controllers" in err and "/elsewhere/x.py (sha256 abababababab)" in err
+        src = card["strategies"]["pi"]["strategy_source"]
+        assert (src.get("distribution") or src["file"]) in err
+    assert not (tmp_path / "board").exists()
+
+
+def _result(name: str, values: dict[str, list], failed: list[bool], builtin: bool) -> dict:
+    """A strategy's result as ``evaluate`` writes it, from per-sample values (``None``: no value)."""
+    from fuzzy_foaic.study.stats import aggregate, failure_rate
+
+    n = len(failed)
+    records = [{"sample": i, **{m: v[i] for m, v in values.items()}, "failed": failed[i],
+                "stable": not failed[i], "stop_reason": "completed"} for i in range(n)]
+    return {"spec": name, "builtin": builtin, "strategy_source": {"source": "builtin"},
+            "tuning": {"best": {"params": {}, "number": 0, "objective": 1.0}, "defaults": {},
+                       "default_objective": 1.0, "trials": 1},
+            "test": {"sampler": "sobol", "samples": n, "varied": ["a"], "records": records,
+                     "failures": failure_rate(failed),
+                     "metrics": {m: aggregate([x for x in v if x is not None]) for m, v in values.items()}}}
+
+
+def _synthetic(order):
+    """Four strategies on 4 samples: ``dead`` fails every run (with overshoot 0, as a controller
+    that never touches the surface reads), nobody has a settling time, ``a`` and ``io-ic`` tie."""
+    none = [None] * 4
+    spec = {
+        "a": ({"rms_error_pct": [2.0, 3.0, 4.0, 5.0], "overshoot_pct": [5.0, 6.0, 7.0, 8.0],
+               "settling_time_s": none}, [False] * 4, False),
+        "dead": ({"rms_error_pct": [100.0] * 4, "overshoot_pct": [0.0] * 4, "settling_time_s": none}, [True] * 4,
+                 False),
+        "io-ic": ({"rms_error_pct": [2.0, 3.0, 4.0, 5.0], "overshoot_pct": [1.0, 2.0, 3.0, 4.0],
+                   "settling_time_s": none}, [False] * 4, True),
+        "fo-ic": ({"rms_error_pct": [9.0, 9.5, 10.0, 11.0], "overshoot_pct": [2.0, 3.0, 4.0, 5.0],
+                   "settling_time_s": none}, [False, False, False, True], True),
+    }
+    return {n: _result(n, *spec[n]) for n in order}
+
+
+SETTINGS = {"score": {"metrics": ["rms_error_pct", "overshoot_pct", "settling_time_s"], "rank_by": "rms_error_pct"},
+            "tuning": {"budget": 1, "objective": "rms_error_pct"}}
+
+
+def _card(order):
+    from fuzzy_foaic.evaluate.scorecard import build
+
+    ident = {"name": "t", "version": "1", "hash": "0" * 64, "code": {"sha256": "0" * 64}}
+    results = _synthetic(order)
+    return build(ident, SETTINGS, results, [n for n in order if not results[n]["builtin"]])
+
+
+def test_a_strategy_whose_runs_all_failed_ranks_last_on_every_metric():
+    card = _card(["a", "dead", "io-ic", "fo-ic"])
+    for m in ("rms_error_pct", "overshoot_pct"):
+        assert card["ranks"][m]["dead"] == 4 and card["ranking"][m][-1] == "dead"
+    assert card["ranks"]["overshoot_pct"]["io-ic"] == 1  # the IQM of 0 of "dead" does not rank it first
+    assert card["ranks"]["rms_error_pct"]["a"] == card["ranks"]["rms_error_pct"]["io-ic"] == 1  # a tie shares
+    assert "every test run failed" in card["sentences"]["dead"]["overshoot_pct"]
+    assert "rank 4 of 4" in card["sentences"]["dead"]["overshoot_pct"]
+    assert "rank 1 of 4 (tied)" in card["sentences"]["a"]["rms_error_pct"]
+
+
+def test_a_metric_without_values_ranks_nobody_and_says_no_values():
+    card = _card(["a", "dead", "io-ic", "fo-ic"])
+    assert card["ranking"]["settling_time_s"] == []
+    assert set(card["ranks"]["settling_time_s"].values()) == {None}
+    for n in ("a", "dead"):
+        text = card["sentences"][n]["settling_time_s"]
+        assert "no values" in text and "rank" not in text.replace("no rank", "")
+
+
+def test_ranks_and_mean_ranks_do_not_depend_on_the_order_of_the_arguments():
+    """A permutation test: every order of the strategies within one scorecard, and every order of
+    the scorecards given to the leaderboard, gives the same ranks, mean ranks and order."""
+    import itertools
+
+    from fuzzy_foaic.evaluate.leaderboard import merge
+
+    names = ["a", "dead", "io-ic", "fo-ic"]
+    base = _card(names)
+    for perm in itertools.permutations(names):
+        assert _card(list(perm))["ranks"] == base["ranks"]
+    split = [_card(["a", "io-ic"]), _card(["dead", "fo-ic", "io-ic"]), _card(["fo-ic"])]
+    boards = [merge([(str(i), split[i]) for i in perm]) for perm in itertools.permutations(range(3))]
+    for b in boards:
+        assert b["order"] == boards[0]["order"]
+        assert {n: (s["ranks"], s["mean_rank"]) for n, s in b["strategies"].items()} == \
+            {n: (s["ranks"], s["mean_rank"]) for n, s in boards[0]["strategies"].items()}
+    s = boards[0]["strategies"]  # metrics without values do not count in the mean rank
+    assert s["io-ic"]["mean_rank"] == (1 + 1) / 2 and s["dead"]["mean_rank"] == 4.0
+    assert boards[0]["order"][-1] == "dead"
+
+
+def test_rates_and_numbers_have_one_format(smoke):
+    import re
+
+    from fuzzy_foaic.evaluate.render import tables
+    from fuzzy_foaic.evaluate.scorecard import num
+
+    _, card = smoke
+    rate = r"\d+ % \[\d+ %, \d+ %\]"
+    for title, _, _header, rows in tables(card):
+        for row in rows:
+            assert not any("e+" in c for c in row), row  # no 1e+02 for 100
+            if title.startswith("Interquartile"):
+                assert re.fullmatch(r"\d+/\d+ failed: " + rate, row[-1]), row[-1]
+            if title.startswith("P("):
+                assert all(re.fullmatch(rate, c) for c in row[1:]), row
+    assert [num(v) for v in (99.96, 100.0, 1234.5, 0.5, 3e7)] == ["100", "100", "1230", "0.5", "3e+07"]
+
+
+def test_a_protocol_is_shown_once_by_name_and_version(smoke):
+    from fuzzy_foaic.evaluate.protocol import short
+
+    v1 = identity(load_protocol(protocol_path("v1")))
+    assert short(v1) == f"v1 (hash {v1['hash'][:12]})"
+    out, card = smoke
+    assert short(card["protocol"]).startswith("smoke v1 (hash")
+    for f in ("scorecard.md", "scorecard.html"):
+        text = (out / f).read_text()
+        assert "smoke v1" in text and "version 1" not in text
+
+
+def test_figures_have_captions_and_empty_panels_say_no_values(smoke, tmp_path, monkeypatch):
+    from fuzzy_foaic.evaluate import render
+
+    out, card = smoke
+    md, page = (out / "scorecard.md").read_text(), (out / "scorecard.html").read_text()
+    for f in render.FIGURES:
+        assert render.CAPTIONS[f] in md and f"<figcaption>{render.CAPTIONS[f]}</figcaption>" in page
+    empty = []
+    monkeypatch.setattr(render, "_no_values", lambda ax: empty.append(ax.get_title() or ax.get_xlabel()))
+    render.write_figures(tmp_path, _card(["a", "dead", "io-ic", "fo-ic"]))
+    assert empty == ["settling_time_s", "tau (settling_time_s)"]  # the one metric without values, in both figures
+
+
+def test_progress_prints_one_line_per_stage_and_strategy_off_a_terminal(smoke):
+    out, _ = smoke
+    lines = (out.parent / "stderr.txt").read_text().splitlines()
+    for n in ("pi", *BUILTINS):
+        for stage in ("tuning (4 trials on 1 training scenario)", "testing (4 held-out samples)", "done ("):
+            assert sum(line.startswith(f"evaluate: {n}: {stage}") for line in lines) == 1, (n, stage)
+    assert not any("\r" in line or "it/s" in line for line in lines)  # no bars off a terminal
+
+
+def test_tuned_values_are_a_parameters_file_for_run_and_bench(smoke, in_process, tmp_path, capsys):
+    from fuzzy_foaic.tune.fragment import params_as_sets
+
+    out, card = smoke
+    path = out / "strategies" / "pi" / "tuned.toml"
+    sets = sorted(params_as_sets(str(path)))
+    assert sets == sorted(f"strategy.pi.{k}={v!r}" for k, v in card["strategies"]["pi"]["tuned"]["params"].items())
+    status, err = _main(capsys, "run", SMOKE / "train-constant.toml", "--strategy", in_process, "--params", path,
+                        "--out", tmp_path / "run")
+    assert status == 0, err
+    record = json.loads((tmp_path / "run" / "results.json").read_text())["runs"][0]
+    for k, v in card["strategies"]["pi"]["tuned"]["params"].items():
+        assert record["strategy_parameters"][k] == v
+
+
+def test_errors_name_evaluates_own_arguments(tmp_path, capsys):
+    status, err = _main(capsys, "evaluate", "nosuch_module_xyz:Law", "--protocol", "smoke", "--out", tmp_path / "o")
+    assert status == 2 and err.count("\n") == 1
+    assert err.startswith("error: STRATEGY nosuch_module_xyz:Law: cannot import") and "--strategy" not in err
+    status, err = _main(capsys, "evaluate", "nosuch", "--protocol", "smoke", "--out", tmp_path / "o")
+    assert status == 2 and err.startswith("error: STRATEGY nosuch is not known") and "--strategy" not in err
+    law = tmp_path / "untunable_law.py"  # a strategy whose Params declares no search range
+    law.write_text((EXAMPLE / "pi_force_control" / "__init__.py").read_text()
+                   .replace(', search=(1e-6, 1e-3, "log")', "").replace(', search=(1e-4, 1e-1, "log")', ""))
+    sys.path.insert(0, str(tmp_path))
+    try:
+        status, err = _main(capsys, "evaluate", "untunable_law:PIForceControl", "--protocol", "smoke",
+                            "--out", tmp_path / "o")
+    finally:
+        sys.path.remove(str(tmp_path))
+        sys.modules.pop("untunable_law", None)
+    assert status == 2 and err.count("\n") == 1
+    assert err.startswith("error: STRATEGY untunable_law:PIForceControl: its Params declares no search range")
+    assert "docs/protocol.md" in err
+    status, err = _main(capsys, "evaluate", "--builtins", "--protocol", "smoke", "--backend", "warp", "--engine", "run",
+                        "--out", tmp_path / "o")
+    assert status == 2 and err.count("\n") == 1 and "--backend warp" in err
+    status, err = _main(capsys, "evaluate", "--builtins", "--protocol", "smoke", "--device", "cpu",
+                        "--out", tmp_path / "o")
+    assert status == 2 and err == "error: --device cpu: only with --backend warp\n"
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_suggested_command_names_the_protocol_as_given(smoke, in_process, tmp_path, capsys):
+    """A protocol given by its path is suggested by that path (its name would not resolve)."""
+    out, _ = smoke
+    copy = _copy_protocol(tmp_path)
+    renamed = copy.with_name("mine.toml")
+    renamed.write_text(copy.read_text().replace('name = "smoke"', 'name = "mine"'))
+    _forge(out, tmp_path / "old")
+    status, err = _main(capsys, "evaluate", EXAMPLE, "--protocol", renamed, "--baseline", tmp_path / "old",
+                        "--out", tmp_path / "o")
+    assert status == 2 and err.count("\n") == 1
+    assert f"--protocol {renamed} --out" in err
+    suggested = err.split("rerun ", 1)[1].split()
+    assert suggested[:4] == ["fuzzy-foaic", "evaluate", "--builtins", "--protocol"]
+    assert load_protocol(protocol_path(suggested[4])).name == "mine"  # the suggested protocol resolves

@@ -1,5 +1,6 @@
 """``fuzzy-foaic evaluate STRATEGY [...] [--protocol NAME] [--builtins] [--baseline DIR]
-[--executor local|ray] [--address ADDR] [--jobs N] [--engine batch|run] [--out DIR] [--resume]`` and
+[--executor local|ray] [--address ADDR] [--jobs N] [--engine batch|run] [--backend mujoco|warp]
+[--device cpu|cuda] [--out DIR] [--resume]`` and
 ``fuzzy-foaic leaderboard DIR [DIR ...] [--out DIR]``."""
 
 from __future__ import annotations
@@ -10,10 +11,10 @@ import sys
 import time
 from pathlib import Path
 
-from .._options import folder_option, jobs_option
+from .._options import add_backend_options, backend_option, folder_option, jobs_option
 from ..bench.results import OutputError, ensure_writable, lock_output, write_atomic
 from ..bench.runner import default_jobs, max_jobs
-from ..control.registry import builtin_names, resolve
+from ..control.registry import StrategyError, builtin_names, resolve
 from ..scenario import ScenarioError
 
 DEFAULT_OUT = "results/evaluate"
@@ -60,6 +61,7 @@ def add_evaluate_parsers(subparsers) -> None:
     p.add_argument("--engine", choices=("batch", "run"), default="batch",
                    help="batch: a batch's runs in lockstep (default; faster on the arms); run: one run after the "
                    "other (faster for a few short 1-DOF runs); the same numbers")
+    add_backend_options(p)
     p.add_argument("--out", type=folder_option, default=DEFAULT_OUT, metavar="DIR",
                    help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument("--resume", action="store_true",
@@ -78,7 +80,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     from ..tune.tuner import Executor
     from .protocol import identity, load_protocol, protocol_path, short
     from .render import markdown, write_figures, write_html
-    from .runner import claim_folder, read_result, run_protocol
+    from .runner import check_strategies, claim_folder, read_result, run_protocol
     from .scorecard import build
 
     start = time.perf_counter()
@@ -86,11 +88,15 @@ def evaluate_command(args: argparse.Namespace) -> int:
         raise ScenarioError("--address: only with --executor ray")
     if not args.strategies and not args.builtins:
         raise ScenarioError("evaluate: give a STRATEGY to evaluate, or --builtins to compute the built-ins' results")
+    backend = backend_option(args)
     builtins = builtin_names()
     args.strategies = [plugin_folder(s) for s in args.strategies]
     names = []
     for spec in args.strategies:
-        name = resolve(spec).name
+        try:
+            name = resolve(spec).name
+        except StrategyError as exc:
+            raise as_argument(exc, spec) from None
         if name in builtins:
             raise ScenarioError(f"STRATEGY {spec}: a built-in; the built-ins' results come with --builtins")
         if name in names:
@@ -99,6 +105,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if args.builtins and args.baseline:
         raise ScenarioError("--baseline: not with --builtins (the built-ins are computed into --out)")
     protocol = load_protocol(protocol_path(args.protocol))
+    check_strategies(protocol, list(args.strategies))  # a STRATEGY that cannot be evaluated: before all
     ident = identity(protocol)
     out_dir = ensure_writable(Path(args.out))
     try:
@@ -108,7 +115,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
             if not args.builtins:
                 where = Path(args.baseline) if args.baseline else out_dir
                 option = "--baseline" if args.baseline else "--out"
-                baseline = {b: read_result(where, b, ident, option) for b in builtins}
+                baseline = {b: read_result(where, b, ident, option, args.protocol) for b in builtins}
                 missing = [b for b, r in baseline.items() if r is None]
                 if missing:
                     raise ScenarioError(
@@ -117,11 +124,14 @@ def evaluate_command(args: argparse.Namespace) -> int:
                         f"{args.protocol} --out {where}"
                     )
             claim_folder(out_dir, ident)
-            with Executor(args.executor, args.jobs, args.address, args.engine) as ex:
+            _warp_note(backend)
+            bars = sys.stderr.isatty()
+            with Executor(args.executor, args.jobs, args.address, args.engine, backend) as ex:
                 results = run_protocol(protocol, ident, list(args.strategies), out_dir, ex, args.resume,
-                                       on_done=_progress)
+                                       on_stage=_progress, progress=bars)
                 if args.builtins:
-                    baseline = run_protocol(protocol, ident, builtins, out_dir, ex, args.resume, on_done=_progress)
+                    baseline = run_protocol(protocol, ident, builtins, out_dir, ex, args.resume, on_stage=_progress,
+                                            progress=bars)
             results.update(baseline)
             evaluated = names or builtins
             card = build(ident, protocol.settings_doc(), results, evaluated)
@@ -170,9 +180,37 @@ def plugin_folder(spec: str) -> str:
     return next(iter(eps.values())).replace(" ", "")
 
 
-def _progress(name: str) -> None:
-    if sys.stderr.isatty():
-        print(f"  {name}: done", file=sys.stderr)
+def as_argument(exc: StrategyError, spec: str) -> StrategyError:
+    """``exc`` worded for ``evaluate``'s own argument (``STRATEGY spec: ...``; it has no ``--strategy``)."""
+    text = str(exc)
+    for old in (f"--strategy {spec}", f"strategy = {spec!r}"):
+        if text.startswith(old):
+            text = f"STRATEGY {spec}" + text[len(old):]
+            break
+    else:
+        if not text.startswith("STRATEGY "):
+            text = f"STRATEGY {spec}: {text}"
+    exc.args = (text,)
+    return exc
+
+
+def _progress(name: str, stage: str, detail: str) -> None:
+    """One line per stage and strategy on stderr, a terminal or not (the bars come on a terminal only)."""
+    words = {"tuning": "tuning", "test": "testing", "done": "done", "kept": "kept"}[stage]
+    print(f"evaluate: {name}: {words} ({detail})", file=sys.stderr, flush=True)
+
+
+def _warp_note(backend: str) -> None:
+    """Say that MuJoCo Warp compiles its kernels when its cache (``WARP_CACHE_PATH``) looks cold."""
+    import os
+
+    if not backend.startswith("warp"):
+        return
+    cache = os.environ.get("WARP_CACHE_PATH")
+    if cache and Path(cache).is_dir() and any(Path(cache).iterdir()):
+        return
+    print(f"evaluate: --backend {backend}: compiling MuJoCo Warp's kernels on first use (1 to 3 minutes per "
+          "model on the CPU, once; then cached in WARP_CACHE_PATH)", file=sys.stderr, flush=True)
 
 
 def leaderboard_command(args: argparse.Namespace) -> int:

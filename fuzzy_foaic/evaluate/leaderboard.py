@@ -5,14 +5,13 @@ protocols (another hash: another protocol file or code) are refused."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from ..bench.results import OutputError, write_atomic
 from ..scenario import ScenarioError
 from .protocol import short
-from .render import iqm_cell, page
-from .scorecard import FORMAT
+from .render import failures_cell, iqm_cell, page
+from .scorecard import FORMAT, all_failed, ranks
 
 
 def read_scorecard(where: str) -> tuple[Path, dict]:
@@ -30,10 +29,22 @@ def read_scorecard(where: str) -> tuple[Path, dict]:
     return path, card
 
 
+def _source(s: dict) -> str:
+    """A controller's source in one phrase: ``distribution version`` or ``file (sha256 0123456789ab)``."""
+    src = s.get("strategy_source") or {}
+    if src.get("distribution"):
+        return f"{src['distribution']} {src.get('version')}"
+    if src.get("file"):
+        return f"{src['file']} (sha256 {str(src.get('sha256'))[:12]})"
+    return json.dumps(src, sort_keys=True)
+
+
 def merge(cards: list[tuple[str, dict]]) -> dict:
-    """One ranked table from scorecards of the same protocol hash (the first scorecard naming a
-    strategy gives its row): fewer failed test runs first, then the lower IQM of ``rank_by``,
-    then the lower mean rank over the metrics."""
+    """One ranked table from scorecards of the same protocol hash: fewer failed test runs first,
+    then the better rank on ``rank_by``, then the lower mean rank over the metrics. A name that two
+    scorecards give to controllers of different sources (``strategy_source``) is refused; the
+    ranks (:func:`~fuzzy_foaic.evaluate.scorecard.ranks`, ties shared) do not depend on the order
+    of ``cards``."""
     first_where, first = cards[0]
     for where, card in cards[1:]:
         if card["protocol"]["hash"] != first["protocol"]["hash"]:
@@ -46,26 +57,30 @@ def merge(cards: list[tuple[str, dict]]) -> dict:
     rows: dict[str, dict] = {}
     for where, card in cards:
         for name, s in card["strategies"].items():
-            if name not in rows:
-                rows[name] = {"from": where, "builtin": s["builtin"], "metrics": s["metrics"], "failures": s["failures"]}
-
-    def iqm(name, m):
-        v = rows[name]["metrics"][m]["iqm"]
-        return math.inf if v is None else v
-
-    names = list(rows)
-    ranks = {m: {n: i + 1 for i, n in enumerate(sorted(names, key=lambda n: (iqm(n, m), names.index(n))))}
-             for m in metrics}
+            if name in rows:
+                if rows[name]["strategy_source"] != s.get("strategy_source"):
+                    raise ScenarioError(
+                        f"leaderboard: {name!r} names two different controllers: {_source(rows[name])} in "
+                        f"{rows[name]['from']} and {_source(s)} in {where}; rename one of them"
+                    )
+                continue
+            rows[name] = {"from": where, "builtin": s["builtin"], "strategy_source": s.get("strategy_source"),
+                          "metrics": s["metrics"], "failures": s["failures"]}
+    names = sorted(rows)
+    rank = {m: ranks({n: (all_failed(rows[n]["failures"]), rows[n]["metrics"][m]["iqm"]) for n in names})
+            for m in metrics}
     for n in names:
-        rows[n]["ranks"] = {m: ranks[m][n] for m in metrics}
-        rows[n]["mean_rank"] = sum(ranks[m][n] for m in metrics) / len(metrics)
+        rows[n]["ranks"] = {m: rank[m][n] for m in metrics}
+        ranked = [rank[m][n] for m in metrics if rank[m][n] is not None]
+        rows[n]["mean_rank"] = sum(ranked) / len(ranked) if ranked else None
+
     def failed(n):
         f = rows[n]["failures"]
         return f["failed"] / f["n"] if f["n"] else 1.0
 
-    ordered = sorted(names, key=lambda n: (failed(n), ranks[rank_by][n], rows[n]["mean_rank"], n))
-    return {"format": "fuzzy_foaic.leaderboard/1", "protocol": first["protocol"], "rank_by": rank_by,
-            "metrics": metrics, "order": ordered, "strategies": rows}
+    ordered = sorted(names, key=lambda n: (failed(n), rank[rank_by][n] or 0, rows[n]["mean_rank"] or 0, n))
+    return {"format": "fuzzy_foaic.leaderboard/2", "protocol": first["protocol"], "rank_by": rank_by,
+            "metrics": metrics, "order": ordered, "strategies": {n: rows[n] for n in names}}
 
 
 def _table(board: dict) -> tuple[list[str], list[list[str]]]:
@@ -77,14 +92,15 @@ def _table(board: dict) -> tuple[list[str], list[list[str]]]:
         f = r["failures"]
         rows.append([str(i + 1), n, "built-in" if r["builtin"] else "evaluated",
                      *[iqm_cell(r["metrics"][m]) for m in board["metrics"]],
-                     f"{f['failed']}/{f['n']}", f"{r['mean_rank']:.2f}", r["from"]])
+                     failures_cell(f), "-" if r["mean_rank"] is None else f"{r['mean_rank']:.2f}", r["from"]])
     return header, rows
 
 
 def write_leaderboard(out_dir: Path, board: dict) -> list[Path]:
     header, rows = _table(board)
     note = (f"Ranked by the fraction of failed test runs, then by the interquartile mean of {board['rank_by']} "
-            f"(lower is better), then by the mean rank over {', '.join(board['metrics'])}.")
+            f"(lower is better), then by the mean rank over {', '.join(board['metrics'])} (ties share a rank; a "
+            "strategy whose test runs all failed ranks last on every metric; a metric without values ranks nobody).")
     title = f"Leaderboard: protocol {short(board['protocol'])}"
     md = [f"# {title}\n", note + "\n", "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
           *["| " + " | ".join(r) + " |" for r in rows]]

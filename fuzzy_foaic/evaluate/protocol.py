@@ -242,6 +242,13 @@ def identity(protocol: Protocol, code: dict | None = None) -> dict:
     return doc
 
 
+def label(ident: dict) -> str:
+    """A protocol by name and version, each shown once: ``smoke v1``, but ``v1`` (not ``v1 v1``)
+    for a protocol whose name already is its version."""
+    name, version = ident["name"], str(ident["version"])
+    return name if name in (version, f"v{version}") else f"{name} v{version}"
+
+
 def short(ident: dict) -> str:
-    """``smoke v1 (hash 0123456789ab)``: a protocol identity in one phrase."""
-    return f"{ident['name']} v{ident['version']} (hash {ident['hash'][:12]})"
+    """``smoke v1 (hash 0123456789ab)``: a protocol identity in one phrase (:func:`label`)."""
+    return f"{label(ident)} (hash {ident['hash'][:12]})"

@@ -9,26 +9,41 @@ from pathlib import Path
 
 from ..bench.results import write_atomic
 from ..study.summary import save_figure
-from .protocol import short
+from .protocol import label, short
+from .scorecard import num, pct_ci
 
 FIGURES = ("iqm.png", "profiles.png")
+CAPTIONS = {
+    "iqm.png": "Interquartile mean of each metric on the test samples (black mark) and its 95 % bootstrap "
+               "interval (bar): red the evaluated strategies, blue the built-ins; lower is better. A panel "
+               "without values says so.",
+    "profiles.png": "Performance profiles: per metric, the fraction of the test samples whose value is at most "
+                    "tau (a failed run never counts); higher and further left is better.",
+}
+"""The caption of each figure, in the Markdown and the HTML scorecards."""
+NO_VALUES = "no values"
 
 
 def _n(v, digits: int = 3) -> str:
-    return "-" if v is None else f"{v:.{digits}g}"
+    return num(v, digits, "-")
 
 
-def _ci(pair, digits: int = 3, scale: float = 1.0) -> str:
+def _ci(pair, digits: int = 3) -> str:
     lo, hi = pair
     if lo is None or hi is None:
         return "-"
-    return f"[{lo * scale:.{digits}g}, {hi * scale:.{digits}g}]"
+    return f"[{num(lo, digits)}, {num(hi, digits)}]"
 
 
 def iqm_cell(agg: dict) -> str:
     """``IQM [lo, hi]``; ``-`` without a value, the IQM alone without an interval."""
     ci = _ci(agg["iqm_ci"])
     return _n(agg["iqm"]) + (f" {ci}" if agg["iqm"] is not None and ci != "-" else "")
+
+
+def failures_cell(f: dict) -> str:
+    """``1/4 failed: 25 % [5 %, 70 %]``: the count, then the rate and its 95 % Wilson interval."""
+    return f"{f['failed']}/{f['n']} failed: {pct_ci(f['rate'], f['ci'])}"
 
 
 def tables(card: dict) -> list[tuple[str, str, list[str], list[list[str]]]]:
@@ -42,23 +57,22 @@ def tables(card: dict) -> list[tuple[str, str, list[str], list[list[str]]]]:
         cells = [n, "built-in" if s["builtin"] else "evaluated"]
         for m in metrics:
             cells.append(iqm_cell(s["metrics"][m]))
-        f = s["failures"]
-        cells.append(f"{f['failed']}/{f['n']} {_ci(f['ci'], 2, 100)} %")
+        cells.append(failures_cell(s["failures"]))
         rows.append(cells)
     out.append(("Interquartile mean on the test samples",
                 "Per metric (lower is better) the interquartile mean and its 95 % percentile-bootstrap interval "
-                "(seeded); failed runs: count and 95 % Wilson interval.",
+                "(seeded), `-` where no run gave a value; failed runs: count, rate and 95 % Wilson interval.",
                 ["strategy", "kind", *metrics, "failed runs"], rows))
     builtins = [n for n in names if card["strategies"][n]["builtin"]]
     for n in names:
         bt = card["strategies"][n]["better_than"]
         if not bt or card["strategies"][n]["builtin"] and n not in card["evaluated"]:
             continue
-        rows = [[b, *(f"{_n(bt[b][m]['rate'], 2)} {_ci(bt[b][m]['ci'], 2)}" for m in metrics)]
+        rows = [[b, *(pct_ci(bt[b][m]["rate"], bt[b][m]["ci"]) for m in metrics)]
                 for b in builtins if b in bt]
         out.append((f"P({n} better than each built-in)",
                     "Fraction of the common test samples where it is lower (ties half; a failed run or a missing "
-                    "value is the worst), 95 % Wilson interval.",
+                    "value is the worst), with its 95 % Wilson interval.",
                     ["built-in", *metrics], rows))
     rows = []
     for n in names:
@@ -80,14 +94,15 @@ def _sentences(card: dict) -> list[str]:
 def markdown(card: dict, figures: list[str]) -> str:
     p = card["protocol"]
     lines = [f"# Scorecard: protocol {short(p)}\n",
-             f"Protocol `{p['name']}` version {p['version']}, hash `{p['hash']}`; code digest "
+             f"Protocol {label(p)}, hash `{p['hash']}`; code digest "
              f"`{p['code']['sha256'][:16]}` (every file of the package).\n"]
     lines += ["## Where it stands\n", *[f"- {s}" for s in _sentences(card)], ""]
     for title, note, header, rows in tables(card):
         lines += [f"## {title}\n", note + "\n", "| " + " | ".join(header) + " |",
                   "|" + "---|" * len(header), *["| " + " | ".join(r) + " |" for r in rows], ""]
     lines.append("## Figures\n")
-    lines += [f"![{f}](figures/{f})" for f in figures]
+    for f in figures:
+        lines += [f"![{f}](figures/{f})\n", f"*{CAPTIONS.get(f, f)}*\n"]
     return "\n".join(lines) + "\n"
 
 
@@ -115,6 +130,8 @@ def write_figures(out_dir: Path, card: dict) -> list[str]:
         ax.set_yticks(range(len(names)), names if ax is axes[0][0] else [""] * len(names))
         ax.invert_yaxis()
         ax.set_title(m, fontsize=9)
+        if all(card["strategies"][n]["metrics"][m]["iqm"] is None for n in names):
+            _no_values(ax)
     fig.suptitle("interquartile mean, 95 % bootstrap interval (lower is better)", fontsize=9)
     save_figure(fig, folder / "iqm.png")
     fig, axes = plt.subplots(1, len(metrics), figsize=(3.2 * len(metrics), 3.0), squeeze=False)
@@ -125,11 +142,17 @@ def write_figures(out_dir: Path, card: dict) -> list[str]:
                     lw=2.2 if not card["strategies"][n]["builtin"] else 1.2)
         ax.set_xlabel(f"tau ({m})", fontsize=8)
         ax.set_ylim(-0.02, 1.02)
+        if not any(x == x and x > 0 for n in names for x in prof["fraction"][n]):  # NaN or 0 everywhere
+            _no_values(ax)
     axes[0][0].set_ylabel("fraction of samples <= tau")
     axes[0][-1].legend(fontsize=7, loc="lower right")
     fig.suptitle("performance profiles on the test samples (higher is better)", fontsize=9)
     save_figure(fig, folder / "profiles.png")
     return list(FIGURES)
+
+
+def _no_values(ax) -> None:
+    ax.text(0.5, 0.5, NO_VALUES, transform=ax.transAxes, ha="center", va="center", fontsize=10, color="0.4")
 
 
 def _html_table(header: list[str], rows: list[list[str]]) -> str:
@@ -144,7 +167,7 @@ STYLE = ("body{font-family:sans-serif;max-width:70em;margin:1em auto;padding:0 1
 
 
 def page(title: str, intro: list[str], sections: list[tuple[str, str, list[str], list[list[str]]]],
-         images: dict[str, bytes], bullets: list[str] = ()) -> str:
+         images: dict[str, bytes], bullets: list[str] = (), captions: dict[str, str] | None = None) -> str:
     """A whole HTML document: no script, no external resource (images as ``data:`` URIs)."""
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>",
@@ -157,16 +180,16 @@ def page(title: str, intro: list[str], sections: list[tuple[str, str, list[str],
         parts.append("<h2>Figures</h2>")
     for name, data in images.items():
         uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
-        parts.append(f'<figure><img src="{uri}" alt="{html.escape(name)}"><figcaption>{html.escape(name)}'
-                     "</figcaption></figure>")
+        parts.append(f'<figure><img src="{uri}" alt="{html.escape(name)}"><figcaption>'
+                     f"{html.escape((captions or {}).get(name, name))}</figcaption></figure>")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
 
 
 def write_html(out_dir: Path, card: dict, figures: list[str]) -> Path:
     p = card["protocol"]
-    intro = [f"Protocol {p['name']} version {p['version']}, hash {p['hash']}; code digest {p['code']['sha256']}."]
+    intro = [f"Protocol {label(p)}, hash {p['hash']}; code digest {p['code']['sha256']}."]
     images = {f: (out_dir / "figures" / f).read_bytes() for f in figures}
     path = out_dir / "scorecard.html"
-    write_atomic(path, page(f"Scorecard: protocol {short(p)}", intro, tables(card), images, _sentences(card)))
+    write_atomic(path, page(f"Scorecard: protocol {short(p)}", intro, tables(card), images, _sentences(card), CAPTIONS))
     return path

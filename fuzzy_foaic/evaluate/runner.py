@@ -1,10 +1,12 @@
 """Running a protocol for some strategies: each tuned with the tuner's own functions, then run on
 the protocol's held-out study with the study's own functions; one result file per strategy.
 
-``DIR/strategies/<name>/`` keeps the strategy's tuning (``optuna.log``, ``tuning.json``) and its
-study (``study.parquet``); ``DIR/strategies/<name>.json`` its result: the protocol identity, the
-tuned parameters, the study's statistics of it (:func:`fuzzy_foaic.study.summary.summarize`) and
-its record on every test sample. ``DIR/protocol.json`` holds the identity of the protocol the
+``DIR/strategies/<name>/`` keeps the strategy's tuning (``optuna.log``, ``tuning.json``), its
+tuned values as a parameters file (``tuned.toml``: the ``[strategy.<name>]`` tables, for
+``run``/``bench``/``study --params``) and its study (``study.parquet``);
+``DIR/strategies/<name>.json`` its result: the protocol identity, where the controller comes from
+(``strategy_source``, as ``bench`` records it), the tuned parameters, the study's statistics of it
+(:func:`fuzzy_foaic.study.summary.summarize`) and its record on every test sample. ``DIR/protocol.json`` holds the identity of the protocol the
 folder was made with: a folder never mixes two protocols.
 """
 
@@ -16,12 +18,14 @@ import time
 from pathlib import Path
 
 from ..bench.results import OutputError, write_atomic
-from ..control.registry import builtin_names, resolve
+from ..control.registry import builtin_names, provenance, resolve
 from ..scenario import ScenarioError
 from .protocol import Protocol, short
 
 RESULT_FORMAT = "fuzzy_foaic.evaluate.result/1"
 IDENTITY_NAME = "protocol.json"
+TUNED_NAME = "tuned.toml"
+"""The tuned values of a strategy, ``DIR/strategies/<name>/tuned.toml`` (``--params FILE``)."""
 
 
 def result_path(folder: Path, name: str) -> Path:
@@ -47,9 +51,10 @@ def claim_folder(out_dir: Path, ident: dict, write: bool = True) -> None:
         write_atomic(path, json.dumps(ident, indent=2, sort_keys=True) + "\n")
 
 
-def read_result(folder: Path, name: str, ident: dict, option: str) -> dict | None:
+def read_result(folder: Path, name: str, ident: dict, option: str, protocol_arg: str | None = None) -> dict | None:
     """The result of ``name`` in ``folder``, or ``None`` when there is none; an error when it was
-    made with another protocol (the hash guards against mixing protocols)."""
+    made with another protocol (the hash guards against mixing protocols), suggesting the command
+    that makes it again with ``protocol_arg`` (what ``--protocol`` was given: a shipped name or a path)."""
     path = result_path(folder, name)
     if not path.is_file():
         return None
@@ -60,23 +65,20 @@ def read_result(folder: Path, name: str, ident: dict, option: str) -> dict | Non
     if doc.get("protocol", {}).get("hash") != ident["hash"]:
         raise ScenarioError(
             f"{option} {folder}: {path.name} was made with protocol {short(doc['protocol'])}, not {short(ident)}; "
-            f"rerun fuzzy-foaic evaluate --builtins --protocol {ident['name']} --out {folder}"
+            f"rerun fuzzy-foaic evaluate --builtins --protocol {protocol_arg or ident['name']} --out {folder}"
         )
     return doc
 
 
 def run_protocol(protocol: Protocol, ident: dict, specs: list[str], out_dir: Path, executor,
-                 resume: bool = False, on_done=None) -> dict[str, dict]:
+                 resume: bool = False, on_stage=None, progress: bool = False) -> dict[str, dict]:
     """Tune and test every strategy of ``specs`` (one after the other, on ``executor``: a
     :class:`fuzzy_foaic.tune.tuner.Executor` already entered); return ``{name: result}``. With
     ``resume``, a strategy whose result is there (same protocol) is kept, and an interrupted
-    tuning or study continues; without, each strategy starts afresh."""
-    from ..study.spec import load_study
-    from ..tune.sets import load_set, make_target
-
-    train = load_set([str(p) for p in protocol.train], "tuning.train", specs)
-    targets = {spec: make_target(spec, train) for spec in specs}  # every strategy checked before any run
-    load_study(protocol.study, strategies=specs)
+    tuning or study continues; without, each strategy starts afresh. ``on_stage(name, stage,
+    detail)`` is called as each stage starts (``tuning``, ``test``) and ends (``done``, ``kept``);
+    ``progress`` shows the tuner's and the study's bars (on a terminal)."""
+    train, targets = check_strategies(protocol, specs)
     out: dict[str, dict] = {}
     for spec in specs:
         name = resolve(spec).name
@@ -84,20 +86,66 @@ def run_protocol(protocol: Protocol, ident: dict, specs: list[str], out_dir: Pat
             kept = read_result(out_dir, name, ident, "--out")
             if kept is not None and kept.get("spec") == spec:
                 out[name] = kept
+                _stage(on_stage, name, "kept", f"the result in {result_path(out_dir, name)}")
                 continue
-        out[name] = _one(protocol, ident, targets[spec], train, out_dir, executor, resume)
+        out[name] = _one(protocol, ident, targets[spec], train, out_dir, executor, resume, on_stage, progress)
         write_atomic(result_path(out_dir, name), json.dumps(out[name], indent=2, allow_nan=False) + "\n")
-        if on_done is not None:
-            on_done(name)
+        t = out[name]["timing_s"]
+        _stage(on_stage, name, "done", f"tuning {t['tuning']:.0f} s, test {t['study']:.0f} s")
     return out
 
 
-def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor, resume: bool) -> dict:
+def check_strategies(protocol: Protocol, specs: list[str]) -> tuple[list, dict]:
+    """The training set and every strategy's tuning target, each strategy checked against the
+    protocol's training and test scenarios before anything runs; ``(train, {spec: target})``."""
+    from ..study.spec import load_study
+    from ..tune.sets import load_set
+
+    train = load_set([str(p) for p in protocol.train], "tuning.train", specs)
+    targets = {spec: _target(spec, train) for spec in specs}
+    load_study(protocol.study, strategies=specs)
+    return train, targets
+
+
+def _target(spec: str, train):
+    """The tuning target of ``spec``; its errors worded for ``evaluate``'s argument ``STRATEGY``."""
+    from ..control.registry import StrategyError
+    from ..tune.sets import make_target
+
+    try:
+        return make_target(spec, train)
+    except StrategyError as exc:
+        text = str(exc)
+        name = resolve(spec).name
+        text = text.replace(f"strategy {name!r}", f"STRATEGY {spec}", 1)
+        if "search range" in text:
+            text += "; evaluate tunes every strategy within the search ranges its Params declares (docs/protocol.md)"
+        exc.args = (text,)
+        raise
+
+
+def _stage(on_stage, name: str, stage: str, detail: str) -> None:
+    if on_stage is not None:
+        on_stage(name, stage, detail)
+
+
+def _write_tuned(folder: Path, target, best: dict, objective: str, trials: int) -> None:
+    from ..tune.fragment import fragment_text
+
+    path = folder / TUNED_NAME
+    header = [f"Tuned parameters of {target.name} (fuzzy-foaic evaluate): trial {best['number']}, the best of "
+              f"{trials} ({objective} = {best['objective']:.6g} on the protocol's training set).",
+              f"Apply with: fuzzy-foaic bench SCENARIO --params {path}"]
+    write_atomic(path, fragment_text(target.name, best["params"], header))
+
+
+def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor, resume: bool, on_stage=None,
+         progress: bool = False) -> dict:
     from ..study.execute import run_study
     from ..study.spec import load_study
     from ..study.summary import summarize
     from ..tune.objective import parse_objective
-    from ..tune.tuner import STORAGE_NAME, Settings, tune
+    from ..tune.tuner import STORAGE_NAME, Settings, progress_printer, tune
 
     folder = out_dir / "strategies" / target.name
     tdir, sdir = folder / "tuning", folder / "study"
@@ -108,15 +156,19 @@ def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor
     settings = Settings(parse_objective(protocol.objective), protocol.budget, protocol.seed, protocol.batch,
                         protocol.startup_trials)
     t0 = time.perf_counter()
-    doc = tune([target], train, settings, tdir, executor)
+    _stage(on_stage, target.name, "tuning", f"{protocol.budget} trials on {len(train)} training "
+           f"scenario{'s' if len(train) != 1 else ''}")
+    doc = tune([target], train, settings, tdir, executor, progress_printer(protocol.budget) if progress else None)
     t1 = time.perf_counter()
     s = doc["strategies"][target.name]
     best = s["best"]
+    _write_tuned(folder, target, best, protocol.objective, s["trials_done"])
     default = next(tr["objective"] for tr in s["trials"] if tr["number"] == 0)
     overrides = {target.override_key(k): v for k, v in best["params"].items()}
     study = load_study(protocol.study, strategies=[target.spec], overrides=overrides)
+    _stage(on_stage, target.name, "test", f"{study.params.samples} held-out samples")
     plan, table = run_study(study, sdir, executor=executor.kind, jobs=executor.jobs, address=executor.address,
-                            resume=resume, engine=executor.engine)
+                            resume=resume, engine=executor.engine, backend=executor.backend, progress=progress)
     summary = summarize(plan, table)
     t2 = time.perf_counter()
     keys = ("sample", *protocol.metrics, "stable", "failed", "stop_reason")
@@ -127,6 +179,7 @@ def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor
         "strategy": target.name,
         "spec": target.spec,
         "builtin": target.spec in builtin_names(),
+        "strategy_source": provenance(target.spec),
         "tuning": {
             "space": s["space"],
             "defaults": s["defaults"],

@@ -17,7 +17,8 @@ from ..control.registry import builtin_names
 from ..study.sampler import independent_rows
 from ..study.stats import as_costs, performance_profile, ranked_value, win_rates
 
-FORMAT = "fuzzy_foaic.scorecard/1"
+FORMAT = "fuzzy_foaic.scorecard/2"
+"""2: ``strategy_source``, ``ranks`` (ties share a rank; none on a metric without values)."""
 PROFILE_POINTS = 41
 """Thresholds ``tau`` of a performance profile (evenly spaced from 0 to the largest finite value)."""
 
@@ -57,22 +58,52 @@ def profiles(results: dict[str, dict], names: list[str], metric: str) -> dict:
             "fraction": {n: [float(x) for x in performance_profile(values[n], taus)] for n in names}}
 
 
-def _rank(results: dict, names: list[str], metric: str) -> list[str]:
-    def key(n):
-        v = results[n]["test"]["metrics"][metric]["iqm"]
-        return (math.inf if v is None else v, names.index(n))
-
-    return sorted(names, key=key)
+def all_failed(failures: dict) -> bool:
+    """Every test run failed (or there was none): such a strategy ranks last on every metric."""
+    return not failures["n"] or failures["failed"] == failures["n"]
 
 
-def _num(v, digits: int = 3) -> str:
+def ranks(values: dict[str, tuple[bool, float | None]]) -> dict[str, int | None]:
+    """Competition ranks (``1224``) of ``{name: (all_failed, iqm)}``, lower IQM first, a strategy
+    whose runs all failed after every other and a missing IQM after every value; ``None`` for
+    every strategy when no strategy has a value (a metric without values ranks nobody). Ties
+    share a rank, so the ranks do not depend on the order of the strategies."""
+    if all(v is None for _, v in values.values()):
+        return {n: None for n in values}
+    key = {n: (1.0 if failed else 0.0, 0.0 if failed else math.inf if v is None else v)
+           for n, (failed, v) in values.items()}
+    return {n: 1 + sum(key[o] < key[n] for o in values) for n in values}
+
+
+def _ranks(results: dict, names: list[str], metric: str) -> dict[str, int | None]:
+    return ranks({n: (all_failed(results[n]["test"]["failures"]), results[n]["test"]["metrics"][metric]["iqm"])
+                  for n in names})
+
+
+def _ranking(rank: dict[str, int | None]) -> list[str]:
+    """The names by rank (ties by name); empty when nobody has a rank."""
+    return sorted((n for n, r in rank.items() if r is not None), key=lambda n: (rank[n], n))
+
+
+def num(v, digits: int = 3, missing: str = "n/a") -> str:
+    """``v`` to ``digits`` significant digits, without an exponent from 1e-4 to 1e6 (``1230``,
+    not ``1.23e+03``; ``100``, not ``1e+02``): the one number format of the scorecard."""
     if v is None:
-        return "n/a"
-    return f"{v:.{digits}g}"
+        return missing
+    short = float(f"{v:.{digits}g}")
+    return f"{short:.{digits}g}" if short and not 1e-4 <= abs(short) < 1e6 else f"{short:g}"
 
 
-def _pct(v) -> str:
+def pct(v) -> str:
+    """A fraction as a whole percent (``25 %``); ``n/a`` without one. The one format of every
+    rate of the scorecard (failure rates, probabilities of improvement, in tables and sentences)."""
     return "n/a" if v is None else f"{100 * v:.0f} %"
+
+
+def pct_ci(v, ci) -> str:
+    """``25 % [12 %, 44 %]``: a rate with its 95 % interval, in :func:`pct`'s format."""
+    lo, hi = ci
+    return pct(v) if lo is None or hi is None else f"{pct(v)} [{pct(lo)}, {pct(hi)}]"
 
 
 def sentence(name: str, metric: str, card: dict) -> str:
@@ -80,22 +111,27 @@ def sentence(name: str, metric: str, card: dict) -> str:
     s = card["strategies"][name]
     agg = s["metrics"][metric]
     ranking = card["ranking"][metric]
-    lo, hi = agg["iqm_ci"]
-    where = f"{ranking.index(name) + 1} of {len(ranking)}"
-    if not agg["n"]:
-        text = (f"On {metric} (lower is better) {name} has no value on any test sample (its runs failed or never "
-                f"reached it), rank {where}")
+    head = f"On {metric} (lower is better) {name}"
+    if not ranking:
+        return f"{head}: no values (no strategy has a value on any test sample), so no rank."
+    rank = card["ranks"][metric][name]
+    tied = sum(r == rank for r in card["ranks"][metric].values()) > 1
+    where = f"rank {rank} of {len(ranking)}{' (tied)' if tied else ''}"
+    if all_failed(s["failures"]):
+        text = f"{head}: every test run failed (a failed run is the worst value), {where}"
+    elif not agg["n"]:
+        text = f"{head} has no value on any test sample (its runs failed or never reached it), {where}"
     else:
-        interval = f"95 % interval {_num(lo)} to {_num(hi)}" if lo is not None else "too few values for an interval"
+        lo, hi = agg["iqm_ci"]
+        interval = f"95 % interval {num(lo)} to {num(hi)}" if lo is not None else "too few values for an interval"
         samples = f"{agg['n']} test sample{'s' if agg['n'] != 1 else ''}"
-        text = (f"On {metric} (lower is better) {name} has an interquartile mean of {_num(agg['iqm'])} "
-                f"({interval}, {samples}), rank {where}")
+        text = f"{head} has an interquartile mean of {num(agg['iqm'])} ({interval}, {samples}), {where}"
     others = [b for b in ranking if b in s["better_than"]]
     if others:
         best = others[0]
         p = s["better_than"][best][metric]
-        text += (f"; it beats the best other built-in there, {best}, on {_pct(p['rate'])} of the paired samples "
-                 f"(95 % interval {_pct(p['ci'][0])} to {_pct(p['ci'][1])})")
+        text += (f"; it beats the best other built-in there, {best}, on {pct(p['rate'])} of the paired samples "
+                 f"(95 % interval {pct(p['ci'][0])} to {pct(p['ci'][1])})")
     return text + "."
 
 
@@ -110,15 +146,17 @@ def build(protocol_doc: dict, settings: dict, results: dict[str, dict], evaluate
         "settings": settings,
         "evaluated": list(evaluated),
         "strategies": {},
-        "ranking": {m: _rank(results, names, m) for m in metrics},
+        "ranks": {m: _ranks(results, names, m) for m in metrics},
         "profiles": {m: profiles(results, names, m) for m in metrics},
     }
+    card["ranking"] = {m: _ranking(card["ranks"][m]) for m in metrics}
     for n in names:
         r = results[n]
         tuning = r["tuning"]
         card["strategies"][n] = {
             "spec": r["spec"],
             "builtin": r["builtin"],
+            "strategy_source": r.get("strategy_source"),
             "tuned": {"params": tuning["best"]["params"], "defaults": tuning["defaults"],
                       "trial": tuning["best"]["number"], "objective": tuning["best"]["objective"],
                       "default_objective": tuning["default_objective"], "trials": tuning["trials"]},
