@@ -1,6 +1,8 @@
 """The start condition (``plant.start_offset_m``, ``plant.approach``, ``plant.approach_speed_m_s``):
 its validation, today's runs unchanged at 0, a step start against the inner loop's closed-form
-response, a ramp at its speed, the arms' start pose, and both engines bit for bit."""
+response, a ramp at its speed, the arms' start pose, the guarded approach (its handover at the
+threshold, the strategy from its reset state, the metrics from the handover, the windup it
+prevents), and both engines bit for bit."""
 
 from __future__ import annotations
 
@@ -39,7 +41,8 @@ def _drive(sc, u: float = 0.0) -> dict[str, np.ndarray]:
     [
         ("plant.start_offset_m", -0.001, "plant.start_offset_m = -0.001 is out of range: allowed [0, 0.1]"),
         ("plant.start_offset_m", 0.2, "plant.start_offset_m = 0.2 is out of range: allowed [0, 0.1]"),
-        ("plant.approach", "jump", "plant.approach = 'jump' is not allowed: choose one of 'step', 'ramp'"),
+        ("plant.approach", "jump", "plant.approach = 'jump' is not allowed: choose one of 'step', 'ramp', 'guarded'"),
+        ("plant.contact_threshold_n", 0.0, "plant.contact_threshold_n = 0.0 is out of range: allowed (0, 1000)"),
         ("plant.approach_speed_m_s", 0.0, "plant.approach_speed_m_s = 0.0 is out of range: allowed (0, 1]"),
         ("plant.approach_speed_m_s", 2.0, "plant.approach_speed_m_s = 2.0 is out of range: allowed (0, 1]"),
     ],
@@ -197,3 +200,108 @@ def test_start_conditions_give_the_same_runs_in_both_engines():
 
     for spec, batched in zip(specs, run_lockstep(specs)):
         assert_same(run(spec), batched)
+
+
+# ----------------------------------------------------------------------------- the guarded approach
+
+
+def _guarded(name: str = "onedof-constant", **keys):
+    base = {"plant__start_offset_m": 0.005, "plant__approach": "guarded", "plant__approach_speed_m_s": 0.02,
+            "plant__contact_threshold_n": 3.0, "timing__contact_stage_s": 0.5, "timing__duration_s": 1.2}
+    return _scenario(name, **{**base, **keys})
+
+
+@pytest.mark.parametrize("strategy", ["io-ic", "fuzzy-fo-aic"])
+def test_a_guarded_approach_hands_over_at_the_threshold_from_the_reset_state(strategy):
+    """Before the first period whose measured force exceeds ``plant.contact_threshold_n`` the
+    command is the approach ``x_s + v k T`` and the offset 0; from it on the offset adds to the
+    approach's reference there (no jump), and equals, bit for bit, that of a fresh strategy fed the
+    same observations from the handover on: it starts from its reset state then."""
+    from fuzzy_foaic.bench.construct import build_strategy
+
+    sc = _guarded(sensor__noise_std_n=0.1)
+    tr = run(RunSpec("x", strategy, sc)).traces
+    period, v = sc.timing.period_s, sc.plant.approach_speed_m_s
+    x_s = sc.surface.location_error_m - sc.plant.start_offset_m
+    above = np.nonzero(tr["f_obs"] > sc.plant.contact_threshold_n)[0]
+    k_h = int(above[0])
+    assert 0 < k_h < tr["t"].size - 1 and np.all(tr["f_obs"][:k_h] <= 3.0)
+    k = np.arange(tr["t"].size)
+    assert np.array_equal(tr["u"][:k_h], np.zeros(k_h))
+    assert np.array_equal(tr["x_c"][:k_h], x_s + v * (k[:k_h] * period))
+    assert np.allclose(tr["x_c"][k_h:] - tr["u"][k_h:], x_s + v * (k_h * period), rtol=0, atol=1e-15)
+    # the reference does not jump: one more period of the approach, the law's first offset added to it
+    assert abs(tr["x_c"][k_h] - tr["u"][k_h] - tr["x_c"][k_h - 1] - v * period) < 1e-15
+    fresh = build_strategy(strategy, sc).strategy
+    fresh.reset()
+    u = [fresh.step(float(f), float(d)) for f, d in zip(tr["f_obs"][k_h:], tr["f_d"][k_h:])]
+    assert np.array_equal(np.array(u), tr["u"][k_h:])
+
+
+def test_the_contact_stage_and_the_metrics_count_from_the_handover():
+    """A sine force profile: ``f_d`` follows ``tau = (k - k_h) T``, and the metrics are those of the
+    traces from the handover on, their clock starting at 0 (compute_metrics over them)."""
+    from fuzzy_foaic.bench.metrics import compute_metrics
+
+    sc = _guarded("onedof-sine", timing__duration_s=1.5)
+    result = run(RunSpec("x", "io-aic", sc))
+    tr, period = result.traces, sc.timing.period_s
+    k_h = int(np.nonzero(tr["f_obs"] > 3.0)[0][0])
+    tau = np.arange(tr["t"].size - k_h) * period
+    assert np.array_equal(tr["f_d"][k_h:], [sc.desired_force(float(x)) for x in tau])
+    assert np.all(tr["f_d"][:k_h] == sc.desired_force(0.0))
+    want = compute_metrics(tau, tr["f_e"][k_h:], tr["f_d"][k_h:], sc.timing.contact_stage_s, True, 0.0,
+                           float(tau[-1]), period_s=period)
+    for key in ("contact_time_s", "peak_force_n", "overshoot_pct", "rms_error_pct", "max_error_pct", "contact_lost_s"):
+        assert result.metrics[key] == want[key], key
+    assert result.metrics["contact_time_s"] == 0.0  # the handover is a contact
+
+
+def test_a_guarded_approach_keeps_an_integrating_law_from_winding_up():
+    """The 1-DOF constant case from 10 mm behind the estimated surface at 20 mm/s: on a ramp the
+    force law integrates the whole approach's error and Fuzzy-FO-AIC runs away into the surface;
+    guarded, it meets the surface from its reset state and tracks: bounded, within the limits,
+    its peak below twice f_d."""
+    keys = {"plant.start_offset_m": 0.01, "plant.approach_speed_m_s": 0.02}
+    ramp = load_scenario(SCENARIOS / "onedof-constant.toml")
+    for key, value in keys.items():
+        ramp = with_override(ramp, key, value)
+    ramped = run(RunSpec("x", "fuzzy-fo-aic", with_override(ramp, "plant.approach", "ramp")))
+    assert not ramped.metrics["stable"] and ramped.stop_reason.startswith("runaway")
+    guarded = run(RunSpec("x", "fuzzy-fo-aic", with_override(ramp, "plant.approach", "guarded")))
+    f_d = ramp.force.magnitude_n
+    assert guarded.metrics["stable"] and guarded.stop_reason is None
+    assert guarded.metrics["peak_force_n"] < 2 * f_d
+    assert np.max(np.abs(guarded.traces["x"])) < 10 * f_d / ramp.surface.stiffness_n_per_m  # no runaway
+    assert guarded.metrics["rms_error_pct"] < 5.0
+
+
+def test_a_guarded_approach_gives_the_same_runs_alone_and_in_a_batch():
+    """Guarded worlds (the 1-DOF with noise, a sine, the PUMA 560, a plug-in) batched with step and
+    ramp worlds and alone: every world equals its single run, bit for bit."""
+    import sys
+
+    from test_batch_engine import EXAMPLE, assert_same
+    sys.path.insert(0, str(EXAMPLE))
+    try:
+        specs = []
+        for name, keys in (
+            ("onedof-constant", {"sensor__noise_std_n": 0.1}),
+            ("onedof-sine", {"plant__contact_threshold_n": 1.0}),
+            ("puma560-constant", {"plant__start_offset_m": 0.002, "timing__contact_stage_s": 0.2,
+                                  "timing__duration_s": 0.4}),
+        ):
+            sc = _guarded(name, **keys)
+            specs += [RunSpec(f"{name}-{s}", s, sc) for s in ("io-aic", "fuzzy-fo-aic")]
+        specs.append(RunSpec("pi", "pi_force_control:PIForceControl", _guarded()))
+        short = {"plant__start_offset_m": 0.004, "timing__contact_stage_s": 0.4, "timing__duration_s": 0.8}
+        specs.append(RunSpec("step", "fo-aic", _scenario("onedof-constant", **short)))
+        specs.append(RunSpec("ramp", "io-ic", _scenario("onedof-constant", plant__approach="ramp", **short)))
+        together = run_lockstep(specs)
+        for spec, batched in zip(specs, together):
+            single = run(spec)
+            assert_same(single, batched)
+            if spec.scenario.plant.approach == "guarded":
+                assert_same(single, run_lockstep([spec])[0])
+    finally:
+        sys.path.remove(str(EXAMPLE))

@@ -19,6 +19,7 @@ A world that fails stops there, reported as its single run would be; the others 
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 
@@ -28,6 +29,7 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
+from .approach import Handover, is_guarded, metric_traces
 from .construct import nonfinite_offset, strategy_error
 from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, lost_share_limit_s, run_metrics, stop_message
 from .strategies import StrategyGroups
@@ -106,7 +108,8 @@ class Lockstep:
         self.specs = list(specs)
         self.traces = traces
         scenarios = [s.scenario for s in specs]
-        self.groups = StrategyGroups(specs, signals=traces) if strategies else None
+        guarded = [i for i, sc in enumerate(scenarios) if is_guarded(sc)]  # bench.approach
+        self.groups = StrategyGroups(specs, signals=traces, waiting=guarded) if strategies else None
         self.plants = PlantBatch(scenarios, backend=backend)
         n = self.n = len(specs)
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
@@ -126,6 +129,7 @@ class Lockstep:
         self.noise = np.zeros((n, _BLOCK))
         self.sensors: dict[int, ForceSensorPipeline] = {}
         self.guards: dict[int, ForceGuard] = {}
+        self.handover = Handover(n)
         self.signal_tables: list[dict[str, np.ndarray]] = [{} for _ in range(n)]
         """The driver's signals per world (``strategies=False``; the groups keep the strategies')."""
         for i, spec in enumerate(specs):
@@ -159,6 +163,7 @@ class Lockstep:
         self.lost_limit[i] = sc.plant.contact_lost_tolerance_s + 1e-12
         self.lost_share[i] = lost_share_limit_s(sc)
         self.noise_std[i] = sc.sensor.noise_std_n
+        self.handover.setup(i, sc)
         self.rngs[i] = np.random.default_rng(sc.seed)
         self.signal_tables[i] = {}
         self.sensors.pop(i, None)
@@ -231,8 +236,10 @@ class Lockstep:
         refill = alive[(k % _BLOCK == 0) & (self.noise_std[alive] != 0.0)]  # each observed once a period
         for i in refill:
             self.noise[i] = self.rngs[i].standard_normal(_BLOCK)
-        for law, idx in self.desired:
-            self.f_d[idx] = _law_values(law, self.k[idx] * self.period_s, True)
+        guarded = self.handover.any
+        for law, idx in self.desired:  # a guarded approach: f_d from the handover on
+            tau = self.handover.tau(idx, self.k[idx], self.period_s) if guarded else self.k[idx] * self.period_s
+            self.f_d[idx] = _law_values(law, tau, True)
         for law, idx in self.stiffness:
             self.k_e[idx] = _law_values(law, self.k[idx] * self.period_s, False)
         self.f_d[self.done] = 0.0  # a world that is done: a zero force error for its strategy's lanes
@@ -241,6 +248,10 @@ class Lockstep:
         obs = raw + self.noise_std[alive] * self.noise[alive, k % _BLOCK]
         for j in np.nonzero([i in self.sensors for i in alive])[0] if self.sensors else ():
             obs[j] = self.sensors[int(alive[j])].process(float(obs[j]), float(t[j]))
+        if guarded:
+            now = self.handover.update(alive, k, obs)
+            if now.size and self.groups is not None:
+                self.groups.release(now)
         self.f_obs[alive] = obs
         self.f_e[alive] = f_e
         self.x[alive] = x
@@ -254,14 +265,20 @@ class Lockstep:
         k = self.k[alive]
         t = k * self.period_s
         obs = self.f_obs[alive]
-        x_c = plants.references(alive, t) + u
+        clock = t
+        if self.handover.any:  # a guarded approach: the approach's reference, the offset ignored before the handover
+            u = np.where(self.handover.waiting(alive), 0.0, u)
+            clock = np.where(self.handover.waiting(alive), -np.inf, self.handover.tau(alive, k, self.period_s))
+            x_c = self.handover.references(alive, k, self.period_s, plants.references(alive, t)) + u
+        else:
+            x_c = plants.references(alive, t) + u
         for j in np.nonzero([i in self.guards for i in alive])[0] if self.guards else ():
             i = int(alive[j])
             x_c[j] = self.guards[i].command(float(obs[j]), float(x_c[j]), plants.last_command(i))
         row = {"t": t, "f_e": f_e, "f_obs": obs, "f_d": self.f_d[alive], "k_e": k_e, "x": x, "x_c": x_c, "u": u}
         self.table[alive, k] = np.stack([row[c] for c in self.columns], axis=1)
         self.reached[alive] = k + 1
-        stop = self._check(alive, t, f_e, u, x)
+        stop = self._check(alive, t, f_e, u, x, clock)
         last = k == self.steps[alive] - 1
         self.done[alive[last]] = True
         go = ~stop & ~last
@@ -283,14 +300,16 @@ class Lockstep:
                 arr = table[name] = np.full(int(self.steps[i]), np.nan)
             arr[k] = value
 
-    def _check(self, alive: np.ndarray, t: np.ndarray, f: np.ndarray, u: np.ndarray, x: np.ndarray) -> np.ndarray:
+    def _check(self, alive: np.ndarray, t: np.ndarray, f: np.ndarray, u: np.ndarray, x: np.ndarray,
+               clock: np.ndarray) -> np.ndarray:
         """The checks of :meth:`~fuzzy_foaic.bench.loop.Episode._divergence` on every world of
-        ``alive`` at once; the flagged ones fail with its message. Returns the flags."""
+        ``alive`` at once (``clock``: the force law's time, ``-inf`` before a handover); the
+        flagged ones fail with its message. Returns the flags."""
         reset = self.plants.resets(alive)
         bad = ~(np.isfinite(f) & np.isfinite(u) & np.isfinite(x)) | reset
         bad |= np.abs(f) > self.force_limit[alive]
         bad |= np.abs(x) > self.excursion[alive]
-        out = (t >= self.contact_stage[alive]) & (f <= 0.0)
+        out = (clock >= self.contact_stage[alive]) & (f <= 0.0)
         lost = np.where(out, self.lost[alive] + 1, 0)
         self.lost[alive] = lost
         total = self.lost_total[alive] + out
@@ -322,10 +341,17 @@ class Lockstep:
         out.update(signals)
         timing = spec.scenario.timing
         stable = bool(self.stable[i])
-        metrics = run_metrics(out, reached, timing, stable, wall)
+        stage = timing.contact_stage_s  # on the run's clock (from the handover of a guarded approach)
+        if self.handover.guarded[i]:
+            k_h = int(self.handover.k_h[i])
+            since, periods = metric_traces(out, k_h if k_h >= 0 else None, timing.period_s)
+            metrics = run_metrics(since, periods, timing, stable, wall)
+            stage = stage + k_h * timing.period_s if k_h >= 0 else math.inf
+        else:
+            metrics = run_metrics(out, reached, timing, stable, wall)
         metrics.update(guard_metrics(self.guards.get(i)))
         self.plants.finish(i)
-        metrics.update(self.plants.path_metrics(i, out["t"], timing.contact_stage_s))
+        metrics.update(self.plants.path_metrics(i, out["t"], stage))
         if self.groups is not None:
             name, parameters = self.groups.identity(i)
         return RunResult(

@@ -4,7 +4,8 @@ Per control period ``k`` (``t = k T``):
 
 1. observe the wrist force along ``n`` (plus seeded sensor noise) and ``f_d(t)``;
 2. ``u = strategy.step(f_obs, f_d)``; commanded tip ``x_c = x_r + u`` (on a ``ramp`` approach,
-   ``x_r`` less the distance the reference still has to go: ``plant.approach``);
+   ``x_r`` less the distance the reference still has to go: ``plant.approach``; on a ``guarded``
+   one, the approach alone until the handover, :mod:`fuzzy_foaic.bench.approach`);
 3. inner loop: computed torque + PD towards ``x_c`` (torque held for ``T``);
 4. physics substeps, the surface stiffness following ``k_e(t)``.
 
@@ -36,6 +37,7 @@ from ..plants import make_plant
 from ..plants.guard import ForceGuard
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
+from .approach import Handover, is_guarded, metric_traces
 from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     _TRACE_SET,
     PLUGIN_FAULTS,
@@ -60,6 +62,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
     workdir_of,
 )
 from .metrics import METRIC_NAMES, compute_metrics
+from .stops import lost_share_limit_s, stop_message
 
 STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost", "strategy_error")
 """The first word of every ``stop_reason`` (``"runaway: the tip is ..."``)."""
@@ -145,6 +148,7 @@ class Episode:
             else None
         )
         self.n = scenario.timing.steps + 1
+        self._handover = Handover(1) if is_guarded(scenario) else None  # a guarded approach's state
         self._plant_fresh = True
         """The plant is as built (already at rest): the first :meth:`reset` need not reset it again."""
         self.reset()
@@ -159,6 +163,10 @@ class Episode:
         self.sensor.reset(self.plant.observed_force())  # the tare's reading at rest, t = 0
         if self._guard is not None:
             self._guard.reset()
+        if self._handover is not None:
+            self._handover.setup(0, sc)
+        self._tau = 0.0
+        """The force law's time [s]: ``t``, or the time since the handover of a guarded approach."""
         n = self.n
         self._table = np.full((n, len(TRACE_NAMES)), np.nan)
         """One row per period, one column per :data:`TRACE_NAMES` (a row written in one call)."""
@@ -189,6 +197,11 @@ class Episode:
         """The reference (the estimated surface) along the normal [m]."""
         return self.plant.reference_position
 
+    @property
+    def approaching(self) -> bool:
+        """A guarded approach before its handover: the offset is ignored (the driver need not step)."""
+        return self._handover is not None and bool(self._handover.k_h[0] < 0)
+
     def observe(self) -> Observation:
         """The observation of the current period (drawn once; repeated calls return it)."""
         if self.done:
@@ -204,7 +217,9 @@ class Episode:
                 f_obs += noise * float(self.rng.standard_normal())
             if self._sensor is not None:  # the sensor stages (fuzzy_foaic.plants.sensor)
                 f_obs = self._sensor.process(f_obs, t)
-            self._obs = Observation(t, f_obs, sc.desired_force(t), plant.contact_force(), plant.tip_normal_position())
+            self._tau = t if self._handover is None else self._handover_at(f_obs)
+            self._obs = Observation(t, f_obs, sc.desired_force(self._tau), plant.contact_force(),
+                                    plant.tip_normal_position())
         return self._obs
 
     def step(self, u: float, signals: Mapping[str, float] | None = None) -> bool:
@@ -216,7 +231,12 @@ class Episode:
         k, plant = self.k, self.plant
         if signals is not None:  # first: a SignalError leaves the period as it was
             self._record_signals(k, signals)
-        x_c = plant.reference_at(obs.t) + u
+        if self._handover is None:
+            x_c = plant.reference_at(obs.t) + u
+        else:
+            u = 0.0 if self.approaching else u
+            w, k_ = np.zeros(1, dtype=np.intp), np.array([k])
+            x_c = float(self._handover.references(w, k_, self.scenario.timing.period_s, np.zeros(1))[0]) + u
         if self._guard is not None:  # the force guard's reflex may override the command
             x_c = self._guard.command(obs.f_obs, x_c, plant.x_c)
         t = obs.t  # the row in TRACE_NAMES order
@@ -269,7 +289,7 @@ class Episode:
             return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
         if abs(f) > plant.force_limit_n or abs(obs.x) > plant.max_excursion_m:
             return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
-        if obs.t >= timing.contact_stage_s and f <= 0.0:  # the tracking stage, as in the metrics
+        if self._tau >= timing.contact_stage_s and not self.approaching and f <= 0.0:  # the tracking stage
             self._lost_periods += 1
             self._lost_total += 1
             if (
@@ -285,8 +305,18 @@ class Episode:
         """Issue 15's metrics: the force guard's (``guard_trips``, ``guarded_s``) and the
         plant's path metrics (``path_error_rms_m``, ``tool_axis_error_rms_deg``; none for the 1-DOF)."""
         out = guard_metrics(self._guard)
-        out.update(self.plant.path_metrics(traces["t"], self.scenario.timing.contact_stage_s))
+        stage = self.scenario.timing.contact_stage_s  # on the run's clock: from the handover when guarded
+        k_h = -1 if self._handover is None else int(self._handover.k_h[0])
+        if self._handover is not None:
+            stage = stage + k_h * self.scenario.timing.period_s if k_h >= 0 else math.inf
+        out.update(self.plant.path_metrics(traces["t"], stage))
         return out
+
+    def _handover_at(self, f_obs: float) -> float:
+        """Hand a guarded approach over when ``f_obs`` exceeds its threshold; the force law's time [s]."""
+        w, k = np.zeros(1, dtype=np.intp), np.array([self.k])
+        self._handover.update(w, k, np.array([f_obs]))
+        return float(self._handover.tau(w, k, self.scenario.timing.period_s)[0])
 
     def _record_signals(self, k: int, signals: Mapping[str, float]) -> None:
         """Row ``k`` of the strategy's signals (:func:`~fuzzy_foaic.bench.construct.checked_signals`:
@@ -303,7 +333,12 @@ class Episode:
         """The run's traces (up to the last period reached), metrics and scene."""
         reached = self.k
         traces = {name: np.ascontiguousarray(arr[:reached]) for name, arr in self.traces.items()}
-        metrics = run_metrics(traces, reached, self.scenario.timing, self.stable, self._wall)
+        if self._handover is None:
+            metrics = run_metrics(traces, reached, self.scenario.timing, self.stable, self._wall)
+        else:  # a guarded approach: every metric from the handover on
+            k_h = int(self._handover.k_h[0])
+            since, periods = metric_traces(traces, k_h if k_h >= 0 else None, self.scenario.timing.period_s)
+            metrics = run_metrics(since, periods, self.scenario.timing, self.stable, self._wall)
         metrics.update(self._polishing_metrics(traces))
         scene = None
         if self.capture_scene:
@@ -325,47 +360,6 @@ class Episode:
             parameters or {},
             self.signal_names,
         )
-
-
-def lost_share_limit_s(sc: Scenario) -> float:
-    """The most time [s] the tracking stage may spend out of contact, all breaks together:
-    ``plant.contact_lost_max_fraction`` of the stage (``inf`` at 1: no bound)."""
-    fraction = sc.plant.contact_lost_max_fraction
-    if fraction >= 1.0:
-        return math.inf
-    return fraction * (sc.timing.duration_s - sc.timing.contact_stage_s) + 1e-12
-
-
-def stop_message(
-    sc: Scenario, t: float, f: float, u: float, x: float, reset: bool, lost: int, lost_total: int = 0
-) -> str:
-    """The ``stop_reason`` of a run the period's checks stopped at ``t`` [s] (true force ``f`` [N],
-    offset ``u`` [m], tip ``x`` [m] along the normal, MuJoCo's ``reset``, ``lost`` consecutive and
-    ``lost_total`` periods in all out of contact), the first that applies of: diverged,
-    force_limit, runaway, contact_lost (one break too long, or too much of the stage)."""
-    plant, timing = sc.plant, sc.timing
-    limit = plant.force_limit_n
-    if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or reset:
-        return f"diverged: non-finite or reset state at t = {t:.3f} s"
-    if abs(f) > limit:
-        return f"force_limit: contact force {f:.4g} N at t = {t:.3f} s beyond plant.force_limit_n = {limit:g} N"
-    if abs(x) > plant.max_excursion_m:
-        side = "inside" if x > 0 else "away from"
-        return (
-            f"runaway: the tip is {abs(x):.4g} m {side} the surface along the normal at t = {t:.3f} s, "
-            f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
-        )
-    if lost * timing.period_s <= plant.contact_lost_tolerance_s + 1e-12:
-        stage = timing.duration_s - timing.contact_stage_s
-        return (
-            f"contact_lost: out of contact {lost_total * timing.period_s:.3f} s of the {stage:g} s tracking stage "
-            f"by t = {t:.3f} s, more than plant.contact_lost_max_fraction = {plant.contact_lost_max_fraction:g} of it"
-        )
-    since = t - (lost - 1) * timing.period_s
-    return (
-        f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
-        f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
-    )
 
 
 def guard_metrics(guard: ForceGuard | None) -> dict:
@@ -458,6 +452,9 @@ def _periods(episode: Episode, step, signals, name: str, home: str | None) -> No
     s = None
     while not episode.done:
         obs = episode.observe()
+        if episode.approaching:  # a guarded approach: the strategy waits for the handover
+            episode.step(0.0)
+            continue
         try:
             u = step(obs.f_obs, obs.f_d)
             if type(u) is not float:

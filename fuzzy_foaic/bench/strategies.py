@@ -139,11 +139,13 @@ class ScalarAdapter:
         ]
         self.tables: list[dict[str, np.ndarray]] = [{} for _ in worlds]
         self.dead: set[int] = set()
+        self.waiting: set[int] = set()
+        """Worlds not stepped yet (a guarded approach before its handover: the strategy stays as reset)."""
         self.home = next((h for h in map(workdir_of, names) if h is not None), None)
 
     def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
         for row, i in enumerate(self.worlds):
-            if row in self.dead:
+            if row in self.dead or i in self.waiting:
                 continue
             name = self.names[row]
             try:
@@ -188,7 +190,10 @@ class ScalarAdapter:
 class StrategyGroups:
     """Every world's strategy, built and grouped (module docstring)."""
 
-    def __init__(self, specs: Sequence[RunSpec], signals: bool = True) -> None:
+    def __init__(self, specs: Sequence[RunSpec], signals: bool = True, waiting: Sequence[int] = ()) -> None:
+        """``waiting``: worlds whose strategy is not stepped until :meth:`release` (a guarded
+        approach); each steps through its own scalar instance, as its single run does."""
+        waiting = set(waiting)
         steps = max(s.scenario.timing.steps for s in specs) + 1
         builtin_steps = steps if signals else 0  # the built-ins' sigma and rho kept only with traces
         builtins = set(builtin_names())
@@ -219,7 +224,9 @@ class StrategyGroups:
                 continue
             self._identity.append((built.name, built.parameters))
             strategy = built.strategy
-            if spec.strategy in builtins and type(strategy) is AdmittanceStrategy:
+            if i in waiting:
+                scalar.append((i, strategy, name))
+            elif spec.strategy in builtins and type(strategy) is AdmittanceStrategy:
                 stacked.setdefault(strategy.structure(), []).append((i, strategy))
             elif callable(getattr(factory, "batch", None)):  # a plug-in's own batched form
                 key = (spec.strategy, spec.scenario.timing.period_s)
@@ -237,9 +244,12 @@ class StrategyGroups:
                 if group.error is not None:
                     self.failed[i] = group.error
             self.groups.append(group)
+        self._scalar = None
         if scalar:
-            self.groups.append(ScalarAdapter([i for i, _, _ in scalar], [s for _, s, _ in scalar],
-                                             [n for _, _, n in scalar], steps))
+            self._scalar = ScalarAdapter([i for i, _, _ in scalar], [s for _, s, _ in scalar],
+                                         [n for _, _, n in scalar], steps)
+            self._scalar.waiting = {i for i, _, _ in scalar if i in waiting}
+            self.groups.append(self._scalar)
         self._where: dict[int, tuple[int, int]] = {}
         for g, group in enumerate(self.groups):
             for row, i in enumerate(group.worlds):
@@ -253,6 +263,11 @@ class StrategyGroups:
         for group in self.groups:
             group.step(f_obs, f_d, self._u, k, t, errors)
         return self._u, errors
+
+    def release(self, worlds) -> None:
+        """Step the strategies of ``worlds`` from now on (their guarded approach handed over)."""
+        if self._scalar is not None:
+            self._scalar.waiting.difference_update(int(i) for i in worlds)
 
     def signals(self, i: int, reached: int) -> dict[str, np.ndarray]:
         """World ``i``'s signals up to ``reached`` periods."""

@@ -193,8 +193,8 @@ class ForceParams:
 
 
 PLANTS = ("onedof", "puma560", "ur5", "panda")
-APPROACHES = ("step", "ramp")
-"""``plant.approach``: how the reference gets from the start to ``x_r``."""
+APPROACHES = ("step", "ramp", "guarded")
+"""``plant.approach``: how the reference gets from the start to ``x_r`` (``guarded``: to first contact)."""
 
 
 @dataclass(frozen=True)
@@ -250,9 +250,18 @@ class PlantParams:
     approach: str = "step"
     """How the reference gets from the start to ``x_r``: ``step`` (it is ``x_r`` from ``t = 0``; the
     inner loop's step response carries the tool in) or ``ramp`` (it moves from the start towards the
-    surface at ``approach_speed_m_s`` until it reaches ``x_r``). The strategy's offset adds to it."""
+    surface at ``approach_speed_m_s`` until it reaches ``x_r``); the strategy's offset adds to it
+    from ``t = 0``. ``guarded``: under position control alone, the reference moves from the start
+    at ``approach_speed_m_s`` (past ``x_r`` if need be) until the measured force exceeds
+    ``contact_threshold_n``; then the strategy takes over from its reset state, its offset added to
+    the reference where it stopped, and the contact stage and the metrics count from that
+    handover (fuzzy_foaic.bench.approach, docs/conventions.md)."""
     approach_speed_m_s: float = 0.01
-    """The ``ramp``'s speed [m/s] (unused by ``step``)."""
+    """The ``ramp``'s and the ``guarded`` approach's speed [m/s] (unused by ``step``)."""
+    contact_threshold_n: float = 2.0
+    """The ``guarded`` approach hands over once the force the controller sees exceeds this [N]
+    (unused by ``step`` and ``ramp``). The default 2 N is well above a sensor's noise (6.7 standard
+    deviations of 0.3 N) and well below a polishing force of 10 N."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.force_feedforward, bool):
@@ -272,6 +281,7 @@ class PlantParams:
         check_range("start_offset_m", self.start_offset_m, 0.0, 0.1, lo_open=False, hi_open=False)
         check_choice("approach", self.approach, APPROACHES)
         check_range("approach_speed_m_s", self.approach_speed_m_s, 0.0, 1.0, hi_open=False)
+        check_range("contact_threshold_n", self.contact_threshold_n, 0.0, self.force_limit_n)
 
     @property
     def ramped(self) -> bool:

@@ -1,0 +1,50 @@
+"""Why a run stopped: the tracking stage's contact-loss budget and the ``stop_reason`` message of
+the period's checks (the single run's :class:`~fuzzy_foaic.bench.loop.Episode` and the batched
+engine's, the same words)."""
+
+from __future__ import annotations
+
+import math
+
+from ..scenario import Scenario
+
+
+def lost_share_limit_s(sc: Scenario) -> float:
+    """The most time [s] the tracking stage may spend out of contact, all breaks together:
+    ``plant.contact_lost_max_fraction`` of the stage (``inf`` at 1: no bound)."""
+    fraction = sc.plant.contact_lost_max_fraction
+    if fraction >= 1.0:
+        return math.inf
+    return fraction * (sc.timing.duration_s - sc.timing.contact_stage_s) + 1e-12
+
+
+def stop_message(
+    sc: Scenario, t: float, f: float, u: float, x: float, reset: bool, lost: int, lost_total: int = 0
+) -> str:
+    """The ``stop_reason`` of a run the period's checks stopped at ``t`` [s] (true force ``f`` [N],
+    offset ``u`` [m], tip ``x`` [m] along the normal, MuJoCo's ``reset``, ``lost`` consecutive and
+    ``lost_total`` periods in all out of contact), the first that applies of: diverged,
+    force_limit, runaway, contact_lost (one break too long, or too much of the stage)."""
+    plant, timing = sc.plant, sc.timing
+    limit = plant.force_limit_n
+    if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(x) or reset:
+        return f"diverged: non-finite or reset state at t = {t:.3f} s"
+    if abs(f) > limit:
+        return f"force_limit: contact force {f:.4g} N at t = {t:.3f} s beyond plant.force_limit_n = {limit:g} N"
+    if abs(x) > plant.max_excursion_m:
+        side = "inside" if x > 0 else "away from"
+        return (
+            f"runaway: the tip is {abs(x):.4g} m {side} the surface along the normal at t = {t:.3f} s, "
+            f"beyond plant.max_excursion_m = {plant.max_excursion_m:g} m"
+        )
+    if lost * timing.period_s <= plant.contact_lost_tolerance_s + 1e-12:
+        stage = timing.duration_s - timing.contact_stage_s
+        return (
+            f"contact_lost: out of contact {lost_total * timing.period_s:.3f} s of the {stage:g} s tracking stage "
+            f"by t = {t:.3f} s, more than plant.contact_lost_max_fraction = {plant.contact_lost_max_fraction:g} of it"
+        )
+    since = t - (lost - 1) * timing.period_s
+    return (
+        f"contact_lost: no contact force from t = {since:.3f} s to {t:.3f} s in the tracking stage, "
+        f"longer than plant.contact_lost_tolerance_s = {plant.contact_lost_tolerance_s:g} s"
+    )
