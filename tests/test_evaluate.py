@@ -358,7 +358,7 @@ def test_cli_refuses_bad_input_before_running(tmp_path, capsys):
     assert "a built-in" in err  # a built-in is not evaluated: it comes with --builtins
     status, err = _main(capsys, "evaluate", "--protocol", "nosuch", "--builtins", "--out", tmp_path / "o")
     assert status == 2
-    assert err == "error: --protocol nosuch: no such protocol file or shipped protocol (shipped: smoke, v1)\n"
+    assert err == "error: --protocol nosuch: no such protocol file or shipped protocol (shipped: smoke, smoke-v2, v1, v2)\n"
     status, err = _main(capsys, "evaluate", "--out", tmp_path / "o")
     assert status == 2 and "give a STRATEGY to evaluate, or --builtins" in err
     project = tmp_path / "project"  # a plug-in folder must name its one strategy
@@ -604,3 +604,106 @@ def test_a_suggested_command_names_the_protocol_as_given(smoke, in_process, tmp_
     suggested = err.split("rerun ", 1)[1].split()
     assert suggested[:4] == ["fuzzy-foaic", "evaluate", "--builtins", "--protocol"]
     assert load_protocol(protocol_path(suggested[4])).name == "mine"  # the suggested protocol resolves
+
+
+# ----------------------------------------------------------------------------- v2: the arms, per arm and pooled
+
+ARMS = ("puma560", "ur5", "panda")
+
+
+def test_protocol_v2_is_the_polishing_task_on_the_three_arms():
+    """v2's design as docs/protocol.md states it: a test study of at least 64 scrambled-Sobol
+    samples per arm over the workpieces, both force profiles, the environment, the sensor, the model
+    error, the inner loop's gains and the start, on the guarded approach; training on each arm's
+    nominal case and varied samples of another seed; the polishing metrics."""
+    from fuzzy_foaic.study.spec import load_study
+    from fuzzy_foaic.tune.sets import load_set
+
+    v2 = load_protocol(protocol_path("v2"))
+    assert (v2.name, v2.version, v2.budget) == ("v2", "2", 64) and v2.parts == list(ARMS)
+    assert {"rms_error_pct", "overshoot_pct", "overshoot_settled_pct", "max_error_pct", "contact_lost_s",
+            "path_error_rms_m", "tool_axis_error_rms_deg", "guard_trips"} == set(v2.metrics)
+    keys = {"surface.shape", "force.profile", "surface.stiffness_n_per_m", "surface.stiffness_amplitude_n_per_m",
+            "surface.location_error_m", "surface.tilt_error_deg", "surface.friction", "sensor.noise_std_n",
+            "sensor.bias_n", "sensor.bias_drift_n_per_s", "sensor.delay_samples", "sensor.lowpass",
+            "plant.model_mass_scale", "plant.coulomb_friction_scale", "plant.kp", "plant.kd",
+            "plant.start_offset_m", "plant.approach_speed_m_s"}
+    seeds = set()
+    for arm, path in v2.tests:
+        study = load_study(path, strategies=["io-ic"])
+        assert study.scenario.plant.model == arm and study.scenario.plant.approach == "guarded"
+        assert study.params.samples >= 64 and study.params.sampler == "sobol"
+        assert {d.key for d in study.vary} == keys
+        seeds.add(study.params.seed)
+    train = load_set([str(p) for p in v2.train], "tuning.train", ["io-ic"])
+    assert {c.scenario.plant.model for c in train} == set(ARMS)
+    varied = [load_study(p, strategies=["io-ic"]) for p in v2.train if "varied" in p.name]
+    assert len(varied) == 3 and all(s.params.seed not in seeds for s in varied)  # another seed: none a test sample
+    v1 = load_protocol(protocol_path("v1"))
+    assert v1.parts == [] and v1.settings_doc()["test"] == {"study": "v1/test.toml"}  # v1 as it was
+
+
+@pytest.fixture(scope="module")
+def smoke_v2(tmp_path_factory):
+    """``evaluate examples/pi_force_control --builtins --protocol smoke-v2`` in this process, on one
+    process (v2's pipeline at a tiny size: three arms, two 0.6 s samples each)."""
+    from fuzzy_foaic.cli import main
+
+    out = tmp_path_factory.mktemp("smoke_v2") / "eval"
+    mp = pytest.MonkeyPatch()
+    mp.syspath_prepend(str(EXAMPLE))
+    mp.setenv("PYTHONPATH", str(EXAMPLE))
+    try:
+        assert main(["evaluate", str(EXAMPLE), "--builtins", "--protocol", "smoke-v2", "--jobs", "1",
+                     "--out", str(out), *FAST]) == 0
+    finally:
+        mp.undo()
+    return out, json.loads((out / "scorecard.json").read_text())
+
+
+def test_a_test_set_of_several_studies_is_scored_per_part_and_pooled(smoke_v2, in_process, tmp_path, capsys):
+    """Per arm: the numbers ``study`` gives for that arm's study and the tuned values; pooled: every
+    sample of every arm, the failures and value counts the sums of the arms'."""
+    out, card = smoke_v2
+    assert list(card["parts"]) == list(ARMS) and list(card["strategies"]) == ["pi", *BUILTINS]
+    pi = card["strategies"]["pi"]
+    sets = [x for k, v in pi["tuned"]["params"].items() for x in ("--set", f"strategy.pi.{k}={v!r}")]
+    status, err = _main(capsys, "study", ROOT / "scenarios" / "protocols" / "smoke-v2" / "test-ur5.toml",
+                        "--strategy", in_process, *sets, "--jobs", 1, "--out", tmp_path / "study", *FAST)
+    assert status == 0, err
+    summary = json.loads((tmp_path / "study" / "summary.json").read_text())
+    ur5 = card["parts"]["ur5"]["strategies"]["pi"]
+    assert ur5["failures"] == summary["failures"]["pi"]
+    for m in card["settings"]["score"]["metrics"]:
+        assert ur5["metrics"][m] == summary["metrics"][m]["pi"], m
+    for n in card["strategies"]:
+        parts = [card["parts"][a]["strategies"][n] for a in ARMS]
+        s = card["strategies"][n]
+        assert s["failures"]["n"] == sum(p["failures"]["n"] for p in parts) == 6
+        assert s["failures"]["failed"] == sum(p["failures"]["failed"] for p in parts)
+        for m in card["settings"]["score"]["metrics"]:
+            assert s["metrics"][m]["n"] == sum(p["metrics"][m]["n"] for p in parts)
+        for by in s["better_than"].values():
+            assert by["rms_error_pct"]["pairs"] == 6
+    result = json.loads((out / "strategies" / "pi.json").read_text())
+    assert sorted({r["part"] for r in result["test"]["records"]}) == sorted(ARMS)
+    for a in ARMS:
+        assert (out / result["parts"][a]["table"]).is_file()
+
+
+def test_the_scorecard_and_the_leaderboard_show_the_parts(smoke_v2, tmp_path, capsys):
+    out, card = smoke_v2
+    md = (out / "scorecard.md").read_text()
+    assert "Interquartile mean on the test samples (pooled over puma560, ur5, panda)" in md
+    for a in ARMS:
+        assert f"## Interquartile mean on the test samples: {a}" in md
+    _check_html((out / "scorecard.html").read_text(), tables=6, images=2)
+    status, err = _main(capsys, "leaderboard", out, "--out", tmp_path / "board")
+    assert status == 0, err
+    board = json.loads((tmp_path / "board" / "leaderboard.json").read_text())
+    assert board["parts"] == list(ARMS)
+    for n, row in board["strategies"].items():
+        assert set(row["parts"]) == set(ARMS)
+        assert row["parts"]["panda"]["failures"] == card["parts"]["panda"]["strategies"][n]["failures"]
+    text = (tmp_path / "board" / "leaderboard.md").read_text()
+    assert all(f"{a}: rms_error_pct IQM, failed" in text for a in ARMS)

@@ -289,7 +289,7 @@ def test_a_guarded_approach_gives_the_same_runs_alone_and_in_a_batch():
             ("onedof-constant", {"sensor__noise_std_n": 0.1}),
             ("onedof-sine", {"plant__contact_threshold_n": 1.0}),
             ("puma560-constant", {"plant__start_offset_m": 0.002, "timing__contact_stage_s": 0.2,
-                                  "timing__duration_s": 0.4}),
+                                  "timing__duration_s": 0.6}),
         ):
             sc = _guarded(name, **keys)
             specs += [RunSpec(f"{name}-{s}", s, sc) for s in ("io-aic", "fuzzy-fo-aic")]

@@ -65,7 +65,10 @@ def merge(cards: list[tuple[str, dict]]) -> dict:
                     )
                 continue
             rows[name] = {"from": where, "builtin": s["builtin"], "strategy_source": s.get("strategy_source"),
-                          "metrics": s["metrics"], "failures": s["failures"]}
+                          "metrics": s["metrics"], "failures": s["failures"],
+                          "parts": {p: {"metrics": {rank_by: sec["strategies"][name]["metrics"][rank_by]},
+                                        "failures": sec["strategies"][name]["failures"]}
+                                    for p, sec in card.get("parts", {}).items()}}
     names = sorted(rows)
     rank = {m: ranks({n: (all_failed(rows[n]["failures"]), rows[n]["metrics"][m]["iqm"]) for n in names})
             for m in metrics}
@@ -80,19 +83,24 @@ def merge(cards: list[tuple[str, dict]]) -> dict:
 
     ordered = sorted(names, key=lambda n: (failed(n), rank[rank_by][n] or 0, rows[n]["mean_rank"] or 0, n))
     return {"format": "fuzzy_foaic.leaderboard/2", "protocol": first["protocol"], "rank_by": rank_by,
-            "metrics": metrics, "order": ordered, "strategies": {n: rows[n] for n in names}}
+            "metrics": metrics, "parts": list(first.get("parts", {})), "order": ordered,
+            "strategies": {n: rows[n] for n in names}}
 
 
 def _table(board: dict) -> tuple[list[str], list[list[str]]]:
-    header = ["rank", "strategy", "kind", *[f"{m} IQM [95 % CI]" for m in board["metrics"]], "failed", "mean rank",
-              "scorecard"]
+    parts = board.get("parts", [])
+    header = ["rank", "strategy", "kind", *[f"{m} IQM [95 % CI]" for m in board["metrics"]], "failed",
+              *[f"{p}: {board['rank_by']} IQM, failed" for p in parts], "mean rank", "scorecard"]
     rows = []
     for i, n in enumerate(board["order"]):
         r = board["strategies"][n]
         f = r["failures"]
         rows.append([str(i + 1), n, "built-in" if r["builtin"] else "evaluated",
                      *[iqm_cell(r["metrics"][m]) for m in board["metrics"]],
-                     failures_cell(f), "-" if r["mean_rank"] is None else f"{r['mean_rank']:.2f}", r["from"]])
+                     failures_cell(f),
+                     *[f"{iqm_cell(r['parts'][p]['metrics'][board['rank_by']])}; {failures_cell(r['parts'][p]['failures'])}"
+                       for p in parts],
+                     "-" if r["mean_rank"] is None else f"{r['mean_rank']:.2f}", r["from"]])
     return header, rows
 
 

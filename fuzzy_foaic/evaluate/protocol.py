@@ -18,6 +18,8 @@ identity (name, version, the sha256 of every file it reads, a digest of the pack
 
     [test]
     study = "smoke/test.toml"    # a study file (scenario + [study] + [study.vary]), held out
+    # or one study per part of the task, scored per part and pooled (v2: one per arm):
+    # studies = { puma560 = "v2/test-puma560.toml", ur5 = "v2/test-ur5.toml" }
 
     [score]
     metrics = ["rms_error_pct", "overshoot_pct", "settling_time_s", "max_error_pct"]
@@ -48,13 +50,14 @@ MAX_BATCH = 256
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
 _VERSION = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,31}")
 SCORE_METRICS = ("rms_error_pct", "overshoot_pct", "overshoot_settled_pct", "settling_time_s", "max_error_pct", "rms_error_n",
-                 "max_abs_error_n", "peak_force_n", "contact_lost_s")
+                 "max_abs_error_n", "peak_force_n", "contact_lost_s", "path_error_rms_m", "tool_axis_error_rms_deg",
+                 "guard_trips")
 """The metrics a protocol may score (lower is better for all of them)."""
 
 _ALLOWED = {
     "protocol": ("name", "version", "description", "seed"),
     "tuning": ("train", "budget", "batch", "startup_trials", "objective"),
-    "test": ("study",),
+    "test": ("study", "studies"),
     "score": ("metrics", "rank_by"),
 }
 
@@ -72,10 +75,21 @@ class Protocol:
     batch: int
     startup_trials: int
     objective: str
-    study: Path
+    tests: tuple[tuple[str, Path], ...]
+    """The held-out studies by part (``("", path)`` alone for ``test.study``; ``test.studies``: by its names)."""
     metrics: tuple[str, ...]
     rank_by: str
     path: Path
+
+    @property
+    def parts(self) -> list[str]:
+        """The parts the test set is scored by (``test.studies``' names); empty for one ``test.study``."""
+        return [] if len(self.tests) == 1 and not self.tests[0][0] else [n for n, _ in self.tests]
+
+    @property
+    def study(self) -> Path:
+        """The one held-out study (``test.study``; the first part's with ``test.studies``)."""
+        return self.tests[0][1]
 
     def settings_doc(self) -> dict:
         """The protocol's design as plain JSON (relative file names), for the results."""
@@ -83,7 +97,8 @@ class Protocol:
             "tuning": {"train": [_rel(p, self.path) for p in self.train], "budget": self.budget,
                        "batch": self.batch, "startup_trials": self.startup_trials, "seed": self.seed,
                        "objective": self.objective},
-            "test": {"study": _rel(self.study, self.path)},
+            "test": ({"studies": {n: _rel(f, self.path) for n, f in self.tests}} if self.parts
+                     else {"study": _rel(self.study, self.path)}),
             "score": {"metrics": list(self.metrics), "rank_by": self.rank_by},
         }
 
@@ -178,9 +193,7 @@ def load_protocol(path: str | Path) -> Protocol:
         objective = parse_objective(objective).text
     except ScenarioError as exc:
         raise ScenarioError(f"tuning.objective: {str(exc).replace('--objective ', '')}") from None
-    study = _file("test.study", test.get("study"), base)
-    if study in train_paths:
-        raise ScenarioError("test.study: also in tuning.train; the test set must be held out")
+    tests = _tests(test, base, train_paths)
     metrics = score.get("metrics", ["rms_error_pct", "overshoot_pct", "settling_time_s", "max_error_pct"])
     if (not isinstance(metrics, list) or not metrics or len(set(map(str, metrics))) != len(metrics)
             or any(m not in SCORE_METRICS for m in metrics)):
@@ -188,8 +201,31 @@ def load_protocol(path: str | Path) -> Protocol:
     rank_by = score.get("rank_by", metrics[0])
     if rank_by not in metrics:
         raise ScenarioError(f"score.rank_by = {rank_by!r}: expected one of score.metrics ({', '.join(metrics)})")
-    return Protocol(name, version, description, seed, train_paths, budget, batch, startup, objective, study,
+    return Protocol(name, version, description, seed, train_paths, budget, batch, startup, objective, tests,
                     tuple(metrics), rank_by, path)
+
+
+def _tests(test: dict, base: Path, train: tuple[Path, ...]) -> tuple[tuple[str, Path], ...]:
+    """``test.study`` (one study) or ``test.studies`` (a table of part names to study files)."""
+    if ("study" in test) == ("studies" in test):
+        raise ScenarioError("[test]: give either study (one study file) or studies (a table: part name = file)")
+    if "study" in test:
+        out = (("", _file("test.study", test["study"], base)),)
+    else:
+        table = test["studies"]
+        if not isinstance(table, dict) or not table:
+            raise ScenarioError('test.studies: expected a table of part names to study files, e.g. { ur5 = "v2/test-ur5.toml" }')
+        for part in table:
+            if not _NAME.fullmatch(part):
+                raise ScenarioError(f"test.studies.{part}: expected a part name of letters, digits, '_', '.', '+' or '-'")
+        out = tuple((part, _file(f"test.studies.{part}", f, base)) for part, f in table.items())
+        if len({f for _, f in out}) != len(out):
+            raise ScenarioError("test.studies: a file is listed twice")
+    for part, f in out:
+        if f in train:
+            where = f"test.studies.{part}" if part else "test.study"
+            raise ScenarioError(f"{where}: also in tuning.train; the test set must be held out")
+    return out
 
 
 # ----------------------------------------------------------------------------- identity
@@ -215,7 +251,7 @@ def files_read(protocol: Protocol) -> list[Path]:
     """Every file the protocol reads: itself, the training scenarios and the study, with their
     ``extends`` chains (each once, in order of first reading)."""
     out: list[Path] = [protocol.path.resolve()]
-    for f in (*protocol.train, protocol.study):
+    for f in (*protocol.train, *(f for _, f in protocol.tests)):
         for p in _chain(f):
             if p not in out:
                 out.append(p)

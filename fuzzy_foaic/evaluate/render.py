@@ -46,23 +46,24 @@ def failures_cell(f: dict) -> str:
     return f"{f['failed']}/{f['n']} failed: {pct_ci(f['rate'], f['ci'])}"
 
 
+def _iqm_rows(card: dict, stats: dict, names: list[str], metrics: list[str]) -> list[list[str]]:
+    return [[n, "built-in" if card["strategies"][n]["builtin"] else "evaluated",
+             *(iqm_cell(stats[n]["metrics"][m]) for m in metrics), failures_cell(stats[n]["failures"])] for n in names]
+
+
 def tables(card: dict) -> list[tuple[str, str, list[str], list[list[str]]]]:
     """The scorecard's tables as ``(title, note, header, rows)``, shared by Markdown and HTML."""
     names = list(card["strategies"])
     metrics = card["settings"]["score"]["metrics"]
-    out = []
-    rows = []
-    for n in names:
-        s = card["strategies"][n]
-        cells = [n, "built-in" if s["builtin"] else "evaluated"]
-        for m in metrics:
-            cells.append(iqm_cell(s["metrics"][m]))
-        cells.append(failures_cell(s["failures"]))
-        rows.append(cells)
-    out.append(("Interquartile mean on the test samples",
-                "Per metric (lower is better) the interquartile mean and its 95 % percentile-bootstrap interval "
-                "(seeded), `-` where no run gave a value; failed runs: count, rate and 95 % Wilson interval.",
-                ["strategy", "kind", *metrics, "failed runs"], rows))
+    parts = card.get("parts", {})
+    note = ("Per metric (lower is better) the interquartile mean and its 95 % percentile-bootstrap interval "
+            "(seeded), `-` where no run gave a value; failed runs: count, rate and 95 % Wilson interval.")
+    pooled = f" (pooled over {', '.join(parts)})" if parts else ""
+    out = [(f"Interquartile mean on the test samples{pooled}", note, ["strategy", "kind", *metrics, "failed runs"],
+            _iqm_rows(card, card["strategies"], names, metrics))]
+    for part, sec in parts.items():
+        out.append((f"Interquartile mean on the test samples: {part}", note + f" The test samples of {part} only.",
+                    ["strategy", "kind", *metrics, "failed runs"], _iqm_rows(card, sec["strategies"], names, metrics)))
     builtins = [n for n in names if card["strategies"][n]["builtin"]]
     for n in names:
         bt = card["strategies"][n]["better_than"]

@@ -3,11 +3,13 @@ the protocol's held-out study with the study's own functions; one result file pe
 
 ``DIR/strategies/<name>/`` keeps the strategy's tuning (``optuna.log``, ``tuning.json``), its
 tuned values as a parameters file (``tuned.toml``: the ``[strategy.<name>]`` tables, for
-``run``/``bench``/``study --params``) and its study (``study.parquet``);
+``run``/``bench --params``) and its study (``study.parquet``; one folder per part of a test set
+of several studies);
 ``DIR/strategies/<name>.json`` its result: the protocol identity, where the controller comes from
 (``strategy_source``, as ``bench`` records it), the tuned parameters, the study's statistics of it
-(:func:`fuzzy_foaic.study.summary.summarize`) and its record on every test sample. ``DIR/protocol.json`` holds the identity of the protocol the
-folder was made with: a folder never mixes two protocols.
+(:func:`fuzzy_foaic.study.summary.summarize`) and its record on every test sample (per part and
+pooled for a test set of several studies). ``DIR/protocol.json`` holds the identity of the
+protocol the folder was made with: a folder never mixes two protocols.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from ..bench.results import OutputError, write_atomic
 from ..control.registry import builtin_names, provenance, resolve
 from ..scenario import ScenarioError
 from .protocol import Protocol, short
+from .scorecard import pooled
 
 RESULT_FORMAT = "fuzzy_foaic.evaluate.result/1"
 IDENTITY_NAME = "protocol.json"
@@ -103,7 +106,8 @@ def check_strategies(protocol: Protocol, specs: list[str]) -> tuple[list, dict]:
 
     train = load_set([str(p) for p in protocol.train], "tuning.train", specs)
     targets = {spec: _target(spec, train) for spec in specs}
-    load_study(protocol.study, strategies=specs)
+    for _, path in protocol.tests:
+        load_study(path, strategies=specs)
     return train, targets
 
 
@@ -141,9 +145,6 @@ def _write_tuned(folder: Path, target, best: dict, objective: str, trials: int) 
 
 def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor, resume: bool, on_stage=None,
          progress: bool = False) -> dict:
-    from ..study.execute import run_study
-    from ..study.spec import load_study
-    from ..study.summary import summarize
     from ..tune.objective import parse_objective
     from ..tune.tuner import STORAGE_NAME, Settings, progress_printer, tune
 
@@ -165,15 +166,14 @@ def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor
     _write_tuned(folder, target, best, protocol.objective, s["trials_done"])
     default = next(tr["objective"] for tr in s["trials"] if tr["number"] == 0)
     overrides = {target.override_key(k): v for k, v in best["params"].items()}
-    study = load_study(protocol.study, strategies=[target.spec], overrides=overrides)
-    _stage(on_stage, target.name, "test", f"{study.params.samples} held-out samples")
-    plan, table = run_study(study, sdir, executor=executor.kind, jobs=executor.jobs, address=executor.address,
-                            resume=resume, engine=executor.engine, backend=executor.backend, progress=progress)
-    summary = summarize(plan, table)
+    tests = {}
+    for part, path in protocol.tests:
+        where = sdir / part if part else sdir
+        where.mkdir(parents=True, exist_ok=True)
+        tests[part] = _test(protocol, part, path, target, overrides, where, executor, resume, on_stage, progress)
+        tests[part]["table"] = where.relative_to(out_dir).as_posix() + "/study.parquet"
     t2 = time.perf_counter()
-    keys = ("sample", *protocol.metrics, "stable", "failed", "stop_reason")
-    records = [{k: r[k] for k in keys} for r in table.to_pylist()]
-    return {
+    out = {
         "format": RESULT_FORMAT,
         "protocol": ident,
         "strategy": target.name,
@@ -188,17 +188,36 @@ def _one(protocol: Protocol, ident: dict, target, train, out_dir: Path, executor
             "trials": s["trials_done"],
             "storage": f"strategies/{target.name}/tuning/{STORAGE_NAME}",
         },
-        "test": {
-            "study": summary["study"],
-            "samples": summary["samples"],
-            "independent_samples": summary["independent_samples"],
-            "sampler": summary["sampler"],
-            "seed": summary["seed"],
-            "varied": summary["varied"],
-            "failures": summary["failures"][target.name],
-            "metrics": {m: summary["metrics"][m][target.name] for m in protocol.metrics},
-            "records": records,
-            "table": f"strategies/{target.name}/study/study.parquet",
-        },
+        "test": tests[""] if not protocol.parts else pooled(tests, protocol.metrics),
         "timing_s": {"tuning": round(t1 - t0, 3), "study": round(t2 - t1, 3)},
+    }
+    if protocol.parts:
+        out["parts"] = tests
+    return out
+
+
+def _test(protocol: Protocol, part: str, path: Path, target, overrides: dict, sdir: Path, executor, resume: bool,
+          on_stage, progress: bool) -> dict:
+    """The strategy's held-out study ``path`` (a part of the test set, ``part``; ``""`` for the
+    one study) with its tuned values, in ``sdir``: its statistics and its record on every sample."""
+    from ..study.execute import run_study
+    from ..study.spec import load_study
+    from ..study.summary import summarize
+
+    study = load_study(path, strategies=[target.spec], overrides=overrides)
+    _stage(on_stage, target.name, "test", f"{study.params.samples} held-out samples{f' ({part})' if part else ''}")
+    plan, table = run_study(study, sdir, executor=executor.kind, jobs=executor.jobs, address=executor.address,
+                            resume=resume, engine=executor.engine, backend=executor.backend, progress=progress)
+    summary = summarize(plan, table)
+    keys = ("sample", *protocol.metrics, "stable", "failed", "stop_reason")
+    return {
+        "study": summary["study"],
+        "samples": summary["samples"],
+        "independent_samples": summary["independent_samples"],
+        "sampler": summary["sampler"],
+        "seed": summary["seed"],
+        "varied": summary["varied"],
+        "failures": summary["failures"][target.name],
+        "metrics": {m: summary["metrics"][m][target.name] for m in protocol.metrics},
+        "records": [{k: r[k] for k in keys} for r in table.to_pylist()],
     }

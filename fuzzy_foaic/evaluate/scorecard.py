@@ -15,7 +15,7 @@ import numpy as np
 
 from ..control.registry import builtin_names
 from ..study.sampler import independent_rows
-from ..study.stats import as_costs, performance_profile, ranked_value, win_rates
+from ..study.stats import aggregate, as_costs, failure_rate, performance_profile, ranked_value, win_rates
 
 FORMAT = "fuzzy_foaic.scorecard/2"
 """2: ``strategy_source``, ``ranks`` (ties share a rank; none on a metric without values)."""
@@ -135,21 +135,62 @@ def sentence(name: str, metric: str, card: dict) -> str:
     return text + "."
 
 
-def build(protocol_doc: dict, settings: dict, results: dict[str, dict], evaluated: list[str]) -> dict:
-    """The content of ``scorecard.json`` (timings under ``timings`` only)."""
-    names = order(results)
+def pooled(tests: dict[str, dict], metrics) -> dict:
+    """The parts' test results as one test set: every independent sample of every part (renumbered
+    after the parts before it; ``part`` names its part), the IQM and bootstrap interval of each
+    metric over all of them (seeded with the first part's seed) and the failure rate."""
+    records, offset = [], 0
+    for part, test in tests.items():
+        idx = set(independent_rows(test["sampler"], test["samples"], len(test["varied"])))
+        records += [{**r, "sample": offset + r["sample"], "part": part} for r in test["records"] if r["sample"] in idx]
+        offset += test["samples"]
+    seed = next(iter(tests.values()))["seed"]
+    return {
+        "study": "pooled: " + ", ".join(tests),
+        "samples": offset,
+        "independent_samples": len(records),
+        "sampler": "pooled",
+        "seed": seed,
+        "varied": [],
+        "failures": failure_rate([r["failed"] for r in records]),
+        "metrics": {m: aggregate([r[m] for r in records], seed=seed + 1000 * i) for i, m in enumerate(metrics)},
+        "records": records,
+    }
+
+
+def _section(results: dict[str, dict], names: list[str], metrics: list[str]) -> dict:
+    """Ranks, per-strategy statistics (failures, metrics, P(better than each built-in)) and the
+    sentences of one test set (``results[n]["test"]``)."""
     builtins = [n for n in names if results[n]["builtin"]]
+    sec: dict = {"ranks": {m: _ranks(results, names, m) for m in metrics}, "strategies": {}}
+    sec["ranking"] = {m: _ranking(sec["ranks"][m]) for m in metrics}
+    for n in names:
+        r = results[n]
+        sec["strategies"][n] = {
+            "failures": r["test"]["failures"],
+            "metrics": r["test"]["metrics"],
+            "better_than": {b: {m: better_than(r, results[b], m) for m in metrics} for b in builtins if b != n},
+        }
+    sec["sentences"] = {n: {m: sentence(n, m, sec) for m in metrics} for n in names}
+    return sec
+
+
+def build(protocol_doc: dict, settings: dict, results: dict[str, dict], evaluated: list[str]) -> dict:
+    """The content of ``scorecard.json`` (timings under ``timings`` only): the test set's section
+    (pooled over the parts of a test set of several studies) and, per part, its own."""
+    names = order(results)
     metrics = settings["score"]["metrics"]
+    top = _section(results, names, metrics)
     card: dict = {
         "format": FORMAT,
         "protocol": protocol_doc,
         "settings": settings,
         "evaluated": list(evaluated),
         "strategies": {},
-        "ranks": {m: _ranks(results, names, m) for m in metrics},
+        "ranks": top["ranks"],
+        "ranking": top["ranking"],
         "profiles": {m: profiles(results, names, m) for m in metrics},
     }
-    card["ranking"] = {m: _ranking(card["ranks"][m]) for m in metrics}
     for n in names:
         r = results[n]
         tuning = r["tuning"]
@@ -160,10 +201,12 @@ def build(protocol_doc: dict, settings: dict, results: dict[str, dict], evaluate
             "tuned": {"params": tuning["best"]["params"], "defaults": tuning["defaults"],
                       "trial": tuning["best"]["number"], "objective": tuning["best"]["objective"],
                       "default_objective": tuning["default_objective"], "trials": tuning["trials"]},
-            "failures": r["test"]["failures"],
-            "metrics": r["test"]["metrics"],
-            "better_than": {b: {m: better_than(r, results[b], m) for m in metrics} for b in builtins if b != n},
+            **top["strategies"][n],
         }
-    card["sentences"] = {n: {m: sentence(n, m, card) for m in metrics} for n in names}
+    card["sentences"] = top["sentences"]
+    parts = [p for p in results[names[0]].get("parts", {})] if names else []
+    if parts:
+        card["parts"] = {p: _section({n: {**results[n], "test": results[n]["parts"][p]} for n in names}, names, metrics)
+                         for p in parts}
     card["timings"] = {n: results[n].get("timing_s") for n in names}
     return card
