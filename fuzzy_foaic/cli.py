@@ -326,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .study.cli import add_study_parser  # fuzzy-foaic study FILE ... (Monte Carlo / Sobol studies)
 
-    add_study_parser(sub)
+    add_params_option(add_study_parser(sub))  # --params FILE for a study too (the tuned values as --set)
     add_tune_parser(sub)
     from .evaluate.cli import add_evaluate_parsers  # fuzzy-foaic evaluate / leaderboard (scorecards)
 

@@ -562,6 +562,21 @@ def test_tuned_values_are_a_parameters_file_for_run_and_bench(smoke, in_process,
         assert record["strategy_parameters"][k] == v
 
 
+def test_a_cold_warp_cache_says_it_is_compiling(tmp_path, monkeypatch, capsys):
+    from fuzzy_foaic.evaluate.cli import _warp_note
+
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    monkeypatch.setenv("WARP_CACHE_PATH", str(cache))
+    _warp_note("mujoco")
+    _warp_note("warp:cpu")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "compiling MuJoCo Warp's kernels" in err and "1 to 3 minutes" in err
+    (cache / "kernel.o").write_bytes(b"")  # a warm cache: nothing to say
+    _warp_note("warp:cpu")
+    assert capsys.readouterr().err == ""
+
+
 def test_errors_name_evaluates_own_arguments(tmp_path, capsys):
     status, err = _main(capsys, "evaluate", "nosuch_module_xyz:Law", "--protocol", "smoke", "--out", tmp_path / "o")
     assert status == 2 and err.count("\n") == 1
@@ -666,10 +681,9 @@ def test_a_test_set_of_several_studies_is_scored_per_part_and_pooled(smoke_v2, i
     sample of every arm, the failures and value counts the sums of the arms'."""
     out, card = smoke_v2
     assert list(card["parts"]) == list(ARMS) and list(card["strategies"]) == ["pi", *BUILTINS]
-    pi = card["strategies"]["pi"]
-    sets = [x for k, v in pi["tuned"]["params"].items() for x in ("--set", f"strategy.pi.{k}={v!r}")]
+    tuned = out / "strategies" / "pi" / "tuned.toml"  # the tuned values, as study --params takes them
     status, err = _main(capsys, "study", ROOT / "scenarios" / "protocols" / "smoke-v2" / "test-ur5.toml",
-                        "--strategy", in_process, *sets, "--jobs", 1, "--out", tmp_path / "study", *FAST)
+                        "--strategy", in_process, "--params", tuned, "--jobs", 1, "--out", tmp_path / "study", *FAST)
     assert status == 0, err
     summary = json.loads((tmp_path / "study" / "summary.json").read_text())
     ur5 = card["parts"]["ur5"]["strategies"]["pi"]

@@ -3,7 +3,7 @@ the protocol's held-out study with the study's own functions; one result file pe
 
 ``DIR/strategies/<name>/`` keeps the strategy's tuning (``optuna.log``, ``tuning.json``), its
 tuned values as a parameters file (``tuned.toml``: the ``[strategy.<name>]`` tables, for
-``run``/``bench --params``) and its study (``study.parquet``; one folder per part of a test set
+``run``/``bench``/``study --params``) and its study (``study.parquet``; one folder per part of a test set
 of several studies);
 ``DIR/strategies/<name>.json`` its result: the protocol identity, where the controller comes from
 (``strategy_source``, as ``bench`` records it), the tuned parameters, the study's statistics of it
