@@ -201,13 +201,14 @@ def _progress(name: str, stage: str, detail: str) -> None:
 
 
 def _warp_note(backend: str) -> None:
-    """Say that MuJoCo Warp compiles its kernels when its cache (``WARP_CACHE_PATH``) looks cold."""
+    """Say that MuJoCo Warp compiles its kernels when its cache (``WARP_CACHE_PATH``, else
+    ``~/.cache/warp``) holds no file yet."""
     import os
 
     if not backend.startswith("warp"):
         return
-    cache = os.environ.get("WARP_CACHE_PATH")
-    if cache and Path(cache).is_dir() and any(Path(cache).iterdir()):
+    cache = Path(os.environ.get("WARP_CACHE_PATH") or Path.home() / ".cache" / "warp")  # Warp's default on Linux
+    if cache.is_dir() and next((f for f in cache.rglob("*") if f.is_file()), None) is not None:
         return
     print(f"evaluate: --backend {backend}: compiling MuJoCo Warp's kernels on first use (1 to 3 minutes per "
           "model on the CPU, once; then cached in WARP_CACHE_PATH)", file=sys.stderr, flush=True)
