@@ -709,8 +709,12 @@ def test_the_scorecard_and_the_leaderboard_show_the_parts(smoke_v2, tmp_path, ca
     out, card = smoke_v2
     md = (out / "scorecard.md").read_text()
     assert "Interquartile mean on the test samples (pooled over puma560, ur5, panda)" in md
+    assert "## P(pi better than each built-in) (pooled over puma560, ur5, panda)" in md
     for a in ARMS:
         assert f"## Interquartile mean on the test samples: {a}" in md
+        assert f"## P(pi better than each built-in): {a}" in md
+        prof = card["parts"][a]["profiles"]["rms_error_pct"]  # per arm: a fraction of its 2 samples
+        assert all(x in (0.0, 0.5, 1.0) for f in prof["fraction"].values() for x in f)
     _check_html((out / "scorecard.html").read_text(), tables=6, images=2)
     status, err = _main(capsys, "leaderboard", out, "--out", tmp_path / "board")
     assert status == 0, err

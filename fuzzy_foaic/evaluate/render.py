@@ -65,16 +65,19 @@ def tables(card: dict) -> list[tuple[str, str, list[str], list[list[str]]]]:
         out.append((f"Interquartile mean on the test samples: {part}", note + f" The test samples of {part} only.",
                     ["strategy", "kind", *metrics, "failed runs"], _iqm_rows(card, sec["strategies"], names, metrics)))
     builtins = [n for n in names if card["strategies"][n]["builtin"]]
+    sections = [("", card["strategies"])] + [(f": {part}", sec["strategies"]) for part, sec in parts.items()]
     for n in names:
-        bt = card["strategies"][n]["better_than"]
-        if not bt or card["strategies"][n]["builtin"] and n not in card["evaluated"]:
+        if card["strategies"][n]["builtin"] and n not in card["evaluated"]:
             continue
-        rows = [[b, *(pct_ci(bt[b][m]["rate"], bt[b][m]["ci"]) for m in metrics)]
-                for b in builtins if b in bt]
-        out.append((f"P({n} better than each built-in)",
-                    "Fraction of the common test samples where it is lower (ties half; a failed run or a missing "
-                    "value is the worst), with its 95 % Wilson interval.",
-                    ["built-in", *metrics], rows))
+        for where, stats in sections:  # the pooled test set (or the one study), then each part
+            bt = stats[n]["better_than"]
+            if not bt:
+                continue
+            rows = [[b, *(pct_ci(bt[b][m]["rate"], bt[b][m]["ci"]) for m in metrics)] for b in builtins if b in bt]
+            out.append((f"P({n} better than each built-in){where or pooled}",
+                        "Fraction of the common test samples where it is lower (ties half; a failed run or a missing "
+                        "value is the worst), with its 95 % Wilson interval.",
+                        ["built-in", *metrics], rows))
     rows = []
     for n in names:
         t = card["strategies"][n]["tuned"]

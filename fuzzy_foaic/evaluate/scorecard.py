@@ -172,6 +172,7 @@ def _section(results: dict[str, dict], names: list[str], metrics: list[str]) -> 
             "better_than": {b: {m: better_than(r, results[b], m) for m in metrics} for b in builtins if b != n},
         }
     sec["sentences"] = {n: {m: sentence(n, m, sec) for m in metrics} for n in names}
+    sec["profiles"] = {m: profiles(results, names, m) for m in metrics}
     return sec
 
 
@@ -189,7 +190,7 @@ def build(protocol_doc: dict, settings: dict, results: dict[str, dict], evaluate
         "strategies": {},
         "ranks": top["ranks"],
         "ranking": top["ranking"],
-        "profiles": {m: profiles(results, names, m) for m in metrics},
+        "profiles": top["profiles"],
     }
     for n in names:
         r = results[n]
