@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from .._options import add_backend_options, backend_option, folder_option, jobs_option
+from ..bench.construct import distinct_strategies
 from ..bench.results import OutputError, ensure_writable, lock_output, write_atomic
 from ..bench.runner import default_jobs, max_jobs
 from ..control.registry import StrategyError, builtin_names, resolve
@@ -91,17 +92,18 @@ def evaluate_command(args: argparse.Namespace) -> int:
     backend = backend_option(args)
     builtins = builtin_names()
     args.strategies = [plugin_folder(s) for s in args.strategies]
-    names = []
-    for spec in args.strategies:
+    for i, spec in enumerate(args.strategies):
         try:
-            name = resolve(spec).name
+            resolve(spec)
         except StrategyError as exc:
             raise as_argument(exc, spec) from None
-        if name in builtins:
-            raise ScenarioError(f"STRATEGY {spec}: a built-in; the built-ins' results come with --builtins")
-        if name in names:
+        if spec in args.strategies[:i]:
             raise ScenarioError(f"STRATEGY {spec}: named twice")
-        names.append(name)
+    names = distinct_strategies(args.strategies, "STRATEGY")  # a plug-in under a built-in's name, two of one name
+    for spec in args.strategies:
+        resolved = resolve(spec)
+        if resolved.source == "builtin" and resolved.name in builtins:
+            raise ScenarioError(f"STRATEGY {spec}: a built-in; the built-ins' results come with --builtins")
     if args.builtins and args.baseline:
         raise ScenarioError("--baseline: not with --builtins (the built-ins are computed into --out)")
     protocol = load_protocol(protocol_path(args.protocol))
