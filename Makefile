@@ -6,14 +6,33 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-all bench record report view speed venv clean
+.PHONY: test test-all bench record report view speed venv wheelhouse clean
+
+# WHEELHOUSE=DIR: install from that folder of wheels (made by make wheelhouse) with no network
+PIP_SOURCE := $(if $(WHEELHOUSE),--no-index --find-links $(abspath $(WHEELHOUSE)))
 
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[test,ray,warp]'
+	$(PY) -m pip install --quiet --disable-pip-version-check $(PIP_SOURCE) -c requirements.lock -e '.[test,ray,warp]'
 	touch $(STAMP)
+
+# An offline install (a cluster's compute node reaches no package index): the wheels of the lock, every extra
+# and the build's own requirements included, for CPython PYTHON_VERSION (default: that of $(PYTHON)) on Linux
+# WHEEL_ARCH with glibc 2.17 to 2.WHEEL_GLIBC, into WHEELHOUSE (default wheelhouse/py<version>). Carry the
+# folder over and run there: make venv WHEELHOUSE=DIR (README: "Offline install").
+PYTHON_VERSION ?= $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info[:2])')
+WHEEL_ARCH     ?= x86_64
+WHEEL_GLIBC    ?= 28
+WHEEL_PLATFORMS = manylinux1 manylinux2010 manylinux2014 $(foreach v,$(shell seq 5 $(WHEEL_GLIBC)),manylinux_2_$(v))
+
+wheelhouse: WHEELHOUSE ?= wheelhouse/py$(PYTHON_VERSION)
+wheelhouse:
+	$(PYTHON) -m pip download --quiet --disable-pip-version-check --only-binary=:all: --implementation cp \
+	  --python-version $(PYTHON_VERSION) $(foreach p,$(WHEEL_PLATFORMS),--platform $(p)_$(WHEEL_ARCH)) \
+	  --dest $(WHEELHOUSE) -r requirements.lock
+	@du -sh $(WHEELHOUSE)
 
 # Two pytest workers (pytest-xdist), each test file on one of them (its module fixtures run once)
 TEST_WORKERS ?= 2
@@ -53,4 +72,4 @@ report: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic report --out report
 
 clean:
-	rm -rf $(VENV) results recordings report build *.egg-info
+	rm -rf $(VENV) results recordings report build wheelhouse *.egg-info
