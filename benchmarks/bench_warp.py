@@ -4,9 +4,10 @@ Reports, on this machine, for N PUMA 560 worlds on the flat wall (the six strate
 world its own noise seed), the full control loop of the batched engine (the strategies, the
 sensor, the checks, the inner loop, the physics):
 
-* world-steps per second (physics steps x worlds / the loop's wall time, the worlds' set-up
-  excluded) on the warp backend and on the mujoco backend, at N = 1 024, 4 096, 16 384 on a
-  GPU (``--device cuda``) or N = 16, 64 on the CPU device;
+* world-steps per second (the periods whose physics the worlds stepped x substeps, a world that
+  stops early counted to its stop, / the loop's wall time, the worlds' set-up excluded) on the warp
+  backend and on the mujoco backend, at N = 1 024, 4 096, 16 384 on a GPU (``--device cuda``) or
+  N = 16, 64 on the CPU device, with the share of the worlds that ran to their end in contact;
 * the set-up per world (the plant, the strategy, the device's share of the model);
 * the projected wall time of the 10 000-sample study of all six strategies on the PUMA 560
   (``scenarios/studies/puma560-uncertainty.toml`` at 10 000 samples: its runs x physics steps), at
@@ -24,6 +25,7 @@ import argparse
 import dataclasses
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import targets
 
@@ -38,6 +40,9 @@ STUDY = ROOT / "scenarios" / "studies" / "puma560-uncertainty.toml"
 STUDY_SAMPLES = 10_000
 GPU_WORLDS = (1024, 4096, 16384)
 CPU_WORLDS = (16, 64)
+DEFAULT_PERIODS = 100
+"""Long enough for every world to touch the surface and run to its end in contact (at 50 periods
+four of the six strategies have not touched it and stop at period 27: mostly contact-free physics)."""
 
 
 def worlds(n: int, periods: int) -> list[RunSpec]:
@@ -52,24 +57,43 @@ def worlds(n: int, periods: int) -> list[RunSpec]:
     return [dataclasses.replace(six[i % 6], scenario=dataclasses.replace(sc, seed=i)) for i in range(n)]
 
 
-def measure(n: int, periods: int, backend: str) -> tuple[float, float]:
-    """``(world-steps per second of the loop, set-up seconds per world)`` of ``n`` worlds."""
+class Measured(NamedTuple):
+    rate: float
+    """World-steps per second of the loop: the periods whose physics the worlds stepped x substeps / its wall time."""
+    setup_s: float
+    """Set-up seconds per world."""
+    periods: int
+    """The control periods stepped, all worlds together (a world that stops early steps no more): ``n x
+    timing.steps`` when every world runs to its end."""
+    in_contact: float
+    """The share of the worlds that ran to their end in contact (touched the surface, never stopped)."""
+
+
+def stepped_periods(results) -> int:
+    """The control periods whose physics the worlds of ``results`` stepped: each world's recorded
+    periods but its last (after which it stopped or ended)."""
+    return sum(max(0, len(r.traces["t"]) - 1) for r in results)
+
+
+def measure(n: int, periods: int, backend: str) -> Measured:
+    """The loop's rate, set-up, periods stepped and share in contact of ``n`` worlds of ``periods`` periods."""
     specs = worlds(n, periods)
     t0 = time.perf_counter()
     batch = Lockstep(specs, traces=False, backend=backend)
     t1 = time.perf_counter()
-    batch.run()
+    results = batch.run()
     t2 = time.perf_counter()
-    sc = specs[0].scenario
-    steps = n * (sc.timing.steps) * sc.timing.substeps
-    return steps / (t2 - t1), (t1 - t0) / n
+    stepped = stepped_periods(results)
+    touching = sum(r.stop_reason is None and r.metrics["contact_time_s"] is not None for r in results)
+    return Measured(stepped * specs[0].scenario.timing.substeps / (t2 - t1), (t1 - t0) / n, stepped, touching / n)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--device", choices=("cpu", "cuda"), help="the Warp device (default: cuda where present)")
     parser.add_argument("--worlds", type=int, nargs="+", help="the N to measure (default: 1024 4096 16384 on a GPU, 16 64 on the CPU)")
-    parser.add_argument("--periods", type=int, default=50, help="control periods per measured run (default 50)")
+    parser.add_argument("--periods", type=int, default=DEFAULT_PERIODS,
+                        help=f"control periods per measured run (default {DEFAULT_PERIODS}: every world to its end in contact)")
     targets.add_arguments(parser, {"world_steps": (">=", 500_000.0), "study_s": ("<=", 600.0)})
     args = parser.parse_args()
     backend = check_backend("warp" if args.device is None else f"warp:{args.device}")
@@ -80,11 +104,13 @@ def main() -> int:
     checks = targets.Checks("bench_warp", args)
     rate = setup = 0.0
     for n in sizes:
-        rate, setup = measure(n, args.periods, backend)
-        ref_rate, ref_setup = measure(n, args.periods, "mujoco")
-        print(f"N = {n}: warp {rate:,.0f} world-steps/s (set-up {setup * 1e3:.1f} ms/world); "
-              f"mujoco {ref_rate:,.0f} world-steps/s (set-up {ref_setup * 1e3:.1f} ms/world); "
-              f"warp / mujoco {rate / ref_rate:.2f}", flush=True)  # fmt: skip
+        dev = measure(n, args.periods, backend)
+        ref = measure(n, args.periods, "mujoco")
+        rate, setup = dev.rate, dev.setup_s
+        print(f"N = {n}: warp {rate:,.0f} world-steps/s (set-up {setup * 1e3:.1f} ms/world; {dev.periods} of "
+              f"{n * args.periods} world-periods stepped, {dev.in_contact:.0%} of the worlds to the end in contact); "
+              f"mujoco {ref.rate:,.0f} world-steps/s (set-up {ref.setup_s * 1e3:.1f} ms/world); "
+              f"warp / mujoco {rate / ref.rate:.2f}", flush=True)  # fmt: skip
     study = load_study(STUDY)  # its timing and strategies, at 10 000 samples (not a power of 2: counted, not sampled)
     timing = study.scenario.timing
     runs = STUDY_SAMPLES * len(study.strategies)

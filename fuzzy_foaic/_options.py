@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 from .bench.runner import max_jobs
 
@@ -72,13 +73,30 @@ def add_backend_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--device", choices=("cpu", "cuda"), help="with --backend warp: the Warp device (default: cuda where present)"
     )
+    parser.add_argument(
+        "--graph", choices=("on", "off"), help="with --backend warp: capture the physics steps as a CUDA graph "
+        "(default on; a failed capture steps without one after a warning; docs/warp.md)",
+    )
+    parser.add_argument(
+        "--deterministic", choices=("on", "off"), help="with --backend warp: MuJoCo Warp's deterministic execution "
+        "(default on: the same table run to run, at a cost on CUDA; docs/warp.md)",
+    )
 
 
 def backend_option(args: argparse.Namespace) -> str:
     """The checked physics of ``--backend`` and ``--device`` (``mujoco``, ``warp:cpu``, ``warp:cuda``);
     a one-line error for a missing MuJoCo Warp, an absent device or ``--backend warp --engine run``."""
-    from .bench.batch import backend_name, check_backend, check_engine_backend
+    from .bench.batch import ScenarioError, backend_name, check_backend, check_engine_backend
 
     backend = backend_name(args.backend, args.device)
     check_engine_backend(getattr(args, "engine", "batch"), backend)
-    return check_backend(backend)
+    settings = {"--graph": ("FUZZY_FOAIC_WARP_GRAPH", getattr(args, "graph", None)),
+                "--deterministic": ("FUZZY_FOAIC_WARP_DETERMINISTIC", getattr(args, "deterministic", None))}  # fmt: skip
+    for option, (_, value) in settings.items():
+        if value is not None and args.backend != "warp":
+            raise ScenarioError(f"{option} {value}: only with --backend warp")
+    checked = check_backend(backend)
+    for env, value in settings.values():  # read by the device groups (plants.warp), in this process
+        if value is not None:
+            os.environ[env] = value
+    return checked

@@ -118,3 +118,28 @@ def test_bench_loop_bare_reference_replays_the_run_exactly():
     assert run_data.time == replayed.time > 1.0
     np.testing.assert_array_equal(replayed.qpos, run_data.qpos)
     np.testing.assert_array_equal(replayed.qvel, run_data.qvel)
+
+
+def test_bench_warp_counts_the_periods_stepped_and_runs_every_world_in_contact_by_default():
+    """The warp benchmark's rate counts the periods whose physics its worlds stepped: a world that
+    stops early counts to its stop, as many periods as the same run on the single-run engine records
+    (but its last, after which the physics does not step: ``timing.steps`` for a run to its end).
+    At 50 periods some worlds have not touched the surface and stop; at the default length every
+    world runs to its end in contact. (The count is the loop's, the same on either backend: measured
+    on the mujoco one.)"""
+    sys.path.insert(0, str(BENCH))
+    try:
+        import bench_warp
+    finally:
+        sys.path.remove(str(BENCH))
+    from fuzzy_foaic.bench.loop import run
+
+    short = bench_warp.measure(6, 50, "mujoco")
+    singles = [run(spec) for spec in bench_warp.worlds(6, 50)]
+    planned = 6 * singles[0].spec.scenario.timing.steps
+    assert short.periods == sum(len(r.traces["t"]) - 1 for r in singles) < planned
+    assert short.in_contact == sum(r.stop_reason is None and r.metrics["contact_time_s"] is not None for r in singles) / 6
+    assert short.in_contact < 1.0
+    full = bench_warp.measure(6, bench_warp.DEFAULT_PERIODS, "mujoco")
+    assert full.in_contact == 1.0
+    assert full.periods == 6 * bench_warp.worlds(6, bench_warp.DEFAULT_PERIODS)[0].scenario.timing.steps

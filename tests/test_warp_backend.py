@@ -180,6 +180,8 @@ def test_a_warp_study_twice_gives_the_same_table_and_is_never_mixed_with_a_mujoc
         (("--device", "cpu"), "--device cpu: only with --backend warp"),
         (("--backend", "warp", "--device", "cpu", "--engine", "run"), "--backend warp: only with --engine batch"),
         (("--backend", "warp", "--device", "cuda"), "--device cuda: no CUDA device is present"),
+        (("--graph", "off"), "--graph off: only with --backend warp"),
+        (("--deterministic", "off"), "--deterministic off: only with --backend warp"),
     ],
 )
 def test_backend_options_refused_with_one_line(tmp_path, capsys, extra, needle):
@@ -214,3 +216,114 @@ def test_the_vector_environment_on_warp_follows_the_mujoco_one_through_its_autor
         assert np.max(np.abs(info_a["f_e"] - info_b["f_e"])) <= FORCE_TOL_N
         ends += int(np.any(te_a | tr_a))
     assert ends >= 2  # a world restarted on the device and ran its next episode to its end
+
+
+def test_a_device_study_forks_no_worker_and_its_table_on_two_jobs_is_that_of_one(tmp_path, capsys, monkeypatch):
+    """One process drives the device: with ``--jobs 2`` no worker pool starts once Warp is
+    initialised in the process (a CUDA context does not survive a fork), and the table is the one of
+    ``--jobs 1``, byte for byte."""
+    import pyarrow.parquet as pq
+    from conftest import cli
+
+    import fuzzy_foaic.bench.runner as runner
+    from fuzzy_foaic.plants import warp
+
+    started = []
+    real = runner._pool
+
+    def spy(jobs):
+        started.append(warp.initialised())
+        return real(jobs)
+
+    monkeypatch.setattr(runner, "_pool", spy)
+    args = [a for a in STUDY_ARGS if a not in ("--jobs", "1")]
+    args = [a.replace("duration_s=0.5", "duration_s=0.2").replace("stage_s=0.25", "stage_s=0.1") for a in args]
+    tables = []
+    for jobs in ("1", "2"):
+        out = tmp_path / f"jobs{jobs}"
+        code, err = cli(capsys, *args, "--jobs", jobs, "--backend", "warp", "--device", "cpu", "--out", str(out))
+        assert code == 0, err
+        tables.append(pq.read_table(out / "study.parquet"))
+    assert warp.initialised() and not any(started)
+    assert tables[0].num_rows == 4 and tables[0].equals(tables[1])
+
+
+def test_a_world_whose_device_buffers_overflow_stops_with_its_own_reason(monkeypatch):
+    """No constraint row allotted to a world: the world that touches the surface overflows MuJoCo
+    Warp's rows at its first contact (the mujoco backend's contact time, within two periods: float32)
+    and stops as ``device_overflow``; the world that never touches ends as on the mujoco backend."""
+    from fuzzy_foaic.plants import warp
+
+    touching = next(s for s in _specs("puma560-sine") if s.strategy == "fo-aic")
+    short = {"timing.duration_s": 0.1, "timing.contact_stage_s": 0.099}  # ends before its first touch
+    apart = next(s for s in _specs("puma560-sine", **short) if s.strategy == "fuzzy-fo-aic")
+    ref = run_lockstep([touching, apart], traces=False)
+    assert ref[1].metrics["contact_time_s"] is None and ref[0].metrics["contact_time_s"] is not None
+    monkeypatch.setattr(warp, "ROWS_PER_WORLD", 0)
+    dev = run_lockstep([touching, apart], traces=False, backend="warp:cpu")
+    reason = dev[0].stop_reason
+    assert reason.startswith("device_overflow: ") and "constraint rows" in reason, reason
+    t_stop = float(reason.rsplit("at t = ", 1)[1].split()[0])
+    period = touching.scenario.timing.period_s
+    assert 0.0 <= t_stop - ref[0].metrics["contact_time_s"] <= 2 * period + 1e-9, (t_stop, ref[0].metrics)
+    assert dev[1].stop_reason == ref[1].stop_reason and not (dev[1].stop_reason or "").startswith("device_overflow")
+    assert dev[1].traces["f_e"].shape == ref[1].traces["f_e"].shape  # to its end
+
+
+def test_a_failed_graph_capture_steps_on_without_a_graph_after_one_warning_line(monkeypatch, capsys):
+    """The capture forced on the CPU device and made to fail as CUDA fails on an allocation inside a
+    conditional body: one warning line with the reason, then eager steps, the same numbers as
+    without a graph."""
+    import warp as wp
+
+    from fuzzy_foaic.bench.batch import Lockstep
+
+    specs = _specs("puma560-sine", **{"timing.duration_s": 0.1, "timing.contact_stage_s": 0.05})[3:5]
+    eager = run_lockstep(specs, traces=False, backend="warp:cpu")
+    batch = Lockstep(specs, traces=False, backend="warp:cpu")
+    group = batch.plants.groups[0]
+    group.graph = True  # as on CUDA: captured at the second period
+
+    def fail(*args, **kwargs):
+        raise RuntimeError("Conditional body graph contains an unsupported operation (memory allocation)")
+
+    monkeypatch.setattr(wp, "capture_begin", fail)
+    capsys.readouterr()
+    fallen = batch.run()
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("warning: --backend warp: CUDA graph capture failed"), lines
+    assert "memory allocation" in lines[0] and "without a graph" in lines[0]
+    assert not group.graph
+    for a, b in zip(eager, fallen):
+        assert a.stop_reason == b.stop_reason and np.array_equal(a.traces["f_e"], b.traces["f_e"])
+
+
+def test_the_determinism_and_graph_settings_reach_the_device_group(monkeypatch):
+    import mujoco_warp as mjw
+
+    from fuzzy_foaic.plants import warp
+
+    assert _group("puma560-constant", [1.0]).truth.device_model.opt.deterministic == int(mjw.DeterminismType.ALL)
+    monkeypatch.setenv(warp.DETERMINISTIC_ENV, "off")
+    group = _group("puma560-constant", [1.0])
+    assert group.truth.device_model.opt.deterministic == int(mjw.DeterminismType.NONE)
+    assert not group.graph  # no graph on the CPU device
+
+
+def test_no_cuda_device_is_refused_with_warps_own_reason(tmp_path, capsys):
+    """Warp's native library says why it found no CUDA device (a fresh process shows it); the
+    one-line error carries it instead of swallowing it."""
+    import subprocess
+    import sys
+
+    from conftest import cli, one_error_line
+
+    probe = "import warp; warp.config.quiet = True; warp.init(); print('cuda devices:', warp.get_cuda_device_count())"
+    said = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+    if "cuda devices: 0" not in said.stdout.splitlines():
+        pytest.skip("a CUDA device is present here")
+    reason = next((line.strip() for line in said.stderr.splitlines() if line.strip()), "")
+    if not reason:
+        pytest.skip("Warp gives no reason on this machine")
+    code, err = cli(capsys, *STUDY_ARGS, "--backend", "warp", "--device", "cuda", "--out", str(tmp_path / "s"))
+    assert code == 2 and reason in one_error_line(err)

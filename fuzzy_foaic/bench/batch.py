@@ -296,13 +296,19 @@ class Lockstep:
         total = self.lost_total[alive] + out
         self.lost_total[alive] = total
         bad |= out & ((lost * self.period_s > self.lost_limit[alive]) | (total * self.period_s > self.lost_share[alive]))
+        faults = self.plants.faults(alive)  # the device's buffers overflowed: the cause, before what followed
+        for j, why in faults.items():
+            self._fail(int(alive[j]), f"device_overflow: {why} at t = {float(t[j]):.3f} s")
         for j in np.nonzero(bad)[0]:
+            if j in faults:
+                continue
             i = int(alive[j])
             reason = stop_message(
                 self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]),
                 int(total[j]),
             )
             self._fail(i, reason)
+        bad[list(faults)] = True
         return bad
 
     def result(self, i: int, name: str = "", parameters: dict | None = None) -> RunResult:

@@ -61,7 +61,7 @@ from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
 )
 from .metrics import METRIC_NAMES, compute_metrics
 
-STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost", "strategy_error")
+STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost", "strategy_error", "device_overflow")
 """The first word of every ``stop_reason`` (``"runaway: the tip is ..."``)."""
 
 

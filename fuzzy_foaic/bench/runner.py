@@ -218,7 +218,8 @@ def run_bench(
     is handed over as ``(plan index, result)`` as soon as it finishes. ``engine = "batch"`` (not
     with ``on_result``) runs the plan in lockstep batches, one plant model each
     (:func:`lockstep_batches`): the same records but the wall-clock metrics (``docs/batch.md``);
-    ``backend`` its physics (``mujoco``, ``warp:cpu|cuda``: ``docs/warp.md``).
+    ``backend`` its physics (``mujoco``, ``warp:cpu|cuda``: ``docs/warp.md``; a device's runs in this
+    process, whatever ``jobs``).
 
     On an exception (an :class:`Interrupted` signal, a :class:`WorkerLost`, an error in a
     callback) the workers are killed, the files rewritten with the finished runs
@@ -247,6 +248,8 @@ def run_bench(
             bar.update(1)
 
     work = _run_full if on_result is not None else _run_record
+    if backend != "mujoco":  # one process drives a device (no worker forked after CUDA started)
+        jobs = 1
     try:
         if engine == "batch" and on_result is None:
             batches = lockstep_batches(specs, jobs)

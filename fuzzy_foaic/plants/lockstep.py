@@ -168,6 +168,16 @@ class PlantBatch:
             out[pos] = self.plants[int(worlds[pos])].diverged()
         return out
 
+    def faults(self, worlds: np.ndarray) -> dict[int, str]:
+        """The positions in ``worlds`` of the worlds that a device group stopped (its buffers
+        overflowed: :meth:`~fuzzy_foaic.plants.warp.WarpGroup.faults`), with why."""
+        out: dict[int, str] = {}
+        for g, rows, pos in self._split(worlds)[0]:
+            faults = getattr(self.groups[g], "faults", None)
+            for k, why in (faults(rows) if faults is not None else {}).items():
+                out[int(pos[k])] = why
+        return out
+
     def command(self, worlds: Sequence[int], x_c: np.ndarray) -> list[int]:
         """The inner loop of ``worlds`` towards their tip commands ``x_c`` [m along n] (held for
         :meth:`advance`); returns the worlds whose joint torque is beyond MuJoCo's limit or not finite

@@ -24,6 +24,9 @@ diverging world: its non-finite state stops it as ``diverged``, as in the CPU en
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import tempfile
 from collections.abc import Sequence
 
 import numpy as np
@@ -39,8 +42,25 @@ ROWS_PER_WORLD = 64
 """Constraint rows allotted to each world (one per frictionless contact, plus joint limits)."""
 
 
+GRAPH_ENV = "FUZZY_FOAIC_WARP_GRAPH"
+"""``off`` (or ``0``): step without a CUDA graph (``--graph off``); else capture one on CUDA."""
+DETERMINISTIC_ENV = "FUZZY_FOAIC_WARP_DETERMINISTIC"
+"""``off`` (or ``0``): MuJoCo Warp's default execution (``--deterministic off``); else ``opt.deterministic`` all."""
+OVERFLOW_NAMES = {"NEFC": "constraint rows", "NJMAX_NNZ": "constraint rows", "BROADPHASE": "contacts", "NARROWPHASE": "contacts"}
+"""MuJoCo Warp's per-world overflow flags (``Data.overflow``, ``OverflowType``) that stop a world, and what overflowed."""
+
 _INITIALISED = False
 """Warp is initialised in this process (:func:`modules`)."""
+
+
+def switch(name: str) -> bool:
+    """An on/off setting of the environment (:data:`GRAPH_ENV`, :data:`DETERMINISTIC_ENV`): on unless ``off`` or ``0``."""
+    return os.environ.get(name, "on").strip().lower() not in ("off", "0")
+
+
+def initialised() -> bool:
+    """Warp was initialised in this process (a CUDA context may exist: no process may be forked from it)."""
+    return _INITIALISED
 
 
 class WarpUnavailable(ScenarioError):
@@ -67,15 +87,36 @@ def modules():
 
 
 def _init_quietly(wp) -> None:
-    """``wp.init()`` without the native library's line on stderr where no CUDA driver is installed."""
-    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, 2)
+    """``wp.init()`` without the native library's lines on stderr (where no CUDA driver is
+    installed, it says why); what it said is kept in :data:`_INIT_MESSAGE` for the error of an
+    absent device (:func:`resolve_device`)."""
+    global _INIT_MESSAGE
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as said:
+        os.dup2(said.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        said.seek(0)
+        text = said.read().decode(errors="replace")
+    _INIT_MESSAGE = "; ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
+_INIT_MESSAGE = ""
+"""What Warp's native library printed while it started (its reason where no CUDA driver is found)."""
+
+
+def _probe_reason() -> str:
+    """What Warp's native library says while it starts in a fresh process (where this one's Warp was
+    started by other code, its lines not kept)."""
+    probe = "import warp; warp.config.quiet = True; warp.init()"
     try:
-        wp.init()
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(null)
+        said = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120).stderr
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return "; ".join(line.strip() for line in said.splitlines() if line.strip())
 
 
 def resolve_device(device: str | None) -> str:
@@ -87,7 +128,9 @@ def resolve_device(device: str | None) -> str:
     if device not in ("cpu", "cuda"):
         raise WarpUnavailable(f"--device {device!r} is not allowed: choose cpu or cuda")
     if device == "cuda" and not cuda:
-        raise WarpUnavailable("--device cuda: no CUDA device is present (Warp found none); use --device cpu")
+        said = _INIT_MESSAGE or _probe_reason()
+        why = f"Warp: {said}" if said else "Warp found none"
+        raise WarpUnavailable(f"--device cuda: no CUDA device is present ({why}); use --device cpu")
     return device
 
 
@@ -132,6 +175,26 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
+def _capture(wp, body):
+    """``body()`` captured as a CUDA graph, or ``None`` where the capture fails (one warning line on stderr
+    says why; the caller then steps without a graph)."""
+    try:
+        with wp.ScopedCapture() as capture:
+            body()
+    except Exception as exc:  # Warp and CUDA raise their own types (an allocation inside a conditional body)
+        why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        print(f"warning: --backend warp: CUDA graph capture failed ({type(exc).__name__}: {why}); "
+              "stepping without a graph", file=sys.stderr, flush=True)  # fmt: skip
+        return None
+    return capture.graph
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The ``[start, stop)`` runs of consecutive true entries of ``mask``."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()))
+
+
 class WarpGroup(VectorGroup):
     """Worlds of one :func:`warp_key`, stepped on a Warp device (module docstring).
 
@@ -160,7 +223,15 @@ class WarpGroup(VectorGroup):
             self.ctrl_model = BatchedModel(mjw, wp, [self._controller(p) for p in plants], key=structure)
             self.data = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
             self.cdata = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
-        self.truth.device_model.opt.deterministic = int(mjw.DeterminismType.ALL)
+        determinism = mjw.DeterminismType.ALL if switch(DETERMINISTIC_ENV) else mjw.DeterminismType.NONE
+        self.truth.device_model.opt.deterministic = int(determinism)
+        self.graph = device == "cuda" and switch(GRAPH_ENV)
+        """Capture the substeps as a CUDA graph from the second period on (``--graph``; false after a failed capture)."""
+        self.overflow = np.zeros(n, dtype=np.int64)
+        """Each world's MuJoCo Warp overflow flags (:data:`OVERFLOW_NAMES`) since its load: non-zero stops it."""
+        self._overflow_mask = sum(int(getattr(mjw.OverflowType, f)) for f in OVERFLOW_NAMES)
+        self._ch: dict[str, np.ndarray] = {}
+        self._held: dict[str, object] = {}
         self.armature = np.array([p.model.dof_armature for p in plants])
         self.ctrl = np.zeros((n, m0.nu))
         self.clock = np.array([p.data.time for p in plants])
@@ -219,6 +290,7 @@ class WarpGroup(VectorGroup):
         self.clock[j] = p.data.time
         self.ctrl[j] = 0.0
         self.mirrored[j] = self._needs_host(p)
+        self.overflow[j] = 0
         self._host_row(j, p)
         self._write_state([j], [p])
 
@@ -258,10 +330,16 @@ class WarpGroup(VectorGroup):
         return self._h["site_xpos"][listed, self.tip_site], self._h["site_xmat"][listed, self.tip_site, 2]
 
     def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
-        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``; the other rows keep theirs."""
+        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed`` (an upload of a host
+        copy: the other rows' values are never read back, so nothing comes from the device first)."""
         for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)):
             if values is not None:
-                _assign_rows(getattr(self.cdata, name), listed, values)
+                arr = getattr(self.cdata, name)
+                host = self._ch.get(name)
+                if host is None:
+                    host = self._ch[name] = np.zeros(arr.shape, dtype=self._wp.dtype_to_numpy(arr.dtype))
+                host[listed] = values
+                arr.assign(host)
 
     def _inverse_dynamics(self, listed, a_cmd):
         wp, mjw = self._wp, self._mjw
@@ -329,31 +407,48 @@ class WarpGroup(VectorGroup):
             d.ctrl.assign(self.ctrl)
             held = np.ones(len(self.plants), dtype=bool)
             held[rows] = False
-            saved = {f: getattr(d, f).numpy().copy() for f in ("qpos", "qvel", "qacc_warmstart")} if held.any() else None
+            if held.any():  # a world not in ``rows`` keeps its state (as the CPU engine's): copied on the device
+                self._hold(d, None)
+            d.overflow.zero_()  # the flags of this period's substeps (a device write)
             self._steps(truth.device_model, d, self.substeps)
-            if saved is not None:  # a world not in ``rows`` keeps its state (as the CPU engine's)
-                for f, values in saved.items():
-                    _assign_rows(getattr(d, f), held, values[held])
+            if held.any():
+                self._hold(d, held)
             self._read(rows)
         for _ in range(self.substeps):
             self.clock[rows] += self.dt[rows]
         return self.clock[rows]
 
+    def _hold(self, d, held: np.ndarray | None) -> None:
+        """Before the physics (``held`` ``None``): keep a device copy of the state; after: the ``held``
+        worlds take it back, one device copy per run of consecutive rows (nothing comes to the host)."""
+        wp = self._wp
+        for f in ("qpos", "qvel", "qacc_warmstart"):
+            arr = getattr(d, f)
+            if held is None:
+                if f not in self._held:
+                    self._held[f] = wp.empty_like(arr)
+                wp.copy(self._held[f], arr)
+                continue
+            width = int(np.prod(arr.shape[1:]))
+            for start, stop in _runs(held):
+                wp.copy(arr, self._held[f], dest_offset=start * width, src_offset=start * width, count=(stop - start) * width)
+
     def _steps(self, m, d, substeps: int) -> None:
-        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call)."""
+        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call,
+        or, where the capture fails, eager steps after one warning line)."""
         wp, mjw = self._wp, self._mjw
+
+        def body() -> None:
+            for _ in range(substeps):
+                mjw.step(m, d)
+
+        if self._graph is None and self.graph and self._warm:
+            self._graph = _capture(wp, body)
+            self.graph = self._graph is not None
         if self._graph is not None:
             wp.capture_launch(self._graph)
             return
-        if self.device == "cuda" and self._warm and os.environ.get("FUZZY_FOAIC_WARP_GRAPH", "1") != "0":
-            with wp.ScopedCapture() as capture:
-                for _ in range(substeps):
-                    mjw.step(m, d)
-            self._graph = capture.graph
-            wp.capture_launch(self._graph)
-            return
-        for _ in range(substeps):
-            mjw.step(m, d)
+        body()
         self._warm = True
 
     def _read(self, rows: np.ndarray) -> None:
@@ -366,11 +461,8 @@ class WarpGroup(VectorGroup):
             h[name][step_rows] = getattr(d, name).numpy()[step_rows]
         h["site_xmat"][step_rows] = _quat_to_mat(d.site_xquat.numpy()[step_rows].astype(float))
         nworld = len(self.plants)
-        nacon = int(d.nacon.numpy()[0])
-        if nacon > d.naconmax:
-            raise RuntimeError(f"MuJoCo Warp: {nacon} contacts, more than the {d.naconmax} allotted")
-        if int(d.nefc.numpy().max(initial=0)) > d.njmax:
-            raise RuntimeError(f"MuJoCo Warp: more than the {d.njmax} constraint rows allotted to a world")
+        self.overflow[step_rows] |= d.overflow.numpy()[step_rows] & self._overflow_mask  # any substep's (cleared before them)
+        nacon = min(int(d.nacon.numpy()[0]), d.naconmax)  # beyond it, contacts were dropped (flagged)
         fn = np.zeros(nworld)
         if nacon:
             geom = d.contact.geom.numpy()[:nacon]
@@ -389,6 +481,17 @@ class WarpGroup(VectorGroup):
             self.vel6[step_rows, 3:] = lin + _cross(ang, offset)
         for j in step_rows[self.mirrored[step_rows]].tolist():
             self._mirror(j)
+
+    def faults(self, rows: np.ndarray) -> dict[int, str]:
+        """The positions in ``rows`` of the worlds whose buffers overflowed on the device, with what
+        overflowed (the stop reason's words; the world's numbers are no longer MuJoCo's)."""
+        out = {}
+        for k in np.nonzero(self.overflow[rows])[0].tolist():
+            flags = int(self.overflow[rows[k]])
+            what = sorted({name for f, name in OVERFLOW_NAMES.items() if flags & int(getattr(self._mjw.OverflowType, f))})
+            out[k] = (f"MuJoCo Warp's buffer of {' and '.join(what)} overflowed (at most "
+                      f"{self.data.naconmax // len(self.plants)} contacts and {self.data.njmax} constraint rows a world)")  # fmt: skip
+        return out
 
     def _mirror(self, j: int) -> None:
         """World ``j``'s host ``MjData`` takes the device's state (for its plant's own code)."""

@@ -229,7 +229,11 @@ def run_local(
 ) -> None:
     """Run the rows in this process (``jobs == 1``) or in batches in the bench's process pool,
     :data:`IN_FLIGHT` batches per worker at a time. ``plan``: the study whose rows these are
-    (their samples drawn as their batches are dispatched); without, each row holds its scenario."""
+    (their samples drawn as their batches are dispatched); without, each row holds its scenario.
+    A device backend (``warp:...``) runs in this process whatever ``jobs``: one process drives a
+    device, its worlds in as few batches as fit (no worker forked after CUDA started)."""
+    if backend != "mujoco":
+        jobs = 1
     work = batches(rows, jobs, engine=engine, longest=plan.longest(rows) if plan and rows else None, backend=backend)
     bind = plan.bind if plan is not None else list
     if jobs <= 1 or len(work) <= 1:
