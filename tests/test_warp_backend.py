@@ -327,3 +327,36 @@ def test_no_cuda_device_is_refused_with_warps_own_reason(tmp_path, capsys):
         pytest.skip("Warp gives no reason on this machine")
     code, err = cli(capsys, *STUDY_ARGS, "--backend", "warp", "--device", "cuda", "--out", str(tmp_path / "s"))
     assert code == 2 and reason in one_error_line(err)
+
+
+def test_the_host_syncs_per_period_are_those_docs_warp_md_counts(monkeypatch):
+    """Every read of a device array (``.numpy()``) and every upload (``.assign()``) of one period,
+    counted: on the PUMA 560 wall (the friction model on) 15 reads and 9 uploads before the first
+    touch, 19 and 9 in contact (the table of ``docs/warp.md``)."""
+    import warp as wp
+
+    from fuzzy_foaic.bench.batch import Lockstep
+
+    counts = {"read": 0, "upload": 0}
+    numpy, assign = wp.array.numpy, wp.array.assign
+
+    def counted(kind, method):
+        def call(self, *args, **kwargs):
+            counts[kind] += 1
+            return method(self, *args, **kwargs)
+
+        return call
+
+    specs = _specs("puma560-sine")[3:5]  # FO-IC and FO-AIC: the first to touch
+    batch = Lockstep(specs, traces=False, backend="warp:cpu")
+    monkeypatch.setattr(wp.array, "numpy", counted("read", numpy))
+    monkeypatch.setattr(wp.array, "assign", counted("upload", assign))
+    measured = []
+    for periods in (3, 8, 9, 5):  # warm-up, before the first touch (periods 3-10), on to contact, in contact (20-24)
+        counts.update(read=0, upload=0)
+        batch.run(max_periods=periods)
+        measured.append((counts["read"] / periods, counts["upload"] / periods))
+    touch = [r.metrics["contact_time_s"] for r in run_lockstep(specs, traces=False)]  # the float64 engine's
+    period = specs[0].scenario.timing.period_s
+    assert 11 * period < min(touch) and max(touch) < 20 * period, touch
+    assert measured[1] == (15, 9) and measured[3] == (19, 9), measured
