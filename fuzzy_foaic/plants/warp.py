@@ -13,12 +13,11 @@ and Pinocchio are device calls over all its worlds (``docs/warp.md``):
   controller's model.
 
 What the strategies, the sensor stages, the guard, the IK's damped solve and the checks need comes
-to the host once a period (one read of the state and of the sensors after the physics, one of the
-controller's kinematics and one of its torques); they run there in float64 over arrays, the
-arithmetic of the CPU engine. The device computes in float32. A world whose plant code reads its
+to the host each period (the reads ``docs/warp.md`` counts); they run there in float64 over arrays,
+the CPU engine's arithmetic. The device computes in float32. A world whose plant code reads its
 MuJoCo data (a workpiece's geometry, the force feed-forward, a force-based normal estimate) gets
-the device's state copied into its host ``MjData`` each period. MuJoCo Warp does not reset a
-diverging world: its non-finite state stops it as ``diverged``, as in the CPU engine.
+the device's state copied into its host ``MjData`` each period. A diverging world's non-finite
+state stops it as ``diverged``; one whose device buffers overflow, as ``device_overflow``.
 """
 
 from __future__ import annotations
@@ -51,6 +50,8 @@ OVERFLOW_NAMES = {"NEFC": "constraint rows", "NJMAX_NNZ": "constraint rows", "BR
 
 _INITIALISED = False
 """Warp is initialised in this process (:func:`modules`)."""
+_INIT_MESSAGE = ""
+"""What Warp's native library printed while it started (its reason where no CUDA driver is found)."""
 
 
 def switch(name: str) -> bool:
@@ -87,9 +88,8 @@ def modules():
 
 
 def _init_quietly(wp) -> None:
-    """``wp.init()`` without the native library's lines on stderr (where no CUDA driver is
-    installed, it says why); what it said is kept in :data:`_INIT_MESSAGE` for the error of an
-    absent device (:func:`resolve_device`)."""
+    """``wp.init()`` without the native library's lines on stderr (where no CUDA driver is installed, it
+    says why), kept in :data:`_INIT_MESSAGE` for the error of an absent device (:func:`resolve_device`)."""
     global _INIT_MESSAGE
     saved = os.dup(2)
     with tempfile.TemporaryFile() as said:
@@ -100,23 +100,20 @@ def _init_quietly(wp) -> None:
             os.dup2(saved, 2)
             os.close(saved)
         said.seek(0)
-        text = said.read().decode(errors="replace")
-    _INIT_MESSAGE = "; ".join(line.strip() for line in text.splitlines() if line.strip())
+        _INIT_MESSAGE = _one_line(said.read().decode(errors="replace"))
 
 
-_INIT_MESSAGE = ""
-"""What Warp's native library printed while it started (its reason where no CUDA driver is found)."""
+def _one_line(text: str) -> str:
+    return "; ".join(line.strip() for line in text.splitlines() if line.strip())
 
 
 def _probe_reason() -> str:
-    """What Warp's native library says while it starts in a fresh process (where this one's Warp was
-    started by other code, its lines not kept)."""
+    """What Warp's native library says as it starts in a fresh process (this one's Warp started by other code)."""
     probe = "import warp; warp.config.quiet = True; warp.init()"
     try:
-        said = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120).stderr
+        return _one_line(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120).stderr)
     except (OSError, subprocess.SubprocessError):
         return ""
-    return "; ".join(line.strip() for line in said.splitlines() if line.strip())
 
 
 def resolve_device(device: str | None) -> str:
@@ -230,8 +227,7 @@ class WarpGroup(VectorGroup):
         self.overflow = np.zeros(n, dtype=np.int64)
         """Each world's MuJoCo Warp overflow flags (:data:`OVERFLOW_NAMES`) since its load: non-zero stops it."""
         self._overflow_mask = sum(int(getattr(mjw.OverflowType, f)) for f in OVERFLOW_NAMES)
-        self._ch: dict[str, np.ndarray] = {}
-        self._held: dict[str, object] = {}
+        self._ch, self._held = {}, {}  # host copies of the controller's inputs, device copies of a held state
         self.armature = np.array([p.model.dof_armature for p in plants])
         self.ctrl = np.zeros((n, m0.nu))
         self.clock = np.array([p.data.time for p in plants])
@@ -429,13 +425,12 @@ class WarpGroup(VectorGroup):
                     self._held[f] = wp.empty_like(arr)
                 wp.copy(self._held[f], arr)
                 continue
-            width = int(np.prod(arr.shape[1:]))
+            w = int(np.prod(arr.shape[1:]))
             for start, stop in _runs(held):
-                wp.copy(arr, self._held[f], dest_offset=start * width, src_offset=start * width, count=(stop - start) * width)
+                wp.copy(arr, self._held[f], dest_offset=start * w, src_offset=start * w, count=(stop - start) * w)
 
     def _steps(self, m, d, substeps: int) -> None:
-        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call,
-        or, where the capture fails, eager steps after one warning line)."""
+        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call; eager where it fails)."""
         wp, mjw = self._wp, self._mjw
 
         def body() -> None:
