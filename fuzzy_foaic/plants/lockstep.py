@@ -172,6 +172,8 @@ class PlantBatch:
         """The positions in ``worlds`` of the worlds that a device group stopped (its buffers
         overflowed: :meth:`~fuzzy_foaic.plants.warp.WarpGroup.faults`), with why."""
         out: dict[int, str] = {}
+        if self.backend == "mujoco":  # C MuJoCo grows its own buffers
+            return out
         for g, rows, pos in self._split(worlds)[0]:
             faults = getattr(self.groups[g], "faults", None)
             for k, why in (faults(rows) if faults is not None else {}).items():
