@@ -331,8 +331,8 @@ def test_no_cuda_device_is_refused_with_warps_own_reason(tmp_path, capsys):
 
 def test_the_host_syncs_per_period_are_those_docs_warp_md_counts(monkeypatch):
     """Every read of a device array (``.numpy()``) and every upload (``.assign()``) of one period,
-    counted: on the PUMA 560 wall (the friction model on) 15 reads and 9 uploads before the first
-    touch, 19 and 9 in contact (the table of ``docs/warp.md``)."""
+    counted on the PUMA 560 wall (the friction model on, whose reads come with the state's): three
+    reads and three uploads, before the first touch and in contact alike (``docs/warp.md``)."""
     import warp as wp
 
     from fuzzy_foaic.bench.batch import Lockstep
@@ -359,4 +359,4 @@ def test_the_host_syncs_per_period_are_those_docs_warp_md_counts(monkeypatch):
     touch = [r.metrics["contact_time_s"] for r in run_lockstep(specs, traces=False)]  # the float64 engine's
     period = specs[0].scenario.timing.period_s
     assert 11 * period < min(touch) and max(touch) < 20 * period, touch
-    assert measured[1] == (15, 9) and measured[3] == (19, 9), measured
+    assert measured[1] == (3, 3) and measured[3] == (3, 3), measured

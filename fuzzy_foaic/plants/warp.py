@@ -33,6 +33,7 @@ import numpy as np
 from ..scenario import ScenarioError
 from .base import Plant
 from .vector import VectorGroup, vector_key
+from .warp_io import Gather, Scatter, capture, runs
 from .warp_model import BatchedModel, controller_model, structure_key
 
 CONTACTS_PER_WORLD = 16
@@ -172,26 +173,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
-def _capture(wp, body):
-    """``body()`` captured as a CUDA graph, or ``None`` where the capture fails (one warning line on stderr
-    says why; the caller then steps without a graph)."""
-    try:
-        with wp.ScopedCapture() as capture:
-            body()
-    except Exception as exc:  # Warp and CUDA raise their own types (an allocation inside a conditional body)
-        why = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        print(f"warning: --backend warp: CUDA graph capture failed ({type(exc).__name__}: {why}); "
-              "stepping without a graph", file=sys.stderr, flush=True)  # fmt: skip
-        return None
-    return capture.graph
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """The ``[start, stop)`` runs of consecutive true entries of ``mask``."""
-    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()))
-
-
 class WarpGroup(VectorGroup):
     """Worlds of one :func:`warp_key`, stepped on a Warp device (module docstring).
 
@@ -227,7 +208,7 @@ class WarpGroup(VectorGroup):
         self.overflow = np.zeros(n, dtype=np.int64)
         """Each world's MuJoCo Warp overflow flags (:data:`OVERFLOW_NAMES`) since its load: non-zero stops it."""
         self._overflow_mask = sum(int(getattr(mjw.OverflowType, f)) for f in OVERFLOW_NAMES)
-        self._ch, self._held = {}, {}  # host copies of the controller's inputs, device copies of a held state
+        self._ch, self._held, self._io = {}, {}, {}  # the controller's inputs, a held state, the syncs (``warp_io``)
         self.armature = np.array([p.model.dof_armature for p in plants])
         self.ctrl = np.zeros((n, m0.nu))
         self.clock = np.array([p.data.time for p in plants])
@@ -326,16 +307,16 @@ class WarpGroup(VectorGroup):
         return self._h["site_xpos"][listed, self.tip_site], self._h["site_xmat"][listed, self.tip_site, 2]
 
     def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
-        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed`` (an upload of a host
-        copy: the other rows' values are never read back, so nothing comes from the device first)."""
-        for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)):
-            if values is not None:
-                arr = getattr(self.cdata, name)
-                host = self._ch.get(name)
-                if host is None:
-                    host = self._ch[name] = np.zeros(arr.shape, dtype=self._wp.dtype_to_numpy(arr.dtype))
-                host[listed] = values
-                arr.assign(host)
+        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``, in one upload of host
+        copies (the other rows' values are never read back, so nothing comes from the device first)."""
+        names = tuple(name for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)) if values is not None)
+        for name, values in zip(names, (v for v in (qpos, qvel, qacc) if v is not None)):
+            if name not in self._ch:
+                self._ch[name] = np.zeros(getattr(self.cdata, name).shape)
+            self._ch[name][listed] = values
+        if names not in self._io:
+            self._io[names] = Scatter(self._wp, [getattr(self.cdata, name) for name in names])
+        self._io[names].write([self._ch[name] for name in names])
 
     def _inverse_dynamics(self, listed, a_cmd):
         wp, mjw = self._wp, self._mjw
@@ -356,10 +337,13 @@ class WarpGroup(VectorGroup):
         m, c = self.ctrl_model.device_model, self.cdata
         with wp.ScopedDevice(self.device):
             mjw.kinematics(m, c)
-            site = c.site_xpos.numpy()[listed, self.tip_site].astype(float)
-            quat = c.site_xquat.numpy()[listed, self.tip_site].astype(float)
-            anchor = c.xanchor.numpy()[listed].astype(float)
-            axis = c.xaxis.numpy()[listed].astype(float)
+            if "frames" not in self._io:
+                self._io["frames"] = Gather(wp, {f: getattr(c, f) for f in ("site_xpos", "site_xquat", "xanchor", "xaxis")})
+            got = self._io["frames"].read()
+            site = got["site_xpos"][listed, self.tip_site].astype(float)
+            quat = got["site_xquat"][listed, self.tip_site].astype(float)
+            anchor = got["xanchor"][listed].astype(float)
+            axis = got["xaxis"][listed].astype(float)
         rot = _quat_to_mat(quat).reshape(-1, 3, 3)
         jnt = self._dof_joint
         ang = axis[:, jnt] * self._ancestor[None, :, None]  # (n, nv, 3) world
@@ -397,10 +381,11 @@ class WarpGroup(VectorGroup):
                 ranges[rows[off], fr] = 0.0
             pushed += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
         with wp.ScopedDevice(self.device):
-            truth.push(pushed)
             self.ctrl[rows, : self.nv] = tau
             d = self.data
-            d.ctrl.assign(self.ctrl)
+            if "inputs" not in self._io:  # the model fields, then the torques: one upload
+                self._io["inputs"] = Scatter(wp, [getattr(truth.device_model, f) for f in pushed] + [d.ctrl])
+            self._io["inputs"].write([truth.host[f] for f in pushed] + [self.ctrl])
             held = np.ones(len(self.plants), dtype=bool)
             held[rows] = False
             if held.any():  # a world not in ``rows`` keeps its state (as the CPU engine's): copied on the device
@@ -426,7 +411,7 @@ class WarpGroup(VectorGroup):
                 wp.copy(self._held[f], arr)
                 continue
             w = int(np.prod(arr.shape[1:]))
-            for start, stop in _runs(held):
+            for start, stop in runs(held):
                 wp.copy(arr, self._held[f], dest_offset=start * w, src_offset=start * w, count=(stop - start) * w)
 
     def _steps(self, m, d, substeps: int) -> None:
@@ -438,7 +423,7 @@ class WarpGroup(VectorGroup):
                 mjw.step(m, d)
 
         if self._graph is None and self.graph and self._warm:
-            self._graph = _capture(wp, body)
+            self._graph = capture(wp, body)
             self.graph = self._graph is not None
         if self._graph is not None:
             wp.capture_launch(self._graph)
@@ -452,24 +437,31 @@ class WarpGroup(VectorGroup):
         d = self.data
         h = self._h
         step_rows = rows
+        if "state" not in self._io:  # all of it in one read, the contacts' arrays whole
+            names = ["qpos", "qvel", "sensordata", "site_xpos", "actuator_force", "site_xquat", "overflow", "nacon"]
+            names += ["cvel", "subtree_com"] if self.friction_rows is not None else []
+            arrays = {f: getattr(d, f) for f in names} | {"efc_force": d.efc.force}
+            arrays |= {f"contact_{f}": getattr(d.contact, f) for f in ("geom", "worldid", "efc_address")}
+            self._io["state"] = Gather(self._wp, arrays)
+        got = self._io["state"].read()
         for name in ("qpos", "qvel", "sensordata", "site_xpos", "actuator_force"):
-            h[name][step_rows] = getattr(d, name).numpy()[step_rows]
-        h["site_xmat"][step_rows] = _quat_to_mat(d.site_xquat.numpy()[step_rows].astype(float))
+            h[name][step_rows] = got[name][step_rows]
+        h["site_xmat"][step_rows] = _quat_to_mat(got["site_xquat"][step_rows].astype(float))
         nworld = len(self.plants)
-        self.overflow[step_rows] |= d.overflow.numpy()[step_rows] & self._overflow_mask  # any substep's (cleared before them)
-        nacon = min(int(d.nacon.numpy()[0]), d.naconmax)  # beyond it, contacts were dropped (flagged)
+        self.overflow[step_rows] |= got["overflow"][step_rows] & self._overflow_mask  # any substep's (cleared before them)
+        nacon = min(int(got["nacon"][0]), d.naconmax)  # beyond it, contacts were dropped (flagged)
         fn = np.zeros(nworld)
         if nacon:
-            geom = d.contact.geom.numpy()[:nacon]
-            world = d.contact.worldid.numpy()[:nacon]
-            addr = d.contact.efc_address.numpy()[:nacon, 0]
+            geom = got["contact_geom"][:nacon]
+            world = got["contact_worldid"][:nacon]
+            addr = got["contact_efc_address"][:nacon, 0]
             use = (addr >= 0) & ((geom[:, 0] == self.geom) | (geom[:, 1] == self.geom))
-            force = d.efc.force.numpy()[world[use], addr[use]].astype(float)
+            force = got["efc_force"][world[use], addr[use]].astype(float)
             fn = np.bincount(world[use], weights=force, minlength=nworld)
         self.fn[step_rows] = fn[step_rows]
         if self.friction_rows is not None:
-            cvel = d.cvel.numpy()[step_rows, self.tip_body].astype(float)
-            com = d.subtree_com.numpy()[step_rows, self.tip_root].astype(float)
+            cvel = got["cvel"][step_rows, self.tip_body].astype(float)
+            com = got["subtree_com"][step_rows, self.tip_root].astype(float)
             ang, lin = cvel[:, :3], cvel[:, 3:]
             offset = h["site_xpos"][step_rows, self.tip_site] - com
             self.vel6[step_rows, :3] = ang
