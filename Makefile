@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-all bench record report view speed venv wheelhouse clean
+.PHONY: test test-all bench record report view speed venv wheelhouse clean docs
 
 # WHEELHOUSE=DIR: install from that folder of wheels (made by make wheelhouse) with no network
 PIP_SOURCE := $(if $(WHEELHOUSE),--no-index --find-links $(abspath $(WHEELHOUSE)))
@@ -17,6 +17,16 @@ $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check $(PIP_SOURCE) -c requirements.lock -e '.[test,ray,warp]'
 	touch $(STAMP)
+
+# The API reference from the docstrings (Sphinx, the docs extra; warnings are errors): build/docs/index.html
+DOCS_STAMP := $(VENV)/.installed-docs
+
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(PY) -m sphinx -W --keep-going -q -b html docs/reference build/docs
 
 # An offline install (a cluster's compute node reaches no package index): the wheels of the lock, every extra
 # and the build's own requirements included, for CPython PYTHON_VERSION (default: that of $(PYTHON)) on Linux

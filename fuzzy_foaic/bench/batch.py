@@ -8,7 +8,7 @@ period ``k`` every world still running
 
 1. is observed (its plant's wrist force, the seeded noise, its sensor stages, ``f_d``);
 2. gets its offset from its strategy: the built-ins of one structure are one batched strategy
-   (:meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.stack`), each stepping all its
+   (:meth:`~fuzzy_foaic.control.strategies.BuiltinLaw.batch`), each stepping all its
    worlds in one call; any other strategy (a plug-in with the scalar interface only) runs world
    by world (:class:`~fuzzy_foaic.bench.strategies.ScalarAdapter`);
 3. is checked (divergence, limits, contact loss), recorded, commanded and advanced by
@@ -28,7 +28,7 @@ from ..plants.guard import ForceGuard
 from ..plants.lockstep import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .construct import nonfinite_offset, strategy_error
+from .construct import check_runs, nonfinite_offset, strategy_error
 from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, lost_share_limit_s, run_metrics, stop_message
 from .strategies import StrategyGroups
 
@@ -77,13 +77,17 @@ def check_engine_backend(engine: str, backend: str) -> None:
         raise ScenarioError("--backend warp: only with --engine batch (the device steps a batch's worlds together)")
 
 
-def run_lockstep(specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco") -> list[RunResult]:
+def run_lockstep(
+    specs: Sequence[RunSpec], traces: bool = True, backend: str = "mujoco", threads: int = 1
+) -> list[RunResult]:
     """Simulate every run of ``specs`` in lockstep; the results in the order given, each what
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can
     differ in the last bits). ``traces = False`` keeps only what the metrics need (``t``, ``f_e``,
     ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``:
-    the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``)."""
-    return Lockstep(specs, traces, backend=backend).run()
+    the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``);
+    ``threads``: the threads of the ``mujoco`` backend's batches (the numbers do not depend on it)."""
+    check_runs(specs)  # what the plan refuses (bench.construct.check_runs)
+    return Lockstep(specs, traces, backend=backend, threads=threads).run()
 
 
 class Lockstep:
@@ -100,6 +104,7 @@ class Lockstep:
         traces: bool = True,
         strategies: bool = True,
         backend: str = "mujoco",
+        threads: int = 1,
     ) -> None:
         self.period_s = _check_batch(specs)
         self.start = time.perf_counter()
@@ -107,7 +112,7 @@ class Lockstep:
         self.traces = traces
         scenarios = [s.scenario for s in specs]
         self.groups = StrategyGroups(specs, signals=traces) if strategies else None
-        self.plants = PlantBatch(scenarios, backend=backend)
+        self.plants = PlantBatch(scenarios, backend=backend, threads=threads)
         n = self.n = len(specs)
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
         self.steps = np.zeros(n, dtype=np.intp)

@@ -17,6 +17,7 @@ import math
 import numbers
 import os
 import signal
+import sys
 import threading
 import typing
 from collections.abc import Iterable, Iterator, Mapping
@@ -28,7 +29,7 @@ import numpy as np
 from ..control.interface import Strategy
 from ..control.params import build_params
 from ..control.registry import GROUP_NAMES, IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
-from ..scenario import Scenario, ScenarioError
+from ..scenario import Scenario, ScenarioError, scenario_tables, validate_scenario
 
 TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
 """Sampled signals of a run, one value per control period: time [s], true and observed
@@ -167,6 +168,81 @@ def check_strategy_tables(scenario: Scenario, running: Iterable[str] = (), impor
             f"strategy.{key}: no such strategy (available: {', '.join(names)}; "
             f"or a group: {', '.join(GROUP_NAMES)}){hint}"
         )
+
+
+def _source(resolved: Any) -> str:
+    """Where a resolved strategy comes from, in a few words (for a clash of names)."""
+    if resolved.source == "builtin":
+        return f"the built-in {resolved.spec}" if resolved.spec in builtin_names() else f"{resolved.spec} (registered)"
+    if resolved.source.startswith("entry-point"):
+        return f"the entry point {resolved.spec} of {resolved.source.split(' ', 1)[1]}"
+    module = sys.modules.get(getattr(resolved.factory, "__module__", None) or resolved.spec.partition(":")[0])
+    file = getattr(module, "__file__", None)
+    return f"{resolved.spec} ({file})" if file else resolved.spec
+
+
+def distinct_strategies(specs: Iterable[str], option: str = "--strategy") -> list[str]:
+    """The table names of ``specs`` (each resolved), refusing before any run a plug-in that takes a
+    built-in's name and two strategies of one name (a :class:`StrategyError` naming both sources):
+    a name is one controller, its ``[strategy.<name>]`` table, its ``--set`` keys and its rows.
+    A spec given twice counts once."""
+    builtins = builtin_names()
+    seen: dict[str, Any] = {}
+    names: list[str] = []
+    for spec in dict.fromkeys(specs):
+        r = resolve(spec)
+        other = seen.get(r.name)
+        if other is None and r.name in builtins and r.source != "builtin":
+            other = resolve(r.name)
+        if other is not None:
+            if other.factory is r.factory:
+                raise StrategyError(f"{option}: {other.spec} and {spec} are the same strategy ({r.name!r}); give it once")
+            raise StrategyError(
+                f"{option}: {_source(other)} and {_source(r)} are both named {r.name!r}; one name is one controller "
+                f"(its table [strategy.{r.name}], its --set keys, its rows): "
+                + ("give the plug-in another name" if other.source == "builtin" else "rename one of them")
+                + " (its factory's name attribute)"
+            )
+        seen[r.name] = r
+        names.append(r.name)
+    return names
+
+
+def check_runs(specs: Iterable[Any]) -> None:
+    """Before a run (:func:`~fuzzy_foaic.bench.loop.run`, :func:`~fuzzy_foaic.bench.batch.run_lockstep`):
+    what the bench's plan refuses is refused here too, as one :class:`ScenarioError` line. A
+    scenario not built by the loader (``dataclasses.replace``) is validated as loading does; every
+    ``[strategy.<name>]`` table must belong to a strategy (:func:`check_strategy_tables`: a
+    misspelled one would silently do nothing); and each ``RunSpec.overrides`` pair must hold in
+    the run's scenario (it is recorded as the run's sweep key, never applied by the run)."""
+    running: dict[int, tuple[Scenario, set[str]]] = {}
+    for spec in specs:
+        sc = validate_scenario(spec.scenario)
+        for key, value in spec.overrides:
+            found = _lookup(sc, key)
+            if found != value:
+                shown = "absent" if found is _ABSENT else repr(found)
+                raise ScenarioError(
+                    f"RunSpec.overrides: {key} = {value!r} is not in the run's scenario ({key} there: {shown}); "
+                    "change the scenario (scenario.with_values) and name the key there"
+                )
+        running.setdefault(id(spec.scenario), (sc, set()))[1].add(spec.strategy)
+    for sc, strategies in running.values():
+        check_strategy_tables(sc, strategies)
+
+
+_ABSENT = object()
+
+
+def _lookup(scenario: Scenario, key: str) -> Any:
+    """The value of the dotted ``key`` in ``scenario`` (given in its tables, else its default)."""
+    for tables in (scenario.raw, None):
+        node: Any = tables if tables is not None else scenario_tables(scenario)
+        for part in key.split("."):
+            node = node.get(part, _ABSENT) if isinstance(node, Mapping) else _ABSENT
+        if node is not _ABSENT:
+            return node
+    return _ABSENT
 
 
 # ----------------------------------------------------------------------------- a strategy's faults
