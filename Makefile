@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 
 .PHONY: test test-all bench record report view speed venv wheelhouse clean docs
 
-# WHEELHOUSE=DIR: install from that folder of wheels (made by make wheelhouse) with no network
+# WHEELHOUSE=DIR: install from that folder of wheels (made by make wheelhouse) with no network (venv, docs)
 PIP_SOURCE := $(if $(WHEELHOUSE),--no-index --find-links $(abspath $(WHEELHOUSE)))
 
 venv: $(STAMP)
@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml requirements.lock
 DOCS_STAMP := $(VENV)/.installed-docs
 
 $(DOCS_STAMP): $(STAMP)
-	$(PY) -m pip install --quiet --disable-pip-version-check -c requirements.lock -e '.[docs]'
+	$(PY) -m pip install --quiet --disable-pip-version-check $(PIP_SOURCE) -c requirements.lock -e '.[docs]'
 	touch $(DOCS_STAMP)
 
 docs: $(DOCS_STAMP)
