@@ -13,17 +13,19 @@ and Pinocchio are device calls over all its worlds (``docs/warp.md``):
   controller's model.
 
 What the strategies, the sensor stages, the guard, the IK's damped solve and the checks need comes
-to the host once a period (one read of the state and of the sensors after the physics, one of the
-controller's kinematics and one of its torques); they run there in float64 over arrays, the
-arithmetic of the CPU engine. The device computes in float32. A world whose plant code reads its
+to the host each period (the reads ``docs/warp.md`` counts); they run there in float64 over arrays,
+the CPU engine's arithmetic. The device computes in float32. A world whose plant code reads its
 MuJoCo data (a workpiece's geometry, the force feed-forward, a force-based normal estimate) gets
-the device's state copied into its host ``MjData`` each period. MuJoCo Warp does not reset a
-diverging world: its non-finite state stops it as ``diverged``, as in the CPU engine.
+the device's state copied into its host ``MjData`` each period. A diverging world's non-finite
+state stops it as ``diverged``; one whose device buffers overflow, as ``device_overflow``.
 """
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import tempfile
 from collections.abc import Sequence
 
 import numpy as np
@@ -31,6 +33,7 @@ import numpy as np
 from ..scenario import ScenarioError
 from .base import Plant
 from .vector import VectorGroup, group_key
+from .warp_io import Gather, Scatter, capture, runs
 from .warp_model import BatchedModel, controller_model
 
 CONTACTS_PER_WORLD = 16
@@ -39,8 +42,27 @@ ROWS_PER_WORLD = 64
 """Constraint rows allotted to each world (one per frictionless contact, plus joint limits)."""
 
 
+GRAPH_ENV = "FUZZY_FOAIC_WARP_GRAPH"
+"""``off`` (or ``0``): step without a CUDA graph (``--graph off``); else capture one on CUDA."""
+DETERMINISTIC_ENV = "FUZZY_FOAIC_WARP_DETERMINISTIC"
+"""``off`` (or ``0``): MuJoCo Warp's default execution (``--deterministic off``); else ``opt.deterministic`` all."""
+OVERFLOW_NAMES = {"NEFC": "constraint rows", "NJMAX_NNZ": "constraint rows", "BROADPHASE": "contacts", "NARROWPHASE": "contacts"}
+"""MuJoCo Warp's per-world overflow flags (``Data.overflow``, ``OverflowType``) that stop a world, and what overflowed."""
+
 _INITIALISED = False
 """Warp is initialised in this process (:func:`modules`)."""
+_INIT_MESSAGE = ""
+"""What Warp's native library printed while it started (its reason where no CUDA driver is found)."""
+
+
+def switch(name: str) -> bool:
+    """An on/off setting of the environment (:data:`GRAPH_ENV`, :data:`DETERMINISTIC_ENV`): on unless ``off`` or ``0``."""
+    return os.environ.get(name, "on").strip().lower() not in ("off", "0")
+
+
+def initialised() -> bool:
+    """Warp was initialised in this process (a CUDA context may exist: no process may be forked from it)."""
+    return _INITIALISED
 
 
 class WarpUnavailable(ScenarioError):
@@ -67,15 +89,32 @@ def modules():
 
 
 def _init_quietly(wp) -> None:
-    """``wp.init()`` without the native library's line on stderr where no CUDA driver is installed."""
-    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
-    os.dup2(null, 2)
+    """``wp.init()`` without the native library's lines on stderr (where no CUDA driver is installed, it
+    says why), kept in :data:`_INIT_MESSAGE` for the error of an absent device (:func:`resolve_device`)."""
+    global _INIT_MESSAGE
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as said:
+        os.dup2(said.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        said.seek(0)
+        _INIT_MESSAGE = _one_line(said.read().decode(errors="replace"))
+
+
+def _one_line(text: str) -> str:
+    return "; ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
+def _probe_reason() -> str:
+    """What Warp's native library says as it starts in a fresh process (this one's Warp started by other code)."""
+    probe = "import warp; warp.config.quiet = True; warp.init()"
     try:
-        wp.init()
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-        os.close(null)
+        return _one_line(subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120).stderr)
+    except (OSError, subprocess.SubprocessError):
+        return ""
 
 
 def resolve_device(device: str | None) -> str:
@@ -87,7 +126,9 @@ def resolve_device(device: str | None) -> str:
     if device not in ("cpu", "cuda"):
         raise WarpUnavailable(f"--device {device!r} is not allowed: choose cpu or cuda")
     if device == "cuda" and not cuda:
-        raise WarpUnavailable("--device cuda: no CUDA device is present (Warp found none); use --device cpu")
+        said = _INIT_MESSAGE or _probe_reason()
+        why = f"Warp: {said}" if said else "Warp found none"
+        raise WarpUnavailable(f"--device cuda: no CUDA device is present ({why}); use --device cpu")
     return device
 
 
@@ -156,7 +197,14 @@ class WarpGroup(VectorGroup):
             self.ctrl_model = BatchedModel(mjw, wp, [self._controller(p) for p in plants], key=structure)
             self.data = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
             self.cdata = mjw.make_data(m0, nworld=n, nconmax=CONTACTS_PER_WORLD, njmax=ROWS_PER_WORLD)
-        self.truth.device_model.opt.deterministic = int(mjw.DeterminismType.ALL)
+        determinism = mjw.DeterminismType.ALL if switch(DETERMINISTIC_ENV) else mjw.DeterminismType.NONE
+        self.truth.device_model.opt.deterministic = int(determinism)
+        self.graph = device == "cuda" and switch(GRAPH_ENV)
+        """Capture the substeps as a CUDA graph from the second period on (``--graph``; false after a failed capture)."""
+        self.overflow = np.zeros(n, dtype=np.int64)
+        """Each world's MuJoCo Warp overflow flags (:data:`OVERFLOW_NAMES`) since its load: non-zero stops it."""
+        self._overflow_mask = sum(int(getattr(mjw.OverflowType, f)) for f in OVERFLOW_NAMES)
+        self._ch, self._held, self._io = {}, {}, {}  # the controller's inputs, a held state, the syncs (``warp_io``)
         self.armature = np.array([p.model.dof_armature for p in plants])
         self.ctrl = np.zeros((n, m0.nu))
         self.clock = np.array([p.data.time for p in plants])
@@ -215,6 +263,7 @@ class WarpGroup(VectorGroup):
         self.clock[j] = p.data.time
         self.ctrl[j] = 0.0
         self.mirrored[j] = self._needs_host(p)
+        self.overflow[j] = 0
         self._host_row(j, p)
         self._write_state([j], [p])
 
@@ -254,10 +303,16 @@ class WarpGroup(VectorGroup):
         return self._h["site_xpos"][listed, self.tip_site], self._h["site_xmat"][listed, self.tip_site, 2]
 
     def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
-        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``; the other rows keep theirs."""
-        for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)):
-            if values is not None:
-                _assign_rows(getattr(self.cdata, name), listed, values)
+        """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``, in one upload of host
+        copies (the other rows' values are never read back, so nothing comes from the device first)."""
+        names = tuple(name for name, values in (("qpos", qpos), ("qvel", qvel), ("qacc", qacc)) if values is not None)
+        for name, values in zip(names, (v for v in (qpos, qvel, qacc) if v is not None)):
+            if name not in self._ch:
+                self._ch[name] = np.zeros(getattr(self.cdata, name).shape)
+            self._ch[name][listed] = values
+        if names not in self._io:
+            self._io[names] = Scatter(self._wp, [getattr(self.cdata, name) for name in names])
+        self._io[names].write([self._ch[name] for name in names])
 
     def _inverse_dynamics(self, listed, a_cmd):
         wp, mjw = self._wp, self._mjw
@@ -278,10 +333,13 @@ class WarpGroup(VectorGroup):
         m, c = self.ctrl_model.device_model, self.cdata
         with wp.ScopedDevice(self.device):
             mjw.kinematics(m, c)
-            site = c.site_xpos.numpy()[listed, self.tip_site].astype(float)
-            quat = c.site_xquat.numpy()[listed, self.tip_site].astype(float)
-            anchor = c.xanchor.numpy()[listed].astype(float)
-            axis = c.xaxis.numpy()[listed].astype(float)
+            if "frames" not in self._io:
+                self._io["frames"] = Gather(wp, {f: getattr(c, f) for f in ("site_xpos", "site_xquat", "xanchor", "xaxis")})
+            got = self._io["frames"].read()
+            site = got["site_xpos"][listed, self.tip_site].astype(float)
+            quat = got["site_xquat"][listed, self.tip_site].astype(float)
+            anchor = got["xanchor"][listed].astype(float)
+            axis = got["xaxis"][listed].astype(float)
         rot = _quat_to_mat(quat).reshape(-1, 3, 3)
         jnt = self._dof_joint
         ang = axis[:, jnt] * self._ancestor[None, :, None]  # (n, nv, 3) world
@@ -319,37 +377,54 @@ class WarpGroup(VectorGroup):
                 ranges[rows[off], fr] = 0.0
             pushed += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
         with wp.ScopedDevice(self.device):
-            truth.push(pushed)
             self.ctrl[rows, : self.nv] = tau
             d = self.data
-            d.ctrl.assign(self.ctrl)
+            if "inputs" not in self._io:  # the model fields, then the torques: one upload
+                self._io["inputs"] = Scatter(wp, [getattr(truth.device_model, f) for f in pushed] + [d.ctrl])
+            self._io["inputs"].write([truth.host[f] for f in pushed] + [self.ctrl])
             held = np.ones(len(self.plants), dtype=bool)
             held[rows] = False
-            saved = {f: getattr(d, f).numpy().copy() for f in ("qpos", "qvel", "qacc_warmstart")} if held.any() else None
+            if held.any():  # a world not in ``rows`` keeps its state (as the CPU engine's): copied on the device
+                self._hold(d, None)
+            d.overflow.zero_()  # the flags of this period's substeps (a device write)
             self._steps(truth.device_model, d, self.substeps)
-            if saved is not None:  # a world not in ``rows`` keeps its state (as the CPU engine's)
-                for f, values in saved.items():
-                    _assign_rows(getattr(d, f), held, values[held])
+            if held.any():
+                self._hold(d, held)
             self._read(rows)
         for _ in range(self.substeps):
             self.clock[rows] += self.dt[rows]
         return self.clock[rows]
 
+    def _hold(self, d, held: np.ndarray | None) -> None:
+        """Before the physics (``held`` ``None``): keep a device copy of the state; after: the ``held``
+        worlds take it back, one device copy per run of consecutive rows (nothing comes to the host)."""
+        wp = self._wp
+        for f in ("qpos", "qvel", "qacc_warmstart"):
+            arr = getattr(d, f)
+            if held is None:
+                if f not in self._held:
+                    self._held[f] = wp.empty_like(arr)
+                wp.copy(self._held[f], arr)
+                continue
+            w = int(np.prod(arr.shape[1:]))
+            for start, stop in runs(held):
+                wp.copy(arr, self._held[f], dest_offset=start * w, src_offset=start * w, count=(stop - start) * w)
+
     def _steps(self, m, d, substeps: int) -> None:
-        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call)."""
+        """``substeps`` MuJoCo Warp steps of every world (on CUDA a graph captured on the second call; eager where it fails)."""
         wp, mjw = self._wp, self._mjw
+
+        def body() -> None:
+            for _ in range(substeps):
+                mjw.step(m, d)
+
+        if self._graph is None and self.graph and self._warm:
+            self._graph = capture(wp, body)
+            self.graph = self._graph is not None
         if self._graph is not None:
             wp.capture_launch(self._graph)
             return
-        if self.device == "cuda" and self._warm and os.environ.get("FUZZY_FOAIC_WARP_GRAPH", "1") != "0":
-            with wp.ScopedCapture() as capture:
-                for _ in range(substeps):
-                    mjw.step(m, d)
-            self._graph = capture.graph
-            wp.capture_launch(self._graph)
-            return
-        for _ in range(substeps):
-            mjw.step(m, d)
+        body()
         self._warm = True
 
     def _read(self, rows: np.ndarray) -> None:
@@ -358,33 +433,48 @@ class WarpGroup(VectorGroup):
         d = self.data
         h = self._h
         step_rows = rows
+        if "state" not in self._io:  # all of it in one read, the contacts' arrays whole
+            names = ["qpos", "qvel", "sensordata", "site_xpos", "actuator_force", "site_xquat", "overflow", "nacon"]
+            names += ["cvel", "subtree_com"] if self.friction_rows is not None else []
+            arrays = {f: getattr(d, f) for f in names} | {"efc_force": d.efc.force}
+            arrays |= {f"contact_{f}": getattr(d.contact, f) for f in ("geom", "worldid", "efc_address")}
+            self._io["state"] = Gather(self._wp, arrays)
+        got = self._io["state"].read()
         for name in ("qpos", "qvel", "sensordata", "site_xpos", "actuator_force"):
-            h[name][step_rows] = getattr(d, name).numpy()[step_rows]
-        h["site_xmat"][step_rows] = _quat_to_mat(d.site_xquat.numpy()[step_rows].astype(float))
+            h[name][step_rows] = got[name][step_rows]
+        h["site_xmat"][step_rows] = _quat_to_mat(got["site_xquat"][step_rows].astype(float))
         nworld = len(self.plants)
-        nacon = int(d.nacon.numpy()[0])
-        if nacon > d.naconmax:
-            raise RuntimeError(f"MuJoCo Warp: {nacon} contacts, more than the {d.naconmax} allotted")
-        if int(d.nefc.numpy().max(initial=0)) > d.njmax:
-            raise RuntimeError(f"MuJoCo Warp: more than the {d.njmax} constraint rows allotted to a world")
+        self.overflow[step_rows] |= got["overflow"][step_rows] & self._overflow_mask  # any substep's (cleared before them)
+        nacon = min(int(got["nacon"][0]), d.naconmax)  # beyond it, contacts were dropped (flagged)
         fn = np.zeros(nworld)
         if nacon:
-            geom = d.contact.geom.numpy()[:nacon]
-            world = d.contact.worldid.numpy()[:nacon]
-            addr = d.contact.efc_address.numpy()[:nacon, 0]
+            geom = got["contact_geom"][:nacon]
+            world = got["contact_worldid"][:nacon]
+            addr = got["contact_efc_address"][:nacon, 0]
             use = (addr >= 0) & ((geom[:, 0] == self.geom) | (geom[:, 1] == self.geom))
-            force = d.efc.force.numpy()[world[use], addr[use]].astype(float)
+            force = got["efc_force"][world[use], addr[use]].astype(float)
             fn = np.bincount(world[use], weights=force, minlength=nworld)
         self.fn[step_rows] = fn[step_rows]
         if self.friction_rows is not None:
-            cvel = d.cvel.numpy()[step_rows, self.tip_body].astype(float)
-            com = d.subtree_com.numpy()[step_rows, self.tip_root].astype(float)
+            cvel = got["cvel"][step_rows, self.tip_body].astype(float)
+            com = got["subtree_com"][step_rows, self.tip_root].astype(float)
             ang, lin = cvel[:, :3], cvel[:, 3:]
             offset = h["site_xpos"][step_rows, self.tip_site] - com
             self.vel6[step_rows, :3] = ang
             self.vel6[step_rows, 3:] = lin + _cross(ang, offset)
         for j in step_rows[self.mirrored[step_rows]].tolist():
             self._mirror(j)
+
+    def faults(self, rows: np.ndarray) -> dict[int, str]:
+        """The positions in ``rows`` of the worlds whose buffers overflowed on the device, with what
+        overflowed (the stop reason's words; the world's numbers are no longer MuJoCo's)."""
+        out = {}
+        for k in np.nonzero(self.overflow[rows])[0].tolist():
+            flags = int(self.overflow[rows[k]])
+            what = sorted({name for f, name in OVERFLOW_NAMES.items() if flags & int(getattr(self._mjw.OverflowType, f))})
+            out[k] = (f"MuJoCo Warp's buffer of {' and '.join(what)} overflowed (at most "
+                      f"{self.data.naconmax // len(self.plants)} contacts and {self.data.njmax} constraint rows a world)")  # fmt: skip
+        return out
 
     def _mirror(self, j: int) -> None:
         """World ``j``'s host ``MjData`` takes the device's state (for its plant's own code)."""
