@@ -47,6 +47,14 @@ def share(jobs: int = 0) -> int:
     return max(1, min(THREADS_PER_PROCESS, cores() // max(1, jobs)))
 
 
+def physics_threads(processes: int) -> int:
+    """The threads of one process's MuJoCo batches (``mujoco.batch.Batch``, the batched engine's
+    CPU physics) when ``processes`` processes simulate at once: its share of the cores, at least
+    one, so that threads times processes never exceeds the cores (``--jobs 1``: every core for the
+    one process; ``--jobs`` = the cores: one thread each). The numbers do not depend on it."""
+    return max(1, cores() // max(1, processes))
+
+
 def thread_environment(threads: int | None = None) -> dict[str, str]:
     """The variables to set for ``threads`` (default :func:`share`) threads: those the user has
     not set."""

@@ -144,10 +144,6 @@ PRIVATE_READS_ALLOWED = {
     ("bench/pool.py", "_exit"): "os._exit: the standard library's exit without clean-up, for a worker whose parent died",
     ("tune/tuner.py", "_trial_id"): "Optuna's trial number within its storage, which its public API does not give",
     ("plants/warp_model.py", "_is_batched"): "Warp's flag that marks an array as one value per world",
-    ("plants/warp.py", "_friction"): "the device group still reads its plants' friction layout (to become a provider)",
-    ("plants/warp.py", "_rows"): "the device group still reads its plants' friction layout (to become a provider)",
-    ("plants/warp.py", "_site_id"): "the device group still reads its plants' site ids (to become a provider)",
-    ("plants/warp.py", "_tip_id"): "the device group still reads its plants' site ids (to become a provider)",
 }
 """The private attributes a module may read on an object other than ``self``/``cls``/``super()``, each
 with its reason (at most 15)."""

@@ -31,6 +31,7 @@ from collections.abc import Callable
 from concurrent.futures import as_completed
 from pathlib import Path
 
+from .._threads import physics_threads
 from ..control.registry import provenance
 from ..scenario import Scenario, scenario_parameters
 from .construct import distinct_strategies
@@ -128,11 +129,12 @@ def _run_record(spec: RunSpec) -> dict:
     return record_of(run(spec))
 
 
-def _run_records_lockstep(specs: list[RunSpec], backend: str = "mujoco") -> list[dict]:
-    """The records of a batch of runs stepped in lockstep (:func:`fuzzy_foaic.bench.batch.run_lockstep`)."""
+def _run_records_lockstep(specs: list[RunSpec], backend: str = "mujoco", threads: int = 1) -> list[dict]:
+    """The records of a batch of runs stepped in lockstep (:func:`fuzzy_foaic.bench.batch.run_lockstep`,
+    its MuJoCo batches on ``threads`` threads)."""
     from .batch import run_lockstep
 
-    return [record_of(r) for r in run_lockstep(specs, backend=backend)]
+    return [record_of(r) for r in run_lockstep(specs, backend=backend, threads=threads)]
 
 
 def lockstep_batches(specs: list[RunSpec], jobs: int) -> list[list[int]]:
@@ -259,11 +261,14 @@ def run_bench(
             batches = lockstep_batches(specs, jobs)
             if jobs <= 1 or len(batches) <= 1:
                 for idx in batches:
-                    for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx], backend)):
+                    for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx], backend, physics_threads(1))):
                         finished(i, rec)
             else:
                 with _pool(min(jobs, len(batches))) as pool:
-                    futures = {pool.submit(_run_records_lockstep, [specs[i] for i in idx], backend): idx for idx in batches}
+                    share = physics_threads(min(jobs, len(batches)))
+                    futures = {
+                        pool.submit(_run_records_lockstep, [specs[i] for i in idx], backend, share): idx for idx in batches
+                    }
                     for fut in as_completed(futures):
                         for i, rec in zip(futures[fut], fut.result()):
                             finished(i, rec)

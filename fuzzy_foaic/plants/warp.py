@@ -32,6 +32,7 @@ import numpy as np
 
 from ..scenario import ScenarioError
 from .base import Plant
+from .physics import needs_host_data
 from .vector import VectorGroup, group_key
 from .warp_io import Gather, Scatter, capture, runs
 from .warp_model import BatchedModel, controller_model
@@ -189,8 +190,8 @@ class WarpGroup(VectorGroup):
         self.geom = p0.surface.geom_id
         self.nu = m0.nu
         self.substeps = p0.substeps
-        f0 = p0._friction
-        self.friction_rows = f0._rows if f0 is not None else None
+        f0 = p0.tip_friction
+        self.friction_rows = f0.rows if f0 is not None else None
         with wp.ScopedDevice(device):
             structure = self.warp_key[-1]  # the controller's copies share it: only their masses differ
             self.truth = BatchedModel(mjw, wp, [p.model for p in plants], key=structure)
@@ -209,13 +210,13 @@ class WarpGroup(VectorGroup):
         self.ctrl = np.zeros((n, m0.nu))
         self.clock = np.array([p.data.time for p in plants])
         """Each world's physics clock [s], float64 as MuJoCo's ``d.time`` (the device's is float32)."""
-        self.sensor_site, self.tip_site = p0._site_id, p0._tip_id
+        self.sensor_site, self.tip_site = p0.site_ids
         self.tip_body = int(m0.site_bodyid[self.tip_site])
         self.tip_root = int(m0.body_rootid[self.tip_body])
         self._ancestor = self._dof_ancestors(m0) if self.arm else None
         self._dof_joint = m0.dof_jntid.copy()
         self._h: dict[str, np.ndarray] = {}
-        self.mirrored = np.array([self._needs_host(p) for p in plants])
+        self.mirrored = np.array([needs_host_data(p) for p in plants])
         self._graph = None
         self._warm = False
         for j, p in enumerate(plants):
@@ -240,13 +241,6 @@ class WarpGroup(VectorGroup):
             raise ValueError("WarpGroup: the arm's joints must all be hinges")
         return out
 
-    @staticmethod
-    def _needs_host(p: Plant) -> bool:
-        """The world's own plant code reads its MuJoCo data each period (a workpiece's geometry,
-        the force feed-forward, a force-based normal estimate)."""
-        return bool(getattr(p, "_workpiece", None) is not None or p.force_feedforward
-                    or p.scenario.surface.normal_estimate != "nominal")  # fmt: skip
-
     # ------------------------------------------------------------------ worlds in and out
 
     def load(self, j: int, p: Plant) -> None:
@@ -262,7 +256,7 @@ class WarpGroup(VectorGroup):
         self.armature[j] = p.model.dof_armature
         self.clock[j] = p.data.time
         self.ctrl[j] = 0.0
-        self.mirrored[j] = self._needs_host(p)
+        self.mirrored[j] = needs_host_data(p)
         self.overflow[j] = 0
         self._host_row(j, p)
         self._write_state([j], [p])

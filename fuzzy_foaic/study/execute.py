@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .._threads import share, thread_environment
+from .._threads import physics_threads, share, thread_environment
 from ..bench.loop import RunResult, RunSpec, run
 from ..bench.results import OutputError, atomic_file
 from ..scenario import ScenarioError
@@ -82,10 +82,10 @@ def _record(row: Row, result: RunResult) -> dict:
     return out
 
 
-def run_batch(rows: list[Row], engine: str = "batch", backend: str = "mujoco") -> list[dict]:
+def run_batch(rows: list[Row], engine: str = "batch", backend: str = "mujoco", threads: int = 1) -> list[dict]:
     """Run a batch of rows (one pool job or one Ray task): in lockstep (``engine = "batch"``, the rows
-    grouped by control period; ``backend`` its physics, ``docs/warp.md``) or one after the other
-    (``"run"``); the records in the rows' order.
+    grouped by control period; ``backend`` its physics, ``docs/warp.md``; ``threads`` those of its
+    MuJoCo batches) or one after the other (``"run"``); the records in the rows' order.
     A drawn sample's scenario is built here, for this batch only (:func:`built`)."""
     rows = built(rows)
     if engine == "run":
@@ -97,7 +97,8 @@ def run_batch(rows: list[Row], engine: str = "batch", backend: str = "mujoco") -
         by_period.setdefault(r.scenario.timing.period_s, []).append(i)
     out: list[dict | None] = [None] * len(rows)
     for idx in by_period.values():
-        results = run_lockstep([RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario) for i in idx], traces=False, backend=backend)
+        specs = [RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario) for i in idx]
+        results = run_lockstep(specs, traces=False, backend=backend, threads=threads)
         for i, result in zip(idx, results):
             out[i] = _record(rows[i], result)
     return out  # type: ignore[return-value]
@@ -231,14 +232,15 @@ def run_local(
     :data:`IN_FLIGHT` batches per worker at a time. ``plan``: the study whose rows these are
     (their samples drawn as their batches are dispatched); without, each row holds its scenario.
     A device backend (``warp:...``) runs in this process whatever ``jobs``: one process drives a
-    device, its worlds in as few batches as fit (no worker forked after CUDA started)."""
+    device, its worlds in as few batches as fit (no worker forked after CUDA started). The MuJoCo
+    batches of each process take its share of the cores (:func:`~fuzzy_foaic._threads.physics_threads`)."""
     if backend != "mujoco":
         jobs = 1
     work = batches(rows, jobs, engine=engine, longest=plan.longest(rows) if plan and rows else None, backend=backend)
     bind = plan.bind if plan is not None else list
     if jobs <= 1 or len(work) <= 1:
         for b in work:
-            on_batch(run_batch(bind(b), engine, backend))
+            on_batch(run_batch(bind(b), engine, backend, physics_threads(1)))
         return
     from ..bench.runner import _pool
 
@@ -248,7 +250,7 @@ def run_local(
         try:
             while True:
                 while len(pending) < IN_FLIGHT * jobs and (b := next(queue, None)) is not None:
-                    pending.add(pool.submit(run_batch, bind(b), engine, backend))
+                    pending.add(pool.submit(run_batch, bind(b), engine, backend, physics_threads(jobs)))
                 if not pending:
                     break
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
