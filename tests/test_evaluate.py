@@ -673,6 +673,27 @@ def test_protocol_v2_is_the_polishing_task_on_the_three_arms():
     assert len(varied) == 3 and all(s.params.seed not in seeds for s in varied)  # another seed: none a test sample
     v1 = load_protocol(protocol_path("v1"))
     assert v1.parts == [] and v1.settings_doc()["test"] == {"study": "v1/test.toml"}  # v1 as it was
+    assert v2.guard_trip_fails and not v1.guard_trip_fails
+
+
+def test_a_guard_trip_fails_a_run_where_the_protocol_says_so(tmp_path):
+    """``score.guard_trip_fails``: a test run whose force guard tripped counts as failed (a polishing
+    cell stops on a guard trip); the other failures stay; a value other than true or false is refused
+    in one line naming the key."""
+    import pyarrow as pa
+
+    from fuzzy_foaic.evaluate.runner import _guard_trips_fail
+
+    table = pa.table({"guard_trips": [0, 2, 0, 1], "failed": [False, False, True, True], "x": [1, 2, 3, 4]})
+    out = _guard_trips_fail(table)
+    assert out.column("failed").to_pylist() == [False, True, True, True]
+    assert out.column("x").to_pylist() == [1, 2, 3, 4] and out.schema.names == table.schema.names
+    shipped = protocol_path("smoke-v2")
+    text = shipped.read_text().replace("guard_trip_fails = true", "guard_trip_fails = 1")
+    copy = tmp_path / "p.toml"  # its files named from the shipped folder
+    copy.write_text(text.replace('"smoke-v2/', f'"{shipped.parent / "smoke-v2"}/'))
+    with pytest.raises(ScenarioError, match=r"^score.guard_trip_fails = 1: expected true or false$"):
+        load_protocol(copy)
 
 
 @pytest.fixture(scope="module")

@@ -17,6 +17,7 @@ FIGURES = [
     "fig_sigma_bound.png",
     "fig_tab2_sweeps.png",
     "fig_output_maps.png",
+    "approach_windup.png",
 ]
 
 
@@ -33,6 +34,15 @@ def test_every_figure_is_written_and_linked(report):
         assert path.is_file() and path.stat().st_size > 10_000, name
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
         assert f"]({name})" in text, name
+
+
+def test_the_approach_section_shows_a_ramp_winding_up_beside_a_guarded_approach(report):
+    """Fuzzy-FO-AIC from 10 mm at 20 mm/s: on a ramp it integrates the approach and runs away;
+    guarded, it hands over at contact and tracks."""
+    _, text = report
+    section = text.split("## The approach: windup on a ramp, none when guarded", 1)[1].split("\n## ", 1)[0]
+    assert re.search(r"^\| ramp \| no \| runaway \|", section, flags=re.M)
+    assert re.search(r"^\| guarded \| yes \| - \|", section, flags=re.M)
 
 
 def test_every_claim_has_a_verdict(report):

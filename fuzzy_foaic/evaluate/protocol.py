@@ -57,7 +57,7 @@ _ALLOWED = {
     "protocol": ("name", "version", "description", "seed"),
     "tuning": ("train", "budget", "batch", "startup_trials", "objective"),
     "test": ("study", "studies"),
-    "score": ("metrics", "rank_by"),
+    "score": ("metrics", "rank_by", "guard_trip_fails"),
 }
 
 
@@ -79,6 +79,9 @@ class Protocol:
     metrics: tuple[str, ...]
     rank_by: str
     path: Path
+    guard_trip_fails: bool = False
+    """``score.guard_trip_fails``: a test run whose force guard tripped counts as failed (v2: a polishing
+    cell stops on a guard trip)."""
 
     @property
     def parts(self) -> list[str]:
@@ -98,7 +101,8 @@ class Protocol:
                        "objective": self.objective},
             "test": ({"studies": {n: _rel(f, self.path) for n, f in self.tests}} if self.parts
                      else {"study": _rel(self.study, self.path)}),
-            "score": {"metrics": list(self.metrics), "rank_by": self.rank_by},
+            "score": {"metrics": list(self.metrics), "rank_by": self.rank_by,
+                      **({"guard_trip_fails": True} if self.guard_trip_fails else {})},
         }
 
 
@@ -200,8 +204,11 @@ def load_protocol(path: str | Path) -> Protocol:
     rank_by = score.get("rank_by", metrics[0])
     if rank_by not in metrics:
         raise ScenarioError(f"score.rank_by = {rank_by!r}: expected one of score.metrics ({', '.join(metrics)})")
+    guard_trip_fails = score.get("guard_trip_fails", False)
+    if not isinstance(guard_trip_fails, bool):
+        raise ScenarioError(f"score.guard_trip_fails = {guard_trip_fails!r}: expected true or false")
     return Protocol(name, version, description, seed, train_paths, budget, batch, startup, objective, tests,
-                    tuple(metrics), rank_by, path)
+                    tuple(metrics), rank_by, path, guard_trip_fails)
 
 
 def _tests(test: dict, base: Path, train: tuple[Path, ...]) -> tuple[tuple[str, Path], ...]:

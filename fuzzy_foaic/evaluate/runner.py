@@ -208,6 +208,8 @@ def _test(protocol: Protocol, part: str, path: Path, target, overrides: dict, sd
     _stage(on_stage, target.name, "test", f"{study.params.samples} held-out samples{f' ({part})' if part else ''}")
     plan, table = run_study(study, sdir, executor=executor.kind, jobs=executor.jobs, address=executor.address,
                             resume=resume, engine=executor.engine, backend=executor.backend, progress=progress)
+    if protocol.guard_trip_fails:
+        table = _guard_trips_fail(table)
     summary = summarize(plan, table)
     keys = ("sample", *protocol.metrics, "stable", "failed", "stop_reason")
     return {
@@ -221,3 +223,12 @@ def _test(protocol: Protocol, part: str, path: Path, target, overrides: dict, sd
         "metrics": {m: summary["metrics"][m][target.name] for m in protocol.metrics},
         "records": [{k: r[k] for k in keys} for r in table.to_pylist()],
     }
+
+
+def _guard_trips_fail(table):
+    """``table`` with every run whose force guard tripped marked failed (``score.guard_trip_fails``)."""
+    import pyarrow as pa
+
+    trips = table.column("guard_trips").to_pylist()
+    failed = [bool(f) or bool(t) for f, t in zip(table.column("failed").to_pylist(), trips)]
+    return table.set_column(table.schema.get_field_index("failed"), "failed", pa.array(failed, type=pa.bool_()))

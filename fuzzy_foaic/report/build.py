@@ -13,7 +13,7 @@ left out, so re-running gives the same report.
 
 Each section is a module of its own (:mod:`.comparisons`, :mod:`.alpha_sweep`, :mod:`.frequency`,
 :mod:`.ioa`, :mod:`.fuzzy`, :mod:`.tab2`, :mod:`.stability`, :mod:`.uncertainty`, :mod:`.tuning`,
-:mod:`.claims`, :mod:`.provenance`) adding to one :class:`~.document.Report`; this module plans
+:mod:`.claims`, :mod:`.provenance`, :mod:`.approach`) adding to one :class:`~.document.Report`; this module plans
 the runs (:mod:`.runs`), calls the sections and writes the file. The section modules never import it.
 """
 
@@ -26,6 +26,7 @@ from ..bench.results import write_atomic
 from ..control.strategies import BUILTINS
 from ..scenario import Scenario, load_scenario, with_override
 from .alpha_sweep import alpha_section
+from .approach import approach_runs, approach_section
 from .claims import claims_table
 from .comparisons import IO_COLORS as IO_COLORS
 from .comparisons import REPORT_METRICS as REPORT_METRICS
@@ -98,6 +99,7 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2, fresh: boo
         runs.add(("sigma", s), "fo-aic", _variant(base, strategy__adaptive__sigma_fraction=s), f"sigma={s:g} B")
     for b in BETA_SWEEP:
         runs.add(("beta", b), "fuzzy-fo-aic", _variant(base, strategy__fractional__alpha=1.0 + b), f"beta={b:g}")
+    approach_runs(runs, base)
     with rep.progress.stage("runs of the figures and sweeps", len(runs.specs)) as stage:
         runs.execute(jobs, lambda _: stage.advance())
 
@@ -110,6 +112,7 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2, fresh: boo
         fig6_section(rep, base)
         fuzzy_section(rep, runs, onedof)
         tab2_section(rep, runs, base)
+        approach_section(rep, runs, base)
     with rep.progress.stage("stability boundary of sigma"):
         bound_section(rep, base, reduced)
     from .uncertainty import uncertainty_section  # the comparative claims over the paper-choices study
