@@ -340,3 +340,33 @@ def test_a_plug_in_s_own_batched_form_gives_its_single_runs(monkeypatch):
     results = run_lockstep([RunSpec("f", "ff_batched:BatchedPI", failing), RunSpec("io-aic", "io-aic", base)])
     assert results[0].stop_reason.startswith("strategy_error: RuntimeError: saturated at t = 0.2")
     assert_same(run(RunSpec("io-aic", "io-aic", base)), results[1])
+
+
+def test_a_world_loaded_in_place_steps_as_its_own_mujoco_model():
+    """A world that takes a new plant in place (the vector environment's next episode) may differ
+    from the batch's model in a per-world field its first worlds shared (the joints' friction loss,
+    a plant's own edit), or come from another compiled workpiece of the same structure. Stepped in
+    the batch, it gives what ``mj_step`` on its own model and data gives, bit for bit."""
+    import mujoco
+
+    from fuzzy_foaic.plants import make_plant
+    from fuzzy_foaic.plants.physics import BatchPhysics
+
+    for name, change in (("onedof-constant", {"plant.coulomb_friction_scale": 0.5}),
+                         ("puma560-cylinder-constant", {"surface.location_error_m": -0.003})):  # fmt: skip
+        sc = _short(name, 0.2)
+        physics = BatchPhysics([make_plant(sc), make_plant(sc)])
+        other = sc
+        for key, value in change.items():
+            other = with_override(other, key, value)
+        newcomer, alone = make_plant(other), make_plant(other)
+        assert newcomer.structure == physics.plants[0].structure
+        physics.load(0, newcomer)
+        rows = np.array([0, 1])
+        tau = np.tile(np.linspace(-5.0, 5.0, alone.model.nv), (2, 1))
+        for _ in range(20):
+            physics.step(rows, tau)
+            alone.data.ctrl[: alone.model.nv] = tau[0]
+            mujoco.mj_step(alone.model, alone.data, alone.substeps)
+            assert np.array_equal(physics.qpos[0], alone.data.qpos)
+            assert np.array_equal(physics.sensordata[0], alone.data.sensordata)

@@ -52,7 +52,7 @@ def needs_host_data(p: Plant) -> bool:
 
 
 class BatchPhysics:
-    """The MuJoCo worlds of ``plants`` (one model structure, :func:`~fuzzy_foaic.plants.warp.warp_key`)
+    """The MuJoCo worlds of ``plants`` (one model structure: :func:`~fuzzy_foaic.plants.vector.group_key`)
     in one ``mujoco.batch.Batch`` (module docstring).
 
     Args:
@@ -68,9 +68,9 @@ class BatchPhysics:
         friction = m0.nu > m0.nv
         self.scene = p0.compiled_scene
         one_scene = all(p.compiled_scene is self.scene for p in plants)
-        candidates = PLANT_FIELDS if one_scene else BATCHABLE
-        differing = [f for f in candidates if f not in PERIOD_FIELDS and _differs(plants, f)]
-        self.fields = ["opt.timestep", *differing, "geom_solref"]
+        differing = [] if one_scene else [f for f in BATCHABLE if f not in PERIOD_FIELDS + PLANT_FIELDS
+                                          and _differs(plants, f)]  # fmt: skip
+        self.fields = ["opt.timestep", *PLANT_FIELDS, *differing, "geom_solref"]
         if friction:
             self.fields += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
         self.expanded = {f: batch.expand(f) for f in self.fields}
@@ -107,9 +107,10 @@ class BatchPhysics:
 
     def _load_row(self, j: int, p: Plant) -> None:
         m = p.model
-        for f in PLANT_FIELDS if p.compiled_scene is self.scene else BATCHABLE:
-            if f not in self.expanded and not np.array_equal(getattr(m, f), getattr(self.batch.model, f)):
-                raise ValueError(f"BatchPhysics: world {j}'s model differs from the group's in {f}")
+        if p.compiled_scene is not self.scene:  # a scene of the same structure: expand what it differs in
+            for f in BATCHABLE:
+                if f not in self.expanded and not np.array_equal(getattr(m, f), getattr(self.batch.model, f)):
+                    self.expanded[f] = self.batch.expand(f)  # every world keeps its value (the shared one)
         for f, values in self.expanded.items():
             values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
         mujoco.mj_getState(m, p.data, self.batch.state[j], _INTEGRATION)
