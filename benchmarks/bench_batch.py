@@ -230,7 +230,11 @@ from fuzzy_foaic.scenario import load_scenario
 sc = load_scenario(sys.argv[1])
 specs = [RunSpec(str(i), "fuzzy-fo-aic", dataclasses.replace(sc, seed=i)) for i in range(int(sys.argv[2]))]
 Lockstep(specs, traces=False).run(max_periods=int(sys.argv[3]))
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+# the peak of this process's own memory (VmHWM): ru_maxrss is inherited across exec on Linux, so a
+# child of a large parent would report the parent's size
+status = open("/proc/self/status").read() if sys.platform.startswith("linux") else ""
+hwm = [int(line.split()[1]) * 1024 for line in status.splitlines() if line.startswith("VmHWM:")]
+print(hwm[0] if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
 """
 
 
