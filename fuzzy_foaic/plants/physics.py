@@ -1,4 +1,4 @@
-"""The CPU physics of a batch: many worlds of one model structure on MuJoCo's own batch API.
+"""The CPU physics of a batch: many worlds of one model structure on MuJoCo's own batch API, and their controller's Pinocchio calls.
 
 :class:`BatchPhysics` steps the worlds of one :class:`~fuzzy_foaic.plants.vector.VectorGroup` on
 ``mujoco.batch.Batch`` (MuJoCo's ``mjb_*`` calls, on its own thread pool): one shared model for the
@@ -15,6 +15,10 @@ the sites' poses, the actuators' forces, the joints' state and the clocks. A wor
 reads its own ``MjData`` each period (a workpiece's geometry, the force feed-forward, a force-based
 normal estimate: :func:`needs_host_data`) gets the fields that code reads written into its
 ``MjData`` after each call (:data:`MIRRORED`: state, sensors, sites, actuator forces, the clock).
+
+The group's calls into Pinocchio, the controller's model (the computed torque's ``rnea`` and the IK
+frame's kinematics), are here too, world by world: everything a
+:class:`~fuzzy_foaic.plants.vector.VectorGroup` asks of the simulators goes through this object.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+import pinocchio as pin
 from mujoco.batch import Batch
 
 from .base import Plant
@@ -95,6 +100,11 @@ class BatchPhysics:
         self.velocity_adr = p0.surface.velocity_adr
         self.substeps = p0.substeps
         self.host = np.zeros(n, dtype=bool)
+        self.frame_id = p0.ik.frame_id if hasattr(p0, "ik") else None
+        self.controller: list[tuple] = [()] * n
+        """Each world's Pinocchio model and data for the computed torque (the scaled masses)."""
+        self.ik_models: list[tuple] = [()] * n
+        """Each arm world's Pinocchio model and data of its IK (the frame's kinematics)."""
         self.plants: list[Plant] = list(plants)
         for j, p in enumerate(plants):
             self._load_row(j, p)
@@ -115,6 +125,9 @@ class BatchPhysics:
             values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
         mujoco.mj_getState(m, p.data, self.batch.state[j], _INTEGRATION)
         self.host[j] = needs_host_data(p)
+        self.controller[j] = (p.pin_model, p.pin_data)
+        if self.frame_id is not None:
+            self.ik_models[j] = (p.ik.model, p.ik.data)
         self.plants[j] = p
 
     def step(self, rows: np.ndarray, tau: np.ndarray) -> None:
@@ -130,6 +143,42 @@ class BatchPhysics:
                     data.time = values[j]
                 else:
                     getattr(data, name)[:] = values[j]
+
+    def sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The worlds' sensor data ``(n, nsensordata)``, the sensor site's rotation (n, 9, row-major)
+        and the tip's position (n, 3) [m, world]."""
+        return self.sensordata[listed], self.sensor_xmat[listed], self.tip_xpos[listed]
+
+    def friction_forces(self, listed: list[int]) -> np.ndarray:
+        """The friction actuators' forces (n, 4) [N] (a group's worlds all have them, or none is asked)."""
+        return self.actuator_force[listed][:, self.friction_rows]
+
+    def joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
+        return self.qpos[listed], self.qvel[listed]
+
+    def tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The tip's position (n, 3) [m, world] and its axis' world-x component (n,)."""
+        return self.tip_xpos[listed], self.tip_xmat[listed, 2]
+
+    def inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
+        """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state for the
+        accelerations ``a_cmd`` (n, nv) (Pinocchio's ``rnea`` world by world, the scaled masses)."""
+        qpos, qvel = self.joint_state(listed)
+        rnea, models = pin.rnea, self.controller
+        return np.array([rnea(*models[j], q, v, a) for j, q, v, a in zip(listed, qpos, qvel, a_cmd)])
+
+    def frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)
+        (Pinocchio world by world)."""
+        fid, local = self.frame_id, pin.LOCAL
+        jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
+        poses, jacs = [], []
+        for (model, data), qk in zip([self.ik_models[j] for j in listed], q):
+            jacobians(model, data, qk)  # also the forward kinematics
+            poses.append(placement(model, data, fid).homogeneous)
+            jacs.append(frame_jacobian(model, data, fid, local))
+        return np.array(poses), np.array(jacs)
 
     def contact_force(self, rows: np.ndarray) -> np.ndarray:
         """The surface's normal contact force (len(rows),) [N] of the last physics step (its touch sensor)."""

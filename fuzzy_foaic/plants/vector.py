@@ -20,7 +20,6 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 
 from . import dense
 from .arm import ArmPlant
@@ -57,8 +56,7 @@ def group_key(plant: Plant) -> tuple | None:
 
 
 _ROW_LISTS = (
-    "plants", "datas", "keep_directions", "surface_of", "stiffness",
-    "ct_handles", "pin_pairs", "damping_eye",
+    "plants", "datas", "keep_directions", "surface_of", "stiffness", "damping_eye",
 )  # fmt: skip
 """A :class:`VectorGroup`'s per-world Python objects (one list entry per world)."""
 _ROW_SCALARS = {
@@ -153,10 +151,8 @@ class VectorGroup:
         )
         self.surface_of[j] = self._surfaces.setdefault((p.scenario.surface, p.surface.solref_scale), len(self._surfaces))
         self.stiffness[j] = p.scenario.surface.stiffness
-        self.ct_handles[j] = (p.pin_model, p.pin_data)
         if self.arm:
             ik = p.ik
-            self.pin_pairs[j] = (ik.model, ik.data)
             self.q_ik[j] = p.ik_reference
             self.lambda2[j] = ik.lambda2
             self.damping_eye[j] = ik.lambda2 * np.eye(5)  # the IK's own lambda^2 I, the same product
@@ -317,46 +313,27 @@ class VectorGroup:
         self.time_s[rows] += self.period_s
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
 
-    # ------------------------------------------------------------------ the physics and the calls into Pinocchio
-    # (MuJoCo's batch over the group's worlds; :class:`~fuzzy_foaic.plants.warp.WarpGroup` makes them device calls)
+    # ------------------------------------------------------------------ the simulators, through the group's physics
+    # (:class:`~fuzzy_foaic.plants.physics.BatchPhysics` on the CPU; :class:`~fuzzy_foaic.plants.warp.WarpGroup`
+    # overrides these methods with device calls)
 
     def _sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The worlds' sensor data ``(n, nsensordata)``, the sensor site's rotation (n, 9, row-major)
-        and the tip's position (n, 3) [m, world]."""
-        ph = self.physics
-        return ph.sensordata[listed], ph.sensor_xmat[listed], ph.tip_xpos[listed]
+        return self.physics.sensor_state(listed)
 
     def _friction_forces(self, listed: list[int]) -> np.ndarray:
-        """The friction actuators' forces (n, 4) [N] (the group's worlds all have them, or none is asked)."""
-        ph = self.physics
-        return ph.actuator_force[listed][:, ph.friction_rows]
+        return self.physics.friction_forces(listed)
 
     def _joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
-        return self.physics.qpos[listed], self.physics.qvel[listed]
+        return self.physics.joint_state(listed)
 
     def _tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        """The tip's position (n, 3) [m, world] and its axis' world-x component (n,)."""
-        ph = self.physics
-        return ph.tip_xpos[listed], ph.tip_xmat[listed, 2]
+        return self.physics.tip_state(listed)
 
     def _inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
-        """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state
-        (Pinocchio's ``rnea``, the scaled masses)."""
-        qpos, qvel = self._joint_state(listed)
-        rnea, handles = pin.rnea, self.ct_handles
-        return np.array([rnea(handles[j][0], handles[j][1], q, v, a) for j, q, v, a in zip(listed, qpos, qvel, a_cmd)])
+        return self.physics.inverse_dynamics(listed, a_cmd)
 
     def _frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)."""
-        fid, local = self.frame_id, pin.LOCAL
-        jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
-        poses, jacs = [], []
-        for (model, data), qk in zip([self.pin_pairs[j] for j in listed], q):
-            jacobians(model, data, qk)  # also the forward kinematics
-            poses.append(placement(model, data, fid).homogeneous)
-            jacs.append(frame_jacobian(model, data, fid, local))
-        return np.array(poses), np.array(jacs)
+        return self.physics.frame_kinematics(listed, q)
 
     def _midpoints(self, listed: list[int]) -> list[float]:
         """Each world's physics clock at its period's midpoint [s] (where ``k_e`` is taken)."""
