@@ -111,7 +111,7 @@ class TipFriction:
         first = ids[0]
         self.model, self.data = model, data
         self.coefficient = float(coefficient)
-        self._site = model.site(tip_site).id
+        model.site(tip_site)  # the site the actuators act at must exist (a KeyError naming it otherwise)
         self._rows = slice(first, first + n)
         self._gear = model.actuator_gear[self._rows, :3]  # views into the model: written each period
         self._damping = model.actuator_biasprm[self._rows, 2]

@@ -72,13 +72,11 @@ class BatchPhysics:
         self.batch = batch = Batch(m0, n, threads)
         friction = m0.nu > m0.nv
         self.scene = p0.compiled_scene
-        one_scene = all(p.compiled_scene is self.scene for p in plants)
-        differing = [] if one_scene else [f for f in BATCHABLE if f not in PERIOD_FIELDS + PLANT_FIELDS
-                                          and _differs(plants, f)]  # fmt: skip
-        self.fields = ["opt.timestep", *PLANT_FIELDS, *differing, "geom_solref"]
+        fields = ["opt.timestep", *PLANT_FIELDS, "geom_solref"]
         if friction:
-            self.fields += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
-        self.expanded = {f: batch.expand(f) for f in self.fields}
+            fields += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
+        self.expanded = {f: batch.expand(f) for f in fields}
+        """The per-world model fields; a world from another scene of the structure adds what it differs in."""
         self.solref = self.expanded["geom_solref"][:, p0.surface.geom_id]
         """(n, 2) views of each world's surface ``solref``."""
         if friction:
@@ -194,8 +192,3 @@ class BatchPhysics:
         counts = self.batch.warning[j, :, 1]
         return {mujoco.mjtWarning(i).name: int(c) for i, c in enumerate(counts.tolist()) if c}
 
-
-def _differs(plants: Sequence[Plant], field: str) -> bool:
-    """The worlds' models differ in ``field`` (one of :data:`~fuzzy_foaic.plants.warp_model.BATCHABLE`)."""
-    first = getattr(plants[0].model, field)
-    return any(not np.array_equal(getattr(p.model, field), first) for p in plants[1:])

@@ -35,6 +35,8 @@ _ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
 DENSE_LANES_MIN = 160
 """From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.dense`);
 below, MuJoCo's own routines world by world are cheaper. Both give the same numbers."""
+
+
 def vector_key(plant: Plant) -> tuple | None:
     """The group a plant's world can join (the 1-DOF; an arm on the flat wall, or on a workpiece,
     whose geometry each world then computes through its plant's own
@@ -56,7 +58,7 @@ def group_key(plant: Plant) -> tuple | None:
 
 
 _ROW_LISTS = (
-    "plants", "datas", "keep_directions", "surface_of", "stiffness", "damping_eye",
+    "plants", "keep_directions", "surface_of", "stiffness", "damping_eye",
 )  # fmt: skip
 """A :class:`VectorGroup`'s per-world Python objects (one list entry per world)."""
 _ROW_SCALARS = {
@@ -99,7 +101,6 @@ class VectorGroup:
         self.directions = np.zeros((n, 4, 3))
         self._surfaces: dict[tuple, int] = {}
         if self.arm:
-            self.frame_id = p0.ik.frame_id
             self.q_ik = np.zeros((n, nv))
             self.axis = np.zeros((n, 3))
             self._strokes: dict[tuple, int] = {}
@@ -119,7 +120,6 @@ class VectorGroup:
         if self.physics is not None and self.plants[j] is not None and self.plants[j] is not p:
             self.physics.load(j, p)  # a world's next run (at construction the batch is built from the plants)
         self.plants[j] = p
-        self.datas[j] = p.data
         self.dt[j] = p.model.opt.timestep
         self.kp[j], self.kd[j] = p.kp, p.kd
         self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0

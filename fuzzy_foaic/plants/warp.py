@@ -472,7 +472,7 @@ class WarpGroup(VectorGroup):
 
     def _mirror(self, j: int) -> None:
         """World ``j``'s host ``MjData`` takes the device's state (for its plant's own code)."""
-        d, h = self.datas[j], self._h
+        d, h = self.plants[j].data, self._h
         d.qpos[:] = h["qpos"][j]
         d.qvel[:] = h["qvel"][j]
         d.sensordata[:] = h["sensordata"][j]
