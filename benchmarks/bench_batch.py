@@ -40,7 +40,8 @@ import numpy as np
 import targets
 
 from fuzzy_foaic.bench.batch import Lockstep
-from fuzzy_foaic.bench.loop import RunSpec, expand_runs, run
+from fuzzy_foaic.bench.loop import expand_runs, run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -225,7 +226,7 @@ def _study_periods(table: Path, steps: int) -> int:
 MEMORY = """
 import resource, sys, dataclasses
 from fuzzy_foaic.bench.batch import Lockstep
-from fuzzy_foaic.bench.loop import RunSpec
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import load_scenario
 sc = load_scenario(sys.argv[1])
 specs = [RunSpec(str(i), "fuzzy-fo-aic", dataclasses.replace(sc, seed=i)) for i in range(int(sys.argv[2]))]

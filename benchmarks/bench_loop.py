@@ -35,7 +35,8 @@ import mujoco
 import numpy as np
 import targets
 
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -114,7 +115,7 @@ def parts_us(spec: RunSpec) -> dict[str, float]:
     """Microseconds per period of each part of the loop, timed inside one run of :func:`run`
     (the parts' methods wrapped on their classes for that run)."""
     from fuzzy_foaic import plants
-    from fuzzy_foaic.bench import loop
+    from fuzzy_foaic.bench import construct, loop
 
     spent: dict[str, float] = {}
     patched = []
@@ -131,7 +132,7 @@ def parts_us(spec: RunSpec) -> dict[str, float]:
         patched.append((owner, attr, original, attr in vars(owner)))
         setattr(owner, attr, wrapper)
 
-    strategy_class = type(loop.build_strategy(spec.strategy, spec.scenario).strategy)
+    strategy_class = type(construct.build_strategy(spec.strategy, spec.scenario).strategy)
     owners = {"Episode": loop.Episode, "Plant": plants.Plant, "ArmPlant": plants.ArmPlant, "mujoco": mujoco}
     owners["strategy"] = strategy_class
     for owner, attr, key in PARTS:

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import targets
 
-from fuzzy_foaic.bench.loop import RunResult, RunSpec, expand_runs, run
+from fuzzy_foaic.bench.loop import expand_runs, run
+from fuzzy_foaic.bench.records import RunResult, RunSpec
 from fuzzy_foaic.scenario import load_scenario
 from fuzzy_foaic.viz.recording import write_recording
 

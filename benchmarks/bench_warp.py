@@ -30,7 +30,7 @@ from typing import NamedTuple
 import targets
 
 from fuzzy_foaic.bench.batch import Lockstep, check_backend
-from fuzzy_foaic.bench.loop import RunSpec
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.bench.runner import plan
 from fuzzy_foaic.scenario import load_scenario
 from fuzzy_foaic.study import load_study

@@ -48,7 +48,8 @@ from typing import Any
 import numpy as np
 
 from .assets import scenarios_dir
-from .bench.loop import TRACE_NAMES, Episode
+from .bench.loop import Episode
+from .bench.records import TRACE_NAMES
 from .control.interface import StrategyFactory
 from .control.params import build_params, search_space
 from .control.registry import StrategyError, resolve

@@ -12,8 +12,8 @@ import pytest
 from conftest import SAFETY_S
 
 import fuzzy_foaic as ff
-from fuzzy_foaic.bench.loop import RunSpec
 from fuzzy_foaic.bench.loop import run as run_engine
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

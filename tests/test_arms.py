@@ -10,7 +10,8 @@ import pytest
 from dynamics_check import assert_same_dynamics
 
 from fuzzy_foaic.assets import scenarios_dir
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.plants import make_plant
 from fuzzy_foaic.plants.robots import ARMS, robots_dir, scene_file, urdf_for_mujoco
 from fuzzy_foaic.scenario import ScenarioError, load_scenario

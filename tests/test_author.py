@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from fuzzy_foaic.bench.batch import run_lockstep
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

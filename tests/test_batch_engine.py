@@ -18,7 +18,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from fuzzy_foaic.bench.batch import run_lockstep
-from fuzzy_foaic.bench.loop import RunSpec, expand_runs, run
+from fuzzy_foaic.bench.loop import expand_runs, run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
 from fuzzy_foaic.study import load_study, run_study
 

@@ -105,7 +105,7 @@ def test_bench_loop_bare_reference_replays_the_run_exactly():
         import bench_loop
     finally:
         sys.path.remove(str(BENCH))
-    from fuzzy_foaic.bench.loop import RunSpec
+    from fuzzy_foaic.bench.records import RunSpec
     from fuzzy_foaic.scenario import load_scenario
 
     scenario = load_scenario(BENCH.parent / "scenarios" / "puma560-constant.toml", {"timing.duration_s": 1.2})

@@ -22,8 +22,9 @@ from conftest import SAFETY_S, cli, one_error_line
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fuzzy_foaic.bench.loop import STOP_REASONS, RunSpec, run
+from fuzzy_foaic.bench.loop import run
 from fuzzy_foaic.bench.metrics import compute_metrics
+from fuzzy_foaic.bench.records import STOP_REASONS, RunSpec
 from fuzzy_foaic.bench.results import OutputError
 from fuzzy_foaic.bench.runner import WorkerPool, plan, run_bench
 from fuzzy_foaic.cli import main

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 from fuzzy_foaic.assets import scenarios_dir
-from fuzzy_foaic.bench.loop import Episode, build_strategy
+from fuzzy_foaic.bench.construct import build_strategy
+from fuzzy_foaic.bench.loop import Episode
 from fuzzy_foaic.plants import OneDofPlant
 from fuzzy_foaic.plants.friction import (
     ACTUATORS,

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from fuzzy_foaic.assets import scenarios_dir
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.plants.guard import ForceGuard
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
 

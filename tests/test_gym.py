@@ -20,7 +20,9 @@ from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
 
 import fuzzy_foaic
 import fuzzy_foaic.gym  # noqa: F401  (registers fuzzy_foaic/Polishing-v0)
-from fuzzy_foaic.bench.loop import RunSpec, build_strategy, run
+from fuzzy_foaic.bench.construct import build_strategy
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.bench.runner import plan, resolve_scenario, run_bench
 from fuzzy_foaic.control.admittance import FractionalMassDamperSpring, IOAEffective, IOAParallel, MassDamperSpring
 from fuzzy_foaic.control.fractional import GrunwaldLetnikov

@@ -635,7 +635,7 @@ def test_10_run_timeout_stops_a_sleeping_plugin_and_the_others_go_on(tmp_path, c
 
 
 def test_10_run_timeout_is_off_by_default_and_checked(capsys):
-    from fuzzy_foaic.bench.loop import RunSpec
+    from fuzzy_foaic.bench.records import RunSpec
     from fuzzy_foaic.cli import build_parser
 
     assert build_parser().parse_args(["run", "onedof-constant"]).run_timeout is None

@@ -93,7 +93,8 @@ def test_friction_is_eq_43():
 
 
 def test_a_run_raises_no_mujoco_warning():
-    from fuzzy_foaic.bench.loop import RunSpec, run
+    from fuzzy_foaic.bench.loop import run
+    from fuzzy_foaic.bench.records import RunSpec
 
     sc = load_scenario(SCENARIO, {"timing.duration_s": 1.5})
     r = run(RunSpec("fuzzy-fo-aic", "fuzzy-fo-aic", sc))

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 from conftest import SAFETY_S
 
-from fuzzy_foaic.bench.loop import RunSpec, build_strategy, run
+from fuzzy_foaic.bench.construct import build_strategy
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.control import param
 from fuzzy_foaic.control.registry import StrategyError, builtin_names, resolve
@@ -561,7 +563,7 @@ def test_plan_refuses_tables_of_no_strategy_and_validates_every_builtin_table(ev
 
 def test_a_builtin_strategys_bug_is_a_traceback_not_a_failed_run(monkeypatch):
     """Only a plug-in's exception is its run's failure: one from a built-in is this package's bug."""
-    from fuzzy_foaic.bench.loop import build_strategy
+    from fuzzy_foaic.bench.construct import build_strategy
 
     sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)
     cls = type(build_strategy("io-ic", sc).strategy)

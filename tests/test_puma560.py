@@ -8,7 +8,8 @@ import pytest
 from dynamics_check import assert_same_dynamics
 
 from fuzzy_foaic.assets import scenarios_dir
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.plants import ArmPlant, model_path
 from fuzzy_foaic.scenario import load_scenario
 

@@ -7,7 +7,8 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.scenario import load_scenario
 from fuzzy_foaic.viz.recording import write_recording

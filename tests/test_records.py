@@ -61,7 +61,8 @@ def test_a_run_refuses_what_the_plan_refuses():
     import pytest
 
     from fuzzy_foaic.bench.batch import run_lockstep
-    from fuzzy_foaic.bench.loop import RunSpec, run
+    from fuzzy_foaic.bench.loop import run
+    from fuzzy_foaic.bench.records import RunSpec
     from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
 
     sc = load_scenario(ROOT / "scenarios" / "onedof-sine.toml", {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1})
@@ -77,7 +78,8 @@ def test_a_run_refuses_what_the_plan_refuses():
 
 
 def test_an_overridden_force_is_in_the_record_and_the_caption():
-    from fuzzy_foaic.bench.loop import RunSpec, run
+    from fuzzy_foaic.bench.loop import run
+    from fuzzy_foaic.bench.records import RunSpec
     from fuzzy_foaic.bench.results import table_caption
     from fuzzy_foaic.bench.runner import record_of
     from fuzzy_foaic.scenario import load_scenario, with_override

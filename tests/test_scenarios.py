@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from fuzzy_foaic.bench.loop import build_strategy, expand_runs
+from fuzzy_foaic.bench.construct import build_strategy
+from fuzzy_foaic.bench.loop import expand_runs
 from fuzzy_foaic.bench.runner import default_scenarios
 from fuzzy_foaic.cli import main
 from fuzzy_foaic.scenario import ScenarioError, load_scenario

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from conftest import SAFETY_S
 
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
 from fuzzy_foaic.bench.metrics import compute_metrics
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.bench.results import write_atomic
 from fuzzy_foaic.bench.runner import plan, run_bench
 from fuzzy_foaic.control.registry import builtin_names

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from fuzzy_foaic.bench.batch import run_lockstep
-from fuzzy_foaic.bench.loop import Episode, RunSpec, run
+from fuzzy_foaic.bench.loop import Episode, run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.bench.runner import default_scenarios
 from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
 

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from conftest import SAFETY_S
 
-from fuzzy_foaic.bench.loop import RunSpec, run
+from fuzzy_foaic.bench.loop import run
+from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import load_scenario
 from fuzzy_foaic.viz import load
 from fuzzy_foaic.viz.recording import SIGNALS, open_hint, viewer_available, viewer_command, write_recording

@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from ..bench.batch import run_lockstep
-from ..bench.loop import RunSpec, expand_runs
+from ..bench.loop import expand_runs
 from ..bench.pool import _pool
+from ..bench.records import RunSpec
 from ..bench.results import environment_metadata, lock_output, write_results
 from ..bench.runner import check_plan, lockstep_batches, record_of
 from ..bench.runner import run_many as run_many_engine

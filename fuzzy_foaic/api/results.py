@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..bench.loop import RunResult as EngineResult
+from ..bench.records import RunResult as EngineResult
 from ..bench.runner import record_of
 from ..scenario import Scenario
 

@@ -1,8 +1,10 @@
 """The bench layer: the simulation loop, the batched engine, metrics, the process pool and the result files."""
 
 from .batch import Lockstep, run_lockstep
-from .loop import Episode, Observation, RunResult, RunSpec, build_strategy, expand_runs, run
+from .construct import build_strategy
+from .loop import Episode, Observation, expand_runs, run
 from .metrics import METRIC_NAMES, compute_metrics
+from .records import RunResult, RunSpec
 from .runner import default_jobs, default_scenarios, plan, resolve_scenario, run_bench, run_many
 
 __all__ = [

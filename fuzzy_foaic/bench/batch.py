@@ -1,7 +1,7 @@
 """The batched engine: many runs (worlds) in lockstep, a control period at a time (``docs/batch.md``).
 
-:func:`run_lockstep` takes :class:`~fuzzy_foaic.bench.loop.RunSpec` s and gives the same
-:class:`~fuzzy_foaic.bench.loop.RunResult` s as :func:`~fuzzy_foaic.bench.loop.run` would, one by
+:func:`run_lockstep` takes :class:`~fuzzy_foaic.bench.records.RunSpec` s and gives the same
+:class:`~fuzzy_foaic.bench.records.RunResult` s as :func:`~fuzzy_foaic.bench.loop.run` would, one by
 one. The worlds of one call share the control period ``T`` (they step together) and may differ
 in everything else: plant, scenario values, seeds, strategy and its parameters, duration. Per
 period ``k`` every world still running
@@ -31,7 +31,9 @@ from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
 from .approach import Handover, is_guarded, metric_traces
 from .construct import check_runs, nonfinite_offset, strategy_error
-from .loop import TRACE_NAMES, RunResult, RunSpec, guard_metrics, lost_share_limit_s, run_metrics, stop_message
+from .metrics import guard_metrics, run_metrics
+from .records import TRACE_NAMES, RunResult, RunSpec
+from .stops import lost_share_limit_s, stop_message
 from .strategies import StrategyGroups
 
 BATCH_MAX = 1024

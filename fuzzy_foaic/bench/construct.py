@@ -4,7 +4,7 @@
 (over the shared groups); :func:`build_strategy` builds it with the scenario's period;
 :func:`check_strategy_tables` refuses, before any run, a table that names no strategy. A
 plug-in that raises or gives a non-number makes its run a failed one
-(:func:`strategy_error`); a built-in's exception is this package's bug (:func:`_reraise_if_ours`).
+(:func:`strategy_error`); a built-in's exception is this package's bug (:func:`reraise_if_ours`).
 """
 
 from __future__ import annotations
@@ -30,13 +30,7 @@ from ..control.interface import Strategy
 from ..control.params import build_params
 from ..control.registry import GROUP_NAMES, IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
 from ..scenario import Scenario, ScenarioError, scenario_tables, validate_scenario
-
-TRACE_NAMES = ("t", "f_e", "f_obs", "f_d", "k_e", "x", "x_c", "u")
-"""Sampled signals of a run, one value per control period: time [s], true and observed
-normal force [N], desired force [N], surface stiffness [N/m], tip and commanded tip
-position along ``n`` relative to the true surface [m], offset ``u`` [m]. The strategy's
-own ``signals()`` (the built-ins: ``sigma``, ``rho`` [m/s]) are traces too."""
-_TRACE_SET = frozenset((*TRACE_NAMES, "force_error"))  # force_error: f_d - f_e, recorded beside them
+from .records import TRACE_SET
 
 
 @dataclass(frozen=True)
@@ -88,10 +82,10 @@ def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]
 def build_strategy(spec: str, scenario: Scenario) -> BuiltStrategy:
     """The strategy ``spec`` names, built with the scenario's period and parameters."""
     name, factory, kwargs, params = strategy_kwargs(spec, scenario)
-    return _construct(name, factory, kwargs, params, scenario.timing.period_s)
+    return construct(name, factory, kwargs, params, scenario.timing.period_s)
 
 
-def _construct(name: str, factory: Any, kwargs: dict, params: Any, period_s: float) -> BuiltStrategy:
+def construct(name: str, factory: Any, kwargs: dict, params: Any, period_s: float) -> BuiltStrategy:
     """``factory(period_s, **kwargs)``, checked: a :class:`ScenarioError` when a factory without
     ``Params`` does not take the table's keys, a :class:`StrategyError` when the object made has no
     ``step()`` and ``reset()``; whatever the factory raises goes on."""
@@ -341,45 +335,45 @@ def strategy_error(exc: Exception, when: str) -> str:
     return f"strategy_error: {what} {when}"
 
 
-def _reraise_if_ours(exc: Exception, name: str) -> None:
+def reraise_if_ours(exc: Exception, name: str) -> None:
     """Re-raise what is not a plug-in's fault: running out of memory, and an exception from a
     built-in strategy other than the interface checks (a bug of this package: a traceback)."""
     if isinstance(exc, MemoryError) or (name in builtin_names() and not isinstance(exc, StrategyError)):
         raise exc
 
 
-def _short(value: Any) -> str:
+def short_repr(value: Any) -> str:
     text = " ".join(repr(value).split())
     return text if len(text) <= 60 else text[:57] + "..."
 
 
 def checked_signals(signals: Any) -> list[tuple[str, float]]:
     """What a strategy's ``signals()`` gave, as ``(name, value)`` pairs: real numbers (bools
-    too) under names that are non-empty strings and none of :data:`TRACE_NAMES` (nor
+    too) under names that are non-empty strings and none of :data:`~fuzzy_foaic.bench.records.TRACE_NAMES` (nor
     ``force_error``, recorded beside them as ``f_d - f_e``), else a
     :class:`SignalError` (checked before anything is recorded)."""
     if type(signals) is not dict and not isinstance(signals, Mapping):
         raise SignalError(
-            f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
+            f"signals() returned {type(signals).__name__} {short_repr(signals)}, expected a mapping of names to numbers"
         )
     out = []
     for name, value in signals.items():
         if type(value) is not float:
             if not isinstance(value, (numbers.Real, np.bool_)):
-                raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number")
+                raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {short_repr(value)}, expected a number")
             value = float(value)
-        if name in _TRACE_SET or not isinstance(name, str) or not name:
+        if name in TRACE_SET or not isinstance(name, str) or not name:
             raise SignalError(f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces")
         out.append((name, value))
     return out
 
 
-def _offset(u: Any) -> float:
+def offset_value(u: Any) -> float:
     """``step()``'s return value as the offset [m]: a real number (a Python or NumPy int or
     float, not a bool), else a :class:`StrategyError`."""
     if isinstance(u, numbers.Real) and not isinstance(u, (bool, np.bool_)):
         return float(u)
-    raise StrategyError(f"step() returned {type(u).__name__} {_short(u)}, expected a number (the offset u [m])")
+    raise StrategyError(f"step() returned {type(u).__name__} {short_repr(u)}, expected a number (the offset u [m])")
 
 
 def nonfinite_offset(u: float) -> StrategyError:

@@ -13,7 +13,7 @@ Per control period ``k`` (``t = k T``):
 then :meth:`Episode.step` with the offset); :func:`run` drives it with a
 strategy, and so does anything else that chooses ``u`` (a learned policy).
 The run stops early, reported ``stable = false`` with a ``stop_reason`` that
-starts with what stopped it (:data:`STOP_REASONS`): ``diverged`` (non-finite or
+starts with what stopped it (:data:`~fuzzy_foaic.bench.records.STOP_REASONS`): ``diverged`` (non-finite or
 reset state), ``torque_limit``, ``force_limit`` (contact force beyond
 ``plant.force_limit_n``), ``runaway`` (tip farther than ``plant.max_excursion_m``
 from the surface) or ``contact_lost`` (no contact force for longer than
@@ -27,8 +27,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,74 +37,26 @@ from ..plants.guard import ForceGuard
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
 from .approach import Handover, is_guarded, metric_traces
-from .construct import (  # noqa: F401  (re-exported: the loop's names of old)
-    _TRACE_SET,
+from .construct import (
     PLUGIN_FAULTS,
-    TRACE_NAMES,
-    BuiltStrategy,
     RunTimeout,
     SignalError,
-    _construct,
-    _offset,
-    _reraise_if_ours,
-    _short,
-    build_strategy,
-    check_factory_takes,
     check_runs,
-    check_strategy_tables,
     check_workdir,
     check_workdir_quietly,
     checked_signals,
+    construct,
     finite_offset,
+    offset_value,
+    reraise_if_ours,
     strategy_error,
     strategy_kwargs,
     wall_clock_limit,
     workdir_of,
 )
-from .metrics import METRIC_NAMES, compute_metrics
+from .metrics import guard_metrics, run_metrics
+from .records import TRACE_NAMES, RunResult, RunSpec
 from .stops import lost_share_limit_s, stop_message
-
-STOP_REASONS = ("diverged", "torque_limit", "force_limit", "runaway", "contact_lost", "strategy_error", "device_overflow")
-"""The first word of every ``stop_reason`` (``"runaway: the tip is ..."``)."""
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run of a bench: a strategy on a (possibly swept) scenario."""
-
-    label: str
-    strategy: str
-    """What names the strategy (a registry or entry-point name, or ``module:attr``);
-    every process resolves it again."""
-    scenario: Scenario
-    overrides: tuple[tuple[str, Any], ...] = ()
-    """Keys changed from the scenario by a sweep, ``(dotted key, value)``."""
-    timeout_s: float | None = None
-    """Wall-clock limit of the run [s] (``--run-timeout``), or none: past it the run stops as
-    ``strategy_error: timeout`` (not deterministic)."""
-
-
-@dataclass
-class RunResult:
-    """What one run produced."""
-
-    spec: RunSpec
-    traces: dict[str, np.ndarray]
-    """One array per period: :data:`TRACE_NAMES` and the strategy's signals."""
-    metrics: dict
-    warnings: dict[str, int] = field(default_factory=dict)
-    scene: dict[str, np.ndarray] | None = None
-    """With ``capture_scene``: ``body_pos`` (n, nbody, 3) and ``body_quat`` (n, nbody, 4, w x y z)
-    in the world frame, ``contact_pos`` (n, 3) and ``contact_normal`` (n, 3), MuJoCo's contact normal
-    pointing into the surface (NaN without contact), ``normal`` (3,) the controller's last normal."""
-    stop_reason: str | None = None
-    """Why an unstable run stopped early (``None`` for a stable run): ``"<kind>: <details>"``, the
-    kind one of :data:`STOP_REASONS`."""
-    strategy_name: str = ""
-    """The table name of the strategy (its factory's ``name``)."""
-    strategy_parameters: dict = field(default_factory=dict)
-    """Every parameter the strategy was built with, defaults and resolved choices included."""
-    signal_names: tuple[str, ...] = ()
 
 
 class Observation(NamedTuple):
@@ -270,7 +221,7 @@ class Episode:
 
     def fail(self, reason: str) -> None:
         """End the run now, at the current period (not recorded), as failed: ``stable = false``
-        with ``reason`` (``"<kind>: ..."``, :data:`STOP_REASONS`) as its ``stop_reason``; for what
+        with ``reason`` (``"<kind>: ..."``, :data:`~fuzzy_foaic.bench.records.STOP_REASONS`) as its ``stop_reason``; for what
         drives the episode (:func:`run`: ``strategy_error``)."""
         if self.done:
             raise RuntimeError("the episode is over: reset() it")
@@ -281,7 +232,7 @@ class Episode:
         self._wall = time.perf_counter() - self._t0 if self._t0 is not None else 0.0
 
     def _divergence(self, obs: Observation, u: float) -> str | None:
-        """Why the run must stop at this period (``"<kind>: ..."``, :data:`STOP_REASONS`), or ``None``."""
+        """Why the run must stop at this period (``"<kind>: ..."``, :data:`~fuzzy_foaic.bench.records.STOP_REASONS`), or ``None``."""
         plant, timing = self.scenario.plant, self.scenario.timing
         f = obs.f_e
         reset = self.plant.diverged()
@@ -362,33 +313,6 @@ class Episode:
         )
 
 
-def guard_metrics(guard: ForceGuard | None) -> dict:
-    """The force guard's metrics: ``guard_trips`` and ``guarded_s`` [s] (0 without a guard)."""
-    return {"guard_trips": guard.trips if guard else 0, "guarded_s": guard.guarded_s if guard else 0.0}
-
-
-def run_metrics(traces: Mapping[str, np.ndarray], reached: int, timing, stable: bool, wall_s: float) -> dict:
-    """:func:`~fuzzy_foaic.bench.metrics.compute_metrics` of a run's traces up to ``reached`` periods,
-    over their finite samples (a diverged run's metrics stop at its first non-finite force); every
-    metric ``None`` without a sample (a strategy that failed before ``t = 0``)."""
-    bad = np.nonzero(~np.isfinite(traces["f_e"]))[0]
-    good = slice(0, bad[0] if bad.size else reached)
-    if good.stop:
-        return compute_metrics(
-            traces["t"][good],
-            traces["f_e"][good],
-            traces["f_d"][good],
-            timing.contact_stage_s,
-            stable,
-            wall_s,
-            float(traces["t"][-1]) if reached else 0.0,
-            period_s=timing.period_s,
-        )
-    metrics = dict.fromkeys(METRIC_NAMES)
-    metrics.update(stable=stable, wall_time_s=wall_s, real_time_factor=0.0)
-    return metrics
-
-
 def _inward(normals: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """``normals`` (n, 3) flipped where they point away from ``reference`` (MuJoCo's contact frame
     points from its first geom to its second, whichever the surface is)."""
@@ -420,7 +344,7 @@ def _run(spec: RunSpec, capture_scene: bool, armed: list[bool]) -> RunResult:
     when = "in the constructor, before t = 0"
     home = workdir_of(name)  # a plug-in's run keeps the working directory (check_workdir)
     try:
-        built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
+        built = construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
         strategy = built.strategy
         when = "in reset(), before t = 0"
         strategy.reset()
@@ -432,7 +356,7 @@ def _run(spec: RunSpec, capture_scene: bool, armed: list[bool]) -> RunResult:
         raise  # the table's keys (a factory without Params): the user's input
     except PLUGIN_FAULTS as exc:  # sys.exit() too: the run's fault, not the command's end
         check_workdir_quietly(home)
-        _reraise_if_ours(exc, name)
+        reraise_if_ours(exc, name)
         episode = Episode(spec.scenario, capture_scene)
         episode.fail(strategy_error(exc, when))
         used = dataclasses.asdict(params) if params is not None else dict(kwargs)
@@ -459,7 +383,7 @@ def _periods(episode: Episode, step, signals, name: str, home: str | None) -> No
         try:
             u = step(obs.f_obs, obs.f_d)
             if type(u) is not float:
-                u = _offset(u)
+                u = offset_value(u)
             if not math.isfinite(u):
                 u = finite_offset(u, obs.f_obs, obs.f_d)
             if signals is not None:
@@ -468,7 +392,7 @@ def _periods(episode: Episode, step, signals, name: str, home: str | None) -> No
                 check_workdir(home)
         except PLUGIN_FAULTS as exc:
             check_workdir_quietly(home)
-            _reraise_if_ours(exc, name)
+            reraise_if_ours(exc, name)
             episode.fail(strategy_error(exc, f"at t = {obs.t:.3f} s"))
             break
         try:

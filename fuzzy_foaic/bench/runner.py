@@ -34,19 +34,12 @@ from pathlib import Path
 from .._threads import physics_threads
 from ..control.registry import provenance
 from ..scenario import Scenario, scenario_parameters
-from .construct import distinct_strategies
+from .construct import check_factory_takes, check_strategy_tables, distinct_strategies, strategy_kwargs
 from .faults import BenchError, Interrupted, SignalState, WorkerLost, stop_on_signals
 from .lookup import default_scenarios, resolve_scenario, scenario_names
-from .loop import (
-    RunResult,
-    RunSpec,
-    check_factory_takes,
-    check_strategy_tables,
-    expand_runs,
-    run,
-    strategy_kwargs,
-)
+from .loop import expand_runs, run
 from .pool import JOBS_PER_CORE, START_METHOD_ENV, WorkerPool, _pool, default_jobs, max_jobs
+from .records import RunResult, RunSpec
 from .results import OutputError, environment_metadata, write_results
 
 __all__ = [  # what the bench offers here, the pool, the faults and the look-up included (their modules' own)
@@ -106,7 +99,7 @@ def check_plan(specs: list[RunSpec]) -> None:
 
     Per scenario, also every ``[strategy.<name>]`` table that none of its runs reads: a name
     that is no strategy (a misspelling) is refused, a built-in's table validated
-    (:func:`~fuzzy_foaic.bench.loop.check_strategy_tables`). A factory without ``Params`` must
+    (:func:`~fuzzy_foaic.bench.construct.check_strategy_tables`). A factory without ``Params`` must
     take its table's keys. Nothing is built: a plug-in's own code runs only in the runs. Two
     strategies of one name, or a plug-in under a built-in's name, are refused
     (:func:`~fuzzy_foaic.bench.construct.distinct_strategies`)."""

@@ -27,22 +27,21 @@ import numpy as np
 from ..control.registry import builtin_names
 from ..control.strategies import AdmittanceStrategy, builtin
 from ..scenario import ScenarioError
-from .construct import _TRACE_SET as TRACE_SET
 from .construct import (
     PLUGIN_FAULTS,
     SignalError,
-    _construct,
-    _offset,
-    _reraise_if_ours,
     check_workdir,
     check_workdir_quietly,
     checked_signals,
+    construct,
     finite_offset,
+    offset_value,
+    reraise_if_ours,
     strategy_error,
     strategy_kwargs,
     workdir_of,
 )
-from .loop import RunSpec
+from .records import TRACE_SET, RunSpec
 
 
 class BuiltinGroup:
@@ -92,7 +91,7 @@ class PluginBatch:
             self.signal_call = fn if callable(fn) else None
         except PLUGIN_FAULTS as exc:
             check_workdir_quietly(self.home)
-            _reraise_if_ours(exc, name)
+            reraise_if_ours(exc, name)
             self.error = strategy_error(exc, "in batch() or reset(), before t = 0")
 
     def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
@@ -112,7 +111,7 @@ class PluginBatch:
             check_workdir(self.home)
         except PLUGIN_FAULTS as exc:
             check_workdir_quietly(self.home)
-            _reraise_if_ours(exc, self.name)
+            reraise_if_ours(exc, self.name)
             self.error = strategy_error(exc, f"at t = {t:.3f} s")
             for i in idx.tolist():
                 errors[i] = self.error
@@ -154,7 +153,7 @@ class ScalarAdapter:
             try:
                 value = self.strategies[row].step(float(f_obs[i]), float(f_d[i]))
                 if type(value) is not float:
-                    value = _offset(value)
+                    value = offset_value(value)
                 if not math.isfinite(value):
                     value = finite_offset(value, float(f_obs[i]), float(f_d[i]))
                 signals = self.signal_calls[row]
@@ -163,7 +162,7 @@ class ScalarAdapter:
                     check_workdir(self.home)
             except PLUGIN_FAULTS as exc:
                 check_workdir_quietly(self.home)
-                _reraise_if_ours(exc, name)
+                reraise_if_ours(exc, name)
                 errors[i] = strategy_error(exc, f"at t = {t:.3f} s")
                 self.dead.add(row)
                 continue
@@ -212,7 +211,7 @@ class StrategyGroups:
             when = "in the constructor, before t = 0"
             home = workdir_of(name)
             try:
-                built = _construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
+                built = construct(name, factory, kwargs, params, spec.scenario.timing.period_s)
                 when = "in reset(), before t = 0"
                 built.strategy.reset()
                 check_workdir(home)
@@ -220,7 +219,7 @@ class StrategyGroups:
                 raise
             except PLUGIN_FAULTS as exc:
                 check_workdir_quietly(home)
-                _reraise_if_ours(exc, name)
+                reraise_if_ours(exc, name)
                 self.failed[i] = strategy_error(exc, when)
                 used = dataclasses.asdict(params) if params is not None else dict(kwargs)
                 self._identity.append((name, used))

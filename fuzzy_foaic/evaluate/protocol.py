@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from ..assets import scenarios_dir
+from ..bench.metrics import SCORES
 from ..scenario import ScenarioError
 from ..scenario.schema import extends_chain, read_toml
 
@@ -48,9 +49,7 @@ MAX_TRIALS = 10_000
 MAX_BATCH = 256
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
 _VERSION = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,31}")
-SCORE_METRICS = ("rms_error_pct", "overshoot_pct", "overshoot_settled_pct", "settling_time_s", "max_error_pct", "rms_error_n",
-                 "max_abs_error_n", "peak_force_n", "contact_lost_s", "path_error_rms_m", "tool_axis_error_rms_deg",
-                 "guard_trips")
+SCORE_METRICS = SCORES
 """The metrics a protocol may score (lower is better for all of them)."""
 
 _ALLOWED = {

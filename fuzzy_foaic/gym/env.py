@@ -41,7 +41,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ..assets import scenarios_dir
-from ..bench.loop import Episode, RunResult, RunSpec, build_strategy, check_strategy_tables
+from ..bench.construct import build_strategy, check_strategy_tables
+from ..bench.loop import Episode
+from ..bench.records import RunResult, RunSpec
 from ..bench.runner import resolve_scenario
 from ..control.params import Validated, build_params, param
 from ..control.policy import (

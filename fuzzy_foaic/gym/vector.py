@@ -30,8 +30,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..bench.batch import Lockstep, check_backend
-from ..bench.loop import RunResult, RunSpec
 from ..bench.metrics import METRIC_NAMES
+from ..bench.records import RunResult, RunSpec
 from ..control.policy import ActionBounds, ObservationBounds
 from ..scenario import Scenario
 from .env import PolishingEnv, RewardParams, draw_scenario, make_controller, period_cost

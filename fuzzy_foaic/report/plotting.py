@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench.loop import RunResult
+from ..bench.records import RunResult
 
 COINCIDE_N = 1e-9
 """Two force curves closer than this at every sample [N] are reported as coinciding."""

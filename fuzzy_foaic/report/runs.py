@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..bench.loop import RunResult, RunSpec
+from ..bench.records import RunResult, RunSpec
 from ..bench.runner import run_many
 from ..scenario import Scenario
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bench.loop import RunResult
+from ..bench.records import RunResult
 from ..bench.results import format_value
 from ..scenario import Scenario
 from .document import Report

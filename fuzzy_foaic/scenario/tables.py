@@ -401,7 +401,7 @@ class Scenario:
     """The built-ins' shared parameter groups (``[strategy.impedance]``, ...)."""
     strategy_tables: dict = field(default_factory=dict, compare=False)
     """``[strategy.<name>]`` tables, by strategy name: validated against that strategy's
-    ``Params`` when a run of it is planned (:func:`fuzzy_foaic.bench.loop.build_strategy`)."""
+    ``Params`` when a run of it is planned (:func:`fuzzy_foaic.bench.construct.build_strategy`)."""
     sweep: SweepParams | None = None
     source: str = ""
     """The file it was loaded from."""

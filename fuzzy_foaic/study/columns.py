@@ -1,8 +1,8 @@
 """The columns of a study table (light: read by the tuner's objective parser at CLI start-up)."""
 
-from ..bench.metrics import METRIC_NAMES
+from ..bench.metrics import MACHINE, METRIC_NAMES
 
-WALL_CLOCK = ("wall_time_s", "real_time_factor")
+WALL_CLOCK = MACHINE
 """Metrics left out of the table: they measure the machine, not the controller (and would make
 two runs of the same study differ)."""
 OWN_COLUMNS = ("stable", "contact_lost", "failed", "stop_reason")

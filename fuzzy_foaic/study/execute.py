@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from .._threads import physics_threads, share, thread_environment
-from ..bench.loop import RunResult, RunSpec, run
+from ..bench.loop import run
+from ..bench.records import RunResult, RunSpec
 from ..bench.results import OutputError, atomic_file
 from ..scenario import ScenarioError
 from .columns import RESULT_COLUMNS, RESULT_METRICS

@@ -14,8 +14,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-from ..bench.construct import distinct_strategies
-from ..bench.loop import check_strategy_tables
+from ..bench.construct import check_strategy_tables, distinct_strategies
 from ..scenario import Scenario
 from .columns import RESULT_COLUMNS
 from .sampler import Draw, Samples, build_scenario

@@ -21,7 +21,7 @@ from typing import Any, overload
 import numpy as np
 from scipy.stats import qmc
 
-from ..bench.loop import strategy_kwargs
+from ..bench.construct import strategy_kwargs
 from ..scenario import Scenario, ScenarioError, TimingParams, scenario_from_dict, with_override
 from ..scenario.schema import copy_tables, set_dotted
 from .spec import Study

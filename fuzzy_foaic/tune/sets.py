@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..assets import scenarios_dir
-from ..bench.loop import check_strategy_tables, strategy_kwargs
+from ..bench.construct import check_strategy_tables, strategy_kwargs
 from ..bench.runner import resolve_scenario
 from ..control.params import flatten, search_space
 from ..control.registry import StrategyError, resolve

@@ -19,7 +19,7 @@ def load(path: Path | str) -> dict[str, dict[str, np.ndarray]]:
     """The signals of a recording written by :func:`fuzzy_foaic.viz.recording.write_recording`.
 
     Returns ``{run label: {signal: values}}`` in the layout of a run's traces
-    (:attr:`fuzzy_foaic.bench.loop.RunResult.traces`): for each run (strategy
+    (:attr:`fuzzy_foaic.bench.records.RunResult.traces`): for each run (strategy
     label) its time ``"t"`` [s] on the ``sim_time`` timeline and every series
     logged under ``/signals/<label>/`` (``f_e``, ``f_obs``, ``f_d`` [N],
     ``force_error`` = ``f_d - f_e`` [N], ``k_e`` [N/m], ``sigma``, ``rho`` [m/s],

@@ -42,8 +42,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..bench.loop import TRACE_NAMES, RunResult
 from ..bench.metrics import METRIC_NAMES
+from ..bench.records import TRACE_NAMES, RunResult
 from ..bench.results import atomic_path, check_output_path, ensure_writable, format_value, probe_writable
 from ..plants import mujoco_model_file
 
