@@ -28,7 +28,8 @@ import numpy as np
 
 from ..control.interface import Strategy
 from ..control.params import build_params
-from ..control.registry import GROUP_NAMES, IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
+from ..control.registry import IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
+from ..control.strategies import GROUP_NAMES
 from ..scenario import Scenario, ScenarioError, scenario_tables, validate_scenario
 from .records import TRACE_SET
 

@@ -62,8 +62,8 @@ import numpy as np
 from .fuzzy import FuzzyParams
 from .interface import signals_of
 from .params import Validated, param
-from .registry import GROUP_NAMES, StrategyError, resolve
-from .strategies import AdaptiveParams, FractionalParams, ImpedanceParams, PIDParams
+from .registry import StrategyError, resolve
+from .strategies import GROUP_NAMES, AdaptiveParams, FractionalParams, ImpedanceParams, PIDParams
 
 ACTION_MODES = ("offset", "residual", "gains")
 

@@ -29,13 +29,9 @@ from typing import Any
 
 from .._check import did_you_mean
 from .interface import StrategyFactory
-from .strategies import BUILTINS
+from .strategies import BUILTINS, GROUP_NAMES
 
 ENTRY_POINT_GROUP = "fuzzy_foaic.strategies"
-
-GROUP_NAMES = ("impedance", "fractional", "adaptive", "fuzzy", "pre_pid")
-"""The shared parameter groups of the built-ins; no strategy may take one of these names."""
-
 
 class StrategyError(ValueError):
     """A strategy that cannot be found or built as asked (a bad input: reported in one line)."""

@@ -33,6 +33,7 @@ world (:func:`~fuzzy_foaic.control.params.columns`), stepped by the same code.
 
 from __future__ import annotations
 
+import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
@@ -128,6 +129,14 @@ class StrategyConfig(Validated):
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     fuzzy: FuzzyParams = field(default_factory=FuzzyParams)
     pre_pid: PIDParams = field(default_factory=PIDParams)
+
+
+GROUPS: dict[str, type] = {f.name: typing.get_type_hints(StrategyConfig)[f.name] for f in fields(StrategyConfig)}
+"""The built-ins' parameter groups by name, each its table's dataclass (the one list of them:
+:class:`StrategyConfig`'s fields)."""
+
+GROUP_NAMES = tuple(GROUPS)
+"""The shared parameter groups of the built-ins; no strategy may take one of these names."""
 
 
 # --------------------------------------------------------------------------- parts
@@ -239,11 +248,60 @@ class AdmittanceStrategy:
 # --------------------------------------------------------------------------- the six built-ins
 
 
-SIGMA_KINDS = ("none", "constant", "fuzzy")
+def _integer_order(imp: ImpedanceParams, fr: FractionalParams, k: Any, period_s: float) -> Admittance:
+    return MassDamperSpring(imp.mass, imp.damping, k, period_s)
 
 
+def _ioa(imp: ImpedanceParams, fr: FractionalParams, k: Any, period_s: float) -> Admittance:
+    form = lanes.one("fractional.ioa_form", fr.ioa_form)
+    cls = IOAParallel if form == "parallel" else IOAEffective
+    return cls(imp.mass, imp.damping, k, fr.beta, period_s)
+
+
+def _grunwald_letnikov(imp: ImpedanceParams, fr: FractionalParams, k: Any, period_s: float) -> Admittance:
+    operator = GrunwaldLetnikov(fr.alpha, period_s, lanes.one("fractional.gl_memory", fr.gl_memory))
+    return FractionalMassDamperSpring(operator, imp.mass, imp.damping, k)
+
+
+def _oustaloup(imp: ImpedanceParams, fr: FractionalParams, k: Any, period_s: float) -> Admittance:
+    operator = Oustaloup(fr.alpha, period_s, lanes.one("fractional.oustaloup_order", fr.oustaloup_order),
+                         fr.oustaloup_w_b, fr.oustaloup_w_h)
+    return FractionalMassDamperSpring(operator, imp.mass, imp.damping, k)
+
+
+FRACTIONAL_ADMITTANCES: dict[str, Callable[..., Admittance]] = {
+    "ioa": _ioa,
+    "gl": _grunwald_letnikov,
+    "oustaloup": _oustaloup,
+}
+"""The fractional admittance of each ``fractional.operator``: ``(impedance, fractional, k_d, T)``."""
+
+
+def _no_sigma(law: BuiltinLaw, config: StrategyConfig, period_s: float) -> SigmaSource | None:
+    return None
+
+
+def _constant_sigma(law: BuiltinLaw, config: StrategyConfig, period_s: float) -> SigmaSource | None:
+    return ConstantSigma(config.adaptive.sigma_fraction * law.sigma_bound(config, period_s))
+
+
+def _fuzzy_sigma(law: BuiltinLaw, config: StrategyConfig, period_s: float) -> SigmaSource | None:
+    return FuzzySigma(config.fuzzy, law.sigma_bound(config, period_s), period_s)
+
+
+SIGMA_SOURCES: dict[str, tuple[Callable[..., SigmaSource | None], tuple[str, ...]]] = {
+    "none": (_no_sigma, ()),
+    "constant": (_constant_sigma, ("adaptive",)),
+    "fuzzy": (_fuzzy_sigma, ("fuzzy",)),
+}
+"""Each kind of update rate: the function that makes it ``(law, config, T)`` and the groups it reads."""
+
+SIGMA_KINDS = tuple(SIGMA_SOURCES)
+
+
+@dataclass(frozen=True, repr=False)
 class BuiltinLaw:
-    """Factory of one of the six laws: which parts make it, and ``__call__(period_s, **groups)``.
+    """Factory of one of the six laws, described by what makes it; ``__call__(period_s, **groups)``.
 
     ``Params`` is :class:`StrategyConfig`; the keyword arguments are its groups
     (``impedance=ImpedanceParams(...)``, ...; a missing group takes its defaults).
@@ -251,33 +309,25 @@ class BuiltinLaw:
 
     Params = StrategyConfig
 
-    def __init__(
-        self,
-        name: str,
-        title: str,
-        fractional: bool,
-        impedance: bool,
-        sigma: str,
-        paper_ioa_form: str,
-        reference: str,
-    ) -> None:
-        check_choice("sigma", sigma, SIGMA_KINDS)
-        self.name = name
-        self.title = title
-        self.fractional = fractional
-        """Fractional-order admittance (``alpha``) instead of the integer-order one."""
-        self.impedance = impedance
-        """Hogan's impedance with target stiffness ``k_d`` (the ``-IC`` laws)."""
-        self.sigma = sigma
-        self.paper_ioa_form = paper_ioa_form
-        """The IOA form the paper uses for this law (``parallel`` eq. 6, ``effective`` eq. 9)."""
-        self.reference = reference
-        groups = ["impedance", "pre_pid"]
-        if fractional:
-            groups.append("fractional")
-        groups += {"none": [], "constant": ["adaptive"], "fuzzy": ["fuzzy"]}[sigma]
-        self.groups = tuple(groups)
+    name: str
+    title: str
+    fractional: bool
+    """Fractional-order admittance (``alpha``) instead of the integer-order one."""
+    impedance: bool
+    """Hogan's impedance with target stiffness ``k_d`` (the ``-IC`` laws); else no stiffness."""
+    sigma: str
+    """The update rate (:data:`SIGMA_SOURCES`): ``none``, ``constant`` or ``fuzzy``."""
+    paper_ioa_form: str
+    """The IOA form the paper uses for this law (``parallel`` eq. 6, ``effective`` eq. 9)."""
+    reference: str
+
+    def __post_init__(self) -> None:
+        check_choice("sigma", self.sigma, SIGMA_KINDS)
+
+    @property
+    def groups(self) -> tuple[str, ...]:
         """The parameter groups this law uses (what a tuner varies)."""
+        return ("impedance", "pre_pid", *(("fractional",) if self.fractional else ()), *SIGMA_SOURCES[self.sigma][1])
 
     def __repr__(self) -> str:
         return f"BuiltinLaw({self.name!r})"
@@ -305,7 +355,10 @@ class BuiltinLaw:
         """The law at period ``period_s`` [s] with the parameter groups ``groups``; groups whose
         fields are arrays of one value per world (:meth:`batch`) make its batched form."""
         check_range("period_s", period_s, 0.0, 1.0)
-        config = self.resolve(StrategyConfig(**groups))
+        return self.from_config(self.resolve(StrategyConfig(**groups)), period_s)
+
+    def from_config(self, config: StrategyConfig, period_s: float) -> AdmittanceStrategy:
+        """The law at period ``period_s`` [s] from its validated, resolved parameters."""
         return AdmittanceStrategy(
             self.admittance(config, period_s),
             self.sigma_source(config, period_s),
@@ -315,23 +368,14 @@ class BuiltinLaw:
         )
 
     def admittance(self, config: StrategyConfig, period_s: float) -> Admittance:
-        """The admittance part (``config`` already resolved)."""
+        """The admittance part (``config`` already resolved): the integer-order law, or the
+        fractional one of ``fractional.operator`` (:data:`FRACTIONAL_ADMITTANCES`)."""
         imp = config.impedance
         k = imp.stiffness if self.impedance else 0.0
-        if not self.fractional:
-            return MassDamperSpring(imp.mass, imp.damping, k, period_s)
         fr = config.fractional
-        operator = lanes.one("fractional.operator", fr.operator)
-        if operator == "ioa":
-            form = lanes.one("fractional.ioa_form", fr.ioa_form)
-            cls = IOAParallel if form == "parallel" else IOAEffective
-            return cls(imp.mass, imp.damping, k, fr.beta, period_s)
-        operator_factories: dict[str, Callable[[], object]] = {
-            "gl": lambda: GrunwaldLetnikov(fr.alpha, period_s, lanes.one("fractional.gl_memory", fr.gl_memory)),
-            "oustaloup": lambda: Oustaloup(fr.alpha, period_s, lanes.one("fractional.oustaloup_order", fr.oustaloup_order),
-                                           fr.oustaloup_w_b, fr.oustaloup_w_h),
-        }
-        return FractionalMassDamperSpring(operator_factories[operator](), imp.mass, imp.damping, k)
+        if not self.fractional:
+            return _integer_order(imp, fr, k, period_s)
+        return FRACTIONAL_ADMITTANCES[lanes.one("fractional.operator", fr.operator)](imp, fr, k, period_s)
 
     def sigma_bound(self, config: StrategyConfig, period_s: float) -> float:
         """``B_sigma`` of the law: ``b T/(m + b T)`` (IO) or eq. (38) (FO, ``gamma = k_p``)."""
@@ -341,23 +385,29 @@ class BuiltinLaw:
         return sigma_bound_io(imp.mass, imp.damping, period_s)
 
     def sigma_source(self, config: StrategyConfig, period_s: float) -> SigmaSource | None:
-        if self.sigma == "none":
-            return None
-        bound = self.sigma_bound(config, period_s)
-        if self.sigma == "constant":
-            return ConstantSigma(config.adaptive.sigma_fraction * bound)
-        return FuzzySigma(config.fuzzy, bound, period_s)
+        """The update rate of :attr:`sigma` (:data:`SIGMA_SOURCES`), or ``None`` for a law without one."""
+        return SIGMA_SOURCES[self.sigma][0](self, config, period_s)
 
 
+# fmt: off
 BUILTINS: tuple[BuiltinLaw, ...] = (
-    BuiltinLaw("io-ic", "IO-IC", False, True, "none", "parallel", "Hogan 1985 [7]"),
-    BuiltinLaw("io-aic", "IO-AIC", False, False, "constant", "parallel", "Jung et al. 2004 [12]"),
-    BuiltinLaw("fuzzy-io-aic", "Fuzzy-IO-AIC", False, False, "fuzzy", "parallel", "[19]"),
-    BuiltinLaw("fo-ic", "FO-IC", True, True, "none", "parallel", "[30]"),
-    BuiltinLaw("fo-aic", "FO-AIC", True, False, "constant", "parallel", "eq. 3-4, 6 [21]"),
-    BuiltinLaw("fuzzy-fo-aic", "Fuzzy-FO-AIC", True, False, "fuzzy", "effective", "eq. 9-10, Tab. 1 (the paper)"),
+    BuiltinLaw(name="io-ic", title="IO-IC", fractional=False, impedance=True, sigma="none",
+               paper_ioa_form="parallel", reference="Hogan 1985 [7]"),
+    BuiltinLaw(name="io-aic", title="IO-AIC", fractional=False, impedance=False, sigma="constant",
+               paper_ioa_form="parallel", reference="Jung et al. 2004 [12]"),
+    BuiltinLaw(name="fuzzy-io-aic", title="Fuzzy-IO-AIC", fractional=False, impedance=False, sigma="fuzzy",
+               paper_ioa_form="parallel", reference="[19]"),
+    BuiltinLaw(name="fo-ic", title="FO-IC", fractional=True, impedance=True, sigma="none",
+               paper_ioa_form="parallel", reference="[30]"),
+    BuiltinLaw(name="fo-aic", title="FO-AIC", fractional=True, impedance=False, sigma="constant",
+               paper_ioa_form="parallel", reference="eq. 3-4, 6 [21]"),
+    BuiltinLaw(name="fuzzy-fo-aic", title="Fuzzy-FO-AIC", fractional=True, impedance=False, sigma="fuzzy",
+               paper_ioa_form="effective", reference="eq. 9-10, Tab. 1 (the paper)"),
 )
-"""The six laws of the paper, in its order."""
+# fmt: on
+"""The six laws of the paper, in its order: integer- or fractional-order admittance, whether it
+has the target stiffness ``k_d`` (the impedance controllers), its update rate
+(:data:`SIGMA_SOURCES`), the IOA form the paper gives it, and where it comes from."""
 
 
 def builtin(name: str) -> BuiltinLaw:

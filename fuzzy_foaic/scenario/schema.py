@@ -33,15 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from .._check import check_int, did_you_mean
-from ..control.fuzzy import FuzzyParams
-from ..control.registry import GROUP_NAMES, resolve
-from ..control.strategies import (
-    AdaptiveParams,
-    FractionalParams,
-    ImpedanceParams,
-    PIDParams,
-    StrategyConfig,
-)
+from ..control.registry import resolve
+from ..control.strategies import GROUP_NAMES, GROUPS, StrategyConfig
 from .bounds import (
     ARRAY_MAX,
     CONTROL_PERIODS_MAX,
@@ -131,13 +124,6 @@ _TABLES: dict[str, type] = {
     "plant": PlantParams,
     "sensor": SensorParams,
     "path": PathParams,
-}
-_STRATEGY_TABLES: dict[str, type] = {
-    "impedance": ImpedanceParams,
-    "fractional": FractionalParams,
-    "adaptive": AdaptiveParams,
-    "fuzzy": FuzzyParams,
-    "pre_pid": PIDParams,
 }
 _SCENARIO_KEYS = ("name", "description", "seed", "extends")
 _NAME_CHARS = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
@@ -235,7 +221,7 @@ def _scenario_core(raw: dict, source: str) -> Scenario:
     imp_raw = strat_raw.get("impedance", {})
     if "period_s" in imp_raw:
         raise ScenarioError("strategy.impedance.period_s: not allowed here; set the control period in [timing] period_s")
-    parts = {key: _build(cls, strat_raw.get(key, {}), f"strategy.{key}") for key, cls in _STRATEGY_TABLES.items()}
+    parts = {key: _build(cls, strat_raw.get(key, {}), f"strategy.{key}") for key, cls in GROUPS.items()}
     strategy = _wrap("strategy.", lambda: StrategyConfig(**parts))
     strategy_tables = {k: v for k, v in strat_raw.items() if k not in GROUP_NAMES}
     for key in strategy_tables:
@@ -326,7 +312,7 @@ def scenario_tables(scenario: Scenario) -> dict:
     raw: dict[str, Any] = {"scenario": {"name": scenario.name, "description": scenario.description, "seed": scenario.seed}}
     for key in _TABLES:
         raw[key] = plain_value(dataclasses.asdict(getattr(scenario, key)))
-    strategy = {g: plain_value(dataclasses.asdict(getattr(scenario.strategy, g))) for g in _STRATEGY_TABLES}
+    strategy = {g: plain_value(dataclasses.asdict(getattr(scenario.strategy, g))) for g in GROUPS}
     raw["strategy"] = {**strategy, **_deepcopy(scenario.strategy_tables)}
     if scenario.sweep is not None:
         sweep = plain_value(dataclasses.asdict(scenario.sweep))
@@ -354,8 +340,8 @@ def _replace_key(sc: Scenario, key: str, value: Any) -> Scenario:
     top = parts[0]
     if top in _TABLES and len(parts) == 2:
         new = dataclasses.replace(sc, **{top: _build(_TABLES[top], raw[top], top)}, raw=raw, sweep=None)
-    elif top == "strategy" and len(parts) == 3 and parts[1] in _STRATEGY_TABLES:
-        group = _build(_STRATEGY_TABLES[parts[1]], raw[top][parts[1]], f"strategy.{parts[1]}")
+    elif top == "strategy" and len(parts) == 3 and parts[1] in GROUPS:
+        group = _build(GROUPS[parts[1]], raw[top][parts[1]], f"strategy.{parts[1]}")
         config = _wrap("strategy.", lambda: dataclasses.replace(sc.strategy, **{parts[1]: group}))
         new = dataclasses.replace(sc, strategy=config, raw=raw, sweep=None)
     else:
