@@ -89,3 +89,28 @@ def test_an_overridden_force_is_in_the_record_and_the_caption():
     assert rec["overrides"]["force.magnitude_n"] == 12.0
     caption = table_caption(rec)
     assert "f_d = 12 N" in caption and "10 N" not in caption
+
+
+def test_a_planned_run_carries_its_validated_params_and_runs_as_one_resolved_in_the_run():
+    """plan() validates each strategy's parameters once and the RunSpec carries them; a run built
+    from them gives the numbers of one that resolves them from its scenario, and Params of another
+    strategy's class are refused in one line."""
+    import numpy as np
+    import pytest
+
+    from fuzzy_foaic.bench.construct import strategy_kwargs
+    from fuzzy_foaic.bench.loop import run
+    from fuzzy_foaic.bench.runner import plan
+    from fuzzy_foaic.scenario import ScenarioError, load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "onedof-sine.toml", {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1,
+                                                                  "strategy.fractional.alpha": 1.4})  # fmt: skip
+    (planned,) = plan([sc], ["fuzzy-fo-aic"])
+    assert isinstance(planned.params, StrategyConfig) and planned.params == strategy_kwargs("fuzzy-fo-aic", sc)[3]
+    assert planned.params.fractional.alpha == 1.4
+    a, b = run(planned), run(dataclasses.replace(planned, params=None))
+    for name in a.traces:
+        np.testing.assert_array_equal(a.traces[name], b.traces[name])
+    assert a.strategy_parameters == b.strategy_parameters
+    with pytest.raises(ScenarioError, match=r"RunSpec.params: a ImpedanceParams, not the Params of strategy"):
+        run(dataclasses.replace(planned, params=planned.params.impedance))

@@ -154,8 +154,7 @@ def _plan(scenarios: Any, strategies: Any, values: dict, seeds: Sequence[Any] | 
         for s in [None] if seeds is None else list(seeds):
             variant = sc if s is None else with_values(sc, {"scenario.seed": as_int(s, "seed")}, "seed")
             specs += expand_runs(variant, names)
-    check_plan(specs)
-    return specs
+    return check_plan(specs)
 
 
 def _execute(specs: list[RunSpec], jobs: int, engine: str):

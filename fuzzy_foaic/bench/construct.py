@@ -29,7 +29,7 @@ import numpy as np
 from ..control.interface import Strategy
 from ..control.params import build_params
 from ..control.registry import IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
-from ..control.strategies import GROUP_NAMES
+from ..control.strategies import GROUP_NAMES, BuiltinLaw
 from ..scenario import Scenario, ScenarioError, scenario_tables, validate_scenario
 from .records import TRACE_SET
 
@@ -76,8 +76,27 @@ def strategy_kwargs(spec: str, scenario: Scenario) -> tuple[str, Any, dict, Any]
         params = build_params(params_cls, merged, f"strategy.{name}")
     except ValueError as exc:
         raise ScenarioError(str(exc)) from None
-    kwargs = {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.init}
-    return name, factory, kwargs, params
+    return name, factory, params_kwargs(params), params
+
+
+def params_kwargs(params: Any) -> dict:
+    """The keyword arguments of a factory with ``Params`` from its validated ``params``."""
+    return {f.name: getattr(params, f.name) for f in dataclasses.fields(params) if f.init}
+
+
+def planned_strategy(run: Any) -> tuple[str, Any, dict, Any]:
+    """:func:`strategy_kwargs` of a :class:`~fuzzy_foaic.bench.records.RunSpec`: from the
+    ``Params`` its plan validated (``run.params``), not validated again, else from its scenario."""
+    if run.params is None:
+        return strategy_kwargs(run.strategy, run.scenario)
+    resolved = resolve(run.strategy)
+    params_cls = getattr(resolved.factory, "Params", None)
+    if params_cls is None or type(run.params) is not params_cls:
+        raise ScenarioError(
+            f"RunSpec.params: a {type(run.params).__name__}, not the Params of strategy {resolved.name!r} "
+            f"({getattr(params_cls, '__name__', 'none')}); leave it None to take them from the scenario"
+        )
+    return resolved.name, resolved.factory, params_kwargs(run.params), run.params
 
 
 def build_strategy(spec: str, scenario: Scenario) -> BuiltStrategy:
@@ -91,7 +110,10 @@ def construct(name: str, factory: Any, kwargs: dict, params: Any, period_s: floa
     ``Params`` does not take the table's keys, a :class:`StrategyError` when the object made has no
     ``step()`` and ``reset()``; whatever the factory raises goes on."""
     try:
-        strategy = factory(period_s, **kwargs)
+        if params is not None and isinstance(factory, BuiltinLaw):  # its validated Params, not rebuilt
+            strategy = factory.from_params(params, period_s)
+        else:
+            strategy = factory(period_s, **kwargs)
     except TypeError as exc:
         if params is None and kwargs:
             raise ScenarioError(f"strategy.{name}: the factory does not take these parameters ({exc})") from None

@@ -48,9 +48,9 @@ from .construct import (
     construct,
     finite_offset,
     offset_value,
+    planned_strategy,
     reraise_if_ours,
     strategy_error,
-    strategy_kwargs,
     wall_clock_limit,
     workdir_of,
 )
@@ -340,7 +340,7 @@ def run(spec: RunSpec, capture_scene: bool = False) -> RunResult:
 
 
 def _run(spec: RunSpec, capture_scene: bool, armed: list[bool]) -> RunResult:
-    name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
+    name, factory, kwargs, params = planned_strategy(spec)
     when = "in the constructor, before t = 0"
     home = workdir_of(name)  # a plug-in's run keeps the working directory (check_workdir)
     try:

@@ -42,6 +42,10 @@ class RunSpec:
     timeout_s: float | None = None
     """Wall-clock limit of the run [s] (``--run-timeout``), or none: past it the run stops as
     ``strategy_error: timeout`` (not deterministic)."""
+    params: Any = field(default=None, compare=False)
+    """The strategy's validated ``Params``, resolved once when the run was planned
+    (:func:`~fuzzy_foaic.bench.runner.check_plan`); ``None``: the run resolves them from its
+    scenario (a spec made by hand, or a factory without ``Params``)."""
 
 
 @dataclass

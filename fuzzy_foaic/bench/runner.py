@@ -25,16 +25,18 @@ Faults:
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import as_completed
 from pathlib import Path
+from typing import Any
 
 from .._threads import physics_threads
 from ..control.registry import provenance
 from ..scenario import Scenario, scenario_parameters
-from .construct import check_factory_takes, check_strategy_tables, distinct_strategies, strategy_kwargs
+from .construct import check_factory_takes, check_strategy_tables, distinct_strategies, planned_strategy
 from .faults import BenchError, Interrupted, SignalState, WorkerLost, stop_on_signals
 from .lookup import default_scenarios, resolve_scenario, scenario_names
 from .loop import expand_runs, run
@@ -93,9 +95,11 @@ def record_of(result: RunResult) -> dict:
     }
 
 
-def check_plan(specs: list[RunSpec]) -> None:
+def check_plan(specs: list[RunSpec]) -> list[RunSpec]:
     """Resolve every run's strategy and validate its parameters, before any run starts
-    (a bad plug-in or ``[strategy.<name>]`` table is a one-line error, not a failed worker).
+    (a bad plug-in or ``[strategy.<name>]`` table is a one-line error, not a failed worker);
+    returns the runs each with its strategy's validated ``Params`` (:attr:`RunSpec.params`,
+    what the run builds it from, not validated again).
 
     Per scenario, also every ``[strategy.<name>]`` table that none of its runs reads: a name
     that is no strategy (a misspelling) is refused, a built-in's table validated
@@ -104,18 +108,22 @@ def check_plan(specs: list[RunSpec]) -> None:
     strategies of one name, or a plug-in under a built-in's name, are refused
     (:func:`~fuzzy_foaic.bench.construct.distinct_strategies`)."""
     distinct_strategies(spec.strategy for spec in specs)
-    seen = set()
+    validated: dict[tuple[int, str], Any] = {}
     running: dict[int, tuple[Scenario, set[str]]] = {}
+    planned = []
     for spec in specs:
         sc = spec.scenario
         key = (id(sc), spec.strategy)
-        if key not in seen:
-            seen.add(key)
-            name, factory, kwargs, params = strategy_kwargs(spec.strategy, sc)
+        if key not in validated:
+            name, factory, kwargs, params = planned_strategy(spec)
             check_factory_takes(name, factory, kwargs, params, sc.timing.period_s)
             running.setdefault(id(sc), (sc, set()))[1].add(spec.strategy)
+            validated[key] = params
+        params = validated[key]
+        planned.append(spec if spec.params is not None or params is None else dataclasses.replace(spec, params=params))
     for sc, strategies in running.values():
         check_strategy_tables(sc, strategies)
+    return planned
 
 
 def _run_record(spec: RunSpec) -> dict:
@@ -158,8 +166,7 @@ def plan(scenarios: list[Scenario], strategies: list[str] | None) -> list[RunSpe
     rank = {p: i for i, p in enumerate(PLANT_ORDER)}
     ordered = sorted(scenarios, key=lambda sc: rank.get(sc.plant.model, len(rank)))  # stable
     specs = [spec for sc in ordered for spec in expand_runs(sc, strategies)]
-    check_plan(specs)
-    return specs
+    return check_plan(specs)
 
 
 # ----------------------------------------------------------------------------- the bench

@@ -36,9 +36,9 @@ from .construct import (
     construct,
     finite_offset,
     offset_value,
+    planned_strategy,
     reraise_if_ours,
     strategy_error,
-    strategy_kwargs,
     workdir_of,
 )
 from .records import TRACE_SET, RunSpec
@@ -207,7 +207,7 @@ class StrategyGroups:
         plugins: dict[tuple, list[tuple[int, dict]]] = {}
         factories: dict[tuple, tuple] = {}
         for i, spec in enumerate(specs):
-            name, factory, kwargs, params = strategy_kwargs(spec.strategy, spec.scenario)
+            name, factory, kwargs, params = planned_strategy(spec)
             when = "in the constructor, before t = 0"
             home = workdir_of(name)
             try:

@@ -354,11 +354,13 @@ class BuiltinLaw:
     def __call__(self, period_s: float, **groups) -> AdmittanceStrategy:
         """The law at period ``period_s`` [s] with the parameter groups ``groups``; groups whose
         fields are arrays of one value per world (:meth:`batch`) make its batched form."""
-        check_range("period_s", period_s, 0.0, 1.0)
-        return self.from_config(self.resolve(StrategyConfig(**groups)), period_s)
+        return self.from_params(StrategyConfig(**groups), period_s)
 
-    def from_config(self, config: StrategyConfig, period_s: float) -> AdmittanceStrategy:
-        """The law at period ``period_s`` [s] from its validated, resolved parameters."""
+    def from_params(self, config: StrategyConfig, period_s: float) -> AdmittanceStrategy:
+        """The law at period ``period_s`` [s] from its validated parameters (what a planned run
+        carries, :attr:`~fuzzy_foaic.bench.records.RunSpec.params`)."""
+        check_range("period_s", period_s, 0.0, 1.0)
+        config = self.resolve(config)
         return AdmittanceStrategy(
             self.admittance(config, period_s),
             self.sigma_source(config, period_s),
