@@ -228,39 +228,33 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"error: {text} (see `{self.prog} --help`)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="fuzzy-foaic", description="Benchmark of robotic contact-force controllers (Fuzzy-FO-AIC and five others)."
+def _common_options(p: argparse.ArgumentParser, out_default: str | None, out_help: str) -> None:
+    """The options of ``run`` and ``bench``: ``--strategy``, ``--out``, ``--set``, ``--params``, ``--run-timeout``."""
+    from .tune.cli import add_params_option  # --params FILE: tuned values written by `fuzzy-foaic tune`
+
+    p.add_argument(
+        "--strategy",
+        action="append",
+        metavar="NAME",
+        help="run only this strategy (repeatable); without it, every strategy of the scenario runs "
+        "(the six built-ins, or a sweep's strategies)",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command")
+    p.add_argument("--out", type=folder_option, default=out_default, metavar="DIR", help=out_help)
+    p.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
+    )
+    add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
+    p.add_argument(
+        "--run-timeout",
+        type=timeout_option,
+        metavar="SECONDS",
+        help="stop a run after this much wall-clock time as strategy_error: timeout, the others go on "
+        "(off by default; not deterministic: where it stops depends on the machine)",
+    )
 
-    p_list = sub.add_parser("list", help="list the registered strategies and the scenarios")
-    p_list.set_defaults(func=_list)
 
-    from .tune.cli import add_params_option, add_tune_parser  # --params FILE; fuzzy-foaic tune (equal budget)
-
-    def common(p: argparse.ArgumentParser, out_default: str | None, out_help: str) -> None:
-        p.add_argument(
-            "--strategy",
-            action="append",
-            metavar="NAME",
-            help="run only this strategy (repeatable); without it, every strategy of the scenario runs "
-            "(the six built-ins, or a sweep's strategies)",
-        )
-        p.add_argument("--out", type=folder_option, default=out_default, metavar="DIR", help=out_help)
-        p.add_argument(
-            "--set", action="append", metavar="KEY=VALUE", help="override a scenario key, e.g. force.profile=sine"
-        )
-        add_params_option(p)  # --params FILE: tuned values written by `fuzzy-foaic tune`, as --set values
-        p.add_argument(
-            "--run-timeout",
-            type=timeout_option,
-            metavar="SECONDS",
-            help="stop a run after this much wall-clock time as strategy_error: timeout, the others go on "
-            "(off by default; not deterministic: where it stops depends on the machine)",
-        )
-
+def _add_check_parser(sub) -> None:
+    """``fuzzy-foaic check STRATEGY``."""
     p_check = sub.add_parser(
         "check",
         help="check a strategy against the interface (fuzzy_foaic.testing.check_strategy)",
@@ -271,6 +265,9 @@ def build_parser() -> argparse.ArgumentParser:
     p_check.add_argument("--set", action="append", metavar="KEY=VALUE", help="a parameter of it, e.g. kp=2e-5")
     p_check.set_defaults(func=_check)
 
+
+def _add_run_parser(sub) -> None:
+    """``fuzzy-foaic run SCENARIO``."""
     p_run = sub.add_parser(
         "run",
         help="run one scenario (every strategy unless --strategy is given)",
@@ -281,12 +278,15 @@ def build_parser() -> argparse.ArgumentParser:
         "scenario",
         help="scenario file, or a name from `fuzzy-foaic list` (onedof-sine, onedof-sine.toml, sweeps/onedof-alpha)",
     )
-    common(p_run, None, "folder of the result files (default: results/run-<scenario name>, apart from the bench's)")
+    _common_options(p_run, None, "folder of the result files (default: results/run-<scenario name>, apart from the bench's)")
     p_run.add_argument(
         "--rerun", metavar="FILE.rrd|spawn", help="save a Rerun recording of the runs, or open a live viewer"
     )
     p_run.set_defaults(func=_run)
 
+
+def _add_bench_parser(sub) -> None:
+    """``fuzzy-foaic bench [SCENARIOS]``."""
     p_bench = sub.add_parser(
         "bench",
         help="run scenarios x strategies and print the comparison tables",
@@ -294,7 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
         "per scenario.",
     )
     p_bench.add_argument("scenarios", nargs="*", help="scenario files or names (default: all in scenarios/)")
-    common(p_bench, "results", "folder of the result files (default: results); locked while the bench writes it")
+    _common_options(p_bench, "results", "folder of the result files (default: results); locked while the bench writes it")
     p_bench.add_argument(
         "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
@@ -311,6 +311,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_backend_options(p_bench)
     p_bench.set_defaults(func=_bench)
 
+
+def _add_report_parser(sub) -> None:
+    """``fuzzy-foaic report``."""
     p_report = sub.add_parser("report", help="write the paper reproduction report (report/REPORT.md and figures)")
     p_report.add_argument("--out", type=folder_option, default="report", metavar="DIR", help="output folder (default: report)")
     p_report.add_argument("--reduced", action="store_true", help="short runs: a quick smoke test of the pipeline")
@@ -323,6 +326,24 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p_report.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p_report.set_defaults(func=_report)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="fuzzy-foaic", description="Benchmark of robotic contact-force controllers (Fuzzy-FO-AIC and five others)."
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command")
+
+    p_list = sub.add_parser("list", help="list the registered strategies and the scenarios")
+    p_list.set_defaults(func=_list)
+
+    from .tune.cli import add_params_option, add_tune_parser  # --params FILE; fuzzy-foaic tune (equal budget)
+
+    _add_check_parser(sub)
+    _add_run_parser(sub)
+    _add_bench_parser(sub)
+    _add_report_parser(sub)
 
     from .study.cli import add_study_parser  # fuzzy-foaic study FILE ... (Monte Carlo / Sobol studies)
 

@@ -1,6 +1,7 @@
 """docs/architecture.md matches the tree: every package listed, every import between packages
-one its table allows (imports inside functions included), no module over 500 lines, and every
-module's docstring opening with the one job it does."""
+one its table allows (imports inside functions included), no module over 500 lines, no function
+over 80 lines, no private name imported from another module, and every module's docstring
+opening with the one job it does."""
 
 from __future__ import annotations
 
@@ -185,3 +186,101 @@ def test_the_private_attribute_rule_can_fail(tmp_path):
     source = tmp_path / "m.py"
     source.write_text("class A:\n    def f(self, other):\n        return self._x + other._y + super()._z\n")
     assert _private_reads(source) == {"_y"}
+
+
+FUNCTION_LINES_MAX = 80
+PARALLEL = "being split in a parallel change"
+LONG_FUNCTIONS_ALLOWED = {
+    ("report/stability.py", "bound_section"): PARALLEL,
+    ("report/uncertainty.py", "_study_block"): PARALLEL,
+}
+"""Functions allowed over :data:`FUNCTION_LINES_MAX` lines, each with its reason."""
+
+
+def _long_functions(path: Path) -> dict[str, int]:
+    """The functions and methods of a file (nested ones too) over the limit, by name: their lines."""
+    out = {}
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            lines = node.end_lineno - node.lineno + 1
+            if lines > FUNCTION_LINES_MAX:
+                out[node.name] = lines
+    return out
+
+
+def test_functions_are_at_most_80_lines():
+    found = [
+        f"{path.relative_to(PACKAGE).as_posix()}: {name} ({lines} lines)"
+        for path in _sources()
+        for name, lines in _long_functions(path).items()
+        if (path.relative_to(PACKAGE).as_posix(), name) not in LONG_FUNCTIONS_ALLOWED
+    ]
+    assert not found, f"functions over {FUNCTION_LINES_MAX} lines: {found}"
+    stale = [
+        key
+        for key, why in LONG_FUNCTIONS_ALLOWED.items()
+        if why != PARALLEL and key[1] not in _long_functions(PACKAGE / key[0])
+    ]
+    assert not stale, f"listed long functions no longer long: {stale}"
+
+
+def test_the_function_length_rule_can_fail(tmp_path):
+    source = tmp_path / "m.py"
+    body = "".join(f"        x{i} = {i}\n" for i in range(FUNCTION_LINES_MAX))
+    source.write_text(f"def short():\n    pass\n\n\nclass A:\n    def long(self):\n{body}")
+    assert _long_functions(source) == {"long": FUNCTION_LINES_MAX + 1}
+
+
+PRIVATE_IMPORTS_ALLOWED: dict[tuple[str, str], str] = {}
+"""``(file, name)``: a private name (``_x``) a module may import from another module, with its reason."""
+
+
+def _private_imports(path: Path, text: str | None = None) -> set[str]:
+    """The private names (``_x``, not dunders, not modules such as ``fuzzy_foaic._check``) a file
+    (its ``text``, by default read from ``path``) imports from other ``fuzzy_foaic`` modules
+    (relative imports included), anywhere in it."""
+    rel = path.relative_to(PACKAGE).with_suffix("")
+    package = list(rel.parts[:-1])
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text() if text is None else text)):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level:
+            base = package[: len(package) - node.level + 1]
+        elif (node.module or "").split(".")[0] == "fuzzy_foaic":
+            base = []
+        else:
+            continue  # another package's names (os._exit is read as an attribute, listed above)
+        head = base + [p for p in (node.module or "").split(".") if p and p != "fuzzy_foaic"]
+        for alias in node.names:
+            if not alias.name.startswith("_") or alias.name.startswith("__"):
+                continue
+            target = PACKAGE.joinpath(*head, alias.name)
+            if target.with_suffix(".py").is_file() or (target / "__init__.py").is_file():
+                continue  # a private module of the package (the root's _check, _options, ...)
+            out.add(alias.name)
+    return out
+
+
+def test_no_private_name_is_imported_across_modules():
+    """A module's ``_x`` names are its own: another module imports only public names (a name that
+    is a module's real interface is public). The exceptions are listed with their reasons."""
+    found = {}
+    for path in _sources():
+        rel = path.relative_to(PACKAGE).as_posix()
+        for name in _private_imports(path):
+            if (rel, name) not in PRIVATE_IMPORTS_ALLOWED:
+                found.setdefault(rel, []).append(name)
+    assert not found, f"private names imported from another module: {found}"
+    stale = [
+        key
+        for key, why in PRIVATE_IMPORTS_ALLOWED.items()
+        if why != PARALLEL and key[1] not in _private_imports(PACKAGE / key[0])
+    ]
+    assert not stale, f"listed private imports no longer made: {stale}"
+
+
+def test_the_private_import_rule_can_fail():
+    """A relative and an absolute import of a private name are found; a private module is not."""
+    text = "from .construct import _hidden, public\nfrom fuzzy_foaic.bench.metrics import _other\nfrom .. import _check\n"
+    assert _private_imports(PACKAGE / "bench" / "loop.py", text) == {"_hidden", "_other"}

@@ -11,7 +11,7 @@ from pathlib import Path
 from conftest import SAFETY_S
 
 from fuzzy_foaic.control.strategies import StrategyConfig
-from fuzzy_foaic.scenario.schema import _TABLES
+from fuzzy_foaic.scenario.schema import TABLES
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -37,7 +37,7 @@ def test_records_hold_every_resolved_parameter(tmp_path):
         "timing.duration_s": 0.5, "timing.contact_stage_s": 0.25, "strategy.fuzzy.rate_range_n_per_s": 200,
     }  # fmt: skip
     params = fuzzy["scenario_parameters"]
-    for table, cls in _TABLES.items():
+    for table, cls in TABLES.items():
         assert set(params[table]) == {f.name for f in dataclasses.fields(cls)}, table  # defaults included
     assert params["timing"]["duration_s"] == 0.5
     groups = fuzzy["strategy_parameters"]

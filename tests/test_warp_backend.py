@@ -229,13 +229,13 @@ def test_a_device_study_forks_no_worker_and_its_table_on_two_jobs_is_that_of_one
     from fuzzy_foaic.plants import warp
 
     started = []
-    real = runner._pool
+    real = runner.worker_pool
 
     def spy(jobs):
         started.append(warp.initialised())
         return real(jobs)
 
-    monkeypatch.setattr(runner, "_pool", spy)
+    monkeypatch.setattr(runner, "worker_pool", spy)
     args = [a for a in STUDY_ARGS if a not in ("--jobs", "1")]
     args = [a.replace("duration_s=0.5", "duration_s=0.2").replace("stage_s=0.25", "stage_s=0.1") for a in args]
     tables = []

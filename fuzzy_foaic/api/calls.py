@@ -19,7 +19,7 @@ from typing import Any
 
 from ..bench.batch import run_lockstep
 from ..bench.loop import expand_runs
-from ..bench.pool import _pool
+from ..bench.pool import worker_pool
 from ..bench.records import RunSpec
 from ..bench.results import environment_metadata, lock_output, write_results
 from ..bench.runner import check_plan, lockstep_batches, record_of
@@ -166,7 +166,7 @@ def _execute(specs: list[RunSpec], jobs: int, engine: str):
     if jobs <= 1 or len(batches) <= 1:
         done = map(run_lockstep, groups)
     else:
-        with _pool(min(jobs, len(batches))) as pool:
+        with worker_pool(min(jobs, len(batches))) as pool:
             done = list(pool.map(run_lockstep, groups))
     for idx, results in zip(batches, done):
         for i, r in zip(idx, results):

@@ -27,7 +27,7 @@ from ..bench.pool import START_METHOD_ENV
 from ..bench.results import OutputError
 from ..control.registry import StrategyError, check_factory, register, resolve
 from ..scenario import Scenario, ScenarioError, load_scenario, validate_scenario
-from ..scenario.schema import _TABLES
+from ..scenario.schema import TABLES
 from ..study.cli import study_path
 
 
@@ -106,7 +106,7 @@ def _named(argument: str) -> Iterator[None]:
 
 
 _FIELDS: dict[str, list[str]] = {}
-for _table, _cls in _TABLES.items():
+for _table, _cls in TABLES.items():
     for _f in dataclasses.fields(_cls):
         _FIELDS.setdefault(_f.name, []).append(f"{_table}.{_f.name}")
 

@@ -337,7 +337,7 @@ class WorkerPool(Executor):
             w.conn.close()
 
 
-def _pool(jobs: int) -> WorkerPool:
+def worker_pool(jobs: int) -> WorkerPool:
     """``jobs`` worker processes (a :class:`WorkerPool`, used like a ``ProcessPoolExecutor``); forked
     where the platform can (the parent's imports are reused), or the start method named by
     ``FUZZY_FOAIC_START_METHOD``. Workers resolve strategies by name."""

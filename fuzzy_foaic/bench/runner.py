@@ -40,7 +40,7 @@ from .construct import check_factory_takes, check_strategy_tables, distinct_stra
 from .faults import BenchError, Interrupted, SignalState, WorkerLost, stop_on_signals
 from .lookup import default_scenarios, resolve_scenario, scenario_names
 from .loop import expand_runs, run
-from .pool import JOBS_PER_CORE, START_METHOD_ENV, WorkerPool, _pool, default_jobs, max_jobs
+from .pool import JOBS_PER_CORE, START_METHOD_ENV, WorkerPool, default_jobs, max_jobs, worker_pool
 from .records import RunResult, RunSpec
 from .results import OutputError, environment_metadata, write_results
 
@@ -208,6 +208,34 @@ class _ResultFiles:
         self._written = len(done)
 
 
+def _dispatch(specs: list[RunSpec], jobs: int, engine: str, backend: str, work, finished) -> None:
+    """Run ``specs`` (``work`` per run, or lockstep batches with ``engine = "batch"``) in this
+    process or on ``jobs`` workers, handing each record to ``finished(plan index, record)``."""
+    if engine == "batch":
+        batches = lockstep_batches(specs, jobs)
+        if jobs <= 1 or len(batches) <= 1:
+            for idx in batches:
+                for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx], backend, physics_threads(1))):
+                    finished(i, rec)
+        else:
+            with worker_pool(min(jobs, len(batches))) as pool:
+                share = physics_threads(min(jobs, len(batches)))
+                futures = {
+                    pool.submit(_run_records_lockstep, [specs[i] for i in idx], backend, share): idx for idx in batches
+                }
+                for fut in as_completed(futures):
+                    for i, rec in zip(futures[fut], fut.result()):
+                        finished(i, rec)
+    elif jobs <= 1 or len(specs) <= 1:
+        for i, spec in enumerate(specs):
+            finished(i, work(spec))
+    else:
+        with worker_pool(min(jobs, len(specs))) as pool:
+            futures = {pool.submit(work, spec): i for i, spec in enumerate(specs)}
+            for fut in as_completed(futures):
+                finished(futures[fut], fut.result())
+
+
 def run_bench(
     specs: list[RunSpec],
     out_dir: Path | None,
@@ -257,29 +285,7 @@ def run_bench(
     if backend != "mujoco":  # one process drives a device (no worker forked after CUDA started)
         jobs = 1
     try:
-        if engine == "batch" and on_result is None:
-            batches = lockstep_batches(specs, jobs)
-            if jobs <= 1 or len(batches) <= 1:
-                for idx in batches:
-                    for i, rec in zip(idx, _run_records_lockstep([specs[i] for i in idx], backend, physics_threads(1))):
-                        finished(i, rec)
-            else:
-                with _pool(min(jobs, len(batches))) as pool:
-                    share = physics_threads(min(jobs, len(batches)))
-                    futures = {
-                        pool.submit(_run_records_lockstep, [specs[i] for i in idx], backend, share): idx for idx in batches
-                    }
-                    for fut in as_completed(futures):
-                        for i, rec in zip(futures[fut], fut.result()):
-                            finished(i, rec)
-        elif jobs <= 1 or len(specs) <= 1:
-            for i, spec in enumerate(specs):
-                finished(i, work(spec))
-        else:
-            with _pool(min(jobs, len(specs))) as pool:
-                futures = {pool.submit(work, spec): i for i, spec in enumerate(specs)}
-                for fut in as_completed(futures):
-                    finished(futures[fut], fut.result())
+        _dispatch(specs, jobs, engine if on_result is None else "run", backend, work, finished)
     except BaseException as exc:
         stopped = exc.args[0] if isinstance(exc, Interrupted) else f"{type(exc).__name__}: {exc}"
         if not isinstance(exc, ResultFilesError):  # anything else that stops the bench is recorded
@@ -306,7 +312,7 @@ def run_many(specs: list[RunSpec], jobs: int, on_result: Callable[[RunResult], N
             if on_result is not None:
                 on_result(result)
         return out
-    with _pool(min(jobs, len(specs))) as pool:
+    with worker_pool(min(jobs, len(specs))) as pool:
         for result in pool.map(run, specs):
             out.append(result)
             if on_result is not None:

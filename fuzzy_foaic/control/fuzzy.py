@@ -23,7 +23,7 @@ Two inferences:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -244,62 +244,75 @@ class FastFuzzyRule:
         cell = 6 * i + j
         w = _strengths(a0, a1, b0, b1, cell, self.lanes, ops)  # min AND, max per consequent
         sets, has_nb, has_pb, pairs = _ALL if self.lanes is not None else _CELL_DOMAINS[cell]
-        anywhere = ops.anywhere
-        # whole clipped sets (area in units of the spacing S; moment in [-10, 10] units times that)
-        area = 0.0
-        moment = 0.0
-        for k in sets:
-            x = w[k]
-            if not anywhere(x > 0.0):
-                continue
-            x = x * (2.0 - x)
-            area = area + x
-            moment = moment + CENTRES[k] * x
-        if has_nb and anywhere(w[0] > 0.0):
-            x = w[0]
-            a_t = x - 0.5 * x * x
-            area = area + a_t
-            moment = moment + (CENTRES[0] * a_t + _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
-        if has_pb and anywhere(w[6] > 0.0):
-            x = w[6]
-            a_t = x - 0.5 * x * x
-            area = area + a_t
-            moment = moment + (CENTRES[6] * a_t - _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
-        # neighbouring active sets: their overlap, and scikit-fuzzy's bridge at the crossing t*
-        n = self.subdivisions
-        select = ops.select
+        area, moment = _whole_sets(w, sets, has_nb, has_pb, ops.anywhere)
         for q in pairs:
-            a = w[q]
-            b = w[q + 1]
-            active = (a > 0.0) & (b > 0.0)
-            if not anywhere(active):
-                continue
-            both = (a >= 0.5) & (b >= 0.5)
-            first = a <= b
-            ts = select(both, 0.5, select(first, a, 1.0 - b))
-            o = select(active, select(both, 0.25, select(first, a - a * a, b - b * b)), 0.0)
-            area = area - o
-            moment = moment - _PAIR_MIDS[q] * o
-            g = ts * n
-            m = ops.floor(g)  # g > 0
-            ca = 1.0 - a
-            # t* on the grid or a cut point: nothing is bridged (the values are finite: the
-            # comparisons' complements are their negations)
-            off_cut = (g - m > 1e-9) & (m + 1 - g > 1e-9) & (abs(ts - ca) > 1e-12) & (abs(ts - b) > 1e-12)
-            bridged = active & off_cut
-            if not anywhere(bridged):
-                continue
-            lo = m / n
-            hi = (m + 1) / n
-            lo = select((ca < ts) & (lo < ca), ca, lo)
-            hi = select((ca >= ts) & (ca < hi), ca, hi)
-            lo = select((b < ts) & (lo < b), b, lo)
-            hi = select((b >= ts) & (b < hi), b, hi)
-            tri = select(bridged, select(both, 1.0, 0.5) * (ts - lo) * (hi - ts), 0.0)
-            area = area + tri
-            moment = moment + tri * (CENTRES[q] + _SPACING * (lo + ts + hi) / 3.0)
+            area, moment = _pair_terms(w, q, self.subdivisions, ops, area, moment)
         return moment / area
 
+
+
+def _whole_sets(w, sets, has_nb: bool, has_pb: bool, anywhere) -> tuple[Any, Any]:
+    """The whole clipped sets' area (in units of the spacing S) and moment (in [-10, 10] units
+    times that), summed in the order of ``sets``, then NB's and PB's inner halves
+    (:meth:`FastFuzzyRule._mamdani`)."""
+    area = 0.0
+    moment = 0.0
+    for k in sets:
+        x = w[k]
+        if not anywhere(x > 0.0):
+            continue
+        x = x * (2.0 - x)
+        area = area + x
+        moment = moment + CENTRES[k] * x
+    if has_nb and anywhere(w[0] > 0.0):
+        x = w[0]
+        a_t = x - 0.5 * x * x
+        area = area + a_t
+        moment = moment + (CENTRES[0] * a_t + _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
+    if has_pb and anywhere(w[6] > 0.0):
+        x = w[6]
+        a_t = x - 0.5 * x * x
+        area = area + a_t
+        moment = moment + (CENTRES[6] * a_t - _SPACING * x * (0.5 - x * (0.5 - x / 6.0)))
+    return area, moment
+
+
+def _pair_terms(w, q: int, n: int, ops, area, moment) -> tuple[Any, Any]:
+    """``area`` and ``moment`` with the neighbouring sets ``q`` and ``q + 1``'s terms: less their
+    overlap, plus scikit-fuzzy's bridge at the crossing ``t*`` on its grid of ``n`` cells
+    (:meth:`FastFuzzyRule._mamdani`); unchanged when no lane activates both."""
+    anywhere = ops.anywhere
+    select = ops.select
+    a = w[q]
+    b = w[q + 1]
+    active = (a > 0.0) & (b > 0.0)
+    if not anywhere(active):
+        return area, moment
+    both = (a >= 0.5) & (b >= 0.5)
+    first = a <= b
+    ts = select(both, 0.5, select(first, a, 1.0 - b))
+    o = select(active, select(both, 0.25, select(first, a - a * a, b - b * b)), 0.0)
+    area = area - o
+    moment = moment - _PAIR_MIDS[q] * o
+    g = ts * n
+    m = ops.floor(g)  # g > 0
+    ca = 1.0 - a
+    # t* on the grid or a cut point: nothing is bridged (the values are finite: the
+    # comparisons' complements are their negations)
+    off_cut = (g - m > 1e-9) & (m + 1 - g > 1e-9) & (abs(ts - ca) > 1e-12) & (abs(ts - b) > 1e-12)
+    bridged = active & off_cut
+    if not anywhere(bridged):
+        return area, moment
+    lo = m / n
+    hi = (m + 1) / n
+    lo = select((ca < ts) & (lo < ca), ca, lo)
+    hi = select((ca >= ts) & (ca < hi), ca, hi)
+    lo = select((b < ts) & (lo < b), b, lo)
+    hi = select((b >= ts) & (b < hi), b, hi)
+    tri = select(bridged, select(both, 1.0, 0.5) * (ts - lo) * (hi - ts), 0.0)
+    area = area + tri
+    moment = moment + tri * (CENTRES[q] + _SPACING * (lo + ts + hi) / 3.0)
+    return area, moment
 
 def build_skfuzzy_system(inference: str = "mamdani", universe_subdivisions: int = 10):
     """The same system in scikit-fuzzy (the reference); returns a ``ControlSystemSimulation``.

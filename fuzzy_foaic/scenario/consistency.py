@@ -20,7 +20,7 @@ def desired_force_range(force: ForceParams, timing: TimingParams) -> tuple[float
     return lo, hi
 
 
-def _check_consistency(sc: Scenario) -> None:
+def check_consistency(sc: Scenario) -> None:
     """Checks across tables (each table is valid on its own)."""
     timing, force, plant, surface = sc.timing, sc.force, sc.plant, sc.surface
     frac = sc.strategy.fractional

@@ -23,17 +23,17 @@ class ScenarioError(ValueError):
         super().__init__(text)
 
 
-def _show(value: Any, limit: int = 60) -> str:
+def show_value(value: Any, limit: int = 60) -> str:
     """``repr(value)``, cut to ``limit`` characters (error messages echo what they refuse)."""
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 5] + "...'" if isinstance(value, str) else text[:limit] + "..."
 
 
-def _show_key(key: Any) -> str:
+def show_key(key: Any) -> str:
     """A key as it reads in a dotted path (quoted when it is not a bare TOML key)."""
     if isinstance(key, str) and key and len(key) <= KEY_MAX and all(c.isalnum() or c in "-_" for c in key):
         return key
-    return _show(key, 40)
+    return show_value(key, 40)
 
 
 def check_input_path(name: str | os.PathLike) -> Path:
@@ -49,5 +49,5 @@ def check_input_path(name: str | os.PathLike) -> Path:
         reason = getattr(exc, "strerror", None) or str(exc)
         longest = max((len(os.fsencode(part)) for part in path.parts), default=0)
         extra = f"; its longest name is {longest} bytes" if longest > 255 else ""
-        raise ScenarioError(f"{_show(str(name))}: not a usable path ({reason}{extra})") from None
+        raise ScenarioError(f"{show_value(str(name))}: not a usable path ({reason}{extra})") from None
     return path

@@ -6,16 +6,16 @@ import tomllib
 from typing import Any
 
 from .bounds import KEY_MAX, NESTING_MAX
-from .errors import ScenarioError, _show, _show_key
+from .errors import ScenarioError, show_key, show_value
 
 
 def parse_override(text: str) -> tuple[str, Any]:
     """``key=value`` from the command line; the value is read as TOML (numbers, strings, booleans)."""
     if "=" not in text:
-        raise ScenarioError(f"--set {_show(text)}: expected KEY=VALUE, e.g. force.profile=\"sine\"")
+        raise ScenarioError(f"--set {show_value(text)}: expected KEY=VALUE, e.g. force.profile=\"sine\"")
     key, value = text.split("=", 1)
     key = key.strip()
-    _split_key(key, f"--set {_show(key)}")
+    split_key(key, f"--set {show_value(key)}")
     try:
         parsed = tomllib.loads(f"v = {value}")["v"]
     except RecursionError:
@@ -25,41 +25,39 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, parsed
 
 
-def _split_key(key: str, where: str | None = None) -> list[str]:
+def split_key(key: str, where: str | None = None) -> list[str]:
     parts = key.split(".")
     if len(parts) < 2 or not all(parts) or len(parts) > NESTING_MAX or any(len(p) > KEY_MAX for p in parts):
         raise ScenarioError(
-            f"{where or _show_key(key)}: expected a dotted key such as force.profile or strategy.fractional.alpha"
+            f"{where or show_key(key)}: expected a dotted key such as force.profile or strategy.fractional.alpha"
         )
     return parts
 
 
-def _set_dotted(raw: dict, key: str, value: Any) -> None:
+def set_dotted(raw: dict, key: str, value: Any) -> None:
     """Set the dotted ``key`` (``force.profile``) of the merged tables ``raw`` to ``value``."""
-    parts = _split_key(key)
+    parts = split_key(key)
     node = raw
     for part in parts[:-1]:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise ScenarioError(f"{_show_key(key)}: {_show_key(part)} is not a table")
+            raise ScenarioError(f"{show_key(key)}: {show_key(part)} is not a table")
     node[parts[-1]] = value
 
 
-def _with_path(raw: dict, parts: list[str], value: Any, key: str) -> dict:
+def with_path(raw: dict, parts: list[str], value: Any, key: str) -> dict:
     """A copy of ``raw`` with ``parts`` set to ``value``: only the tables on the path are copied."""
     out = dict(raw)
     node = out
     for part in parts[:-1]:
         child = node.get(part, {})
         if not isinstance(child, dict):
-            raise ScenarioError(f"{_show_key(key)}: {_show_key(part)} is not a table")
+            raise ScenarioError(f"{show_key(key)}: {show_key(part)} is not a table")
         node[part] = child = dict(child)
         node = child
     node[parts[-1]] = value
     return out
 
-
-set_dotted = _set_dotted
 
 
 def plain_value(value: Any) -> Any:

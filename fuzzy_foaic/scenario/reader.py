@@ -8,10 +8,10 @@ from typing import Any
 
 from ..assets import scenarios_dir
 from .bounds import ARRAY_MAX, EXTENDS_DEPTH_MAX, FILE_SIZE_MAX, INTEGER_MAX, KEY_MAX, NESTING_MAX, STRING_MAX
-from .errors import ScenarioError, _show, _show_key, check_input_path
+from .errors import ScenarioError, check_input_path, show_key, show_value
 
 
-def _read_merged(path: Path, seen: tuple[Path, ...]) -> dict:
+def read_merged(path: Path, seen: tuple[Path, ...]) -> dict:
     if len(seen) > EXTENDS_DEPTH_MAX:
         raise ScenarioError(f"{path}: the scenario.extends chain is longer than {EXTENDS_DEPTH_MAX} files")
     return _extend(path, _read_toml(path), seen)
@@ -28,8 +28,8 @@ def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
         return data
     parent_path = extends_path(path, parent)
     if parent_path in seen or parent_path == path.resolve():
-        raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} makes a cycle")
-    base = _read_merged(parent_path, (*seen, path.resolve()))
+        raise ScenarioError(f"{path}: scenario.extends = {show_value(parent)} makes a cycle")
+    base = read_merged(parent_path, (*seen, path.resolve()))
     base.get("scenario", {}).pop("name", None)
     base.get("scenario", {}).pop("description", None)
     base.pop("sweep", None)
@@ -37,7 +37,7 @@ def _extend(path: Path, data: dict, seen: tuple[Path, ...] = ()) -> dict:
     merged["scenario"].pop("extends", None)
     vary = data.get("study", {}).get("vary") if isinstance(data.get("study"), dict) else None
     if isinstance(vary, dict) and isinstance(merged["study"].get("vary"), dict):
-        merged["study"]["vary"].update(_deepcopy(vary))  # a distribution is one value, not a table to merge
+        merged["study"]["vary"].update(deep_copy(vary))  # a distribution is one value, not a table to merge
     return merged
 
 
@@ -54,10 +54,10 @@ def extends_path(path: Path, parent: Any) -> Path:
             parent_path = _shipped(parent) or parent_path
         found = parent_path.is_file()
     except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
-        raise ScenarioError(f"{path}: scenario.extends = {_show(parent)} is not a usable path ({exc})") from None
+        raise ScenarioError(f"{path}: scenario.extends = {show_value(parent)} is not a usable path ({exc})") from None
     if not found:
         raise ScenarioError(
-            f"{path}: scenario.extends = {_show(parent)}: no such file beside it, nor a shipped scenario "
+            f"{path}: scenario.extends = {show_value(parent)}: no such file beside it, nor a shipped scenario "
             "or study of that name (`fuzzy-foaic list`)"
         )
     return parent_path
@@ -123,13 +123,13 @@ def _read_toml(path: Path) -> dict:
     if not data:
         raise ScenarioError(f"{path}: an empty scenario file (no keys); expected at least a [scenario] table")
     try:
-        _check_document(data, "", 0)
+        check_document(data, "", 0)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     return data
 
 
-def _check_document(node: Any, where: str, depth: int) -> None:
+def check_document(node: Any, where: str, depth: int) -> None:
     """Bounds on a TOML value, iteratively: nesting, key and string lengths, array sizes, 64-bit
     integers; no dates or times (a scenario has none)."""
     stack = [(node, where, depth)]
@@ -141,7 +141,7 @@ def _check_document(node: Any, where: str, depth: int) -> None:
             for key, item in value.items():
                 if not isinstance(key, str) or len(key) > KEY_MAX or not key.isprintable():
                     raise ScenarioError(
-                        f"{path + '.' if path else ''}{_show_key(key)}: a key is at most {KEY_MAX} printable characters"
+                        f"{path + '.' if path else ''}{show_key(key)}: a key is at most {KEY_MAX} printable characters"
                     )
                 stack.append((item, f"{path}.{key}" if path else key, level + 1))
         elif isinstance(value, list):
@@ -155,27 +155,27 @@ def _check_document(node: Any, where: str, depth: int) -> None:
             pass
         elif isinstance(value, int):
             if abs(value) > INTEGER_MAX:
-                raise ScenarioError(f"{path} = {_show(value)}: allowed: integers of 64 bits (|n| <= 2^63 - 1)")
+                raise ScenarioError(f"{path} = {show_value(value)}: allowed: integers of 64 bits (|n| <= 2^63 - 1)")
         else:
-            raise ScenarioError(f"{path} = {_show(value)}: a {type(value).__name__} is not a scenario value")
+            raise ScenarioError(f"{path} = {show_value(value)}: a {type(value).__name__} is not a scenario value")
 
 
 def _merge(base: dict, top: dict) -> dict:
     """A copy of ``base`` with the tables of ``top`` merged in, key by key (``extends``)."""
-    out = _deepcopy(base)
+    out = deep_copy(base)
     for key, value in top.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = _merge(out[key], value)
         else:
-            out[key] = _deepcopy(value)
+            out[key] = deep_copy(value)
     return out
 
 
-def _deepcopy(d: Any) -> Any:
+def deep_copy(d: Any) -> Any:
     if isinstance(d, dict):
-        return {k: _deepcopy(v) for k, v in d.items()}
+        return {k: deep_copy(v) for k, v in d.items()}
     if isinstance(d, list):
-        return [_deepcopy(v) for v in d]
+        return [deep_copy(v) for v in d]
     return d
 
 
@@ -183,4 +183,4 @@ read_toml = _read_toml
 """Public names of the file and table helpers, for readers of other TOML files built on scenarios
 (studies): the same bounds (file size, nesting, ``extends`` depth and cycles) and one-line errors."""
 extend_tables = _extend
-copy_tables = _deepcopy
+copy_tables = deep_copy

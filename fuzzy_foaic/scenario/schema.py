@@ -51,13 +51,10 @@ from .bounds import (
     STRING_MAX,
     SWEEP_VALUES_MAX,
 )
-from .consistency import _check_consistency, desired_force_range
-from .errors import ScenarioError, _show, _show_key
-from .overrides import _set_dotted, _split_key, _with_path, parse_override, plain_value, set_dotted
-from .reader import _check_document, _deepcopy, _read_merged, copy_tables, extend_tables, extends_chain, read_toml
-from .reader import _extend as _extend
-from .reader import _merge as _merge
-from .reader import _read_toml as _read_toml
+from .consistency import check_consistency, desired_force_range
+from .errors import ScenarioError, show_key, show_value
+from .overrides import parse_override, plain_value, set_dotted, split_key, with_path
+from .reader import check_document, copy_tables, deep_copy, extend_tables, extends_chain, read_merged, read_toml
 from .tables import (
     FORCE_PROFILES,
     PLANTS,
@@ -70,7 +67,6 @@ from .tables import (
     SweepParams,
     TimingParams,
 )
-from .tables import _height_grid as _height_grid
 
 __all__ = [  # this module's own names and those it re-exports from the modules above
     "ARRAY_MAX",
@@ -117,7 +113,7 @@ __all__ = [  # this module's own names and those it re-exports from the modules 
 
 # --------------------------------------------------------------------------- loading
 
-_TABLES: dict[str, type] = {
+TABLES: dict[str, type] = {
     "timing": TimingParams,
     "surface": SurfaceParams,
     "force": ForceParams,
@@ -132,7 +128,7 @@ _NAME_CHARS = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
     """Load and validate a scenario file; ``overrides`` maps dotted keys to values (``--set``)."""
     path = Path(path)
-    raw = _read_merged(path, seen=())
+    raw = read_merged(path, seen=())
     if "study" in raw:  # its own [study], or one it extends
         raise ScenarioError(
             f"{path}: a study file (it has a [study] table, or extends a study): run it with `fuzzy-foaic study {path}`"
@@ -141,8 +137,8 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     for key, value in overrides.items():
         if key == "scenario.extends":
             raise ScenarioError("--set scenario.extends: not allowed (extends is read from the file)")
-        _check_document(value, key, depth=len(key.split(".")))
-        _set_dotted(raw, key, value)
+        check_document(value, key, depth=len(key.split(".")))
+        set_dotted(raw, key, value)
     scenario = scenario_from_dict(raw, source=str(path))
     return _checked(dataclasses.replace(scenario, overrides=overrides))
 
@@ -164,7 +160,7 @@ def scenario_from_dict(raw: dict, source: str = "") -> Scenario:
         raise ScenarioError("scenario: expected a table")
     if "strategy_tables" in raw or "name" in raw:
         raw = _from_parameters(raw)
-    _check_document(raw, "", 0)
+    check_document(raw, "", 0)
     scenario = _scenario_core({k: v for k, v in raw.items() if k != "sweep"}, source)
     if "sweep" not in raw:
         return _checked(dataclasses.replace(scenario, raw=raw))
@@ -193,7 +189,7 @@ def _from_parameters(params: dict) -> dict:
 
 def _scenario_core(raw: dict, source: str) -> Scenario:
     """The scenario of ``raw`` without its sweep (``raw`` holds none)."""
-    allowed_top = ("scenario", *(_TABLES), "strategy", "sweep")
+    allowed_top = ("scenario", *(TABLES), "strategy", "sweep")
     _reject_unknown("", raw, allowed_top)
     head = raw.get("scenario", {})
     _require_table("scenario", head)
@@ -212,7 +208,7 @@ def _scenario_core(raw: dict, source: str) -> Scenario:
     _expect_type("scenario.seed", seed, int)
     _wrap("scenario.", lambda: check_int("seed", seed, 0, 2**32 - 1))
 
-    tables = {key: _build(cls, raw.get(key, {}), key) for key, cls in _TABLES.items()}
+    tables = {key: _build(cls, raw.get(key, {}), key) for key, cls in TABLES.items()}
 
     strat_raw = raw.get("strategy", {})
     _require_table("strategy", strat_raw)
@@ -226,7 +222,7 @@ def _scenario_core(raw: dict, source: str) -> Scenario:
     strategy_tables = {k: v for k, v in strat_raw.items() if k not in GROUP_NAMES}
     for key in strategy_tables:
         if not all(c.isalnum() or c in "-_:." for c in key):
-            raise ScenarioError(f"strategy.{_show_key(key)}: not a strategy name (letters, digits, '-', '_')")
+            raise ScenarioError(f"strategy.{show_key(key)}: not a strategy name (letters, digits, '-', '_')")
     scenario = Scenario(
         name=name,
         description=description,
@@ -242,7 +238,7 @@ def _scenario_core(raw: dict, source: str) -> Scenario:
         source=source,
         raw=raw,
     )
-    _check_consistency(scenario)
+    check_consistency(scenario)
     return scenario
 
 
@@ -253,7 +249,7 @@ def _check_name(name: str, from_file: bool) -> None:
     if len(name) > NAME_MAX or not _NAME_CHARS.fullmatch(name) or ".." in name:
         where = " (taken from the file name)" if from_file else ""
         raise ScenarioError(
-            f"scenario.name = {_show(name)}{where}: expected at most {NAME_MAX} letters, digits, '_', '.', '+' "
+            f"scenario.name = {show_value(name)}{where}: expected at most {NAME_MAX} letters, digits, '_', '.', '+' "
             "or '-', starting with a letter or digit, without '..' (it names files)"
         )
 
@@ -287,18 +283,18 @@ def with_values(scenario: Scenario, values: Any) -> Scenario:
     Python numbers and lists. A sweep is kept (and checked)."""
     if not isinstance(values, dict):
         if not hasattr(values, "items"):
-            raise ScenarioError(f"values = {_show(values)}: expected a mapping of dotted keys to values")
+            raise ScenarioError(f"values = {show_value(values)}: expected a mapping of dotted keys to values")
         values = dict(values.items())
     values = {key: plain_value(value) for key, value in values.items()}
     raw = copy_tables(scenario.raw) if scenario.checked else scenario_tables(scenario)
     for key, value in values.items():
         if not isinstance(key, str):
-            raise ScenarioError(f"values: key {_show(key)}: expected a dotted key such as force.magnitude_n")
+            raise ScenarioError(f"values: key {show_value(key)}: expected a dotted key such as force.magnitude_n")
         if key == "scenario.extends":
             raise ScenarioError("scenario.extends: not allowed (extends is read from the file)")
-        parts = _split_key(key)
-        _check_document(value, key, depth=len(parts))
-        _set_dotted(raw, key, value)
+        parts = split_key(key)
+        check_document(value, key, depth=len(parts))
+        set_dotted(raw, key, value)
     new = scenario_from_dict(raw, source=scenario.source)
     return _checked(dataclasses.replace(new, overrides={**scenario.overrides, **values}))
 
@@ -310,10 +306,10 @@ def scenario_tables(scenario: Scenario) -> dict:
     """The scenario's values as the merged TOML tables a file gives (every field, defaults
     included): what :func:`scenario_from_dict` builds the same scenario from."""
     raw: dict[str, Any] = {"scenario": {"name": scenario.name, "description": scenario.description, "seed": scenario.seed}}
-    for key in _TABLES:
+    for key in TABLES:
         raw[key] = plain_value(dataclasses.asdict(getattr(scenario, key)))
     strategy = {g: plain_value(dataclasses.asdict(getattr(scenario.strategy, g))) for g in GROUPS}
-    raw["strategy"] = {**strategy, **_deepcopy(scenario.strategy_tables)}
+    raw["strategy"] = {**strategy, **deep_copy(scenario.strategy_tables)}
     if scenario.sweep is not None:
         sweep = plain_value(dataclasses.asdict(scenario.sweep))
         if not sweep["include"]:
@@ -333,29 +329,29 @@ def validate_scenario(scenario: Scenario) -> Scenario:
 
 
 def _replace_key(sc: Scenario, key: str, value: Any) -> Scenario:
-    parts = _split_key(key)
-    _check_document(value, key, len(parts))
+    parts = split_key(key)
+    check_document(value, key, len(parts))
     base = {k: v for k, v in sc.raw.items() if k != "sweep"}
-    raw = _with_path(base, parts, value, key)
+    raw = with_path(base, parts, value, key)
     top = parts[0]
-    if top in _TABLES and len(parts) == 2:
-        new = dataclasses.replace(sc, **{top: _build(_TABLES[top], raw[top], top)}, raw=raw, sweep=None)
+    if top in TABLES and len(parts) == 2:
+        new = dataclasses.replace(sc, **{top: _build(TABLES[top], raw[top], top)}, raw=raw, sweep=None)
     elif top == "strategy" and len(parts) == 3 and parts[1] in GROUPS:
         group = _build(GROUPS[parts[1]], raw[top][parts[1]], f"strategy.{parts[1]}")
         config = _wrap("strategy.", lambda: dataclasses.replace(sc.strategy, **{parts[1]: group}))
         new = dataclasses.replace(sc, strategy=config, raw=raw, sweep=None)
     else:
         return dataclasses.replace(_scenario_core(raw, sc.source), overrides=sc.overrides)
-    _check_consistency(new)
+    check_consistency(new)
     return new
 
 
 def scenario_parameters(scenario: Scenario) -> dict:
     """Every field of the scenario's tables, defaults included, as plain TOML-like values."""
     out = {"name": scenario.name, "description": scenario.description, "seed": scenario.seed}
-    for key in (*_TABLES, "strategy"):
+    for key in (*TABLES, "strategy"):
         out[key] = dataclasses.asdict(getattr(scenario, key))
-    out["strategy_tables"] = _deepcopy(scenario.strategy_tables)
+    out["strategy_tables"] = deep_copy(scenario.strategy_tables)
     if scenario.sweep is not None:
         out["sweep"] = dataclasses.asdict(scenario.sweep)
     return out
@@ -369,7 +365,7 @@ def _require_table(path: str, value: Any) -> None:
 def _reject_unknown(path: str, table: dict, allowed: tuple[str, ...]) -> None:
     for key in table:
         if key not in allowed:
-            where = f"{path}.{_show_key(key)}" if path else _show_key(key)
+            where = f"{path}.{show_key(key)}" if path else show_key(key)
             raise ScenarioError(f"{where}: unknown key; allowed: {', '.join(allowed)}{did_you_mean(key, allowed)}")
 
 
@@ -387,7 +383,7 @@ def _expect_type(path: str, value: Any, kind: type) -> None:
         ok = isinstance(value, kind)
         label = "a string" if kind is str else kind.__name__
     if not ok:
-        raise ScenarioError(f"{path} = {_show(value)}: expected {label}")
+        raise ScenarioError(f"{path} = {show_value(value)}: expected {label}")
 
 
 def _wrap(prefix: str, fn):
@@ -424,7 +420,7 @@ def _build_sweep(table: Any) -> SweepParams:
             raise ScenarioError(f"sweep.{key}: required")
     _expect_type("sweep.strategy", table["strategy"], str)
     _expect_type("sweep.parameter", table["parameter"], str)
-    _split_key(table["parameter"], f"sweep.parameter = {_show(table['parameter'])}")
+    split_key(table["parameter"], f"sweep.parameter = {show_value(table['parameter'])}")
     _wrap("sweep.", lambda: resolve(table["strategy"]))
     values = table["values"]
     if not isinstance(values, list) or not values:

@@ -116,7 +116,7 @@ class SurfaceParams:
             if not ok or not -1.0 <= value[0] < 0.0 < value[1] <= 1.0:
                 raise ValueError(f"{key} = {value!r}: expected [lo, hi] [m] with -1 <= lo < 0 < hi <= 1")
             object.__setattr__(self, key, (float(value[0]), float(value[1])))
-        object.__setattr__(self, "freeform_heights_m", _height_grid(self.freeform_heights_m, self.shape == "freeform"))
+        object.__setattr__(self, "freeform_heights_m", height_grid(self.freeform_heights_m, self.shape == "freeform"))
         check_range("stiffness_n_per_m", self.stiffness_n_per_m, 0.0, 1e7)
         check_range(
             "stiffness_amplitude_n_per_m", self.stiffness_amplitude_n_per_m, 0.0, self.stiffness_n_per_m, lo_open=False
@@ -131,7 +131,7 @@ class SurfaceParams:
         return self.stiffness_n_per_m + self.stiffness_amplitude_n_per_m * math.sin(self.stiffness_frequency_rad_s * t)
 
 
-def _height_grid(value, required: bool) -> tuple:
+def height_grid(value, required: bool) -> tuple:
     """``surface.freeform_heights_m`` as a tuple of rows; a rectangular grid of 4 to 40 x 4 to 40
     finite depths within +-0.2 m whose second differences along each axis are >= 0 (convex)."""
     if not value and not required:

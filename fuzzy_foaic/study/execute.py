@@ -243,9 +243,9 @@ def run_local(
         for b in work:
             on_batch(run_batch(bind(b), engine, backend, physics_threads(1)))
         return
-    from ..bench.runner import _pool
+    from ..bench.runner import worker_pool
 
-    with _pool(jobs) as pool:
+    with worker_pool(jobs) as pool:
         queue = iter(work)
         pending: set = set()
         try:

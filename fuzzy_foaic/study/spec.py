@@ -41,8 +41,7 @@ from .._check import check_choice, check_int, did_you_mean
 from ..bench.construct import distinct_strategies
 from ..control.registry import builtin_names, resolve
 from ..scenario import Scenario, ScenarioError, check_input_path, scenario_from_dict, with_override
-from ..scenario.schema import extend_tables, read_toml
-from ..scenario.schema import set_dotted as _set_dotted
+from ..scenario.schema import extend_tables, read_toml, set_dotted
 
 SAMPLERS = ("sobol", "lhs", "random", "saltelli", "morris")
 KINDS = ("uniform", "loguniform", "normal", "choice")
@@ -181,7 +180,7 @@ def load_study(
         )
     table = raw.pop("study")
     for key, value in (overrides or {}).items():
-        _set_dotted(raw, key, value)
+        set_dotted(raw, key, value)
     scenario = scenario_from_dict(raw, source=str(path))
     given = {k: v for k, v in (("sampler", sampler), ("seed", seed)) if v is not None}
     params = _study_params({**table, **given}, samples, strategies, tuple(given))
