@@ -153,6 +153,27 @@ def test_overshoot_settled_pct_on_a_hand_computed_trace():
     assert compute_metrics(t[:240], f_e[:240], f_d[:240], 1.0, False, 1.0, 2.0)["overshoot_settled_pct"] is None
 
 
+def test_the_metrics_registry_declares_each_metric_once_and_every_reader_takes_it():
+    """Each metric is declared once, its unit matching its name's suffix, and the study's columns,
+    the tuning objective's names and the metrics a protocol may score are the registry's."""
+    from fuzzy_foaic.bench.metrics import MACHINE, METRIC_NAMES, METRICS, SCORES, metric
+    from fuzzy_foaic.evaluate.protocol import SCORE_METRICS
+    from fuzzy_foaic.study.columns import RESULT_METRICS
+    from fuzzy_foaic.tune.objective import METRICS as OBJECTIVE_METRICS
+
+    suffix_units = {"_s": "s", "_n": "N", "_pct": "%", "_m": "m", "_deg": "deg"}
+    assert METRIC_NAMES == tuple(METRICS)
+    for name, m in METRICS.items():
+        assert m.name == name and m.doc and m.lower_is_better in (True, False, None), name
+        unit = next((u for suffix, u in suffix_units.items() if name.endswith(suffix)), "")
+        assert m.unit == unit, name
+    assert SCORES == tuple(n for n, m in METRICS.items() if m.lower_is_better is True) and SCORE_METRICS == SCORES
+    assert MACHINE == ("wall_time_s", "real_time_factor")
+    assert RESULT_METRICS == OBJECTIVE_METRICS == tuple(n for n in METRIC_NAMES if n not in (*MACHINE, "stable"))
+    with pytest.raises(ValueError, match="metric 'rms_error_n' is registered already"):
+        metric("rms_error_n", "N", True)(lambda record: 0.0)
+
+
 def test_cli_reports_divergence_in_one_line_and_keeps_the_files(tmp_path, capsys):
     from fuzzy_foaic.cli import main
 
