@@ -1,10 +1,10 @@
 """The metrics of a run: a registry of functions of its record, each with its name, unit and direction.
 
-A metric is one function of the run's :class:`ForceRecord` registered with :func:`metric` (its
+A metric is one function of the run's :class:`RunSamples` registered with :func:`metric` (its
 name, unit, and whether lower is better); :data:`METRICS` holds them in the order of the output
 format (results.json/csv, tables, the study's columns), and the studies, the tuning objective,
 the protocols and the scorecards read it. A metric the engine reports itself (the force guard's,
-the plant's path metrics) reads :attr:`ForceRecord.reported`.
+the plant's path metrics) reads :attr:`RunSamples.reported`.
 
 All forces are the TRUE normal contact force ``f_e`` [N] (MuJoCo's contact
 solution), not the sensor estimate the strategy sees.
@@ -32,10 +32,11 @@ enters the band in the last samples has not shown that it stays (not settled: nu
 Value = float | bool | None
 
 
-class ForceRecord:
+class RunSamples:
     """What a run's metrics are computed from: its samples (``t`` [s], true force ``f_e`` and
-    desired force ``f_d`` [N]), its stages, whether it was stable, its wall-clock time, and what
-    the engine reported itself (``reported``: the guard's and the plant's path metrics)."""
+    desired force ``f_d`` [N]; ``traces``, every trace over the same samples, for a metric that
+    needs more), its stages, whether it was stable, its wall-clock time, and what the engine
+    reported itself (``reported``: the guard's and the plant's path metrics)."""
 
     def __init__(
         self,
@@ -49,8 +50,10 @@ class ForceRecord:
         period_s: float | None = None,
         settling_dwell_s: float = SETTLING_DWELL_S,
         reported: Mapping[str, Value] | None = None,
+        traces: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         self.t, self.f_e, self.f_d = t, f_e, f_d
+        self.traces = traces if traces is not None else {"t": t, "f_e": f_e, "f_d": f_d}
         self.contact_stage_s = contact_stage_s
         self.stable = stable
         self.wall_time_s = wall_time_s
@@ -96,7 +99,7 @@ class Metric:
     ``False``: higher is better; ``None``: describes the run or the machine, no direction."""
     machine: bool
     """It measures the machine, not the controller (left out of a study's table)."""
-    compute: Callable[[ForceRecord], Value]
+    compute: Callable[[RunSamples], Value]
     doc: str
 
 
@@ -105,9 +108,9 @@ METRICS: dict[str, Metric] = {}
 
 
 def metric(name: str, unit: str, lower_is_better: bool | None, machine: bool = False):
-    """Register the decorated function of a :class:`ForceRecord` as the metric ``name``."""
+    """Register the decorated function of a :class:`RunSamples` as the metric ``name``."""
 
-    def add(compute: Callable[[ForceRecord], Value]) -> Callable[[ForceRecord], Value]:
+    def add(compute: Callable[[RunSamples], Value]) -> Callable[[RunSamples], Value]:
         if name in METRICS:
             raise ValueError(f"metric {name!r} is registered already")
         METRICS[name] = Metric(name, unit, lower_is_better, machine, compute, (compute.__doc__ or "").strip())
@@ -119,7 +122,7 @@ def metric(name: str, unit: str, lower_is_better: bool | None, machine: bool = F
 def reported(name: str, unit: str, lower_is_better: bool | None, doc: str) -> None:
     """Register ``name`` as a metric the engine reports itself (null until it does)."""
 
-    def compute(record: ForceRecord) -> Value:
+    def compute(record: RunSamples) -> Value:
         return record.reported.get(name)
 
     compute.__doc__ = doc
@@ -127,20 +130,20 @@ def reported(name: str, unit: str, lower_is_better: bool | None, doc: str) -> No
 
 
 @metric("contact_time_s", "s", None)
-def contact_time_s(r: ForceRecord) -> Value:
+def contact_time_s(r: RunSamples) -> Value:
     """First sample with ``f_e > 0`` (null if none)."""
     touched = np.nonzero(r.f_e > 0.0)[0]
     return float(r.t[touched[0]]) if touched.size else None
 
 
 @metric("peak_force_n", "N", True)
-def peak_force_n(r: ForceRecord) -> Value:
+def peak_force_n(r: RunSamples) -> Value:
     """Max ``f_e`` in the contact stage ``t < contact_stage_s``."""
     return float(np.max(r.f_e[r.contact])) if r.contact.any() else None
 
 
 @metric("overshoot_pct", "%", True)
-def overshoot_pct(r: ForceRecord) -> Value:
+def overshoot_pct(r: RunSamples) -> Value:
     """Max of ``100 (f_e - f_d) / f_d`` in the contact stage, floored at 0."""
     if not r.contact.any():
         return None
@@ -148,14 +151,14 @@ def overshoot_pct(r: ForceRecord) -> Value:
 
 
 @metric("overshoot_settled_pct", "%", True)
-def overshoot_settled(r: ForceRecord) -> Value:
+def overshoot_settled(r: RunSamples) -> Value:
     """Max of ``100 (f_e - f_s) / f_s`` in the contact stage over the force it settles to
     (:func:`overshoot_settled_pct`)."""
     return overshoot_settled_pct(r.t, r.f_e, r.contact_stage_s) if r.contact.any() else None
 
 
 @metric("settling_time_s", "s", True)
-def settling_time_s(r: ForceRecord) -> Value:
+def settling_time_s(r: RunSamples) -> Value:
     """First time after which ``|f_e - f_d| <= 2 % f_d`` holds to the end, held at least the dwell."""
     t = r.t
     outside = np.nonzero(np.abs(r.error) > SETTLING_BAND * np.abs(r.f_d))[0]
@@ -170,19 +173,19 @@ def settling_time_s(r: ForceRecord) -> Value:
 
 
 @metric("rms_error_n", "N", True)
-def rms_error_n(r: ForceRecord) -> Value:
+def rms_error_n(r: RunSamples) -> Value:
     """The rms of ``f_e - f_d`` over the tracking stage."""
     return None if r.tracking_error is None else r.tracking_error[0]
 
 
 @metric("max_abs_error_n", "N", True)
-def max_abs_error_n(r: ForceRecord) -> Value:
+def max_abs_error_n(r: RunSamples) -> Value:
     """The largest ``|f_e - f_d|`` over the tracking stage."""
     return None if r.tracking_error is None else r.tracking_error[1]
 
 
 @metric("rms_error_pct", "%", True)
-def rms_error_pct(r: ForceRecord) -> Value:
+def rms_error_pct(r: RunSamples) -> Value:
     """``rms_error_n`` over the tracking stage's mean ``f_d``, in %."""
     if r.tracking_error is None:
         return None
@@ -191,7 +194,7 @@ def rms_error_pct(r: ForceRecord) -> Value:
 
 
 @metric("max_error_pct", "%", True)
-def max_error_pct(r: ForceRecord) -> Value:
+def max_error_pct(r: RunSamples) -> Value:
     """``max_abs_error_n`` over the tracking stage's mean ``f_d``, in %."""
     if r.tracking_error is None:
         return None
@@ -200,7 +203,7 @@ def max_error_pct(r: ForceRecord) -> Value:
 
 
 @metric("contact_lost_s", "s", True)
-def contact_lost_s(r: ForceRecord) -> Value:
+def contact_lost_s(r: RunSamples) -> Value:
     """Time out of contact in the tracking stage: the periods with ``f_e <= 0`` times the period."""
     if not r.tracking.any():
         return None
@@ -217,19 +220,19 @@ reported("tool_axis_error_rms_deg", "deg", True, "The arms' rms tool-axis error 
 
 
 @metric("stable", "", False)
-def stable(r: ForceRecord) -> Value:
+def stable(r: RunSamples) -> Value:
     """The run reached its end with a finite state and bounded force."""
     return bool(r.stable)
 
 
 @metric("wall_time_s", "s", None, machine=True)
-def wall_time_s(r: ForceRecord) -> Value:
+def wall_time_s(r: RunSamples) -> Value:
     """The run's wall-clock time."""
     return float(r.wall_time_s)
 
 
 @metric("real_time_factor", "", None, machine=True)
-def real_time_factor(r: ForceRecord) -> Value:
+def real_time_factor(r: RunSamples) -> Value:
     """Simulated over wall-clock time."""
     return float(r.duration_s / r.wall_time_s) if r.wall_time_s > 0 else math.inf
 
@@ -254,6 +257,7 @@ def compute_metrics(
     duration_s: float,
     period_s: float | None = None,
     settling_dwell_s: float = SETTLING_DWELL_S,
+    traces: Mapping[str, np.ndarray] | None = None,
 ) -> dict[str, Value]:
     """Metrics of one run from its samples (``t`` [s], ``f_e``, ``f_d`` [N]).
 
@@ -279,7 +283,8 @@ def compute_metrics(
 
     An unstable run's error metrics cover the samples it reached.
     """
-    record = ForceRecord(t, f_e, f_d, contact_stage_s, stable, wall_time_s, duration_s, period_s, settling_dwell_s)
+    record = RunSamples(t, f_e, f_d, contact_stage_s, stable, wall_time_s, duration_s, period_s, settling_dwell_s,
+                        traces=traces)
     return {name: m.compute(record) for name, m in METRICS.items()}
 
 
@@ -305,6 +310,7 @@ def run_metrics(traces: Mapping[str, np.ndarray], reached: int, timing, stable: 
             wall_s,
             float(traces["t"][-1]) if reached else 0.0,
             period_s=timing.period_s,
+            traces={name: values[good] for name, values in traces.items()},
         )
     metrics = dict.fromkeys(METRIC_NAMES)
     metrics.update(stable=stable, wall_time_s=wall_s, real_time_factor=0.0)
