@@ -3,7 +3,7 @@
 A run's arithmetic is a chain of short vector operations, one control period after the other
 (the Grunwald-Letnikov sum over ``gl_memory`` samples is its largest: two dot products of up to
 100 000 numbers a period). OpenBLAS splits each such call over a thread team: with one team per
-worker process on a machine of as many cores, the teams oversubscribe it (issue 28: a 60-s
+worker process on a machine of as many cores, the teams oversubscribe it (measured: a 60-s
 GL-bound bench on 2 cores took 140 s, 2.5 s with one thread), and even a single process gains
 nothing on a busy machine (measured about 3x slower with 2 threads than with 1). So every
 process of a command (the parent, which simulates when it runs in-process, the pool's workers,

@@ -253,7 +253,7 @@ class Episode:
         return None
 
     def _polishing_metrics(self, traces: dict[str, np.ndarray]) -> dict:
-        """Issue 15's metrics: the force guard's (``guard_trips``, ``guarded_s``) and the
+        """The polishing metrics: the force guard's (``guard_trips``, ``guarded_s``) and the
         plant's path metrics (``path_error_rms_m``, ``tool_axis_error_rms_deg``; none for the 1-DOF)."""
         out = guard_metrics(self._guard)
         stage = self.scenario.timing.contact_stage_s  # on the run's clock: from the handover when guarded
