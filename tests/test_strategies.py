@@ -40,6 +40,32 @@ def test_registry_holds_the_six_strategies():
         resolve("pid")
 
 
+PAPER_TABLE = {  # name: (admittance, update rate), the module's table of the six laws
+    "io-ic": (MassDamperSpring, None),
+    "io-aic": (MassDamperSpring, ConstantSigma),
+    "fuzzy-io-aic": (MassDamperSpring, FuzzySigma),
+    "fo-ic": (IOAParallel, None),
+    "fo-aic": (IOAParallel, ConstantSigma),
+    "fuzzy-fo-aic": (IOAEffective, FuzzySigma),
+}
+
+
+@pytest.mark.parametrize("law", BUILTINS, ids=lambda law: law.name)
+def test_each_builtin_is_made_of_the_parts_its_row_names(law):
+    """The table's named fields choose the parts: the admittance (the paper's IOA form for the
+    fractional laws), the update rate, and the parameter groups a tuner varies."""
+    admittance, sigma = PAPER_TABLE[law.name]
+    s = build(law.name)
+    assert type(s.admittance) is admittance
+    assert (s.sigma_source is None) if sigma is None else type(s.sigma_source) is sigma
+    rate = {None: (), ConstantSigma: ("adaptive",), FuzzySigma: ("fuzzy",)}[sigma]
+    assert law.groups == ("impedance", "pre_pid", *(("fractional",) if law.fractional else ()), *rate)
+    gl = build(law.name, StrategyConfig(fractional=FractionalParams(operator="gl", gl_memory=10)))
+    assert type(gl.admittance) is (FractionalMassDamperSpring if law.fractional else MassDamperSpring)
+    with pytest.raises(ValueError, match="sigma"):
+        dataclasses.replace(law, sigma="adaptive")
+
+
 @pytest.mark.parametrize(
     "make, field",
     [
