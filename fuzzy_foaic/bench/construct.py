@@ -365,7 +365,7 @@ def reraise_if_ours(exc: Exception, name: str) -> None:
         raise exc
 
 
-def short_repr(value: Any) -> str:
+def _short(value: Any) -> str:
     text = " ".join(repr(value).split())
     return text if len(text) <= 60 else text[:57] + "..."
 
@@ -377,13 +377,13 @@ def checked_signals(signals: Any) -> list[tuple[str, float]]:
     :class:`SignalError` (checked before anything is recorded)."""
     if type(signals) is not dict and not isinstance(signals, Mapping):
         raise SignalError(
-            f"signals() returned {type(signals).__name__} {short_repr(signals)}, expected a mapping of names to numbers"
+            f"signals() returned {type(signals).__name__} {_short(signals)}, expected a mapping of names to numbers"
         )
     out = []
     for name, value in signals.items():
         if type(value) is not float:
             if not isinstance(value, (numbers.Real, np.bool_)):
-                raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {short_repr(value)}, expected a number")
+                raise SignalError(f"signals()[{name!r}] = {type(value).__name__} {_short(value)}, expected a number")
             value = float(value)
         if name in TRACE_SET or not isinstance(name, str) or not name:
             raise SignalError(f"signals(): name {name!r} is empty, not a string, or taken by the loop's own traces")
@@ -396,7 +396,7 @@ def offset_value(u: Any) -> float:
     float, not a bool), else a :class:`StrategyError`."""
     if isinstance(u, numbers.Real) and not isinstance(u, (bool, np.bool_)):
         return float(u)
-    raise StrategyError(f"step() returned {type(u).__name__} {short_repr(u)}, expected a number (the offset u [m])")
+    raise StrategyError(f"step() returned {type(u).__name__} {_short(u)}, expected a number (the offset u [m])")
 
 
 def nonfinite_offset(u: float) -> StrategyError:
