@@ -572,7 +572,7 @@ def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(tmp_path,
     import tracemalloc
 
     from fuzzy_foaic.study import sampler as sampler_module
-    from fuzzy_foaic.study.execute import make_plan
+    from fuzzy_foaic.study.plan import make_plan
     from fuzzy_foaic.study.spec import MAX_ROWS, load_study
 
     src = ROOT / "scenarios/studies/onedof-paper-choices.toml"

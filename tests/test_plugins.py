@@ -488,7 +488,8 @@ def test_a_plugins_keyboard_interrupt_is_never_swallowed(evil):
 
 
 def test_a_failing_plugin_is_a_failed_study_row_and_a_penalised_trial(evil):
-    from fuzzy_foaic.study.execute import Row, run_row
+    from fuzzy_foaic.study.execute import run_row
+    from fuzzy_foaic.study.plan import Row
     from fuzzy_foaic.tune.objective import DEFAULT_OBJECTIVE, PENALTY, parse_objective
 
     sc = load_scenario(ROOT / "scenarios/onedof-constant.toml", EVIL_SHORT)

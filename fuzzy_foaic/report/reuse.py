@@ -56,7 +56,8 @@ def remember(folder: Path, inputs: dict) -> None:
 def study_stage(rep, study, out: Path, jobs: int):
     """Run ``study`` into ``out`` as one stage of the report, or read it back where its record
     matches; returns the study's ``(plan, table)`` either way."""
-    from ..study.execute import TABLE_NAME, make_plan, run_study
+    from ..study.execute import TABLE_NAME, run_study
+    from ..study.plan import make_plan
 
     plan = make_plan(study)
     inputs = inputs_record(rep, "study", fingerprint=plan.fingerprint)

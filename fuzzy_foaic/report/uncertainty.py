@@ -25,7 +25,8 @@ import numpy as np
 
 from ..assets import scenarios_dir
 from ..study import load_study, write_summary
-from ..study.execute import Row, run_row
+from ..study.execute import run_row
+from ..study.plan import Row
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
 from ..study.spec import toml_repr

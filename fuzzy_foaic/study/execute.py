@@ -37,7 +37,7 @@ from ..bench.records import RunResult, RunSpec
 from ..bench.results import OutputError, atomic_file
 from ..scenario import ScenarioError
 from .columns import RESULT_COLUMNS, RESULT_METRICS
-from .plan import BATCH_CELLS, Plan, Row, batches, built, make_plan  # noqa: F401 (the names callers import from here)
+from .plan import Plan, Row, batches, built, make_plan
 from .spec import Study
 
 TABLE_NAME = "study.parquet"

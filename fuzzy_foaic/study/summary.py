@@ -15,7 +15,8 @@ import numpy as np
 from scipy.stats import rankdata
 
 from ..bench.results import format_value, save_figure_atomic, write_atomic
-from .execute import RESULT_METRICS, Plan
+from .columns import RESULT_METRICS
+from .plan import Plan
 from .sampler import independent_rows, unit_samples
 from .sensitivity import morris_indices, sobol_indices
 from .stats import (

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bench.results import format_value, write_atomic
-from ..study.execute import Row
+from ..study.plan import Row
 from ..study.stats import aggregate, as_costs, bootstrap_ci, failure_rate, probability_first, win_rates
 from ..study.summary import save_figure
 from .objective import PENALTY, Objective

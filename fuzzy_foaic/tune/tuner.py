@@ -41,7 +41,8 @@ from ..bench.construct import distinct_strategies
 from ..bench.results import OutputError, environment_metadata, write_atomic
 from ..control.registry import provenance
 from ..scenario import ScenarioError
-from ..study.execute import Row, StudyRunError, check_engine, run_local, run_ray
+from ..study.execute import StudyRunError, check_engine, run_local, run_ray
+from ..study.plan import Row
 from .objective import PENALTY, Objective
 from .sets import Case, Target
 
