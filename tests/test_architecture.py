@@ -284,3 +284,29 @@ def test_the_private_import_rule_can_fail():
     """A relative and an absolute import of a private name are found; a private module is not."""
     text = "from .construct import _hidden, public\nfrom fuzzy_foaic.bench.metrics import _other\nfrom .. import _check\n"
     assert _private_imports(PACKAGE / "bench" / "loop.py", text) == {"_hidden", "_other"}
+
+
+RE_EXPORTS_ALLOWED = {
+    "bench/batch.py": "the plants' backend names for the layers above the bench, which may not import plants",
+}
+"""Modules (other than a package's ``__init__``) that import names only to pass them on, with the reason."""
+
+
+def _re_exports(path: Path) -> list[str]:
+    """The lines of a file that import a name unused there (marked for the linter: ``noqa: F401``)."""
+    return [line.strip() for line in path.read_text().splitlines() if "import" in line and "noqa: F401" in line]
+
+
+def test_no_module_passes_on_names_it_does_not_use():
+    """A name is imported from the module that defines it, not from one that re-exports it (a
+    package's ``__init__`` aside, and the exceptions listed with their reasons)."""
+    found = {
+        rel: lines
+        for path in _sources()
+        if path.name != "__init__.py"
+        and (rel := path.relative_to(PACKAGE).as_posix()) not in RE_EXPORTS_ALLOWED
+        and (lines := _re_exports(path))
+    }
+    assert not found, f"names imported to be passed on: {found}"
+    stale = [rel for rel in RE_EXPORTS_ALLOWED if not _re_exports(PACKAGE / rel)]
+    assert not stale, f"listed re-exports no longer made: {stale}"
