@@ -114,3 +114,45 @@ def test_a_planned_run_carries_its_validated_params_and_runs_as_one_resolved_in_
     assert a.strategy_parameters == b.strategy_parameters
     with pytest.raises(ScenarioError, match=r"RunSpec.params: a ImpedanceParams, not the Params of strategy"):
         run(dataclasses.replace(planned, params=planned.params.impedance))
+
+
+def test_params_that_cannot_travel_to_a_worker_are_validated_again_in_the_run():
+    """A plug-in whose Params class is defined inside a function cannot be pickled: its planned
+    run carries none and validates its table where it runs, in a worker too."""
+    from fuzzy_foaic.bench.runner import plan, run_many
+    from fuzzy_foaic.control import param, registry
+    from fuzzy_foaic.scenario import load_scenario, with_override
+
+    def make():
+        @dataclasses.dataclass(frozen=True)
+        class Params:
+            gain: float = param(2e-5, unit="m/(N s)", low=0.0)
+
+        class LocalParams:
+            name = "local-params"
+
+            def __init__(self, period_s, gain=2e-5):
+                self.gain, self.period_s, self.u = gain, period_s, 0.0
+
+            def reset(self):
+                self.u = 0.0
+
+            def step(self, f_e, f_d):
+                self.u += self.gain * (f_d - f_e) * self.period_s
+                return self.u
+
+        LocalParams.Params = Params
+        return LocalParams
+
+    registry.register(make())
+    try:
+        sc = load_scenario(ROOT / "scenarios" / "onedof-constant.toml",
+                           {"timing.duration_s": 0.2, "timing.contact_stage_s": 0.1})  # fmt: skip
+        sc = with_override(sc, "strategy.local-params.gain", 3e-5)
+        local, io_ic = plan([sc], ["local-params", "io-ic"])
+        assert local.params is None and io_ic.params is not None
+        pooled, alone = run_many([local, io_ic], jobs=2), run_many([local, io_ic], jobs=1)
+        assert pooled[0].strategy_parameters == alone[0].strategy_parameters == {"gain": 3e-5}
+        assert pooled[0].metrics["rms_error_n"] == alone[0].metrics["rms_error_n"]
+    finally:
+        registry._REGISTRY.pop("local-params", None)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import pickle
 import sys
 import time
 from collections.abc import Callable
@@ -118,12 +119,22 @@ def check_plan(specs: list[RunSpec]) -> list[RunSpec]:
             name, factory, kwargs, params = planned_strategy(spec)
             check_factory_takes(name, factory, kwargs, params, sc.timing.period_s)
             running.setdefault(id(sc), (sc, set()))[1].add(spec.strategy)
-            validated[key] = params
+            validated[key] = params if _travels(params) else None  # else the run validates them again
         params = validated[key]
         planned.append(spec if spec.params is not None or params is None else dataclasses.replace(spec, params=params))
     for sc, strategies in running.values():
         check_strategy_tables(sc, strategies)
     return planned
+
+
+def _travels(params: Any) -> bool:
+    """Whether ``params`` can go to a worker process with its run (pickled: a ``Params`` class
+    defined inside a function cannot)."""
+    try:
+        pickle.dumps(params)
+    except Exception:  # any failure to pickle: the run takes them from its scenario
+        return False
+    return True
 
 
 def _run_record(spec: RunSpec) -> dict:
