@@ -54,12 +54,18 @@ def _law_values(law, times: np.ndarray, desired: bool) -> np.ndarray:
     return np.array([law.stiffness(float(t)) for t in times.tolist()])
 
 
-def _shared(values: Sequence) -> list[tuple[object, np.ndarray]]:
-    """``[(value, worlds)]``: the worlds that share each distinct value (computed once a period)."""
+def _shared(values: Sequence, key=None) -> list[tuple[object, np.ndarray]]:
+    """``[(value, worlds)]``: the worlds whose values share a ``key`` (default: the value itself),
+    each group with its first value (what is computed once a period for them all)."""
     out: dict = {}
     for i, v in enumerate(values):
-        out.setdefault(v, []).append(i)
-    return [(v, np.array(idx, dtype=np.intp)) for v, idx in out.items()]
+        out.setdefault(v if key is None else key(v), (v, []))[1].append(i)
+    return [(v, np.array(idx, dtype=np.intp)) for v, idx in out.values()]
+
+
+def _stiffness_law(surface) -> tuple[float, float, float]:
+    """What ``surface.stiffness(t)`` depends on (two surfaces alike in it give the same ``k_e(t)``)."""
+    return surface.stiffness_n_per_m, surface.stiffness_amplitude_n_per_m, surface.stiffness_frequency_rad_s
 
 
 def _check_batch(specs: Sequence[RunSpec]) -> float:
@@ -186,7 +192,7 @@ class Lockstep:
     def _laws(self) -> None:
         """The worlds that share a force law and a surface (their ``f_d(t)``, ``k_e(t)`` computed once)."""
         self.desired = _shared([(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs])
-        self.stiffness = _shared([s.scenario.surface for s in self.specs])
+        self.stiffness = _shared([s.scenario.surface for s in self.specs], key=_stiffness_law)
 
     def restart(self, i: int, spec: RunSpec) -> None:
         """World ``i`` starts ``spec`` (the same plant kind and control period) at ``t = 0``."""

@@ -324,10 +324,16 @@ class Plant(ABC):
 
     def contact_feedforward(self) -> np.ndarray:
         """``J(q)^T n f_s`` (nv,) [N m or N]: the joint torques that balance the sensor's normal force
-        ``f_s`` [N] at the tip (``J`` the tip's translational Jacobian in the world frame, Pinocchio's model)."""
-        fid = self._tip_frame
-        jac = pin.computeFrameJacobian(self.pin_model, self.pin_data, self.data.qpos, fid, pin.LOCAL_WORLD_ALIGNED)
-        return jac[:3].T @ (self.normal * self.observed_force())
+        ``f_s`` [N] at the tip, at the world's joints (:meth:`feedforward_torque`)."""
+        return self.feedforward_torque(self.data.qpos, self.observed_force())
+
+    def feedforward_torque(self, q: np.ndarray, force_n: float) -> np.ndarray:
+        """``J(q)^T n f`` (nv,) [N m or N]: the joint torques that balance a normal force ``force_n``
+        [N] at the tip at the joints ``q`` (``J`` the tip's translational Jacobian in the world frame,
+        Pinocchio's model; ``n`` the controller's normal). The one form of the feed-forward: the single
+        run gives it its own joints and wrist reading, the batched engine each world's."""
+        jac = pin.computeFrameJacobian(self.pin_model, self.pin_data, q, self._tip_frame, pin.LOCAL_WORLD_ALIGNED)
+        return jac[:3].T @ (self.normal * force_n)
 
     # ----------------------------------------------------------------- views for the batched engine
 

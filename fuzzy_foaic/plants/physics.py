@@ -12,7 +12,7 @@ What the engine reads between the physics calls comes from *bound* arrays, ``(wo
 refreshed by every call: the sensor data (the wrist sensor, the accelerometer, the surface's
 contact force and the tip's velocity, :func:`~fuzzy_foaic.plants.surface.add_contact_sensors`),
 the sites' poses, the actuators' forces, the joints' state and the clocks. A world whose plant code
-reads its own ``MjData`` each period (a workpiece's geometry, the force feed-forward, a force-based
+reads its own ``MjData`` each period (a workpiece's geometry and its force feed-forward, a force-based
 normal estimate: :func:`needs_host_data`) gets the fields that code reads written into its
 ``MjData`` after each call (:data:`MIRRORED`: state, sensors, sites, actuator forces, the clock).
 
@@ -50,10 +50,10 @@ _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 def needs_host_data(p: Plant) -> bool:
-    """The world's own plant code reads its ``MjData`` each period (a workpiece's geometry, the
-    force feed-forward, a force-based normal estimate): it is written after each call."""
-    return bool(getattr(p, "workpiece", None) is not None or p.force_feedforward
-                or p.scenario.surface.normal_estimate != "nominal")  # fmt: skip
+    """The world's own plant code reads its ``MjData`` each period (a workpiece's geometry, its
+    force feed-forward, a force-based normal estimate): it is written after each call. (The
+    feed-forward on the flat wall reads the batch's joints and wrist reading.)"""
+    return bool(getattr(p, "workpiece", None) is not None or p.scenario.surface.normal_estimate != "nominal")
 
 
 class BatchPhysics:

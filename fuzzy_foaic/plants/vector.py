@@ -66,6 +66,7 @@ _ROW_SCALARS = {
     "friction_on": bool, "mu": float, "time_s": float, "x_c": float, "started": bool, "reset_flag": bool, "fn": float,
     "lambda2": float, "tolerance": float, "surface_x": float, "path_of": np.intp, "height": float,
     "path_count": np.intp, "joint_offset": float, "half_span": float, "solref_scales": float, "solref_damping": float,
+    "wrist": float,
 }  # fmt: skip
 """A :class:`VectorGroup`'s per-world numbers (one array entry per world)."""
 
@@ -146,10 +147,12 @@ class VectorGroup:
         self.half_span[j] = 0.5 * (p.substeps - 1) * p.model.opt.timestep
         self.solref_scales[j] = p.surface.solref_scale
         self.solref_damping[j] = -p.scenario.surface.damping_n_s_per_m * p.surface.solref_scale
-        self.keep_directions[j] = f is not None and (
-            bool(p.force_feedforward) or p.scenario.surface.normal_estimate != "nominal"
+        self.keep_directions[j] = f is not None and (  # what the plant's own wrist reading needs
+            (bool(p.force_feedforward) and self.curved) or p.scenario.surface.normal_estimate != "nominal"
         )
-        self.surface_of[j] = self._surfaces.setdefault((p.scenario.surface, p.surface.solref_scale), len(self._surfaces))
+        surf = p.scenario.surface  # worlds alike in k_e(t) and the solref scale share their solref[0]
+        law = (surf.stiffness_n_per_m, surf.stiffness_amplitude_n_per_m, surf.stiffness_frequency_rad_s, p.surface.solref_scale)
+        self.surface_of[j] = self._surfaces.setdefault(law, len(self._surfaces))
         self.stiffness[j] = p.scenario.surface.stiffness
         if self.arm:
             ik = p.ik
@@ -204,6 +207,7 @@ class VectorGroup:
             x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
         else:
             x_n = tip[:, 0] * nx + tip[:, 1] * ny + tip[:, 2] * nz - self.offset[rows]
+        self.wrist[rows] = pressing  # the feed-forward's force (command, at the same state)
         return self.fn[rows].copy(), x_n, pressing
 
     def command(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
@@ -226,9 +230,11 @@ class VectorGroup:
         if comp.any():
             tau = np.where(comp[:, None], tau + self.damping[rows] * qvel, tau)
         if ff.any():
-            for k, j in enumerate(rows):
-                if ff[k]:
-                    tau[k] += self.plants[j].contact_feedforward()
+            # J^T n f of the wrist reading observed this period; on a workpiece the normal has just
+            # moved (the target's), and the plant reads its force along it from its own data
+            for k in np.nonzero(ff)[0].tolist():
+                p = self.plants[listed[k]]
+                tau[k] += p.contact_feedforward() if self.curved else p.feedforward_torque(qpos[k], float(self.wrist[listed[k]]))
         return tau
 
     def _joint_reference(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:

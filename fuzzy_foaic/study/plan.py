@@ -44,15 +44,19 @@ class Row(NamedTuple):
 
 
 def built(rows: list[Row]) -> list[Row]:
-    """``rows`` with their scenarios: a drawn sample's built (and validated) once for its rows here."""
+    """``rows`` with their scenarios: a drawn sample's built once for its rows here, and validated
+    with the parameters of its rows' strategies (a batch of one strategy checks that one)."""
     scenarios: dict[int, Scenario] = {}
+    specs: dict[int, dict[str, None]] = {}
+    for r in rows:
+        specs.setdefault(r.sample, {})[r.spec] = None
     out = []
     for r in rows:
         if r.scenario is None:
             if r.draw is None:
                 raise ValueError(f"row {r.sample}/{r.strategy}: neither a scenario nor a drawn sample")
             if r.sample not in scenarios:
-                scenarios[r.sample] = r.draw.build()
+                scenarios[r.sample] = r.draw.build(tuple(specs[r.sample]))
             r = Row(r.sample, r.strategy, r.spec, scenarios[r.sample])
         out.append(r)
     return out
@@ -138,6 +142,16 @@ def make_plan(study: Study) -> Plan:
     return Plan(study, samples, names, specs, fingerprint)
 
 
+def by_strategy(rows: list[Row]) -> list[Row]:
+    """``rows`` with each strategy's together, in the order the strategies first appear (and the
+    samples' order within each): a lockstep batch then steps one strategy over many worlds, whose
+    law is one batched object over lanes (a batch's results do not depend on who shares it)."""
+    order: dict[str, int] = {}
+    for r in rows:
+        order.setdefault(r.strategy, len(order))
+    return sorted(rows, key=lambda r: order[r.strategy])
+
+
 def batches(
     rows: list[Row],
     workers: int,
@@ -147,7 +161,7 @@ def batches(
     backend: str = "mujoco",
 ) -> list[list[Row]]:
     """Consecutive rows in batches: about four batches per worker, at most ``max_size`` rows each
-    (the lockstep engine: up to 256, and at most :data:`BATCH_CELLS` worlds x periods, ``longest``
+    (the lockstep engine: each strategy's rows together, :func:`by_strategy`; up to 256, and at most :data:`BATCH_CELLS` worlds x periods, ``longest``
     the most control periods of a row, else read from the rows' scenarios; on a Warp device,
     ``backend`` not ``mujoco``, one batch per worker of up to :data:`DEVICE_WORLDS` worlds and
     :data:`DEVICE_CELLS` cells)."""
@@ -155,6 +169,7 @@ def batches(
         return []
     share = 4
     if engine == "batch":
+        rows = by_strategy(rows)
         if longest is None:
             longest = max(r.scenario.timing.steps for r in rows)
         max_size = max(1, min(256, BATCH_CELLS // (longest + 1)))

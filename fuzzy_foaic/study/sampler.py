@@ -190,8 +190,10 @@ class Draw:
     base: Base
     sample: Sample
 
-    def build(self) -> Scenario:
-        return build_scenario(self.base, self.sample)
+    def build(self, strategies: tuple[str, ...] | None = None) -> Scenario:
+        """The sample's scenario, validated with the parameters of ``strategies`` (default: every
+        strategy of the study)."""
+        return build_scenario(self.base, self.sample, strategies)
 
 
 def sample_values(study: Study) -> list[dict[str, Any]]:
@@ -199,16 +201,17 @@ def sample_values(study: Study) -> list[dict[str, Any]]:
     return [s.values for s in Samples(study)]
 
 
-def build_scenario(base: Base, sample: Sample) -> Scenario:
-    """Sample ``sample``'s scenario, validated with every strategy's parameters on it; a bad one is
-    one :class:`ScenarioError` line naming the sample and the field first, then its values."""
+def build_scenario(base: Base, sample: Sample, strategies: tuple[str, ...] | None = None) -> Scenario:
+    """Sample ``sample``'s scenario, validated with the parameters of ``strategies`` on it (default:
+    every strategy of the study); a bad one is one :class:`ScenarioError` line naming the sample and
+    the field first, then its values."""
     raw = copy_tables(base.raw)
     for key, value in sample.values.items():
         set_dotted(raw, key, value)
     raw.setdefault("scenario", {})["seed"] = sample.seed
     try:
         scenario = scenario_from_dict(raw, base.source)
-        for s in base.strategies:
+        for s in base.strategies if strategies is None else strategies:
             strategy_kwargs(s, scenario)
     except ScenarioError as exc:
         shown = ", ".join(f"{k} = {v!r}" for k, v in sample.values.items())
