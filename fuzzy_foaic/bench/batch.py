@@ -49,9 +49,10 @@ def _law_values(law, times: np.ndarray, desired: bool) -> np.ndarray:
     if times.min() == times.max():
         value = law[0].desired(first, law[1]) if desired else law.stiffness(first)
         return np.full(times.size, value)
+    distinct, where = np.unique(times, return_inverse=True)  # a few (worlds that stopped keep theirs)
     if desired:
-        return np.array([law[0].desired(float(t), law[1]) for t in times.tolist()])
-    return np.array([law.stiffness(float(t)) for t in times.tolist()])
+        return np.array([law[0].desired(t, law[1]) for t in distinct.tolist()])[where]
+    return np.array([law.stiffness(t) for t in distinct.tolist()])[where]
 
 
 def _shared(values: Sequence, key=None) -> list[tuple[object, np.ndarray]]:

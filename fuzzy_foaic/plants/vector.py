@@ -150,8 +150,8 @@ class VectorGroup:
         self.keep_directions[j] = f is not None and (  # what the plant's own wrist reading needs
             (bool(p.force_feedforward) and self.curved) or p.scenario.surface.normal_estimate != "nominal"
         )
-        surf = p.scenario.surface  # worlds alike in k_e(t) and the solref scale share their solref[0]
-        law = (surf.stiffness_n_per_m, surf.stiffness_amplitude_n_per_m, surf.stiffness_frequency_rad_s, p.surface.solref_scale)
+        surf = p.scenario.surface  # worlds alike in k_e(t) share its value
+        law = (surf.stiffness_n_per_m, surf.stiffness_amplitude_n_per_m, surf.stiffness_frequency_rad_s)
         self.surface_of[j] = self._surfaces.setdefault(law, len(self._surfaces))
         self.stiffness[j] = p.scenario.surface.stiffness
         if self.arm:
@@ -372,12 +372,13 @@ class VectorGroup:
         (:meth:`CompliantSurface.set`), computed once for the worlds that share surface and time."""
         cache: dict[tuple, float] = {}
         out = []
-        for j, t in zip(rows, midpoints):
+        scales = self.solref_scales[rows].tolist()
+        for j, t, scale in zip(rows, midpoints, scales):
             key = (self.surface_of[j], t)
-            value = cache.get(key)
-            if value is None:
-                value = cache[key] = -self.stiffness[j](t) * self.solref_scales[j]
-            out.append(value)
+            k_e = cache.get(key)
+            if k_e is None:
+                k_e = cache[key] = self.stiffness[j](t)
+            out.append(-k_e * scale)
         return out
 
     def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
