@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: test test-all bench record report view speed venv wheelhouse clean docs
+.PHONY: test test-all bench record report report-quick view speed venv wheelhouse clean docs
 
 # WHEELHOUSE=DIR: install from that folder of wheels (made by make wheelhouse) with no network (venv, docs)
 PIP_SOURCE := $(if $(WHEELHOUSE),--no-index --find-links $(abspath $(WHEELHOUSE)))
@@ -77,9 +77,14 @@ view: $(STAMP)
 speed: $(STAMP)
 	$(PY) benchmarks/run_all.py $(SPEED_ARGS)
 
-# The paper reproduction report: report/REPORT.md with its PNG figures
+# The paper reproduction report: report/REPORT.md with its PNG figures (the full size: both paper-choices
+# studies at base sample 256); report-quick: the same report with the studies at base samples 32 and 16
+# (README: "The reproduction report"). Both reuse the finished studies and tuning of the folder.
 report: $(STAMP)
 	$(VENV)/bin/fuzzy-foaic report --out report
+
+report-quick: $(STAMP)
+	$(VENV)/bin/fuzzy-foaic report --quick --out report
 
 clean:
 	rm -rf $(VENV) results recordings report build wheelhouse *.egg-info

@@ -6,7 +6,7 @@
                     [--run-timeout SECONDS]
     fuzzy-foaic bench [SCENARIO ...] [--strategy NAME ...] [--out DIR] [--jobs N] [--set KEY=VALUE ...]
                       [--rerun DIR|spawn] [--run-timeout SECONDS]
-    fuzzy-foaic report [--out DIR] [--reduced] [--jobs N] [--fresh] [--quiet]
+    fuzzy-foaic report [--out DIR] [--quick | --reduced] [--jobs N] [--fresh] [--quiet]
     fuzzy-foaic study FILE [--strategy NAME ...] [--executor local|ray] [--address ADDR] [--connect-timeout S]
                       [--jobs N] [--out DIR] [--resume]
     fuzzy-foaic tune --strategy NAME ... --train SET ... --test SET ... --budget N [--objective EXPR] [--seed S] [--out DIR]
@@ -49,6 +49,7 @@ from .bench.runner import (
     stop_on_signals,
 )
 from .control.registry import StrategyError, available, resolve
+from .report.sizes import add_size_options
 from .scenario import ScenarioError, load_scenario, parse_override
 from .viz.recording import (
     check_rrd_dir,
@@ -313,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p_report = sub.add_parser("report", help="write the paper reproduction report (report/REPORT.md and figures)")
     p_report.add_argument("--out", type=folder_option, default="report", metavar="DIR", help="output folder (default: report)")
-    p_report.add_argument("--reduced", action="store_true", help="short runs: a quick smoke test of the pipeline")
+    add_size_options(p_report)  # --quick | --reduced
     p_report.add_argument(
         "--jobs", type=jobs_option, default=default_jobs(), help=f"worker processes, 1 to {max_jobs()} (default: cores)"
     )
@@ -354,7 +355,7 @@ def _report(args: argparse.Namespace) -> int:
     with lock_output(out):
         try:
             progress = Progress(enabled=not args.quiet)
-            path = build_report(out, reduced=args.reduced, jobs=args.jobs, fresh=args.fresh, progress=progress)
+            path = build_report(out, size=args.size, jobs=args.jobs, fresh=args.fresh, progress=progress)
             progress.finish(path)
         except OSError as exc:
             name = exc.filename

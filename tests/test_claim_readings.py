@@ -1,25 +1,23 @@
 """The claims table's logic on small synthetic tables (no runs): the two overshoot readings, the
-counterfactual of a failing claim, FO-IC's steady-state lead, and when an ordering is undecided."""
+counterfactual of a failing claim, FO-IC's steady-state lead."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fuzzy_foaic.report.readings import (
+from fuzzy_foaic.report.claim_readings import (
     counterfactual,
     counterfactual_line,
-    decided,
     default_value,
     holds_at_defaults,
     outcomes_by_reading,
     reading_groups,
     steady_state_lead,
 )
-from fuzzy_foaic.report.uncertainty import CLAIMS, HEADLINE, sample_costs
+from fuzzy_foaic.report.comparative_claims import CLAIMS, HEADLINE, sample_costs
 from fuzzy_foaic.study import load_study
 
 STUDIES = Path(__file__).resolve().parent.parent / "scenarios" / "studies"
@@ -132,27 +130,17 @@ def test_fo_ic_s_lead_from_its_steady_state_error(study):
     assert "`plant.force_feedforward` = false: 100%" in text
 
 
-def test_an_ordering_is_undecided_where_the_half_width_reaches_a_tenth():
-    fmt = lambda k, i: f"{k} {i['ST']:.2f}"  # noqa: E731
-    clear = {"a": {"ST": 0.8, "ST_conf": 0.05}, "b": {"ST": 0.2, "ST_conf": 0.05}}
-    assert decided(clear, fmt) == "a 0.80"
-    wide = {"a": {"ST": 0.8, "ST_conf": 0.1}, "b": {"ST": 0.2, "ST_conf": 0.05}}
-    assert decided(wide, fmt) == "a 0.80; ordering undecided"
-    close = {"a": {"ST": 0.5, "ST_conf": 0.05}, "b": {"ST": 0.45, "ST_conf": 0.05}}
-    assert decided(close, fmt).endswith("ordering undecided")
-    assert decided({"a": {"ST": math.nan, "ST_conf": 0.0}}, fmt) == "n/a"
-
-
 def test_the_default_runs_overshoot_claims_give_both_readings_side_by_side(tmp_path):
     """Section 1's claims (the default runs): the verdict is the paper's reading's; the measured
     figure has the peak over the settled force and its own verdict beside it."""
     from fuzzy_foaic.report.comparisons import OVERSHOOT_CLAIMS_42, _overshoot_claim
     from fuzzy_foaic.report.document import Report
+    from fuzzy_foaic.report.sizes import SIZES
 
     ov = {"io-ic": 14.0, "io-aic": 90.0, "fuzzy-io-aic": 55.0, "fo-ic": 0.0, "fo-aic": 40.0, "fuzzy-fo-aic": 2.0}
     settled = {**ov, "fo-ic": 25.0, "io-ic": 40.0}
     res = {n: {"overshoot_pct": ov[n], "overshoot_settled_pct": settled[n]} for n in NAMES}
-    rep = Report(tmp_path, reduced=True)
+    rep = Report(tmp_path, SIZES["reduced"])
     text, judge, rule = next(c for c in OVERSHOOT_CLAIMS_42 if c[0] == "FO tools suppress vibration better than IO (lateral comparison)")
     _overshoot_claim(rep, "4.2 (constant)", text, judge, rule, res, NAMES)
     claim = rep.claims[0]

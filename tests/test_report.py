@@ -24,7 +24,7 @@ FIGURES = [
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    return out, build_report(out, reduced=True, jobs=2).read_text()
+    return out, build_report(out, size="reduced", jobs=2).read_text()
 
 
 def test_every_figure_is_written_and_linked(report):
@@ -87,6 +87,84 @@ def test_claims_under_uncertainty_give_a_fraction_with_an_interval_per_claim(rep
     assert "and the smallest peak over its settled force in" in section
 
 
+def _headline_numbers(out, study: str, reading: str) -> dict:
+    """The headline's numbers recomputed from the study's own table and summary in the report's folder."""
+    import json
+
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    from fuzzy_foaic.report.comparative_claims import HEADLINE, sample_costs
+    from fuzzy_foaic.study.sampler import independent_rows
+    from fuzzy_foaic.study.stats import wilson_interval
+
+    folder = out / f"study-{study}"
+    rows = pq.read_table(folder / "study.parquet").to_pylist()
+    summary = json.loads((folder / "summary.json").read_text())
+    names = summary["strategies"]
+    costs = sample_costs(rows, names, (reading,))
+    base = independent_rows("saltelli", len(costs), len(summary["varied"]))
+    held = [HEADLINE.holds({"overshoot_pct": costs[i][reading]}) for i in base]
+    first = summary["ranking"][reading]["first"]
+    instead = max((s for s in names if s != "fuzzy-fo-aic"), key=lambda s: first[s]["p"])
+    gaps = [costs[i][reading]["fuzzy-fo-aic"] - costs[i][reading][instead] for i in base]
+    gaps = [g for g in gaps if np.isfinite(g)]
+    return {"k": sum(held), "n": len(base), "ci": wilson_interval(sum(held), len(base)), "instead": instead,
+            "p": first[instead]["p"], "median": float(np.median(gaps)) if gaps else None}  # fmt: skip
+
+
+def test_the_report_opens_with_the_answer_from_its_studies_own_numbers(report):
+    """Right after the header: under each reading and on each plant, the headline's share with its
+    Wilson interval, who is first instead and by how much, and what decides it."""
+    out, text = report
+    assert text.index("## The answer") < text.index("## Claims of the paper, checked") < text.index("## 1.")
+    assert text.index("> **Reduced report**") < text.index("## The answer")
+    answer = text.split("## The answer", 1)[1].split("\n## ", 1)[0]
+    parts = answer.split("**Under the peak over the settled force** (`overshoot_settled_pct`):")
+    assert len(parts) == 2 and "**Under the peak over f_d (the paper's reading)** (`overshoot_pct`):" in parts[0]
+    for part, reading in zip(parts, ("overshoot_pct", "overshoot_settled_pct")):
+        lines = [ln for ln in part.splitlines() if ln.startswith("- On ")]
+        assert len(lines) == 2, part
+        for line, study, case in zip(lines, ("onedof-paper-choices", "puma560-paper-choices"), ("the 1-DOF case", "the PUMA 560")):
+            want = _headline_numbers(out, study, reading)
+            lo, hi = want["ci"]
+            assert line.startswith(f"- On {case}, the headline holds in {want['k'] / want['n']:.0%} [{lo:.0%}, {hi:.0%}] "
+                                   f"of its {want['n']} independent samples."), line  # fmt: skip
+            assert f"`{want['instead']}`" in line and f"{want['p']:.0%}" in line, line
+            if want["median"] is not None:
+                assert f"minus `{want['instead']}`'s: median {want['median']:+.1f} percentage points of" in line, line
+            assert "What decides it: " in line, line
+            decides = line.split("What decides it: ", 1)[1]
+            assert decides.startswith(("undecided", "no varied key", "not measured", "`")), line
+            if decides.startswith("undecided"):
+                assert re.search(r"would need base sample \d+ \(this one: 2\)|not decidable from this variance", decides), line
+
+
+def test_each_claim_row_names_a_decided_key_with_its_figure_or_says_undecided(report):
+    """A "decides" cell is a decided key linked to a figure that exists, or "undecided" with the base
+    sample (a power of two above this one) that would decide it, or why there is no index."""
+    out, text = report
+    section = text.split("## Claims under uncertainty", 1)[1].split("\n## ", 1)[0]
+    rows = [ln for ln in section.splitlines() if re.match(r"^\| (4\.[23]|headline) \|", ln)]
+    assert len(rows) == 10, rows  # 6 claims and the headline on the 1-DOF, 2 and the headline on the PUMA 560
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        outcome, metric = cells[7], cells[8].split(": ", 1)[1]
+        for cell in (outcome, metric):
+            if cell.startswith("undecided"):
+                need = re.search(r"would need base sample (\d+) \(this one: 2\)$", cell)
+                assert need or cell.endswith("not decidable from this variance (the top two indices are equal)"), cell
+                if need:
+                    assert int(need[1]) > 2 and int(need[1]) & (int(need[1]) - 1) == 0, cell
+            else:
+                assert cell.startswith(("n/a", "[`")), cell
+        link = re.fullmatch(r"\[`[^`]+` \(ST [\d.]+ \+- [\d.]+\)\]\((fig_claim_(onedof|puma560)_\d\.png)\)", outcome)
+        if outcome.startswith("["):
+            assert link and (out / link[1]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", outcome
+    for name in re.findall(r"\]\((fig_claim_[a-z0-9]+_\d\.png)\)", text):
+        assert (out / name).is_file(), name
+
+
 def test_the_equal_budget_section_ranks_every_builtin_before_and_after(report):
     _, text = report
     section = text.split("## Tuned with equal budget", 1)[1].split("\n## ", 1)[0]
@@ -104,7 +182,7 @@ def test_a_second_report_reuses_its_studies_and_tuning_and_says_so(report):
     import json
 
     from fuzzy_foaic.report.progress import Progress
-    from fuzzy_foaic.report.reuse import INPUTS_NAME, reusable
+    from fuzzy_foaic.report.stage_reuse import INPUTS_NAME, reusable
 
     out, text = report
     record = out / "study-onedof-paper-choices" / INPUTS_NAME
@@ -113,7 +191,7 @@ def test_a_second_report_reuses_its_studies_and_tuning_and_says_so(report):
     doc["code_sha256"] = "0" * 64  # as after an edit of the code
     record.write_text(json.dumps(doc))
     log = io.StringIO()
-    again = build_report(out, reduced=True, jobs=2, progress=Progress(stream=log)).read_text()
+    again = build_report(out, size="reduced", jobs=2, progress=Progress(stream=log)).read_text()
     assert again == text
     lines = log.getvalue().splitlines()
     stages = [ln for ln in lines if ln.startswith("report [")]

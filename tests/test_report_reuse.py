@@ -1,6 +1,7 @@
-"""The report's reuse of a finished study stage (``fuzzy_foaic.report.reuse``) on a tiny study:
+"""The report's reuse of a finished study stage (``fuzzy_foaic.report.stage_reuse``) on a tiny study:
 read back while its recorded inputs hold, recomputed after an edit of the code or with
-``fresh``, never taken from an interrupted stage; and the stage lines of the progress."""
+``fresh``, never taken from an interrupted stage; and the stage lines of the progress, with the
+stage's expected time (the runs' or a read-back's)."""
 
 import io
 import json
@@ -10,7 +11,8 @@ import pyarrow.parquet as pq
 
 from fuzzy_foaic.report.document import Report
 from fuzzy_foaic.report.progress import Progress
-from fuzzy_foaic.report.reuse import INPUTS_NAME, study_stage
+from fuzzy_foaic.report.sizes import READ_BACK, SIZES
+from fuzzy_foaic.report.stage_reuse import INPUTS_NAME, study_stage
 from fuzzy_foaic.study import load_study
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,8 +31,8 @@ def _tiny(tmp_path: Path) -> Path:
 
 def _stage(tmp_path: Path, out: Path, fresh: bool = False):
     log = io.StringIO()
-    rep = Report(tmp_path, reduced=True, fresh=fresh, progress=Progress(stages=1, stream=log))
-    plan, table = study_stage(rep, load_study(_tiny(tmp_path)), out, jobs=1)
+    rep = Report(tmp_path, SIZES["reduced"], fresh=fresh, progress=Progress(stages=1, stream=log))
+    plan, table = study_stage(rep, load_study(_tiny(tmp_path)), out, jobs=1, expected_s=lambda runs: 0.5 * runs)
     return plan, table, log.getvalue().strip()
 
 
@@ -39,12 +41,13 @@ def test_a_study_stage_is_reused_while_its_inputs_hold(tmp_path):
     out.mkdir()
     plan, first, line = _stage(tmp_path, out)
     assert plan.ran == 4 and first.num_rows == 4
-    assert line.startswith("report [1/1] study tiny: 4 runs ...") and "reused" not in line, line
+    assert line.startswith("report [1/1] study tiny: 4 runs, expected about 2 s ...") and "reused" not in line, line
     record = json.loads((out / INPUTS_NAME).read_text())
     assert record["kind"] == "study" and record["fingerprint"] == plan.fingerprint and len(record["code_sha256"]) == 64
 
     plan, again, line = _stage(tmp_path, out)  # unchanged: read back, nothing run
     assert plan.ran == 0 and again.equals(first) and line.endswith("(reused)"), line
+    assert line.startswith(f"report [1/1] study tiny: 4 runs, expected {READ_BACK} ..."), line
 
     record["code_sha256"] = "0" * 64  # as after an edit of the code
     (out / INPUTS_NAME).write_text(json.dumps(record))

@@ -437,7 +437,7 @@ def test_force_feedforward_off_by_default_and_validated():
 
 
 def test_claims_under_uncertainty_rules_by_hand():
-    from fuzzy_foaic.report.uncertainty import CLAIMS, HEADLINE, outcomes, sample_costs
+    from fuzzy_foaic.report.comparative_claims import CLAIMS, HEADLINE, outcomes, sample_costs
 
     names = ["io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"]
     # sample 0: the paper's picture; sample 1: fuzzy-fo-aic failed (no value: ranks last)
@@ -494,7 +494,7 @@ def test_morris_effects_of_a_linear_function_are_its_slopes():
 
 
 def test_puma_claims_rules_by_hand():
-    from fuzzy_foaic.report.uncertainty import PUMA_CLAIMS, PUMA_HEADLINE, outcomes, sample_costs
+    from fuzzy_foaic.report.comparative_claims import PUMA_CLAIMS, PUMA_HEADLINE, outcomes, sample_costs
 
     names = ["io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"]
     ov = [{"io-ic": 10.0, "io-aic": 34.0, "fuzzy-io-aic": 20.0, "fo-ic": 6.0, "fo-aic": 30.0, "fuzzy-fo-aic": 4.0},
@@ -522,7 +522,7 @@ def test_a_study_file_is_read_with_the_scenario_loaders_bounds(tmp_path):
 def test_a_failed_run_ranks_last_whatever_its_partial_metrics():
     """A run stopped early measured only what it reached: a plug-in that failed before touching
     the surface has an overshoot of 0 %, which must not make it the best at suppressing overshoot."""
-    from fuzzy_foaic.report.uncertainty import sample_costs
+    from fuzzy_foaic.report.comparative_claims import sample_costs
     from fuzzy_foaic.study.stats import as_costs, probability_first, ranked_value
 
     rows = [

@@ -12,7 +12,7 @@ and shows both sigma output maps and both IOA forms. Wall-clock figures are
 left out, so re-running gives the same report.
 
 Each section is a module of its own (:mod:`.comparisons`, :mod:`.alpha_sweep`, :mod:`.frequency`,
-:mod:`.ioa`, :mod:`.fuzzy`, :mod:`.tab2`, :mod:`.stability`, :mod:`.uncertainty`, :mod:`.tuning`,
+:mod:`.ioa_accuracy`, :mod:`.fuzzy`, :mod:`.parameter_trends`, :mod:`.stability`, :mod:`.uncertainty`, :mod:`.tuning`,
 :mod:`.claims`, :mod:`.provenance`, :mod:`.approach`) adding to one :class:`~.document.Report`; this module plans
 the runs (:mod:`.runs`), calls the sections and writes the file. The section modules never import it.
 """
@@ -26,6 +26,7 @@ from ..bench.results import write_atomic
 from ..control.strategies import BUILTINS
 from ..scenario import Scenario, load_scenario, with_override
 from .alpha_sweep import alpha_section
+from .answer import answer_section
 from .approach import approach_runs, approach_section
 from .claims import claims_table
 from .comparisons import IO_COLORS as IO_COLORS
@@ -35,7 +36,8 @@ from .document import Claim as Claim
 from .document import Report
 from .frequency import bode_section, fig6_section
 from .fuzzy import fuzzy_section
-from .ioa import ioa_section
+from .ioa_accuracy import ioa_section
+from .parameter_trends import tab2_section
 from .plotting import COINCIDE_N as COINCIDE_N
 from .plotting import OVERLAP_FRACTION as OVERLAP_FRACTION
 from .plotting import OVERLAP_SHARE as OVERLAP_SHARE
@@ -44,15 +46,15 @@ from .plotting import overlapping as overlapping
 from .progress import Progress
 from .provenance import provenance
 from .runs import ALPHAS, BETA_SWEEP, KP_SWEEP, PROFILES, SIGMA_SWEEP, Runs
+from .sizes import COSTS, SHORT_RUNS, ReportSize, about, size_named, size_note, stage_s, total_s
 from .stability import BOUND_GRID as BOUND_GRID
 from .stability import bound_section
-from .tab2 import tab2_section
 
 
-def _scenario(name: str, reduced: bool, overrides: dict | None = None) -> Scenario:
+def _scenario(name: str, short_runs: bool, overrides: dict | None = None) -> Scenario:
     extra = dict(overrides or {})
-    if reduced:
-        extra.update({"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5})
+    if short_runs:
+        extra.update(SHORT_RUNS)
     return load_scenario(scenarios_dir() / f"{name}.toml", extra)
 
 
@@ -62,18 +64,57 @@ def _variant(sc: Scenario, **keys) -> Scenario:
     return sc
 
 
-def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2, fresh: bool = False,
+def build_report(out_dir: Path, size: str | ReportSize = "full", jobs: int = 2, fresh: bool = False,
                  progress: Progress | None = None) -> Path:
     """Run everything, write the figures and ``REPORT.md`` into ``out_dir``; return its path.
-    Studies and tuning already in ``out_dir`` with the same inputs are reused unless ``fresh``
-    (:mod:`.reuse`); ``progress`` shows the stages (default: silent)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    rep = Report(out_dir, reduced, fresh, progress or Progress(enabled=False))
-    runs = Runs()
-    names = [b.name for b in BUILTINS]
+    ``size``: ``full``, ``quick`` or ``reduced`` (:mod:`.sizes`). Studies and tuning already in
+    ``out_dir`` with the same inputs are reused unless ``fresh`` (:mod:`.stage_reuse`);
+    ``progress`` shows the stages and their expected times (default: silent)."""
+    from .tuning import tuning_section  # every built-in tuned with the same budget, judged on held-out scenarios
+    from .uncertainty import study_runs, uncertainty_section  # the comparative claims over the paper-choices studies
 
-    onedof = {p: _scenario(f"onedof-{p}", reduced) for p in PROFILES}
-    puma = {p: _scenario(f"puma560-{p}", reduced) for p in PROFILES}
+    size = size if isinstance(size, ReportSize) else size_named(size)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rep = Report(out_dir, size, fresh, progress or Progress(enabled=False))
+    costs = COSTS[size.short_runs]
+    rep.progress.announce(
+        f"report: {size.name} size ({size.command}; base samples {size.onedof_samples} and {size.puma_samples}), "
+        f"expected {about(total_s(costs, study_runs(size), jobs))} in all with --jobs {jobs}, less where stages are reused"
+    )
+    runs, onedof, puma = _plan_runs(size.short_runs)
+    with rep.progress.stage("runs of the figures and sweeps", len(runs.specs), expected=about(stage_s(costs.runs_s, jobs))) as stage:
+        runs.execute(jobs, lambda _: stage.advance())
+
+    base = onedof["constant"]
+    rep.text(_header(size))
+    with rep.progress.stage("figures and tables of the runs", expected=about(costs.figures_s)):
+        comparisons_section(rep, runs, onedof, puma, NAMES)
+        alpha_section(rep, runs, onedof)
+        bode_section(rep, base)
+        ioa_section(rep, runs, onedof)
+        fig6_section(rep, base)
+        fuzzy_section(rep, runs, onedof)
+        tab2_section(rep, runs, base)
+        approach_section(rep, runs, base)
+    with rep.progress.stage("stability boundary of sigma", expected=about(costs.stability_s)):
+        bound_section(rep, base, size.short_runs)
+    rep.opening.append(answer_section(uncertainty_section(rep, jobs)))  # computed here, placed first
+    tuning_section(rep, size.short_runs, jobs)
+    with rep.progress.stage("REPORT.md", expected=about(1.0)):
+        _write(rep, onedof, puma)
+    return out_dir / "REPORT.md"
+
+
+NAMES = [b.name for b in BUILTINS]
+
+
+def _plan_runs(short_runs: bool) -> tuple[Runs, dict[str, Scenario], dict[str, Scenario]]:
+    """Every run of the figures and sweeps (not yet run), and the 1-DOF and PUMA 560 base scenarios
+    by force profile."""
+    runs = Runs()
+    names = NAMES
+    onedof = {p: _scenario(f"onedof-{p}", short_runs) for p in PROFILES}
+    puma = {p: _scenario(f"puma560-{p}", short_runs) for p in PROFILES}
     for p in PROFILES:
         for n in names:
             runs.add(("onedof", p, n), n, onedof[p])
@@ -100,39 +141,11 @@ def build_report(out_dir: Path, reduced: bool = False, jobs: int = 2, fresh: boo
     for b in BETA_SWEEP:
         runs.add(("beta", b), "fuzzy-fo-aic", _variant(base, strategy__fractional__alpha=1.0 + b), f"beta={b:g}")
     approach_runs(runs, base)
-    with rep.progress.stage("runs of the figures and sweeps", len(runs.specs)) as stage:
-        runs.execute(jobs, lambda _: stage.advance())
-
-    rep.text(_header(reduced))
-    with rep.progress.stage("figures and tables of the runs"):
-        comparisons_section(rep, runs, onedof, puma, names)
-        alpha_section(rep, runs, onedof)
-        bode_section(rep, base)
-        ioa_section(rep, runs, onedof)
-        fig6_section(rep, base)
-        fuzzy_section(rep, runs, onedof)
-        tab2_section(rep, runs, base)
-        approach_section(rep, runs, base)
-    with rep.progress.stage("stability boundary of sigma"):
-        bound_section(rep, base, reduced)
-    from .uncertainty import uncertainty_section  # the comparative claims over the paper-choices study
-
-    uncertainty_section(rep, reduced, jobs)
-    from .tuning import tuning_section  # every built-in tuned with the same budget, judged on held-out scenarios
-
-    tuning_section(rep, reduced, jobs)
-    with rep.progress.stage("REPORT.md"):
-        _write(rep, onedof, puma)
-    return out_dir / "REPORT.md"
+    return runs, onedof, puma
 
 
-def _header(reduced: bool) -> str:
-    note = (
-        "\n> **Reduced report** (short runs: 1.5 s, contact stage 0.5 s): a smoke test of the pipeline; "
-        "its numbers are not the paper's conditions.\n"
-        if reduced
-        else ""
-    )
+def _header(size: ReportSize) -> str:
+    note = f"\n> {size_note(size)}\n" if size_note(size) else ""
     return (
         "# Reproduction report: Fuzzy-FO-AIC\n\n"
         "Paper: *Design of a fuzzy fractional order adaptive impedance controller with integer order "
@@ -150,7 +163,7 @@ def _header(reduced: bool) -> str:
 
 def _write(rep: Report, onedof, puma) -> None:
     claims_md = claims_table(rep)
-    body = [rep.sections[0], claims_md, *rep.sections[1:], provenance(onedof, puma)]
+    body = [rep.sections[0], *rep.opening, claims_md, *rep.sections[1:], provenance(onedof, puma)]
     write_atomic(rep.out_dir / "REPORT.md", "\n".join(body))
 
 

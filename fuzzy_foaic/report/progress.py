@@ -2,9 +2,12 @@
 
 The report runs for minutes (see the README for the measured time), in a fixed list of stages
 (the runs of the figures and sweeps, the stability boundary, each study, the tuning). Where
-stderr is not a terminal (a log, CI), each stage is one line, finished when the stage is::
+stderr is not a terminal (a log, CI), each stage is one line, started with what the stage is
+expected to take (:func:`~.sizes.expected_s`, from the measured costs of :data:`~.sizes.COSTS`)
+and finished when the stage is::
 
-    report [4/7] study onedof-paper-choices: 3072 runs ... 157 s (reused)
+    report [4/7] study onedof-paper-choices: 24576 runs, expected about 9 min ... 530 s
+    report [5/7] study puma560-paper-choices: 23040 runs, expected a few seconds (finished before: read back) ... 3 s (reused)
 
 In a terminal, each stage is a tqdm bar over its runs (or rows, or trials). The stream carries
 progress only: the report itself (``REPORT.md``) holds no wall-clock figure.
@@ -38,19 +41,27 @@ class Progress:
         return bool(isatty and isatty())
 
     @contextmanager
-    def stage(self, label: str, units: int | None = None, unit: str = "run") -> Iterator[Stage]:
-        """One stage: ``units`` items of ``unit`` (None: no count). Yields the :class:`Stage`,
-        whose ``advance(n)`` moves the bar and whose ``note`` ends the stage's line."""
+    def stage(self, label: str, units: int | None = None, unit: str = "run", expected: str | None = None) -> Iterator[Stage]:
+        """One stage: ``units`` items of ``unit`` (None: no count), ``expected`` its expected time in
+        words (``about 9 min``; None: not said). Yields the :class:`Stage`, whose ``advance(n)``
+        moves the bar and whose ``note`` ends the stage's line."""
         self.done += 1
         head = f"report [{self.done}/{self.stages}] {label}"
         if units is not None:
             head += f": {units} {unit}{'' if units == 1 else 's'}"
+        if expected is not None:
+            head += f"{',' if units is not None else ':'} expected {expected}"
         st = Stage(head, units, unit, self)
         st.open()
         try:
             yield st
         finally:
             st.close()
+
+    def announce(self, line: str) -> None:
+        """A line of its own before the stages (the report's size and its expected time in all)."""
+        if self.enabled:
+            print(line, file=self.stream, flush=True)
 
     def finish(self, path) -> None:
         """The closing line: where the report is and how long it took."""

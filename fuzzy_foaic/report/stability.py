@@ -22,8 +22,15 @@ from .plotting import pyplot
 BOUND_GRID = [(beta, gamma, t) for t in (0.001, 0.004) for beta in (0.3, 0.5, 0.7, 0.9) for gamma in (1.0, 2.0, 4.0)]
 
 
+CASES = [("io-aic", None, 1.0, t) for t in (0.001, 0.004)] + [("eq. 9", be, g, t) for be, g, t in BOUND_GRID] + [
+    ("eq. 9*", 0.5, 8.0, 0.004), ("eq. 9*", 0.7, 8.0, 0.004),
+]  # fmt: skip
+"""The cases of the table: the IO-AIC law at both periods, eq. 9 on :data:`BOUND_GRID`, and, outside
+the grid (``eq. 9*``), gamma beta (1 - beta) > 1, where eq. 38 goes past the boundary."""
+
+
 def bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
-    plt = pyplot()
+    """Section 7: eq. 38 against the true boundary on every case, its figure and its claims."""
     m, b = base.strategy.impedance.mass, base.strategy.impedance.damping
     k_e = base.surface.stiffness_n_per_m
     sim_s = 8.0 if reduced else 20.0
@@ -35,15 +42,33 @@ def bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
         f"(`fuzzy_foaic/stability.py`); each is confirmed by simulating the implemented strategy for {sim_s:g} s at "
         "0.97 and 1.03 times it (the force error must decay below and grow above).\n"
     )
+    lines, ratios, confirmed = _bound_table(m, b, k_e, sim_s)
+    rep.text("\n".join(lines) + "\n\n`eq. 9*`: outside the issue's grid, added to show eq. 38 where gamma beta (1 - beta) > 1.\n")
+    rep.figure(_ratio_figure(ratios), "fig_sigma_bound.png", "eq. 38 against the true sigma boundary")
+    unsafe = _bound_claims(rep, m, b, k_e, ratios, confirmed)
+    if unsafe:
+        rep.text(
+            "**Where eq. 38 is wrong.** Redoing eq. (33)-(37) while keeping the factor gamma beta (1 - beta) on the "
+            "sigma term (the paper drops it between eq. 33 and eq. 34) gives b T / ((1 - beta) m + b T), which is the "
+            "exact boundary of the sampled loop here. Eq. 38 is that value times gamma beta (1 - beta): too "
+            "conservative when gamma beta (1 - beta) < 1 and unsafe (admitting unstable sigma) when it exceeds 1: "
+            + "; ".join(f"beta {be:g}, gamma {g:g}, T {t * 1e3:g} ms: {r:.2f} x" for be, g, t, r in unsafe)
+            + ".\n"
+        )
+    else:
+        rep.text(
+            "Redoing eq. (33)-(37) while keeping the factor gamma beta (1 - beta) on the sigma term gives "
+            "b T / ((1 - beta) m + b T): eq. 38 is that value times gamma beta (1 - beta).\n"
+        )
+
+
+def _bound_table(m: float, b: float, k_e: float, sim_s: float) -> tuple[list[str], list[tuple], int]:
+    """The table's lines over :data:`CASES`, each case's ``(kind, beta, gamma, T, eq. 38 / true)`` and
+    how many cases the simulation confirms."""
     lines = ["| law | beta | gamma | T [ms] | eq. 38 | true boundary | eq. 38 / true | b T/((1-beta) m + b T) | simulation |", "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     ratios = []
-    unsafe = []
     confirmed = 0
-    total = 0
-    cases = [("io-aic", None, 1.0, t) for t in (0.001, 0.004)] + [("eq. 9", be, g, t) for be, g, t in BOUND_GRID]
-    # outside the grid: gamma beta (1 - beta) > 1, where eq. 38 goes past the boundary
-    cases += [("eq. 9*", 0.5, 8.0, 0.004), ("eq. 9*", 0.7, 8.0, 0.004)]
-    for kind, beta, gamma, t in cases:
+    for kind, beta, gamma, t in CASES:
         if kind == "io-aic":  # the IO-AIC law and its bound
             law = SampledLaw.io_aic(m, b, t, k_e)
             paper = sigma_bound_io(m, b, t)
@@ -54,17 +79,18 @@ def bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
             rederived = sigma_bound_eq38_rederived(m, b, t, beta)
         true = law.sigma_boundary()
         ok = _confirm(kind, m, b, beta, gamma, t, k_e, true, sim_s)
-        total += 1
         confirmed += ok
         ratio = paper / true
         ratios.append((kind, beta, gamma, t, ratio))
-        if ratio > 1.0 + 1e-6 and kind == "eq. 9":
-            unsafe.append((beta, gamma, t, ratio))
         lines.append(
             f"| {kind} | {format_value(beta, 3)} | {gamma:g} | {t * 1e3:g} | {paper:.4g} | {true:.4g} | {ratio:.3f} | {rederived:.4g} | "
             f"{'confirmed' if ok else 'NOT confirmed'} |"
         )
-    rep.text("\n".join(lines) + "\n\n`eq. 9*`: outside the issue's grid, added to show eq. 38 where gamma beta (1 - beta) > 1.\n")
+    return lines, ratios, confirmed
+
+
+def _ratio_figure(ratios: list[tuple]):
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 4))
     labels = [("IO" if k == "io-aic" else f"b{be:g} g{g:g}") + f" T{t * 1e3:g}" for k, be, g, t, _ in ratios]
     ax.bar(range(len(ratios)), [r[-1] for r in ratios], color=["tab:red" if r[-1] > 1.0 + 1e-6 else "tab:blue" for r in ratios])
@@ -73,9 +99,15 @@ def bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
     ax.set_xticklabels(labels, rotation=90, fontsize=7)
     ax.set_ylabel("eq. 38 / true boundary")
     fig.suptitle("sigma bound: eq. 38 relative to the true stability boundary (above 1: eq. 38 admits unstable sigma)")
-    rep.figure(fig, "fig_sigma_bound.png", "eq. 38 against the true sigma boundary")
+    return fig
+
+
+def _bound_claims(rep: Report, m: float, b: float, k_e: float, ratios: list[tuple], confirmed: int) -> list[tuple]:
+    """The section's four claims; returns the cases where eq. 38 admits an unstable sigma
+    (``(beta, gamma, T, ratio)``, on the grid and beyond it)."""
     eq38 = [r for r in ratios if r[0] == "eq. 9"]
     beyond = [r for r in ratios if r[0] == "eq. 9*"]
+    unsafe = [(be, g, t, r) for kind, be, g, t, r in eq38 if r > 1.0 + 1e-6]
     lo, hi = min(r[-1] for r in eq38), max(r[-1] for r in eq38)
     rep.claim(
         "3.3.3 eq. 38",
@@ -112,25 +144,11 @@ def bound_section(rep: Report, base: Scenario, reduced: bool) -> None:
     rep.claim(
         "3.3.3",
         "the boundaries are confirmed by simulation of the implemented strategies",
-        f"{confirmed} of {total} cases decay at 0.97 and grow at 1.03 times the boundary",
-        "holds" if confirmed == total else "partly",
+        f"{confirmed} of {len(ratios)} cases decay at 0.97 and grow at 1.03 times the boundary",
+        "holds" if confirmed == len(ratios) else "partly",
         "holds if every case is confirmed",
     )
-    unsafe += [(be, g, t, r) for _, be, g, t, r in beyond if r > 1.0 + 1e-6]
-    if unsafe:
-        rep.text(
-            "**Where eq. 38 is wrong.** Redoing eq. (33)-(37) while keeping the factor gamma beta (1 - beta) on the "
-            "sigma term (the paper drops it between eq. 33 and eq. 34) gives b T / ((1 - beta) m + b T), which is the "
-            "exact boundary of the sampled loop here. Eq. 38 is that value times gamma beta (1 - beta): too "
-            "conservative when gamma beta (1 - beta) < 1 and unsafe (admitting unstable sigma) when it exceeds 1: "
-            + "; ".join(f"beta {be:g}, gamma {g:g}, T {t * 1e3:g} ms: {r:.2f} x" for be, g, t, r in unsafe)
-            + ".\n"
-        )
-    else:
-        rep.text(
-            "Redoing eq. (33)-(37) while keeping the factor gamma beta (1 - beta) on the sigma term gives "
-            "b T / ((1 - beta) m + b T): eq. 38 is that value times gamma beta (1 - beta).\n"
-        )
+    return unsafe + [(be, g, t, r) for _, be, g, t, r in beyond if r > 1.0 + 1e-6]
 
 
 def _confirm(kind, m, b, beta, gamma, t, k_e, boundary, sim_s) -> bool:

@@ -5,7 +5,7 @@ reduced Optuna budget on ``scenarios/tuning/train`` and judged against its defau
 ``make report`` uses :data:`REPORT_BUDGET` trials per strategy (a few minutes on 2 cores); the
 full budget is a command of its own (``fuzzy-foaic tune ... --budget 200``, on Ray for a cluster).
 The tuning's own files (``tuning.json``, ``comparison.md``, the fragments and figures) are kept
-in ``<report>/tuning/``. A folder whose recorded inputs (:mod:`.reuse`) equal today's is read back;
+in ``<report>/tuning/``. A folder whose recorded inputs (:mod:`.stage_reuse`) equal today's is read back;
 otherwise it is emptied first and the tuning runs again, so the section never mixes in stale trials.
 """
 
@@ -19,7 +19,8 @@ from ..control.strategies import BUILTINS
 from ..tune.objective import DEFAULT_OBJECTIVE, PENALTY, parse_objective
 from ..tune.pipeline import run_tuning
 from ..tune.tuner import RESULTS_NAME, Settings
-from .reuse import inputs_record, remember, reusable
+from .sizes import COSTS, READ_BACK, SHORT_RUNS, about, stage_s
+from .stage_reuse import inputs_record, remember, reusable
 
 TUNING_FIGURES = ("convergence.png", "test_paired.png")
 
@@ -35,7 +36,7 @@ FULL_BUDGET = 200
 def tuning_section(rep, reduced: bool, jobs: int) -> None:
     """Tune the six built-ins with an equal budget and add the section to ``rep``."""
     budget = REDUCED_BUDGET if reduced else REPORT_BUDGET
-    overrides = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5} if reduced else None
+    overrides = SHORT_RUNS if reduced else None
     out = Path(rep.out_dir) / "tuning"
     names = [b.name for b in BUILTINS]
     settings = Settings(parse_objective(DEFAULT_OBJECTIVE), budget, seed=0, batch_size=4,
@@ -45,8 +46,10 @@ def tuning_section(rep, reduced: bool, jobs: int) -> None:
         settings={"objective": DEFAULT_OBJECTIVE, "budget": budget, "seed": settings.seed,
                   "batch_size": settings.batch_size, "startup_trials": settings.startup_trials},
     )  # fmt: skip
-    with rep.progress.stage("tuning of the six built-ins", budget * len(names), "trial") as stage:
-        if reusable(out, inputs, rep.fresh, needs=(RESULTS_NAME, *TUNING_FIGURES)):
+    reuse = reusable(out, inputs, rep.fresh, needs=(RESULTS_NAME, *TUNING_FIGURES))
+    expected = READ_BACK if reuse else about(stage_s(COSTS[reduced].tuning_s, jobs))
+    with rep.progress.stage("tuning of the six built-ins", budget * len(names), "trial", expected=expected) as stage:
+        if reuse:
             doc = json.loads((out / RESULTS_NAME).read_text(encoding="utf-8"))
             stage.note = "reused"
         else:

@@ -19,10 +19,12 @@ stage is never taken for a finished one. A reused study is read back through the
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..bench.results import write_atomic
+from .sizes import READ_BACK, about
 
 INPUTS_NAME = "report-inputs.json"
 
@@ -53,15 +55,18 @@ def remember(folder: Path, inputs: dict) -> None:
     write_atomic(folder / INPUTS_NAME, json.dumps(inputs, indent=2, sort_keys=True) + "\n")
 
 
-def study_stage(rep, study, out: Path, jobs: int):
+def study_stage(rep, study, out: Path, jobs: int, expected_s: Callable[[int], float] | None = None):
     """Run ``study`` into ``out`` as one stage of the report, or read it back where its record
-    matches; returns the study's ``(plan, table)`` either way."""
+    matches; returns the study's ``(plan, table)`` either way. ``expected_s(runs)``: the seconds
+    its runs are expected to take, said on the stage's line (:mod:`.sizes`)."""
     from ..study.execute import TABLE_NAME, make_plan, run_study
 
     plan = make_plan(study)
     inputs = inputs_record(rep, "study", fingerprint=plan.fingerprint)
-    with rep.progress.stage(f"study {study.name}", len(plan.samples) * len(plan.strategies)) as stage:
-        reuse = reusable(out, inputs, rep.fresh, needs=(TABLE_NAME,))
+    runs = len(plan.samples) * len(plan.strategies)
+    reuse = reusable(out, inputs, rep.fresh, needs=(TABLE_NAME,))
+    expected = READ_BACK if reuse else (about(expected_s(runs)) if expected_s else None)
+    with rep.progress.stage(f"study {study.name}", runs, expected=expected) as stage:
         if not reuse:
             forget(out)
         plan, table = run_study(study, out, jobs=jobs, resume=reuse, on_rows=stage.callback())

@@ -13,12 +13,15 @@ A claim that fails at the defaults (the study's base scenario, every strategy ru
 gets a counterfactual from the study's samples: the smallest change of the paper's open choices
 (one varied key moved to a reading away from its default, else two) under which it holds in at
 least half of the samples, with the fraction, its Wilson interval and the sample count.
+
+The headline's hold fraction within each reading (:func:`readings`) and the pair of readings under
+which it holds most often (:func:`best_pair`) come from the same groups of samples.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -187,18 +190,47 @@ def steady_state_lead(study, values: Sequence[dict], costs: list[dict], who: str
     return text + f" It happens most often with {top}.\n"
 
 
-def decided(indices: dict | None, key_text: Callable[[str, dict], str]) -> str:
-    """The key with the largest total index and whether the ordering is decided: ``key_text`` of it,
-    and "ordering undecided" where its bootstrap half-width is 0.1 or more (or the runner-up's
-    interval overlaps it)."""
-    finite = {k: v for k, v in (indices or {}).items() if math.isfinite(v["ST"])}
-    if not finite:
-        return "n/a"
-    order = sorted(finite, key=lambda k: -finite[k]["ST"])
-    top = finite[order[0]]
-    text = key_text(order[0], top)
-    conf = top["ST_conf"]
-    overlap = len(order) > 1 and finite[order[1]]["ST"] + finite[order[1]]["ST_conf"] >= top["ST"] - conf
-    if not math.isfinite(conf) or conf >= 0.1 or overlap:
-        text += "; ordering undecided"
-    return text
+def readings(study, samples_values: list[dict], held: np.ndarray) -> list[tuple[str, str, float, tuple, int]]:
+    """The claim's hold fraction in each "reading": each choice of a choice key, and the lower and
+    upper half of a numeric key's range. Rows ``(key, reading, fraction, Wilson interval, n)``."""
+    out = []
+    for d in study.vary:
+        vals = [v[d.key] for v in samples_values]
+        if d.kind == "choice":
+            groups = [(f"= {toml_repr(opt)}", [x == opt for x in vals]) for opt in d.args]
+        else:
+            mid = d.value(0.5)
+            groups = [(f"<= {mid:.4g} (lower half)", [x <= mid for x in vals]), (f"> {mid:.4g} (upper half)", [x > mid for x in vals])]
+        for label, mask in groups:
+            m = np.array(mask, dtype=bool)
+            n = int(m.sum())
+            k = float(held[m].sum()) if n else 0.0
+            out.append((d.key, label, k / n if n else math.nan, wilson_interval(k, n), n))
+    return out
+
+
+def best_pair(study, samples_values: list[dict], held: np.ndarray, min_samples: int = 8):
+    """The two readings of two different keys under which the claim holds most often (at least
+    ``min_samples`` samples): ``(key1, reading1, key2, reading2, fraction, Wilson interval, n)``."""
+    groups = []
+    for d in study.vary:
+        vals = [v[d.key] for v in samples_values]
+        if d.kind == "choice":
+            groups += [(d.key, f"= {toml_repr(o)}", np.array([x == o for x in vals])) for o in d.args]
+        else:
+            mid = d.value(0.5)
+            groups += [(d.key, f"<= {mid:.4g}", np.array([x <= mid for x in vals])),
+                       (d.key, f"> {mid:.4g}", np.array([x > mid for x in vals]))]  # fmt: skip
+    best = None
+    for i, (k1, l1, m1) in enumerate(groups):
+        for k2, l2, m2 in groups[i + 1 :]:
+            if k1 == k2:
+                continue
+            m = m1 & m2
+            cnt = int(m.sum())
+            if cnt < min_samples:
+                continue
+            frac = float(held[m].mean())
+            if best is None or frac > best[4]:
+                best = (k1, l1, k2, l2, frac, wilson_interval(float(held[m].sum()), cnt), cnt)
+    return best
