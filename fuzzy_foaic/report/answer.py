@@ -135,14 +135,15 @@ def _decides(a: ReadingAnswer) -> str:
             state = "none" if a.design_holds == 0.0 else "all"
             return f"What decides it: no varied key moves it (it holds in {state} of the design's samples)."
         return (
-            "What decides it: not measured (the outcome is the same in every independent sample, the A and B "
-            "rows the Sobol indices divide by); a larger base sample would vary it."
+            "What decides it: not measured: the outcome is the same in every independent sample (the A and B "
+            "rows), so its Sobol indices are undefined; a larger base sample may vary it."
         )
     d = a.decision
     if not d.decided:
+        remedy = "not decidable from this variance" if d.needed is None else d.remedy()
         return (
             f"What decides it: undecided: `{d.key}` has the largest total Sobol index of the outcome "
-            f"(ST {d.st:.2f} +- {d.half_width:.2f}), but {d.why()}; {d.remedy()}."
+            f"(ST {d.st:.2f} +- {d.half_width:.2f}), but {d.why()}: {remedy}."
         )
     text = f"What decides it: `{d.key}` (total Sobol index of the outcome ST {d.st:.2f} +- {d.half_width:.2f})"
     if len(a.key_readings) >= 2:

@@ -1,6 +1,7 @@
 """Assembles the paper reproduction report: runs every section in order and writes ``REPORT.md``.
 
-``make report`` -> ``report/REPORT.md`` and PNG figures.
+``make report`` -> ``report/REPORT.md`` and PNG figures; ``make report-quick`` and
+``fuzzy-foaic report --reduced`` the same at smaller sizes (:mod:`.sizes`).
 
 Everything comes from this project's own runs, with the parameters of the
 scenario files in ``scenarios/`` (the same for every claim; sweeps vary one key
@@ -15,6 +16,8 @@ Each section is a module of its own (:mod:`.comparisons`, :mod:`.alpha_sweep`, :
 :mod:`.ioa_accuracy`, :mod:`.fuzzy`, :mod:`.parameter_trends`, :mod:`.stability`, :mod:`.uncertainty`, :mod:`.tuning`,
 :mod:`.claims`, :mod:`.provenance`, :mod:`.approach`) adding to one :class:`~.document.Report`; this module plans
 the runs (:mod:`.runs`), calls the sections and writes the file. The section modules never import it.
+The report opens with "The answer" (:mod:`.answer`), computed from the studies of
+:mod:`.uncertainty`, which run later: it is placed right after the header when the file is written.
 """
 
 from __future__ import annotations

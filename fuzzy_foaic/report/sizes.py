@@ -120,14 +120,16 @@ class StageCosts:
 
 
 COSTS = {
-    False: StageCosts(onedof_run_s=0.042, puma_run_s=0.10, runs_s=18.0, figures_s=4.0, stability_s=3.0, tuning_s=62.0),
+    False: StageCosts(onedof_run_s=0.042, puma_run_s=0.10, runs_s=12.0, figures_s=9.0, stability_s=4.0, tuning_s=62.0),
     True: StageCosts(onedof_run_s=0.06, puma_run_s=0.10, runs_s=3.0, figures_s=7.0, stability_s=3.0, tuning_s=13.0),
 }
-"""Measured costs by ``short_runs``. The runs of the paper's length: a whole ``make report`` on an
-idle 2-core machine with the batched engine (``--jobs 2``): the 1-DOF study 0.042 s and the PUMA 560
-study 0.10 s a run per worker process; the runs, figures and stability boundary 25 s together; the
-tuning 62 s. The short runs: a whole ``fuzzy-foaic report --reduced`` (47 s, ``--jobs 2``) on the same
-machine with other jobs running (a study's own start-up is most of its few seconds there)."""
+"""Measured costs by ``short_runs``, on a 2-core machine with ``--jobs 2`` and the batched engine.
+The paper's runs, in a whole ``make report`` on the idle machine: the 1-DOF study 0.042 s and the
+PUMA 560 study 0.10 s a run per worker process; the runs of the figures, their figures and the
+stability boundary 25 s together (split 12 : 9 : 4 s as the three stages took 15 : 11 : 5 s when
+timed alone with other jobs running); the tuning 62 s. The short runs: a whole ``fuzzy-foaic
+report --reduced`` (47 s) on the same machine with other jobs running, where a study's own
+start-up is most of its few seconds."""
 
 
 MEASURED_PROCESSES = 2

@@ -289,24 +289,25 @@ def _where_it_holds(d: StudyData, every: np.ndarray, table_rows: list) -> str:
         + "It (almost) never holds (Wilson upper bound below 10 %) with "
         + (", ".join(never) if never else "no single reading")
         + ". "
-        + _acts_on(sobol_indices(d.study.keys, every.tolist(), seed=d.study.params.seed))
+        + _acts_on(sobol_indices(d.study.keys, every.tolist(), seed=d.study.params.seed), d.samples)
         + f" The smallest {metric} of the six belongs to (P(first), ties shared): {winners}.\n"
     )  # fmt: skip
 
 
-def _acts_on(indices: dict | None) -> str:
-    """Whether the key with the largest total index of the outcome acts on Fuzzy-FO-AIC itself."""
-    finite = {k: v for k, v in (indices or {}).items() if math.isfinite(v["ST"])}
-    if not finite:
+def _acts_on(indices: dict | None, samples: int) -> str:
+    """Whether the key with the largest total index of the outcome acts on Fuzzy-FO-AIC itself (and
+    whether that key is told apart from the runner-up, :mod:`.deciding_key`)."""
+    d = decide(indices, samples)
+    if d is None:
         return ""
-    key = max(finite, key=lambda k: finite[k]["ST"])
-    users = affected(key)
+    users = affected(d.key)
+    told = "" if d.decided else " (not told apart from the others at this size: see the table)"
     if WHO not in users:
         return (
-            f"The key with the largest total index of the outcome, `{key}`, acts only on {', '.join(users)}: "
+            f"The key with the largest total index of the outcome, `{d.key}`{told}, acts only on {', '.join(users)}: "
             "whether the claim holds hangs on how a competitor is tuned, not on Fuzzy-FO-AIC."
         )
-    return f"The key with the largest total index of the outcome is `{key}`, which acts on Fuzzy-FO-AIC itself."
+    return f"The key with the largest total index of the outcome is `{d.key}`{told}, which acts on Fuzzy-FO-AIC itself."
 
 
 def _winners_and_failures(d: StudyData) -> list[str]:
