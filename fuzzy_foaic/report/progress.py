@@ -4,10 +4,10 @@ The report runs for minutes (see the README for the measured time), in a fixed l
 (the runs of the figures and sweeps, the stability boundary, each study, the tuning). Where
 stderr is not a terminal (a log, CI), each stage is one line, started with what the stage is
 expected to take (:func:`~.sizes.expected_s`, from the measured costs of :data:`~.sizes.COSTS`)
-and finished when the stage is::
+and finished, with the seconds it took, when the stage is::
 
-    report [4/7] study onedof-paper-choices: 24576 runs, expected about 9 min ... 530 s
-    report [5/7] study puma560-paper-choices: 23040 runs, expected a few seconds (finished before: read back) ... 3 s (reused)
+    report [4/7] study onedof-paper-choices: 24576 runs, expected about 9 min ... <seconds> s
+    report [5/7] study puma560-paper-choices: 23040 runs, expected a few seconds (finished before: read back) ... <seconds> s (reused)
 
 In a terminal, each stage is a tqdm bar over its runs (or rows, or trials). The stream carries
 progress only: the report itself (``REPORT.md``) holds no wall-clock figure.

@@ -86,7 +86,7 @@ def add_size_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_mutually_exclusive_group()
     group.add_argument(
         "--quick", dest="size", action="store_const", const="quick", default="full",
-        help=f"today's quick look: base samples {SIZES['quick'].onedof_samples} and {SIZES['quick'].puma_samples} "
+        help=f"a quick look: the paper-choices studies at base samples {SIZES['quick'].onedof_samples} and {SIZES['quick'].puma_samples} "
         f"(default: the full report, {FULL.onedof_samples} and {FULL.puma_samples})",
     )  # fmt: skip
     group.add_argument(
