@@ -119,6 +119,9 @@ def test_the_report_opens_with_the_answer_from_its_studies_own_numbers(report):
     out, text = report
     assert text.index("## The answer") < text.index("## Claims of the paper, checked") < text.index("## 1.")
     assert text.index("> **Reduced report**") < text.index("## The answer")
+    header = text.split("## The answer", 1)[0]
+    assert "its sizes are reduced: the paper-choices studies at base samples 2 (1-DOF) and 2 (PUMA 560)" in header
+    assert "The full report (`make report`) uses base samples 256 and 256" in header
     answer = text.split("## The answer", 1)[1].split("\n## ", 1)[0]
     parts = answer.split("**Under the peak over the settled force** (`overshoot_settled_pct`):")
     assert len(parts) == 2 and "**Under the peak over f_d (the paper's reading)** (`overshoot_pct`):" in parts[0]
