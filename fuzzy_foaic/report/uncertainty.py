@@ -24,9 +24,10 @@ import numpy as np
 
 from ..assets import scenarios_dir
 from ..study import load_study, write_summary
-from ..study.execute import Row, run_row
+from ..study.execute import Plan, Row, run_row
 from ..study.sampler import independent_rows
 from ..study.sensitivity import sobol_indices
+from ..study.spec import Study
 from ..study.stats import wilson_interval
 from .answer import WHO, ReadingAnswer, StudyAnswer, first_instead, median_gap
 from .claim_figures import FRACTIONS_FIGURE, claim_figure_name, fractions_figure, linked_cell
@@ -52,11 +53,11 @@ class StudyData:
     """One finished study of the section and what its tables read."""
 
     sc: StudyClaims
-    study: object
-    """The study as run (:class:`~fuzzy_foaic.study.spec.Study`)."""
+    study: Study
+    """The study as run (at the report's size)."""
     file_samples: int
     """The study file's own base sample."""
-    plan: object
+    plan: Plan
     summary: dict
     out: Path
     names: list[str]
