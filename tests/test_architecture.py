@@ -190,11 +190,9 @@ def test_the_private_attribute_rule_can_fail(tmp_path):
 
 FUNCTION_LINES_MAX = 80
 PARALLEL = "being split in a parallel change"
-LONG_FUNCTIONS_ALLOWED = {
-    ("report/stability.py", "bound_section"): PARALLEL,
-    ("report/uncertainty.py", "_study_block"): PARALLEL,
-}
-"""Functions allowed over :data:`FUNCTION_LINES_MAX` lines, each with its reason."""
+LONG_FUNCTIONS_ALLOWED: dict[tuple[str, str], str] = {}
+"""Functions allowed over :data:`FUNCTION_LINES_MAX` lines, each with its reason (an entry whose
+reason is :data:`PARALLEL` is not checked for staleness)."""
 
 
 def _long_functions(path: Path) -> dict[str, int]:
