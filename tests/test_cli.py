@@ -1,4 +1,4 @@
-"""The command line as a new user meets it (issue 12): scenario spellings, usage errors, pipes, help."""
+"""The command line as a new user meets it: scenario spellings, usage errors, pipes, help."""
 
 from __future__ import annotations
 

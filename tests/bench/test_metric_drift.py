@@ -3,7 +3,7 @@ metrics computed before them (``tests/data/reference_metrics.json``, every defau
 
 The table's ``about`` says where each part comes from: the 1-DOF runs from the landed
 reproduction (k_e updated every physics substep); the arm runs recomputed when the polishing
-friction moved into MuJoCo (``docs/open-points.md``, 19), the curved-workpiece runs added then. ``python tests/test_metric_drift.py
+friction moved into MuJoCo (``docs/open-points.md``, 19), the curved-workpiece runs added then. ``python tests/bench/test_metric_drift.py
 --update PREFIX...`` recomputes the runs of the scenarios whose names start with a prefix
 (only for a change of the physics, explained in the table's ``about``).
 
@@ -20,7 +20,7 @@ import pytest
 from fuzzy_foaic.bench.runner import default_scenarios, plan, run_many
 from fuzzy_foaic.scenario import load_scenario
 
-TABLE = Path(__file__).parent / "data" / "reference_metrics.json"
+TABLE = Path(__file__).resolve().parents[1] / "data" / "reference_metrics.json"
 REFERENCE = json.loads(TABLE.read_text())["runs"]
 F_D_N = 10.0  # the force of every default scenario's contact stage
 FORCE_TOL_N = 1e-3 * F_D_N

@@ -176,7 +176,7 @@ def test_the_equal_budget_section_ranks_every_builtin_before_and_after(report):
     assert "held-out" in section or "test" in section
 
 
-@pytest.mark.slow  # the default run checks the reuse on one study stage (tests/test_report_reuse.py)
+@pytest.mark.slow  # the default run checks the reuse on one study stage (tests/report/test_stage_reuse.py)
 def test_a_second_report_reuses_its_studies_and_tuning_and_says_so(report):
     """Run last (it rebuilds in the same folder): the studies and the tuning whose recorded inputs
     are unchanged are read back, the document is the same byte for byte, and a study whose record

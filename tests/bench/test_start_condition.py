@@ -18,7 +18,7 @@ from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.bench.runner import default_scenarios
 from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def _scenario(name: str, **keys) -> object:

@@ -30,7 +30,7 @@ from fuzzy_foaic.plants.kinds import make_plant
 from fuzzy_foaic.plants.warp import WarpGroup
 from fuzzy_foaic.scenario import load_scenario
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 SHORT = {"timing.duration_s": 0.5, "timing.contact_stage_s": 0.25, "timing.physics_dt_s": 0.004}
 """Short runs, one physics step a period: the CPU device steps slowly (``docs/warp.md``)."""
 FORCE_TOL_N = 1e-2

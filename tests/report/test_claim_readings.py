@@ -20,7 +20,7 @@ from fuzzy_foaic.report.claim_readings import (
 from fuzzy_foaic.report.comparative_claims import CLAIMS, HEADLINE, sample_costs
 from fuzzy_foaic.study import load_study
 
-STUDIES = Path(__file__).resolve().parent.parent / "scenarios" / "studies"
+STUDIES = Path(__file__).resolve().parents[2] / "scenarios" / "studies"
 NAMES = ["io-ic", "io-aic", "fuzzy-io-aic", "fo-ic", "fo-aic", "fuzzy-fo-aic"]
 
 

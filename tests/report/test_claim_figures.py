@@ -21,7 +21,7 @@ from fuzzy_foaic.report.document import Report
 from fuzzy_foaic.study import load_study
 from fuzzy_foaic.study.stats import wilson_interval
 
-STUDY = Path(__file__).resolve().parent.parent / "scenarios" / "studies" / "onedof-paper-choices.toml"
+STUDY = Path(__file__).resolve().parents[2] / "scenarios" / "studies" / "onedof-paper-choices.toml"
 
 
 @pytest.fixture(scope="module")

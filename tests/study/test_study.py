@@ -36,7 +36,7 @@ from fuzzy_foaic.study.stats import (
     win_rates,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "scenarios" / "onedof-constant.toml"
 
 

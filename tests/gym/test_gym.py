@@ -32,7 +32,7 @@ from fuzzy_foaic.gym import ENV_ID, PolishingEnv
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
 from fuzzy_foaic.testing import check_strategy
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHORT = {"timing.duration_s": 1.0, "timing.contact_stage_s": 0.5}
 TWO_S = {"timing.duration_s": 2.0}  # contact stage 0-1 s, tracking 1-2 s
 MODES = ("offset", "residual", "gains")

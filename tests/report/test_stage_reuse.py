@@ -15,7 +15,7 @@ from fuzzy_foaic.report.sizes import READ_BACK, SIZES
 from fuzzy_foaic.report.stage_reuse import INPUTS_NAME, study_stage
 from fuzzy_foaic.study import load_study
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "scenarios" / "onedof-constant.toml"
 
 

@@ -1,4 +1,5 @@
-"""Hostile input, third round (issue 28): each numbered case of the issue, reproduced and shown handled.
+"""Hostile input (bad plug-in specs, output paths, study and Ray options, interrupts at any instant):
+each case reproduced and shown handled in one line.
 
 Most cases run the CLI in-process (``fuzzy_foaic.cli.main``); the signals that must reach a real
 process (an interrupt at random instants, SIGINT during Ray's connect) use ``python -m fuzzy_foaic``,

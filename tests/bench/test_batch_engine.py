@@ -23,7 +23,7 @@ from fuzzy_foaic.bench.records import RunSpec
 from fuzzy_foaic.scenario import ScenarioError, load_scenario, with_override
 from fuzzy_foaic.study import load_study, run_study
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
 EXAMPLE = ROOT / "examples" / "pi_force_control"
 

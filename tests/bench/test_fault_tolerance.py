@@ -1,4 +1,5 @@
-"""Fault tolerance (issue 11): each numbered failure of the issue, reproduced and shown handled.
+"""Fault tolerance: crashed, killed and interrupted workers, broken files and loaders, each failure
+reproduced and shown handled.
 
 Signals and killed processes use real processes (``python -m fuzzy_foaic``), each
 bounded by a timeout; the loader is fuzzed with hypothesis.
@@ -31,7 +32,7 @@ from fuzzy_foaic.cli import main
 from fuzzy_foaic.control.registry import StrategyError
 from fuzzy_foaic.scenario import ScenarioError, load_scenario, parse_override, schema
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "scenarios" / "onedof-constant.toml"
 SHORT = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
 LINUX = sys.platform.startswith("linux")

@@ -13,7 +13,7 @@ from conftest import SAFETY_S
 from fuzzy_foaic.control.strategies import StrategyConfig
 from fuzzy_foaic.scenario.schema import TABLES
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_records_hold_every_resolved_parameter(tmp_path):

@@ -1,4 +1,4 @@
-"""What a controller's author trips over (issue 24): a NaN offset blamed on the strategy, the
+"""What a controller's author trips over: a NaN offset blamed on the strategy, the
 conformance check that fails broken controllers, parameter ranges whatever the base class,
 signals in the recordings, the plug-in's version in the records, the README's own example."""
 

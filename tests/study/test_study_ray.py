@@ -13,7 +13,7 @@ ray = pytest.importorskip("ray")
 
 from fuzzy_foaic.study import load_study, run_study  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BASE = ROOT / "scenarios" / "onedof-constant.toml"
 
 
