@@ -27,7 +27,7 @@ import pytest
 from fuzzy_foaic.bench.batch import run_lockstep
 from fuzzy_foaic.bench.runner import plan
 from fuzzy_foaic.plants.kinds import make_plant
-from fuzzy_foaic.plants.warp import WarpGroup
+from fuzzy_foaic.plants.warp import WarpPhysics
 from fuzzy_foaic.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -112,9 +112,9 @@ def _assert_agree(name: str, extra: dict) -> None:
         assert (ca is None) == (cb is None) and (ca is None or abs(ca - cb) <= period + 1e-12), label
 
 
-def _group(name: str, scales: list[float]) -> WarpGroup:
+def _physics(name: str, scales: list[float]) -> WarpPhysics:
     plants = [make_plant(load_scenario(SCENARIOS / f"{name}.toml", {"plant.model_mass_scale": s})) for s in scales]
-    return WarpGroup(plants, "cpu")
+    return WarpPhysics(plants, "cpu")
 
 
 @pytest.mark.parametrize("name", ["puma560-constant", "panda-constant"])
@@ -122,19 +122,19 @@ def test_warp_kinematics_and_dynamics_match_pinocchio(name):
     """The IK frame's placement and LOCAL Jacobian, and ``M(q) a + C(q, v) v + g(q)`` on the scaled
     controller model, from MuJoCo Warp, against Pinocchio's (float64) at random states: within
     float32's resolution (1e-5 m, 1e-5 per Jacobian entry, 1e-5 of the torque's scale)."""
-    group = _group(name, [1.0, 0.9, 1.15])
+    physics = _physics(name, [1.0, 0.9, 1.15])
     rng = np.random.default_rng(7)
-    n, nv = len(group.plants), group.nv
+    n, nv = len(physics.plants), physics.nv
     # one random state for every world: their torques then differ by their mass scales only
-    q = np.tile(group.plants[0].data.qpos + 0.2 * rng.standard_normal(nv), (n, 1))
+    q = np.tile(physics.plants[0].data.qpos + 0.2 * rng.standard_normal(nv), (n, 1))
     v = np.tile(rng.standard_normal(nv), (n, 1))
     a = np.tile(rng.standard_normal(nv), (n, 1))
     listed = list(range(n))
-    pose, jac = group._frame_kinematics(listed, q)
-    group._h["qpos"][:] = q
-    group._h["qvel"][:] = v
-    tau = group._inverse_dynamics(listed, a)
-    for j, p in enumerate(group.plants):
+    pose, jac = physics.frame_kinematics(listed, q)
+    physics.host["qpos"][:] = q
+    physics.host["qvel"][:] = v
+    tau = physics.inverse_dynamics(listed, a)
+    for j, p in enumerate(physics.plants):
         model, data, fid = p._ik.model, p._ik.data, p._ik.frame_id
         pin.computeJointJacobians(model, data, q[j])
         ref_pose = pin.updateFramePlacement(model, data, fid).homogeneous
@@ -145,7 +145,7 @@ def test_warp_kinematics_and_dynamics_match_pinocchio(name):
         assert np.max(np.abs(tau[j] - ref_tau)) <= 1e-5 * max(1.0, np.max(np.abs(ref_tau)))
     # the masses are per world on the device: 15 % heavier, 15 % more rigid-body torque (the motors'
     # armature, in Pinocchio's rnea too, is not scaled)
-    rigid = tau - group.plants[0].model.dof_armature * a
+    rigid = tau - physics.plants[0].model.dof_armature * a
     assert np.max(np.abs(rigid[2] - 1.15 * rigid[0])) <= 1e-4 * max(1.0, np.max(np.abs(rigid[0])))
 
 
@@ -281,8 +281,8 @@ def test_a_failed_graph_capture_steps_on_without_a_graph_after_one_warning_line(
     specs = _specs("puma560-sine", **{"timing.duration_s": 0.1, "timing.contact_stage_s": 0.05})[3:5]
     eager = run_lockstep(specs, traces=False, backend="warp:cpu")
     batch = Lockstep(specs, traces=False, backend="warp:cpu")
-    group = batch.plants.groups[0]
-    group.graph = True  # as on CUDA: captured at the second period
+    physics = batch.plants.groups[0].physics
+    physics.graph = True  # as on CUDA: captured at the second period
 
     def fail(*args, **kwargs):
         raise RuntimeError("Conditional body graph contains an unsupported operation (memory allocation)")
@@ -293,7 +293,7 @@ def test_a_failed_graph_capture_steps_on_without_a_graph_after_one_warning_line(
     lines = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("warning: --backend warp: CUDA graph capture failed"), lines
     assert "memory allocation" in lines[0] and "without a graph" in lines[0]
-    assert not group.graph
+    assert not physics.graph
     for a, b in zip(eager, fallen):
         assert a.stop_reason == b.stop_reason and np.array_equal(a.traces["f_e"], b.traces["f_e"])
 
@@ -303,11 +303,11 @@ def test_the_determinism_and_graph_settings_reach_the_device_group(monkeypatch):
 
     from fuzzy_foaic.plants import warp
 
-    assert _group("puma560-constant", [1.0]).truth.device_model.opt.deterministic == int(mjw.DeterminismType.ALL)
+    assert _physics("puma560-constant", [1.0]).truth.device_model.opt.deterministic == int(mjw.DeterminismType.ALL)
     monkeypatch.setenv(warp.DETERMINISTIC_ENV, "off")
-    group = _group("puma560-constant", [1.0])
-    assert group.truth.device_model.opt.deterministic == int(mjw.DeterminismType.NONE)
-    assert not group.graph  # no graph on the CPU device
+    physics = _physics("puma560-constant", [1.0])
+    assert physics.truth.device_model.opt.deterministic == int(mjw.DeterminismType.NONE)
+    assert not physics.graph  # no graph on the CPU device
 
 
 def test_no_cuda_device_is_refused_with_warps_own_reason(tmp_path, capsys):

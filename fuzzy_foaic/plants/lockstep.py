@@ -4,8 +4,10 @@
 single run builds it: the same model, the same start) and steps the worlds it is given per
 control period. The worlds of one plant kind and one MuJoCo model structure
 (:func:`~fuzzy_foaic.plants.vector.group_key`) are stepped in a :class:`~fuzzy_foaic.plants.vector.VectorGroup`:
-their physics one MuJoCo batch (:mod:`~fuzzy_foaic.plants.physics`), the arithmetic between the
-physics calls array operations over the worlds, the calls into Pinocchio world by world.
+the arithmetic between the physics calls array operations over the worlds, the physics through the
+provider the backend names (:class:`~fuzzy_foaic.plants.provider.Physics`): one MuJoCo batch and
+Pinocchio world by world (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`), or MuJoCo Warp on a
+device (:class:`~fuzzy_foaic.plants.warp.WarpPhysics`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ import numpy as np
 from ..scenario import Scenario, ScenarioError
 from .base import Plant
 from .kinds import make_plant
+from .physics import BatchPhysics
+from .provider import Physics
 from .vector import VectorGroup, group_key
 
 MAX_VALUE = Plant.MAX_VALUE
@@ -55,6 +59,16 @@ def backend_name(backend: str, device: str | None) -> str:
     return parse_backend(backend)[0]
 
 
+def physics_provider(plants: Sequence[Plant], backend: str, device: str | None, threads: int) -> Physics:
+    """The physics of one group's ``plants`` on ``backend``: MuJoCo's batch on ``threads`` threads
+    (``"mujoco"``), or MuJoCo Warp on the resolved ``device`` (``"warp"``)."""
+    if backend == "warp":
+        from .warp import WarpPhysics
+
+        return WarpPhysics(plants, device)
+    return BatchPhysics(plants, threads)
+
+
 class PlantBatch:
     """Plants of many worlds, stepped together (module docstring).
 
@@ -84,7 +98,7 @@ class PlantBatch:
         keys: dict[tuple, list[int]] = {}
         grouping = group_key
         if backend == "warp":
-            from .warp import WarpGroup, resolve_device, warp_key
+            from .warp import resolve_device, warp_key
 
             grouping = warp_key
             device = resolve_device(device)
@@ -94,10 +108,10 @@ class PlantBatch:
                 keys.setdefault(key, []).append(i)
             elif backend == "warp":
                 raise ValueError(f"--backend warp: world {i}'s plant ({type(p).__name__}) has no batched form")
-        if backend == "warp":
-            self.groups = [WarpGroup([self.plants[i] for i in members], device) for members in keys.values()]
-        else:
-            self.groups = [VectorGroup([self.plants[i] for i in members], threads) for members in keys.values()]
+        self.groups = []
+        for members in keys.values():
+            plants = [self.plants[i] for i in members]
+            self.groups.append(VectorGroup(plants, physics_provider(plants, backend, device, threads)))
         self._group_of = np.full(len(self.plants), -1, dtype=np.intp)
         """Each world's group (-1: stepped through its plant's methods)."""
         self._row_of = np.zeros(len(self.plants), dtype=np.intp)
@@ -173,13 +187,12 @@ class PlantBatch:
 
     def faults(self, worlds: np.ndarray) -> dict[int, str]:
         """The positions in ``worlds`` of the worlds that a device group stopped (its buffers
-        overflowed: :meth:`~fuzzy_foaic.plants.warp.WarpGroup.faults`), with why."""
+        overflowed: :meth:`~fuzzy_foaic.plants.warp.WarpPhysics.faults`), with why."""
         out: dict[int, str] = {}
         if self.backend == "mujoco":  # C MuJoCo grows its own buffers
             return out
         for g, rows, pos in self._split(worlds)[0]:
-            faults = getattr(self.groups[g], "faults", None)
-            for k, why in (faults(rows) if faults is not None else {}).items():
+            for k, why in self.groups[g].physics.faults(rows).items():
                 out[int(pos[k])] = why
         return out
 
@@ -254,5 +267,4 @@ class PlantBatch:
     def warnings(self, i: int) -> dict[str, int]:
         """World ``i``'s MuJoCo warnings so far, by name (:meth:`Plant.warnings`)."""
         where = self._place(i)
-        physics = None if where is None else self.groups[where[0]].physics
-        return self.plants[i].warnings() if physics is None else physics.warnings(where[1])
+        return self.plants[i].warnings() if where is None else self.groups[where[0]].physics.warnings(where[1])

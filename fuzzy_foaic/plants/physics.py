@@ -1,6 +1,8 @@
 """The CPU physics of a batch: many worlds of one model structure on MuJoCo's own batch API, and their controller's Pinocchio calls.
 
-:class:`BatchPhysics` steps the worlds of one :class:`~fuzzy_foaic.plants.vector.VectorGroup` on
+:class:`BatchPhysics`, the ``mujoco`` backend's provider of the physics interface
+(:class:`~fuzzy_foaic.plants.provider.Physics`), steps the worlds of one
+:class:`~fuzzy_foaic.plants.vector.VectorGroup` on
 ``mujoco.batch.Batch`` (MuJoCo's ``mjb_*`` calls, on its own thread pool): one shared model for the
 group, whose per-world fields are *expanded* (one row per world: the physics step, every field of
 :data:`~fuzzy_foaic.plants.warp_model.BATCHABLE` in which the worlds differ, and the fields the
@@ -18,7 +20,8 @@ normal estimate: :func:`needs_host_data`) gets the fields that code reads writte
 
 The group's calls into Pinocchio, the controller's model (the computed torque's ``rnea`` and the IK
 frame's kinematics), are here too, world by world: everything a
-:class:`~fuzzy_foaic.plants.vector.VectorGroup` asks of the simulators goes through this object.
+:class:`~fuzzy_foaic.plants.vector.VectorGroup` asks of the simulators goes through this object
+(the interface's other provider is MuJoCo Warp's, :class:`~fuzzy_foaic.plants.warp.WarpPhysics`).
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ def needs_host_data(p: Plant) -> bool:
 
 class BatchPhysics:
     """The MuJoCo worlds of ``plants`` (one model structure: :func:`~fuzzy_foaic.plants.vector.group_key`)
-    in one ``mujoco.batch.Batch`` (module docstring).
+    in one ``mujoco.batch.Batch`` (module docstring): a :class:`~fuzzy_foaic.plants.provider.Physics`.
 
     Args:
         plants: the worlds' plants, at rest (their model and data are each world's start).
@@ -192,3 +195,6 @@ class BatchPhysics:
         counts = self.batch.warning[j, :, 1]
         return {mujoco.mjtWarning(i).name: int(c) for i, c in enumerate(counts.tolist()) if c}
 
+    def faults(self, rows: np.ndarray) -> dict[int, str]:
+        """None: C MuJoCo grows its own buffers, and resets a diverging world itself (the group sees its clock)."""
+        return {}

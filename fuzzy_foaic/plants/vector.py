@@ -6,11 +6,13 @@ wall (the arms on ``surface.shape = "plane"`` without tilt). It performs, for al
 :class:`~fuzzy_foaic.plants.base.Plant`'s ``observed_force``, ``command`` and ``advance`` perform
 for one, in the same order and with the same IEEE operations written on arrays (one row per
 world); the IK's damped 5 x 5 solve is MuJoCo's own arithmetic over lanes (:mod:`~fuzzy_foaic.plants.dense`),
-so every number equals the single run's bit for bit. The physics of a group is one
-``mujoco.batch.Batch`` (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`): the writes (``ctrl``,
-the surface ``solref``, the friction actuators) and the reads (sensors, sites, joints) are array
-operations over the group's worlds. What stays per world are the calls into Pinocchio (the frame
-Jacobian and placement, ``rnea``, the feed-forward ``J^T f``), one loop over the worlds each.
+so every number equals the single run's bit for bit. Everything the group asks of the simulators
+goes through its physics provider (:class:`~fuzzy_foaic.plants.provider.Physics`): one
+``mujoco.batch.Batch`` and Pinocchio's calls world by world on the CPU
+(:class:`~fuzzy_foaic.plants.physics.BatchPhysics`), or MuJoCo Warp on a device
+(:class:`~fuzzy_foaic.plants.warp.WarpPhysics`). The writes (``ctrl``, the surface ``solref``, the
+friction actuators) and the reads (sensors, sites, joints) are array operations over the group's
+worlds.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from .base import Plant
 from .friction import SHARE, SMOOTHING_M_S
 from .ik import axis_task_error, damped_step
 from .onedof import OneDofPlant
-from .physics import BatchPhysics
+from .provider import Physics
 
 _R = math.sqrt(0.5)
 _SQRT2 = math.sqrt(2.0)
@@ -75,13 +77,11 @@ class VectorGroup:
 
     Args:
         plants: the worlds' plants, at rest.
-        threads: the threads of the group's MuJoCo batch (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`).
+        physics: the provider of their physics, built from the same plants
+            (:class:`~fuzzy_foaic.plants.physics.BatchPhysics` or :class:`~fuzzy_foaic.plants.warp.WarpPhysics`).
     """
 
-    cpu_physics = True
-    """The group's physics is MuJoCo's batch on the CPU (a device group brings its own)."""
-
-    def __init__(self, plants: Sequence[Plant], threads: int = 1) -> None:
+    def __init__(self, plants: Sequence[Plant], physics: Physics) -> None:
         p0 = plants[0]
         self.key = group_key(p0)
         self.arm = isinstance(p0, ArmPlant)
@@ -106,7 +106,7 @@ class VectorGroup:
             self._strokes: dict[tuple, int] = {}
             self.paths: list[tuple] = []
             self.path_log = np.full((n, max(p.scenario.timing.steps for p in plants) + 1, 3), np.nan)
-        self.physics = BatchPhysics(plants, threads) if self.cpu_physics else None
+        self.physics = physics
         for j, p in enumerate(plants):
             self.load(j, p)
 
@@ -117,8 +117,8 @@ class VectorGroup:
             raise ValueError(f"VectorGroup: a {type(p).__name__} of another kind cannot join this group")
         if p.sensor_addresses != (self.force_adr, self.accel_adr):
             raise ValueError("VectorGroup: worlds with another sensor layout cannot share a group")
-        if self.physics is not None and self.plants[j] is not None and self.plants[j] is not p:
-            self.physics.load(j, p)  # a world's next run (at construction the batch is built from the plants)
+        if self.plants[j] is not None and self.plants[j] is not p:
+            self.physics.load(j, p)  # a world's next run (at construction the physics is built from the plants)
         self.plants[j] = p
         self.dt[j] = p.model.opt.timestep
         self.kp[j], self.kd[j] = p.kp, p.kd
@@ -180,7 +180,7 @@ class VectorGroup:
     def observe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
         listed = rows.tolist()
-        sd, rot, tip = self._sensor_state(listed)
+        sd, rot, tip = self.physics.sensor_state(listed)
         fa, aa = self.force_adr, self.accel_adr
         m = self.tool_mass[rows]
         n = self.normal[rows]
@@ -194,7 +194,7 @@ class VectorGroup:
         )
         on = self.friction_on[rows]
         if on.any():
-            forces = self._friction_forces(listed)
+            forces = self.physics.friction_forces(listed)
             d = self.directions[rows]
             total = 0.0
             for a in range(4):
@@ -210,7 +210,7 @@ class VectorGroup:
         """The inner loop's torques of ``rows`` towards ``x_c`` [m along n]: ``(len(rows), nv)``."""
         self.x_c[rows] = x_c
         listed = rows.tolist()
-        qpos, qvel = self._joint_state(listed)
+        qpos, qvel = self.physics.joint_state(listed)
         qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
         first = ~self.started[rows]
         q1 = np.where(first[:, None], qr, self.q_ref_prev[rows])
@@ -221,7 +221,7 @@ class VectorGroup:
         self.v_ref_prev[rows] = v_ref
         self.started[rows] = True
         ff = self.feedforward[rows]
-        tau = self._inverse_dynamics(listed, a_cmd)
+        tau = self.physics.inverse_dynamics(listed, a_cmd)
         comp = self.compensate[rows]
         if comp.any():
             tau = np.where(comp[:, None], tau + self.damping[rows] * qvel, tau)
@@ -254,7 +254,7 @@ class VectorGroup:
         px = self.surface_x[rows] + x_c
         pz = self.height[rows]
         listed = rows.tolist()
-        tip, tip_axis = self._tip_state(listed)
+        tip, tip_axis = self.physics.tip_state(listed)
         ey, ez = tip[:, 1] - py, tip[:, 2] - pz
         slot = self.path_count[rows]
         self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
@@ -268,7 +268,7 @@ class VectorGroup:
         count = len(rows)
         # the IK step: Pinocchio's kinematics per world, the algebra over all
         q = self.q_ik[rows]
-        pose, jac6 = self._frame_kinematics(rows.tolist(), q)
+        pose, jac6 = self.physics.frame_kinematics(rows.tolist(), q)
         jac = jac6[:, :5]
         rot = pose[:, :3, :3]
         trans = pose[:, :3, 3]
@@ -302,9 +302,10 @@ class VectorGroup:
             self.directions[rows[on]] = gear[on]
         off = self.friction_on[rows] & ~on
         listed = rows.tolist()
-        solref0 = self._solref0(listed, self._midpoints(listed))
+        midpoints = (self.physics.time[listed] + self.half_span[listed]).tolist()  # where ``k_e`` is taken [s]
+        solref0 = self._solref0(listed, midpoints)
         friction = (gear, damping, ranges) if aimed else None
-        times = self._physics(rows, listed, tau, solref0, on, off, friction)
+        times = self._step_physics(rows, tau, solref0, on, off, friction)
         if aimed:
             for k in np.nonzero(on)[0].tolist():
                 j = listed[k]
@@ -313,33 +314,7 @@ class VectorGroup:
         self.time_s[rows] += self.period_s
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
 
-    # ------------------------------------------------------------------ the simulators, through the group's physics
-    # (:class:`~fuzzy_foaic.plants.physics.BatchPhysics` on the CPU; :class:`~fuzzy_foaic.plants.warp.WarpGroup`
-    # overrides these methods with device calls)
-
-    def _sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.physics.sensor_state(listed)
-
-    def _friction_forces(self, listed: list[int]) -> np.ndarray:
-        return self.physics.friction_forces(listed)
-
-    def _joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        return self.physics.joint_state(listed)
-
-    def _tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
-        return self.physics.tip_state(listed)
-
-    def _inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
-        return self.physics.inverse_dynamics(listed, a_cmd)
-
-    def _frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return self.physics.frame_kinematics(listed, q)
-
-    def _midpoints(self, listed: list[int]) -> list[float]:
-        """Each world's physics clock at its period's midpoint [s] (where ``k_e`` is taken)."""
-        return (self.physics.time[listed] + self.half_span[listed]).tolist()
-
-    def _physics(self, rows, listed, tau, solref0, on, off, friction) -> np.ndarray:
+    def _step_physics(self, rows, tau, solref0, on, off, friction) -> np.ndarray:
         """Write the torques, the surface ``solref`` and the friction's aim (``friction``: gears,
         dampers and ranges where ``on``; zeroed where ``off``), run the worlds' period, read their
         normal force and tip velocity; returns the worlds' physics clocks [s]."""

@@ -1,7 +1,9 @@
 """The batched engine's physics on MuJoCo Warp: every world of a group in one device call (``--backend warp``).
 
-A :class:`WarpGroup` is a :class:`~fuzzy_foaic.plants.vector.VectorGroup` whose calls into MuJoCo
-and Pinocchio are device calls over all its worlds (``docs/warp.md``):
+:class:`WarpPhysics` is the ``warp`` backend's provider of the physics interface
+(:class:`~fuzzy_foaic.plants.provider.Physics`) of a :class:`~fuzzy_foaic.plants.vector.VectorGroup`:
+the calls the CPU provider (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`) makes into MuJoCo and
+Pinocchio are device calls over all the group's worlds here (``docs/warp.md``):
 
 - **the physics**: MuJoCo Warp's ``step``, ``substeps`` times a period, for every world at once
   (on CUDA captured once as a graph); the surface ``solref``, the torques and the friction
@@ -31,9 +33,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..scenario import ScenarioError
+from .arm import ArmPlant
 from .base import Plant
 from .physics import needs_host_data
-from .vector import VectorGroup, group_key
+from .vector import group_key
 from .warp_io import Gather, Scatter, capture, runs
 from .warp_model import BatchedModel, controller_model
 
@@ -168,27 +171,26 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
-class WarpGroup(VectorGroup):
-    """Worlds of one :func:`warp_key`, stepped on a Warp device (module docstring).
+class WarpPhysics:
+    """The worlds of ``plants`` (one :func:`warp_key`) on a Warp device (module docstring): a
+    :class:`~fuzzy_foaic.plants.provider.Physics`.
 
     Args:
-        plants: the worlds' plants (built as a single run builds them), at rest.
+        plants: the worlds' plants (built as a single run builds them), at rest: their models, their
+            start and their physics steps (``opt.timestep`` and ``substeps``) are the worlds'.
         device: ``"cpu"`` or ``"cuda"`` (:func:`resolve_device`).
     """
 
-    cpu_physics = False
-
     def __init__(self, plants: Sequence[Plant], device: str) -> None:
-        self._ready = False
-        super().__init__(plants)
         wp, mjw = self._wp, self._mjw = modules()
         self.device = device
         p0 = plants[0]
         m0 = p0.model
         self.warp_key = warp_key(p0)
+        self.plants: list[Plant] = list(plants)
         n = len(plants)
+        self.nv = m0.nv
         self.geom = p0.surface.geom_id
-        self.nu = m0.nu
         self.substeps = p0.substeps
         f0 = p0.tip_friction
         self.friction_rows = f0.rows if f0 is not None else None
@@ -208,21 +210,35 @@ class WarpGroup(VectorGroup):
         self._ch, self._held, self._io = {}, {}, {}  # the controller's inputs, a held state, the syncs (``warp_io``)
         self.armature = np.array([p.model.dof_armature for p in plants])
         self.ctrl = np.zeros((n, m0.nu))
-        self.clock = np.array([p.data.time for p in plants])
+        self.time = np.array([p.data.time for p in plants])
         """Each world's physics clock [s], float64 as MuJoCo's ``d.time`` (the device's is float32)."""
+        self.timestep = np.array([p.model.opt.timestep for p in plants])
+        """Each world's physics step [s] (the clock's increments)."""
+        host = self.truth.host  # the per-period fields, written by the group between the calls (views)
+        self.solref = host["geom_solref"][:, self.geom]
+        if self.friction_rows is not None:
+            fr = self.friction_rows
+            self.gear = host["actuator_gear"][:, fr, :3]
+            self.bias = host["actuator_biasprm"][:, fr, 2]
+            self.range = host["actuator_forcerange"][:, fr]
+        self.normal_force = np.zeros(n)
+        """Each world's normal contact force on the surface [N] after its last period."""
+        self.velocity = np.zeros((n, 3))
+        """Each world's tip velocity [m/s, world] after its last period (with the friction model, which reads it)."""
         self.sensor_site, self.tip_site = p0.site_ids
         self.tip_body = int(m0.site_bodyid[self.tip_site])
         self.tip_root = int(m0.body_rootid[self.tip_body])
-        self._ancestor = self._dof_ancestors(m0) if self.arm else None
+        self._ancestor = self._dof_ancestors(m0) if isinstance(p0, ArmPlant) else None
         self._dof_joint = m0.dof_jntid.copy()
-        self._h: dict[str, np.ndarray] = {}
+        self.host: dict[str, np.ndarray] = {}
+        """The host's copy of the device state (``qpos``, ``qvel``, ``sensordata``, the sites, the
+        actuator forces: (worlds, ...) float64), refreshed by each :meth:`step`."""
         self.mirrored = np.array([needs_host_data(p) for p in plants])
         self._graph = None
         self._warm = False
         for j, p in enumerate(plants):
             self._host_row(j, p)
         self._write_state(range(n), plants)
-        self._ready = True
 
     @staticmethod
     def _controller(p: Plant):
@@ -238,23 +254,23 @@ class WarpGroup(VectorGroup):
         for dof in range(m.nv):
             out[dof] = int(m.dof_bodyid[dof]) in chain
         if not (m.jnt_type[m.dof_jntid] == 3).all():  # mjJNT_HINGE
-            raise ValueError("WarpGroup: the arm's joints must all be hinges")
+            raise ValueError("WarpPhysics: the arm's joints must all be hinges")
         return out
 
     # ------------------------------------------------------------------ worlds in and out
 
     def load(self, j: int, p: Plant) -> None:
-        super().load(j, p)
-        if not self._ready:
-            return
+        """World ``j`` takes plant ``p`` at rest (its next run): its model's values and its state."""
         if warp_key(p) != self.warp_key:
-            raise ValueError(f"WarpGroup: a {type(p).__name__} of another model cannot join this device group")
+            raise ValueError(f"WarpPhysics: a {type(p).__name__} of another model cannot join this device group")
         with self._wp.ScopedDevice(self.device):
             structure = self.warp_key[-1]
             self.truth.load(j, p.model, structure)
             self.ctrl_model.load(j, self._controller(p), structure)
+        self.plants[j] = p
         self.armature[j] = p.model.dof_armature
-        self.clock[j] = p.data.time
+        self.time[j] = p.data.time
+        self.timestep[j] = p.model.opt.timestep
         self.ctrl[j] = 0.0
         self.mirrored[j] = needs_host_data(p)
         self.overflow[j] = 0
@@ -269,9 +285,12 @@ class WarpGroup(VectorGroup):
             "site_xmat": d.site_xmat, "actuator_force": d.actuator_force,
         }  # fmt: skip
         for name, value in rows.items():
-            if name not in self._h:
-                self._h[name] = np.zeros((len(self.plants), *value.shape))
-            self._h[name][j] = value
+            if name not in self.host:
+                self.host[name] = np.zeros((len(self.plants), *value.shape))
+            self.host[name][j] = value
+        self.normal_force[j] = p.contact_force()
+        va = p.surface.velocity_adr
+        self.velocity[j] = d.sensordata[va : va + 3]  # the tip's velocity at rest (the friction's aim)
 
     def _write_state(self, rows, plants) -> None:
         """The device state of ``rows`` from their plants' data (the others' kept)."""
@@ -279,22 +298,34 @@ class WarpGroup(VectorGroup):
         for name in ("qpos", "qvel", "qacc_warmstart", "ctrl"):
             _assign_rows(getattr(self.data, name), rows, np.array([getattr(p.data, name) for p in plants]))
 
-    # ------------------------------------------------------------------ the device calls
+    # ------------------------------------------------------------------ the reads
 
-    def _sensor_state(self, listed):
-        h = self._h
+    def sensor_state(self, listed):
+        h = self.host
         return h["sensordata"][listed], h["site_xmat"][listed, self.sensor_site], h["site_xpos"][listed, self.tip_site]
 
-    def _friction_forces(self, listed):
+    def friction_forces(self, listed):
         if self.friction_rows is None:
             return np.zeros((len(listed), 4))
-        return self._h["actuator_force"][listed][:, self.friction_rows]
+        return self.host["actuator_force"][listed][:, self.friction_rows]
 
-    def _joint_state(self, listed):
-        return self._h["qpos"][listed], self._h["qvel"][listed]
+    def joint_state(self, listed):
+        return self.host["qpos"][listed], self.host["qvel"][listed]
 
-    def _tip_state(self, listed):
-        return self._h["site_xpos"][listed, self.tip_site], self._h["site_xmat"][listed, self.tip_site, 2]
+    def tip_state(self, listed):
+        return self.host["site_xpos"][listed, self.tip_site], self.host["site_xmat"][listed, self.tip_site, 2]
+
+    def contact_force(self, rows):
+        return self.normal_force[rows]
+
+    def tip_velocity(self, rows):
+        return self.velocity[rows]
+
+    def warnings(self, j: int) -> dict[str, int]:
+        """The host plant's own (MuJoCo Warp counts none: ``docs/warp.md``)."""
+        return self.plants[j].warnings()
+
+    # ------------------------------------------------------------------ the controller's model on the device
 
     def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
         """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``, in one upload of host
@@ -308,9 +339,10 @@ class WarpGroup(VectorGroup):
             self._io[names] = Scatter(self._wp, [getattr(self.cdata, name) for name in names])
         self._io[names].write([self._ch[name] for name in names])
 
-    def _inverse_dynamics(self, listed, a_cmd):
+    def inverse_dynamics(self, listed, a_cmd):
+        """MuJoCo Warp's ``rne`` on the controller's model, plus the motors' armature times ``a_cmd`` (Pinocchio's ``rnea`` has it)."""
         wp, mjw = self._wp, self._mjw
-        qpos, qvel = self._joint_state(listed)
+        qpos, qvel = self.joint_state(listed)
         self._controller_state(listed, qpos, qvel, a_cmd)
         m, c = self.ctrl_model.device_model, self.cdata
         with wp.ScopedDevice(self.device):
@@ -321,7 +353,8 @@ class WarpGroup(VectorGroup):
             bias = c.qfrc_bias.numpy()[listed].astype(float)
         return bias + self.armature[listed] * a_cmd
 
-    def _frame_kinematics(self, listed, q):
+    def frame_kinematics(self, listed, q):
+        """From MuJoCo Warp's ``kinematics`` on the controller's model: the tip site's pose, the joints' anchors and axes (hinges)."""
         wp, mjw = self._wp, self._mjw
         self._controller_state(listed, q)
         m, c = self.ctrl_model.device_model, self.cdata
@@ -346,29 +379,16 @@ class WarpGroup(VectorGroup):
         pose[:, 3, 3] = 1.0
         return pose, jac6
 
-    def _midpoints(self, listed):
-        half = self.half_span
-        return [c + half[j] for c, j in zip(self.clock[listed].tolist(), listed)]
+    # ------------------------------------------------------------------ the period
 
-    def _physics(self, rows, listed, tau, solref0, on, off, friction):
+    def step(self, rows: np.ndarray, tau: np.ndarray) -> None:
+        """The per-period model fields (:attr:`solref`, the friction's aim) and ``tau`` as the motors'
+        controls in one upload, ``substeps`` device steps of every world (the worlds not in ``rows``
+        keep their state through device copies), then one read of the state (``_read``)."""
         wp = self._wp
         truth = self.truth
-        solref = truth.host["geom_solref"]
-        solref[rows, self.geom, 0] = solref0
-        solref[rows, self.geom, 1] = [self.solref_damping[j] for j in listed]
         pushed = ["geom_solref"]
         if self.friction_rows is not None:
-            fr = self.friction_rows
-            gear, bias, ranges = truth.host["actuator_gear"], truth.host["actuator_biasprm"], truth.host["actuator_forcerange"]
-            if friction is not None and on.any():
-                g, damping, lim = friction
-                r_on = rows[on]
-                gear[r_on, fr, :3] = g[on]
-                bias[r_on, fr, 2] = damping[on]
-                ranges[r_on, fr] = lim[on]
-            if off.any():
-                bias[rows[off], fr, 2] = 0.0
-                ranges[rows[off], fr] = 0.0
             pushed += ["actuator_gear", "actuator_biasprm", "actuator_forcerange"]
         with wp.ScopedDevice(self.device):
             self.ctrl[rows, : self.nv] = tau
@@ -386,8 +406,7 @@ class WarpGroup(VectorGroup):
                 self._hold(d, held)
             self._read(rows)
         for _ in range(self.substeps):
-            self.clock[rows] += self.dt[rows]
-        return self.clock[rows]
+            self.time[rows] += self.timestep[rows]
 
     def _hold(self, d, held: np.ndarray | None) -> None:
         """Before the physics (``held`` ``None``): keep a device copy of the state; after: the ``held``
@@ -425,7 +444,7 @@ class WarpGroup(VectorGroup):
         """After the physics: the state, sensors, sites and actuator forces of every world to the
         host; the normal force and the tip's velocity of ``rows``; the mirrored worlds' host data."""
         d = self.data
-        h = self._h
+        h = self.host
         step_rows = rows
         if "state" not in self._io:  # all of it in one read, the contacts' arrays whole
             names = ["qpos", "qvel", "sensordata", "site_xpos", "actuator_force", "site_xquat", "overflow", "nacon"]
@@ -448,14 +467,13 @@ class WarpGroup(VectorGroup):
             use = (addr >= 0) & ((geom[:, 0] == self.geom) | (geom[:, 1] == self.geom))
             force = got["efc_force"][world[use], addr[use]].astype(float)
             fn = np.bincount(world[use], weights=force, minlength=nworld)
-        self.fn[step_rows] = fn[step_rows]
+        self.normal_force[step_rows] = fn[step_rows]
         if self.friction_rows is not None:
             cvel = got["cvel"][step_rows, self.tip_body].astype(float)
             com = got["subtree_com"][step_rows, self.tip_root].astype(float)
             ang, lin = cvel[:, :3], cvel[:, 3:]
             offset = h["site_xpos"][step_rows, self.tip_site] - com
-            self.vel6[step_rows, :3] = ang
-            self.vel6[step_rows, 3:] = lin + _cross(ang, offset)
+            self.velocity[step_rows] = lin + _cross(ang, offset)
         for j in step_rows[self.mirrored[step_rows]].tolist():
             self._mirror(j)
 
@@ -472,7 +490,7 @@ class WarpGroup(VectorGroup):
 
     def _mirror(self, j: int) -> None:
         """World ``j``'s host ``MjData`` takes the device's state (for its plant's own code)."""
-        d, h = self.plants[j].data, self._h
+        d, h = self.plants[j].data, self.host
         d.qpos[:] = h["qpos"][j]
         d.qvel[:] = h["qvel"][j]
         d.sensordata[:] = h["sensordata"][j]

@@ -2,7 +2,7 @@
 
 MuJoCo Warp (``mujoco_warp``) keeps one model for all worlds of a device batch; a field can hold
 one value per world (``put_model(..., batch_sizes=...)``) where its array spec allows. The worlds of
-one :class:`~fuzzy_foaic.plants.warp.WarpGroup` must therefore share every other field: the
+one :class:`~fuzzy_foaic.plants.warp.WarpPhysics` must therefore share every other field: the
 model's structure (bodies, joints, geoms, meshes, sensors, actuators, options). :func:`structure_key`
 says which worlds can share a model; :class:`BatchedModel` builds it and writes each world's values
 of the batched fields (:data:`BATCHABLE`: what a study varies, and what the plant rewrites each
