@@ -342,6 +342,26 @@ def test_a_plug_in_s_own_batched_form_gives_its_single_runs(monkeypatch):
     assert_same(run(RunSpec("io-aic", "io-aic", base)), results[1])
 
 
+def test_the_cpu_physics_provider_offers_the_whole_physics_interface():
+    """``BatchPhysics`` is a ``Physics`` (every member of the interface), with and without the
+    friction actuators, and its per-period fields have the interface's shapes: the surface
+    ``solref`` (n, 2), the friction's gears (n, k, 3), dampers (n, k) and limits (n, k, 2) with
+    k = 4 actuators, or none, and they hold the plants' own model values."""
+    from fuzzy_foaic.plants import make_plant
+    from fuzzy_foaic.plants.physics import BatchPhysics
+    from fuzzy_foaic.plants.provider import Physics
+
+    for name, k in (("onedof-constant", 0), ("puma560-constant", 4)):
+        plants = [make_plant(_short(name, 0.2)) for _ in range(3)]
+        physics = BatchPhysics(plants)
+        assert isinstance(physics, Physics), name
+        assert physics.time.shape == (3,) and physics.solref.shape == (3, 2)
+        assert physics.gear.shape == (3, k, 3) and physics.bias.shape == (3, k) and physics.range.shape == (3, k, 2)
+        m = plants[0].model
+        assert np.array_equal(physics.solref[0], m.geom_solref[plants[0].surface.geom_id])
+        assert np.array_equal(physics.bias[0], m.actuator_biasprm[m.nu - k :, 2])
+
+
 def test_a_world_loaded_in_place_steps_as_its_own_mujoco_model():
     """A world that takes a new plant in place (the vector environment's next episode) may differ
     from the batch's model in a per-world field its first worlds shared (the joints' friction loss,

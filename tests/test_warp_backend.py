@@ -149,6 +149,25 @@ def test_warp_kinematics_and_dynamics_match_pinocchio(name):
     assert np.max(np.abs(rigid[2] - 1.15 * rigid[0])) <= 1e-4 * max(1.0, np.max(np.abs(rigid[0])))
 
 
+def test_the_device_physics_provider_offers_the_whole_physics_interface():
+    """``WarpPhysics`` is a ``Physics`` (every member of the interface), and the per-period fields
+    the group writes (the surface ``solref``, the friction's gears, dampers and limits) are the rows
+    of the device model's host copy that each step uploads, with the interface's shapes."""
+    from fuzzy_foaic.plants.provider import Physics
+
+    physics = _physics("puma560-constant", [1.0, 0.9])
+    assert isinstance(physics, Physics)
+    host, geom, rows = physics.truth.host, physics.plants[0].surface.geom_id, physics.plants[0].tip_friction.rows
+    assert physics.solref.shape == (2, 2) and physics.gear.shape == (2, 4, 3)
+    assert physics.bias.shape == (2, 4) and physics.range.shape == (2, 4, 2)
+    physics.solref[1, 0] = -123.0
+    physics.bias[1, 2] = -7.0
+    physics.range[1, 3] = (-2.0, 2.0)
+    assert host["geom_solref"][1, geom, 0] == -123.0 and host["actuator_biasprm"][1, rows, 2][2] == -7.0
+    assert list(host["actuator_forcerange"][1, rows][3]) == [-2.0, 2.0]
+    assert host["geom_solref"][0, geom, 0] != -123.0  # the other world's own
+
+
 STUDY_ARGS = (
     "study", "puma560-uncertainty", "--samples", "2", "--strategy", "fo-aic", "--strategy", "fuzzy-fo-aic", "--jobs", "1",
     "--set", "timing.duration_s=0.5", "--set", "timing.contact_stage_s=0.25", "--set", "timing.physics_dt_s=0.004",

@@ -88,6 +88,8 @@ class BatchPhysics:
             self.bias = self.expanded["actuator_biasprm"][:, rows, 2]
             self.range = self.expanded["actuator_forcerange"][:, rows]
             self.friction_rows = rows
+        else:  # no friction actuators: the interface's fields, of none
+            self.gear, self.bias, self.range = np.zeros((n, 0, 3)), np.zeros((n, 0)), np.zeros((n, 0, 2))
         self.time = batch.bind("time")
         self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
         bound = self.bound = {name: batch.bind(name) for name in MIRRORED}

@@ -19,19 +19,21 @@ the group copies what it keeps.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from .base import Plant
 
 
+@runtime_checkable
 class Physics(Protocol):
     """The operations a batch group calls on its physics (module docstring).
 
     The model fields written each control period are writable ``(worlds, ...)`` arrays, read by the
-    next :meth:`step`: :attr:`solref`; and, where the group's plants carry the friction actuators
-    (:class:`~fuzzy_foaic.plants.friction.TipFriction`), :attr:`gear`, :attr:`bias` and :attr:`range`.
+    next :meth:`step`: :attr:`solref`, and the friction actuators' :attr:`gear`, :attr:`bias` and
+    :attr:`range` (:class:`~fuzzy_foaic.plants.friction.TipFriction`; of 0 actuators where the
+    group's plants have no friction model).
     """
 
     time: np.ndarray
@@ -39,11 +41,11 @@ class Physics(Protocol):
     solref: np.ndarray
     """The surface geom's ``solref`` (worlds, 2): ``(-k_e s, -d_e s)``, held over the next period."""
     gear: np.ndarray
-    """The friction actuators' directions (worlds, 4, 3) [world], where the group has them."""
+    """The friction actuators' directions (worlds, 4, 3) [world]."""
     bias: np.ndarray
-    """The friction actuators' dampers (worlds, 4) [N s/m] (``biasprm[2]``), where the group has them."""
+    """The friction actuators' dampers (worlds, 4) [N s/m] (``biasprm[2]``)."""
     range: np.ndarray
-    """The friction actuators' force limits (worlds, 4, 2) [N], where the group has them."""
+    """The friction actuators' force limits (worlds, 4, 2) [N]."""
 
     def load(self, j: int, p: Plant) -> None:
         """World ``j`` takes the plant ``p`` at rest (its next run): its model's values and its state."""

@@ -37,7 +37,7 @@ from .arm import ArmPlant
 from .base import Plant
 from .physics import needs_host_data
 from .vector import group_key
-from .warp_io import Gather, Scatter, capture, runs
+from .warp_io import Gather, Scatter, assign_rows, capture, runs
 from .warp_model import BatchedModel, controller_model
 
 CONTACTS_PER_WORLD = 16
@@ -156,13 +156,6 @@ def _quat_to_mat(q: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
-def _assign_rows(arr, rows, values: np.ndarray) -> None:
-    """Rows ``rows`` (indices or a mask) of the device array ``arr`` take ``values``; the others keep theirs."""
-    host = arr.numpy().copy()  # a copy: on the CPU device ``numpy()`` is a view of the array
-    host[rows] = values
-    arr.assign(host)
-
-
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack(
         [a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
@@ -221,6 +214,8 @@ class WarpPhysics:
             self.gear = host["actuator_gear"][:, fr, :3]
             self.bias = host["actuator_biasprm"][:, fr, 2]
             self.range = host["actuator_forcerange"][:, fr]
+        else:  # no friction actuators: the interface's fields, of none
+            self.gear, self.bias, self.range = np.zeros((n, 0, 3)), np.zeros((n, 0)), np.zeros((n, 0, 2))
         self.normal_force = np.zeros(n)
         """Each world's normal contact force on the surface [N] after its last period."""
         self.velocity = np.zeros((n, 3))
@@ -296,9 +291,7 @@ class WarpPhysics:
         """The device state of ``rows`` from their plants' data (the others' kept)."""
         rows = list(rows)
         for name in ("qpos", "qvel", "qacc_warmstart", "ctrl"):
-            _assign_rows(getattr(self.data, name), rows, np.array([getattr(p.data, name) for p in plants]))
-
-    # ------------------------------------------------------------------ the reads
+            assign_rows(getattr(self.data, name), rows, np.array([getattr(p.data, name) for p in plants]))
 
     def sensor_state(self, listed):
         h = self.host
@@ -324,8 +317,6 @@ class WarpPhysics:
     def warnings(self, j: int) -> dict[str, int]:
         """The host plant's own (MuJoCo Warp counts none: ``docs/warp.md``)."""
         return self.plants[j].warnings()
-
-    # ------------------------------------------------------------------ the controller's model on the device
 
     def _controller_state(self, listed, qpos, qvel=None, qacc=None) -> None:
         """Write the controller data's ``qpos`` (and ``qvel``, ``qacc``) of ``listed``, in one upload of host

@@ -1,9 +1,10 @@
 """A device group's traffic with its device: many arrays read in one copy, written in one upload; the graph.
 
 Each read of a device array waits for the device's queue and copies across the bus; each upload is
-a copy from the host. :class:`Gather` copies the arrays it reads into one staging buffer on the
-device (device-to-device copies, queued without a wait) and reads that buffer once; :class:`Scatter`
-uploads the host's values in one buffer and copies them into their arrays on the device. The
+a copy from the host (:func:`assign_rows`: some rows of one array, when a world is loaded).
+:class:`Gather` copies the arrays it reads into one staging buffer on the device (device-to-device
+copies, queued without a wait) and reads that buffer once; :class:`Scatter` uploads the host's
+values in one buffer and copies them into their arrays on the device. The
 values are the arrays' own, bit for bit: the staging buffers hold their 4-byte scalars as they are
 (``float32`` and ``int32`` alike), viewed back as each array's ``numpy()`` would give them.
 :func:`capture` records a CUDA graph, or says in one line why it could not.
@@ -75,6 +76,13 @@ class Scatter:
         self._buffer.assign(self._host)  # the one upload
         for flat, offset in self._parts:
             wp.copy(flat, self._buffer, src_offset=offset, count=flat.size)
+
+
+def assign_rows(arr, rows, values: np.ndarray) -> None:
+    """Rows ``rows`` (indices or a mask) of the device array ``arr`` take ``values``; the others keep theirs."""
+    host = arr.numpy().copy()  # a copy: on the CPU device ``numpy()`` is a view of the array
+    host[rows] = values
+    arr.assign(host)
 
 
 def capture(wp, body):
