@@ -17,7 +17,7 @@ Pinocchio are device calls over all the group's worlds here (``docs/warp.md``):
 What the strategies, the sensor stages, the guard, the IK's damped solve and the checks need comes
 to the host each period (the reads ``docs/warp.md`` counts); they run there in float64 over arrays,
 the CPU engine's arithmetic. The device computes in float32. A world whose plant code reads its
-MuJoCo data (a workpiece's geometry, the force feed-forward, a force-based normal estimate) gets
+MuJoCo data (a workpiece's geometry and its force feed-forward, a force-based normal estimate) gets
 the device's state copied into its host ``MjData`` each period. A diverging world's non-finite
 state stops it as ``diverged``; one whose device buffers overflow, as ``device_overflow``.
 """
