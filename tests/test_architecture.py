@@ -76,7 +76,7 @@ def test_every_package_is_listed_and_imports_only_what_its_row_allows():
 
 def test_the_rule_can_fail():
     """The parser sees the relative imports it must judge (one that the table forbids is found)."""
-    plants = _imports(PACKAGE / "plants" / "lockstep.py")
+    plants = _imports(PACKAGE / "plants" / "plant_batch.py")
     assert "scenario" in plants and "plants" in plants
     assert "bench" not in _allowed()["plants"] and "plants" in _allowed()["bench"]
 

@@ -84,10 +84,10 @@ def test_a_mixed_batch_equals_its_single_runs(form, monkeypatch):
     batch size (large batches' form); ``small``: lane by lane, as a small batch does them."""
     if form == "lanes":
         from fuzzy_foaic.control import fuzzy
-        from fuzzy_foaic.plants import vector
+        from fuzzy_foaic.plants import world_group
 
         monkeypatch.setattr(fuzzy, "LANE_FORM_MIN", 1)
-        monkeypatch.setattr(vector, "DENSE_LANES_MIN", 1)
+        monkeypatch.setattr(world_group, "DENSE_LANES_MIN", 1)
     specs = _mixed_specs()
     batch = run_lockstep(specs)
     reasons = set()
@@ -251,17 +251,17 @@ def test_bench_engine_batch_refuses_recordings(tmp_path, capsys):
 
 @pytest.mark.parametrize("nv", [1, 5, 6, 7])
 def test_dense_routines_over_lanes_are_mujocos(nv):
-    """``plants.dense``: MuJoCo's ``mju_mulMatMatT``, ``mju_cholFactor`` + ``mju_cholSolve`` and
+    """``plants.lane_linalg``: MuJoCo's ``mju_mulMatMatT``, ``mju_cholFactor`` + ``mju_cholSolve`` and
     ``mju_mulMatTVec`` over a stack of worlds, bit for bit the C routines (the IK step's solve)."""
     import mujoco
 
-    from fuzzy_foaic.plants import dense
+    from fuzzy_foaic.plants import lane_linalg
 
     rng = np.random.default_rng(nv)
     jac = rng.normal(size=(50, 5, nv))
     err = rng.normal(size=(50, 5))
-    gram = dense.gram_lower(jac) + 1e-6 * np.eye(5)
-    dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
+    gram = lane_linalg.gram_lower(jac) + 1e-6 * np.eye(5)
+    dq = lane_linalg.mul_mat_t_vec(jac, lane_linalg.chol_solve_spd(gram, err, mujoco.mjMINVAL))
     for k in range(50):
         g, x, d = np.zeros((5, 5)), np.zeros(5), np.zeros(nv)
         mujoco.mju_mulMatMatT(g, jac[k], jac[k])
@@ -276,12 +276,12 @@ def test_dense_routines_over_lanes_are_mujocos(nv):
 
 @pytest.mark.parametrize("n", [1, 3, 4, 5, 7, 8, 9, 12, 13])
 def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
-    """``plants.dense.chol_solve_spd`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve`` for every
+    """``plants.lane_linalg.chol_solve_spd`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve`` for every
     shape of MuJoCo 4.1.0's solve: rows of fewer than four, whole blocks of four and the rows past them
     (the IK solves 5 x 5; the sizes above reach the blocks' own update, from 8), a deficient diagonal too."""
     import mujoco
 
-    from fuzzy_foaic.plants import dense
+    from fuzzy_foaic.plants import lane_linalg
 
     rng = np.random.default_rng(100 + n)
     a = rng.normal(size=(40, n, n + 2))
@@ -289,7 +289,7 @@ def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
     mat[0] = 0.0  # every diagonal below mindiag: the factor's deficient branch
     vec = rng.normal(size=(40, n))
     mindiag = 1e-6
-    ours = dense.chol_solve_spd(mat, vec, mindiag)
+    ours = lane_linalg.chol_solve_spd(mat, vec, mindiag)
     for k in range(40):
         g, x = mat[k].copy(), np.zeros(n)
         mujoco.mju_cholFactor(g, mindiag)

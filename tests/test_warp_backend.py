@@ -26,7 +26,7 @@ import pytest
 
 from fuzzy_foaic.bench.batch import run_lockstep
 from fuzzy_foaic.bench.runner import plan
-from fuzzy_foaic.plants.kinds import make_plant
+from fuzzy_foaic.plants.factory import make_plant
 from fuzzy_foaic.plants.warp import WarpPhysics
 from fuzzy_foaic.scenario import load_scenario
 

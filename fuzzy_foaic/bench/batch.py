@@ -12,7 +12,7 @@ period ``k`` every world still running
    worlds in one call; any other strategy (a plug-in with the scalar interface only) runs world
    by world (:class:`~fuzzy_foaic.bench.strategies.ScalarAdapter`);
 3. is checked (divergence, limits, contact loss), recorded, commanded and advanced by
-   :class:`~fuzzy_foaic.plants.lockstep.PlantBatch` (the inner loop and the physics of all worlds).
+   :class:`~fuzzy_foaic.plants.plant_batch.PlantBatch` (the inner loop and the physics of all worlds).
 
 A world that fails stops there, reported as its single run would be; the others go on.
 """
@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..plants.guard import ForceGuard
-from ..plants.lockstep import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
+from ..plants.plant_batch import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
 from .approach import Handover, is_guarded, metric_traces
@@ -93,7 +93,7 @@ def run_lockstep(
     :func:`~fuzzy_foaic.bench.loop.run` gives for it (``docs/batch.md`` says where the numbers can
     differ in the last bits). ``traces = False`` keeps only what the metrics need (``t``, ``f_e``,
     ``f_d``) in the results. The wall-clock metrics are the batch's, shared out evenly. ``backend``:
-    the physics (:class:`~fuzzy_foaic.plants.lockstep.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``);
+    the physics (:class:`~fuzzy_foaic.plants.plant_batch.PlantBatch`: ``mujoco``, ``warp[:cpu|cuda]``; ``docs/warp.md``);
     ``threads``: the threads of the ``mujoco`` backend's batches (the numbers do not depend on it)."""
     check_runs(specs)  # what the plan refuses (bench.construct.check_runs)
     return Lockstep(specs, traces, backend=backend, threads=threads).run()

@@ -2,7 +2,7 @@
 
 from .arm import ArmPlant
 from .base import Plant
-from .kinds import PLANT_TYPES, make_plant, mujoco_model_file
+from .factory import PLANT_TYPES, make_plant, mujoco_model_file
 from .models import model_path
 from .onedof import OneDofPlant
 

@@ -9,7 +9,7 @@ substeps, the surface stiffness ``k_e`` and the friction's actuators set for the
 
 The plants themselves: :mod:`~fuzzy_foaic.plants.onedof` (the 1-DOF slider),
 :mod:`~fuzzy_foaic.plants.arm` (the arms polishing a wall or a workpiece); which one a scenario
-names: :mod:`~fuzzy_foaic.plants.kinds`.
+names: :mod:`~fuzzy_foaic.plants.factory`.
 """
 
 from __future__ import annotations

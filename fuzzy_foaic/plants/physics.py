@@ -2,7 +2,7 @@
 
 :class:`BatchPhysics`, the ``mujoco`` backend's provider of the physics interface
 (:class:`~fuzzy_foaic.plants.provider.Physics`), steps the worlds of one
-:class:`~fuzzy_foaic.plants.vector.VectorGroup` on
+:class:`~fuzzy_foaic.plants.world_group.VectorGroup` on
 ``mujoco.batch.Batch`` (MuJoCo's ``mjb_*`` calls, on its own thread pool): one shared model for the
 group, whose per-world fields are *expanded* (one row per world: the physics step, every field of
 :data:`~fuzzy_foaic.plants.warp_model.BATCHABLE` in which the worlds differ, and the fields the
@@ -20,7 +20,7 @@ normal estimate: :func:`needs_host_data`) gets the fields that code reads writte
 
 The group's calls into Pinocchio, the controller's model (the computed torque's ``rnea`` and the IK
 frame's kinematics), are here too, world by world: everything a
-:class:`~fuzzy_foaic.plants.vector.VectorGroup` asks of the simulators goes through this object
+:class:`~fuzzy_foaic.plants.world_group.VectorGroup` asks of the simulators goes through this object
 (the interface's other provider is MuJoCo Warp's, :class:`~fuzzy_foaic.plants.warp.WarpPhysics`).
 """
 
@@ -60,7 +60,7 @@ def needs_host_data(p: Plant) -> bool:
 
 
 class BatchPhysics:
-    """The MuJoCo worlds of ``plants`` (one model structure: :func:`~fuzzy_foaic.plants.vector.group_key`)
+    """The MuJoCo worlds of ``plants`` (one model structure: :func:`~fuzzy_foaic.plants.world_group.group_key`)
     in one ``mujoco.batch.Batch`` (module docstring): a :class:`~fuzzy_foaic.plants.provider.Physics`.
 
     Args:

@@ -1,7 +1,7 @@
-"""The physics interface of a batch group: what :class:`~fuzzy_foaic.plants.vector.VectorGroup` asks of the simulators.
+"""The physics interface of a batch group: what :class:`~fuzzy_foaic.plants.world_group.VectorGroup` asks of the simulators.
 
 A group's worlds share one plant kind and one MuJoCo model structure
-(:func:`~fuzzy_foaic.plants.vector.group_key`). Between its array arithmetic (the wrist reading, the
+(:func:`~fuzzy_foaic.plants.world_group.group_key`). Between its array arithmetic (the wrist reading, the
 IK's damped solve, the PD, the friction's aim) the group reads the worlds' sensors, sites and
 joints, asks the controller's model for the computed torque and the IK frame's kinematics, writes
 the per-period model fields and steps every world of the period. :class:`Physics` is that set of

@@ -1,7 +1,7 @@
 """The batched engine's physics on MuJoCo Warp: every world of a group in one device call (``--backend warp``).
 
 :class:`WarpPhysics` is the ``warp`` backend's provider of the physics interface
-(:class:`~fuzzy_foaic.plants.provider.Physics`) of a :class:`~fuzzy_foaic.plants.vector.VectorGroup`:
+(:class:`~fuzzy_foaic.plants.provider.Physics`) of a :class:`~fuzzy_foaic.plants.world_group.VectorGroup`:
 the calls the CPU provider (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`) makes into MuJoCo and
 Pinocchio are device calls over all the group's worlds here (``docs/warp.md``):
 
@@ -36,9 +36,9 @@ from ..scenario import ScenarioError
 from .arm import ArmPlant
 from .base import Plant
 from .physics import needs_host_data
-from .vector import group_key
 from .warp_io import Gather, Scatter, assign_rows, capture, runs
 from .warp_model import BatchedModel, controller_model
+from .world_group import group_key
 
 CONTACTS_PER_WORLD = 16
 """Contacts allotted to each world on the device (the arms touch the surface with one tip geom)."""
@@ -137,7 +137,7 @@ def resolve_device(device: str | None) -> str:
 
 
 def warp_key(plant: Plant) -> tuple | None:
-    """The device group a plant's world can join: its batch group (:func:`~fuzzy_foaic.plants.vector.group_key`:
+    """The device group a plant's world can join: its batch group (:func:`~fuzzy_foaic.plants.world_group.group_key`:
     its kind, its substeps and its model's structure)."""
     return group_key(plant)
 

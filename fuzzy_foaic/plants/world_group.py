@@ -5,7 +5,7 @@ is a closed form (the 1-DOF slider) or one damped-least-squares step towards a p
 wall (the arms on ``surface.shape = "plane"`` without tilt). It performs, for all of them, what
 :class:`~fuzzy_foaic.plants.base.Plant`'s ``observed_force``, ``command`` and ``advance`` perform
 for one, in the same order and with the same IEEE operations written on arrays (one row per
-world); the IK's damped 5 x 5 solve is MuJoCo's own arithmetic over lanes (:mod:`~fuzzy_foaic.plants.dense`),
+world); the IK's damped 5 x 5 solve is MuJoCo's own arithmetic over lanes (:mod:`~fuzzy_foaic.plants.lane_linalg`),
 so every number equals the single run's bit for bit. Everything the group asks of the simulators
 goes through its physics provider (:class:`~fuzzy_foaic.plants.provider.Physics`): one
 ``mujoco.batch.Batch`` and Pinocchio's calls world by world on the CPU
@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from . import dense
+from . import lane_linalg
 from .arm import ArmPlant
 from .base import Plant
 from .friction import SHARE, SMOOTHING_M_S
@@ -35,7 +35,7 @@ _R = math.sqrt(0.5)
 _SQRT2 = math.sqrt(2.0)
 _ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
 DENSE_LANES_MIN = 160
-"""From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.dense`);
+"""From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.lane_linalg`);
 below, MuJoCo's own routines world by world are cheaper. Both give the same numbers."""
 
 
@@ -284,8 +284,8 @@ class VectorGroup:
         error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
         err = np.stack([e0, e1, e2, -d1, d0], axis=1)
         if count >= DENSE_LANES_MIN:
-            gram = dense.gram_lower(jac) + self.lambda2[rows, None, None] * np.eye(5)
-            dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
+            gram = lane_linalg.gram_lower(jac) + self.lambda2[rows, None, None] * np.eye(5)
+            dq = lane_linalg.mul_mat_t_vec(jac, lane_linalg.chol_solve_spd(gram, err, mujoco.mjMINVAL))
         else:  # a few worlds: MuJoCo's routines themselves, world by world (the same numbers)
             dq = np.empty((count, self.nv))
             gram, x = np.empty((5, 5)), np.empty(5)

@@ -3,7 +3,7 @@
 :class:`PlantBatch` holds one :class:`~fuzzy_foaic.plants.base.Plant` per world (built as a
 single run builds it: the same model, the same start) and steps the worlds it is given per
 control period. The worlds of one plant kind and one MuJoCo model structure
-(:func:`~fuzzy_foaic.plants.vector.group_key`) are stepped in a :class:`~fuzzy_foaic.plants.vector.VectorGroup`:
+(:func:`~fuzzy_foaic.plants.world_group.group_key`) are stepped in a :class:`~fuzzy_foaic.plants.world_group.VectorGroup`:
 the arithmetic between the physics calls array operations over the worlds, the physics through the
 provider the backend names (:class:`~fuzzy_foaic.plants.provider.Physics`): one MuJoCo batch and
 Pinocchio world by world (:class:`~fuzzy_foaic.plants.physics.BatchPhysics`), or MuJoCo Warp on a
@@ -18,10 +18,10 @@ import numpy as np
 
 from ..scenario import Scenario, ScenarioError
 from .base import Plant
-from .kinds import make_plant
+from .factory import make_plant
 from .physics import BatchPhysics
 from .provider import Physics
-from .vector import VectorGroup, group_key
+from .world_group import VectorGroup, group_key
 
 MAX_VALUE = Plant.MAX_VALUE
 BACKENDS = ("mujoco", "warp")
@@ -235,7 +235,7 @@ class PlantBatch:
 
     def replace(self, i: int, scenario: Scenario) -> None:
         """World ``i`` takes a new plant for ``scenario`` (built as a single run builds it), at rest:
-        its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.vector.group_key`)."""
+        its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.world_group.group_key`)."""
         plant = make_plant(scenario)
         where = self._place(i)
         if where is None:
