@@ -85,10 +85,10 @@ def test_a_mixed_batch_equals_its_single_runs(form, monkeypatch):
     batch size (large batches' form); ``small``: lane by lane, as a small batch does them."""
     if form == "lanes":
         from fuzzy_foaic.control import fuzzy
-        from fuzzy_foaic.plants import vector
+        from fuzzy_foaic.plants import world_group
 
         monkeypatch.setattr(fuzzy, "LANE_FORM_MIN", 1)
-        monkeypatch.setattr(vector, "DENSE_LANES_MIN", 1)
+        monkeypatch.setattr(world_group, "DENSE_LANES_MIN", 1)
     specs = _mixed_specs()
     batch = run_lockstep(specs)
     reasons = set()
@@ -252,17 +252,17 @@ def test_bench_engine_batch_refuses_recordings(tmp_path, capsys):
 
 @pytest.mark.parametrize("nv", [1, 5, 6, 7])
 def test_dense_routines_over_lanes_are_mujocos(nv):
-    """``plants.dense``: MuJoCo's ``mju_mulMatMatT``, ``mju_cholFactor`` + ``mju_cholSolve`` and
+    """``plants.lane_linalg``: MuJoCo's ``mju_mulMatMatT``, ``mju_cholFactor`` + ``mju_cholSolve`` and
     ``mju_mulMatTVec`` over a stack of worlds, bit for bit the C routines (the IK step's solve)."""
     import mujoco
 
-    from fuzzy_foaic.plants import dense
+    from fuzzy_foaic.plants import lane_linalg
 
     rng = np.random.default_rng(nv)
     jac = rng.normal(size=(50, 5, nv))
     err = rng.normal(size=(50, 5))
-    gram = dense.gram_lower(jac) + 1e-6 * np.eye(5)
-    dq = dense.mul_mat_t_vec(jac, dense.chol_solve_spd(gram, err, mujoco.mjMINVAL))
+    gram = lane_linalg.gram_lower(jac) + 1e-6 * np.eye(5)
+    dq = lane_linalg.mul_mat_t_vec(jac, lane_linalg.chol_solve_spd(gram, err, mujoco.mjMINVAL))
     for k in range(50):
         g, x, d = np.zeros((5, 5)), np.zeros(5), np.zeros(nv)
         mujoco.mju_mulMatMatT(g, jac[k], jac[k])
@@ -277,12 +277,12 @@ def test_dense_routines_over_lanes_are_mujocos(nv):
 
 @pytest.mark.parametrize("n", [1, 3, 4, 5, 7, 8, 9, 12, 13])
 def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
-    """``plants.dense.chol_solve_spd`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve`` for every
+    """``plants.lane_linalg.chol_solve_spd`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve`` for every
     shape of MuJoCo 4.1.0's solve: rows of fewer than four, whole blocks of four and the rows past them
     (the IK solves 5 x 5; the sizes above reach the blocks' own update, from 8), a deficient diagonal too."""
     import mujoco
 
-    from fuzzy_foaic.plants import dense
+    from fuzzy_foaic.plants import lane_linalg
 
     rng = np.random.default_rng(100 + n)
     a = rng.normal(size=(40, n, n + 2))
@@ -290,7 +290,7 @@ def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
     mat[0] = 0.0  # every diagonal below mindiag: the factor's deficient branch
     vec = rng.normal(size=(40, n))
     mindiag = 1e-6
-    ours = dense.chol_solve_spd(mat, vec, mindiag)
+    ours = lane_linalg.chol_solve_spd(mat, vec, mindiag)
     for k in range(40):
         g, x = mat[k].copy(), np.zeros(n)
         mujoco.mju_cholFactor(g, mindiag)
@@ -341,6 +341,26 @@ def test_a_plug_in_s_own_batched_form_gives_its_single_runs(monkeypatch):
     results = run_lockstep([RunSpec("f", "ff_batched:BatchedPI", failing), RunSpec("io-aic", "io-aic", base)])
     assert results[0].stop_reason.startswith("strategy_error: RuntimeError: saturated at t = 0.2")
     assert_same(run(RunSpec("io-aic", "io-aic", base)), results[1])
+
+
+def test_the_cpu_physics_provider_offers_the_whole_physics_interface():
+    """``BatchPhysics`` is a ``Physics`` (every member of the interface), with and without the
+    friction actuators, and its per-period fields have the interface's shapes: the surface
+    ``solref`` (n, 2), the friction's gears (n, k, 3), dampers (n, k) and limits (n, k, 2) with
+    k = 4 actuators, or none, and they hold the plants' own model values."""
+    from fuzzy_foaic.plants import make_plant
+    from fuzzy_foaic.plants.physics import BatchPhysics
+    from fuzzy_foaic.plants.provider import Physics
+
+    for name, k in (("onedof-constant", 0), ("puma560-constant", 4)):
+        plants = [make_plant(_short(name, 0.2)) for _ in range(3)]
+        physics = BatchPhysics(plants)
+        assert isinstance(physics, Physics), name
+        assert physics.time.shape == (3,) and physics.solref.shape == (3, 2)
+        assert physics.gear.shape == (3, k, 3) and physics.bias.shape == (3, k) and physics.range.shape == (3, k, 2)
+        m = plants[0].model
+        assert np.array_equal(physics.solref[0], m.geom_solref[plants[0].surface.geom_id])
+        assert np.array_equal(physics.bias[0], m.actuator_biasprm[m.nu - k :, 2])
 
 
 def test_a_world_loaded_in_place_steps_as_its_own_mujoco_model():
