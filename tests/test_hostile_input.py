@@ -37,11 +37,11 @@ def _temporaries(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if p.name.endswith(".tmp") or p.name.startswith(".probe-"))
 
 
-# ----------------------------------------------------------------------------- 1: links and locks
+# ----------------------------------------------------------------------------- links and locks
 
 
 @pytest.mark.skipif(not LINUX, reason="O_NOFOLLOW, FIFOs")
-def test_1_a_planted_lock_symlink_is_refused_and_its_target_untouched(tmp_path, capsys):
+def test_a_planted_lock_symlink_is_refused_and_its_target_untouched(tmp_path, capsys):
     out, victim = tmp_path / "out", tmp_path / "victim.txt"
     out.mkdir()
     victim.write_text("precious\n")
@@ -55,7 +55,7 @@ def test_1_a_planted_lock_symlink_is_refused_and_its_target_untouched(tmp_path, 
 
 @pytest.mark.skipif(not LINUX, reason="O_NOFOLLOW, FIFOs")
 @pytest.mark.parametrize("kind", ["fifo", "folder", "dangling"])
-def test_1_a_non_regular_lock_is_refused(tmp_path, capsys, kind):
+def test_a_non_regular_lock_is_refused(tmp_path, capsys, kind):
     out = tmp_path / "out"
     out.mkdir()
     lock = out / LOCK_FILE
@@ -71,7 +71,7 @@ def test_1_a_non_regular_lock_is_refused(tmp_path, capsys, kind):
     assert not (tmp_path / "nowhere").exists()
 
 
-def test_1_links_at_every_written_file_are_replaced_not_followed(tmp_path, capsys):
+def test_links_at_every_written_file_are_replaced_not_followed(tmp_path, capsys):
     out, outside = tmp_path / "out", tmp_path / "outside"
     out.mkdir()
     outside.mkdir()
@@ -106,7 +106,7 @@ def test_1_links_at_every_written_file_are_replaced_not_followed(tmp_path, capsy
     assert _temporaries(out) == []
 
 
-def test_1_temporaries_are_created_exclusively_in_the_target_folder(tmp_path, monkeypatch):
+def test_temporaries_are_created_exclusively_in_the_target_folder(tmp_path, monkeypatch):
     """A planted link at a predictable temporary name (the figures' old ``.name.tmp.png``) is
     never written through: the temporary name is random and opened with O_EXCL."""
     victim = tmp_path / "victim"
@@ -129,7 +129,7 @@ def test_1_temporaries_are_created_exclusively_in_the_target_folder(tmp_path, mo
     assert created and all(f & os.O_EXCL and f & os.O_CREAT for _, f in created)
 
 
-# ----------------------------------------------------------------------------- 2: no temporary survives
+# ----------------------------------------------------------------------------- no temporary survives
 
 
 def _interrupt_at(delay_s: float, argv: list[str]) -> int:
@@ -148,7 +148,7 @@ def _interrupt_at(delay_s: float, argv: list[str]) -> int:
 
 
 @pytest.mark.skipif(not LINUX, reason="POSIX signals to the own process")
-def test_2_no_temporary_file_survives_sigint_at_20_random_instants(tmp_path, capsys):
+def test_no_temporary_file_survives_sigint_at_20_random_instants(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["run", "onedof-constant", "--out", str(out), *SHORT]  # six runs, 18 file writes
     t0 = time.perf_counter()
@@ -169,7 +169,7 @@ def test_2_no_temporary_file_survives_sigint_at_20_random_instants(tmp_path, cap
 
 
 @pytest.mark.skipif(not LINUX, reason="POSIX signals to the own process")
-def test_2_writes_interrupted_at_40_random_instants_leave_only_tracked_temporaries(tmp_path):
+def test_writes_interrupted_at_40_random_instants_leave_only_tracked_temporaries(tmp_path):
     """SIGINT from another thread (the kernel may hand it to any thread) at random instants of a
     burst of atomic writes: what is left is tracked for the way out, which removes it."""
     from fuzzy_foaic.bench import results
@@ -202,7 +202,7 @@ def test_2_writes_interrupted_at_40_random_instants_leave_only_tracked_temporari
     assert interrupted > 0
 
 
-def test_2_temporaries_interrupted_mid_write_are_removed_on_the_way_out(tmp_path):
+def test_temporaries_interrupted_mid_write_are_removed_on_the_way_out(tmp_path):
     """An interrupt inside a write (here the writer itself raising) leaves nothing; one the
     process still holds at exit goes with :func:`remove_temporaries`."""
     with pytest.raises(KeyboardInterrupt), atomic_file(tmp_path / "a.txt") as fh:
@@ -218,7 +218,7 @@ def test_2_temporaries_interrupted_mid_write_are_removed_on_the_way_out(tmp_path
     assert not Path(tmp).exists()
 
 
-def test_2_a_stale_temporary_from_a_killed_command_is_removed_by_the_next(tmp_path, capsys):
+def test_a_stale_temporary_from_a_killed_command_is_removed_by_the_next(tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
     stale = [".results.csv.k3j_9xq2.tmp", ".study.parquet.abcdefgh.tmp", ".probe-zz1234ab"]
@@ -231,7 +231,7 @@ def test_2_a_stale_temporary_from_a_killed_command_is_removed_by_the_next(tmp_pa
 
 
 @pytest.mark.skipif(not LINUX, reason="POSIX signals")
-def test_2_a_real_process_interrupted_mid_bench_leaves_no_temporary(tmp_path):
+def test_a_real_process_interrupted_mid_bench_leaves_no_temporary(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "fuzzy_foaic", "bench", "onedof-constant", "--jobs", "1", "--out", str(out),
@@ -247,7 +247,7 @@ def test_2_a_real_process_interrupted_mid_bench_leaves_no_temporary(tmp_path):
     assert _temporaries(out) == []
 
 
-# ----------------------------------------------------------------------------- 4: a plug-in that fails to import
+# ----------------------------------------------------------------------------- a plug-in that fails to import
 
 BROKEN_MODULES = {
     "h28_raises": ("x = 1 / 0\n", "ZeroDivisionError: division by zero"),
@@ -258,7 +258,7 @@ BROKEN_MODULES = {
 
 
 @pytest.mark.parametrize("module", sorted(BROKEN_MODULES))
-def test_4_a_plugin_that_fails_to_import_is_one_line_before_any_run(tmp_path, capsys, monkeypatch, module):
+def test_a_plugin_that_fails_to_import_is_one_line_before_any_run(tmp_path, capsys, monkeypatch, module):
     source, what = BROKEN_MODULES[module]
     (tmp_path / f"{module}.py").write_text(source)
     monkeypatch.chdir(tmp_path)
@@ -277,14 +277,14 @@ def test_4_a_plugin_that_fails_to_import_is_one_line_before_any_run(tmp_path, ca
 
 
 @pytest.mark.parametrize("spec", ["../../etc/passwd:A", "/etc/passwd:A", ".rel:A", "a..b:A", "a/b:A", "a\x00b:A"])
-def test_4_a_path_as_module_name_is_one_line(capsys, spec):
+def test_a_path_as_module_name_is_one_line(capsys, spec):
     code, err = cli(capsys, "run", "onedof-constant", "--strategy", spec, *SHORT)
     assert code == 2
     module = spec.rpartition(":")[0]
     assert one_error_line(err).startswith(f"error: --strategy {spec}: cannot import {module}: ValueError: not a module name")
 
 
-def test_4_study_and_tune_say_the_same(tmp_path, capsys, monkeypatch):
+def test_study_and_tune_say_the_same(tmp_path, capsys, monkeypatch):
     (tmp_path / "h28_exits2.py").write_text("import sys\nsys.exit(7)\n")
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -303,7 +303,7 @@ _spec_text = st.text(st.characters(blacklist_categories=("Cs",)), max_size=24)
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(_spec_text, _spec_text, st.sampled_from(["zzq", "zzq.", "", "."]))
-def test_4_fuzz_plugin_specs_resolve_or_fail_in_one_line(module, attr, prefix):
+def test_fuzz_plugin_specs_resolve_or_fail_in_one_line(module, attr, prefix):
     """Any ``module:attr`` string either names a factory or is a :class:`StrategyError` of one
     line; no other exception escapes (the module part starts with a prefix no module has, or
     is not a module name, so no real module's import runs)."""
@@ -320,7 +320,7 @@ def test_4_fuzz_plugin_specs_resolve_or_fail_in_one_line(module, attr, prefix):
         pytest.fail(f"{spec!r} resolved")
 
 
-# ----------------------------------------------------------------------------- 3, 11: paths checked before any run
+# ----------------------------------------------------------------------------- paths checked before any run
 
 LONG = "n" * 300
 
@@ -330,7 +330,7 @@ def _no_result_files(folder: Path) -> bool:
 
 
 @pytest.mark.parametrize("case", ["rrd-is-a-folder", "rrd-name-too-long", "bench-rrd-is-a-folder", "out-too-long"])
-def test_3_11_output_paths_are_refused_before_any_run_and_no_result_file_is_written(tmp_path, capsys, case):
+def test_11_output_paths_are_refused_before_any_run_and_no_result_file_is_written(tmp_path, capsys, case):
     out = tmp_path / "out"
     args = ["run", "onedof-constant", *SHORT, "--out", str(out)]
     if case == "rrd-is-a-folder":
@@ -355,7 +355,7 @@ def test_3_11_output_paths_are_refused_before_any_run_and_no_result_file_is_writ
 
 
 @pytest.mark.parametrize("command", ["run", "bench", "study", "tune"])
-def test_3_an_input_path_over_the_name_limit_is_one_line(tmp_path, capsys, command):
+def test_an_input_path_over_the_name_limit_is_one_line(tmp_path, capsys, command):
     args = {
         "run": ["run", LONG],
         "bench": ["bench", "onedof-constant", f"{LONG}.toml"],
@@ -368,7 +368,7 @@ def test_3_an_input_path_over_the_name_limit_is_one_line(tmp_path, capsys, comma
     assert "not a usable path (File name too long" in one_error_line(err)
 
 
-def test_3_study_and_tune_folders_are_checked_before_any_run(tmp_path, capsys):
+def test_study_and_tune_folders_are_checked_before_any_run(tmp_path, capsys):
     study_out = tmp_path / "s"
     (study_out / "study.parquet").mkdir(parents=True)
     code, err = cli(capsys, "study", "onedof-paper-choices", "--samples", "2", "--out", str(study_out))
@@ -396,7 +396,7 @@ _name = st.one_of(
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(_name, min_size=1, max_size=4), st.sampled_from(["folder", "file", "plain"]))
-def test_3_fuzz_output_paths_are_usable_or_refused_in_one_line(tmp_path_factory, parts, planted):
+def test_fuzz_output_paths_are_usable_or_refused_in_one_line(tmp_path_factory, parts, planted):
     """Any ``--out`` (a folder made for the result files) or ``--rerun`` file path under a fresh
     folder: accepted and then writable, or an :class:`OutputError` of one line; nothing else."""
     from fuzzy_foaic.bench.results import OutputError, ensure_writable
@@ -420,7 +420,7 @@ def test_3_fuzz_output_paths_are_usable_or_refused_in_one_line(tmp_path_factory,
             target.unlink()
 
 
-def test_11_what_stops_a_bench_is_recorded(tmp_path):
+def test_what_stops_a_bench_is_recorded(tmp_path):
     from fuzzy_foaic.bench.results import OutputError
     from fuzzy_foaic.bench.runner import plan, run_bench
     from fuzzy_foaic.scenario import load_scenario
@@ -441,7 +441,7 @@ def test_11_what_stops_a_bench_is_recorded(tmp_path):
     assert meta["stopped_by"] == "OutputError: --rerun X: cannot write the recording (No space left on device)"
 
 
-# ----------------------------------------------------------------------------- 5, 6: plug-ins that exit or move
+# ----------------------------------------------------------------------------- plug-ins that exit or move
 
 PLUGIN = '''
 import os
@@ -489,7 +489,7 @@ def plugin_dir(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "2"], ["bench", "--jobs", "1", "--engine", "batch"]],
                          ids=["in-process", "worker", "batch"])  # fmt: skip
-def test_5_sys_exit_in_step_is_that_strategys_error(plugin_dir, capsys, where):
+def test_sys_exit_in_step_is_that_strategys_error(plugin_dir, capsys, where):
     out = plugin_dir / "out"
     code, err = cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Exits",
                      "--strategy", "io-ic", "--out", str(out), *SHORT)  # fmt: skip
@@ -502,7 +502,7 @@ def test_5_sys_exit_in_step_is_that_strategys_error(plugin_dir, capsys, where):
 
 
 @pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "1", "--engine", "batch"]], ids=["run", "batch"])
-def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin_dir, capsys, where):
+def test_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin_dir, capsys, where):
     code, err = cli(capsys, where[0], "onedof-constant", *where[1:], "--strategy", "h28_plugin:Moves",
                      "--strategy", "io-ic", "--out", "rel-out", *SHORT)  # fmt: skip
     assert code == 1, err
@@ -515,7 +515,7 @@ def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin
     assert not (plugin_dir / "elsewhere" / "rel-out").exists()
 
 
-# ----------------------------------------------------------------------------- 8: the objective's size
+# ----------------------------------------------------------------------------- the objective's size
 
 @pytest.mark.parametrize(
     "text, expected",
@@ -527,7 +527,7 @@ def test_6_a_plugin_that_changes_the_working_directory_fails_its_run_only(plugin
     ],
     ids=["5000-terms", "5000-parentheses", "200-signs", "300-parentheses"],
 )
-def test_8_a_deep_or_long_objective_is_one_line(tmp_path, capsys, text, expected):
+def test_a_deep_or_long_objective_is_one_line(tmp_path, capsys, text, expected):
     code, err = cli(capsys, "tune", "--strategy", "io-ic", "--train", "tuning/train", "--test", "tuning/test",
                      "--budget", "2", "--out", str(tmp_path / "t"), f"--objective={text}")  # fmt: skip
     assert code == 2
@@ -535,7 +535,7 @@ def test_8_a_deep_or_long_objective_is_one_line(tmp_path, capsys, text, expected
     assert line.startswith("error: --objective ") and expected in line and len(line) < 400
 
 
-def test_8_the_bounds_leave_room_for_real_objectives():
+def test_the_bounds_leave_room_for_real_objectives():
     from fuzzy_foaic.tune.objective import parse_objective
 
     forty = " + ".join(["rms_error_pct"] * 40)
@@ -544,7 +544,7 @@ def test_8_the_bounds_leave_room_for_real_objectives():
     assert parse_objective(nested).evaluate({"rms_error_pct": 2.0}) == 2.0
 
 
-# ----------------------------------------------------------------------------- 10: sizes and the run's wall-clock limit
+# ----------------------------------------------------------------------------- sizes and the run's wall-clock limit
 
 
 @pytest.mark.parametrize(
@@ -555,7 +555,7 @@ def test_8_the_bounds_leave_room_for_real_objectives():
                  "allowed: at most 65536 rows (N <= 4096)"),
     ],
 )  # fmt: skip
-def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_path, capsys, samples, expected):
+def test_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_path, capsys, samples, expected):
     t0 = time.perf_counter()
     code, err = cli(capsys, "study", "onedof-paper-choices", "--samples", samples, "--out", str(tmp_path / "s"))
     assert code == 2 and one_error_line(err) == expected
@@ -564,7 +564,7 @@ def test_10_samples_and_the_saltelli_expansion_are_bounded_before_planning(tmp_p
 
 
 @pytest.mark.parametrize("sampler, samples", [("saltelli", 4096), ("sobol", 65536)])
-def test_10_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(tmp_path, monkeypatch, sampler, samples):
+def test_a_study_at_the_row_cap_is_planned_as_numbers_not_scenarios(tmp_path, monkeypatch, sampler, samples):
     """At the cap (65 536 rows of 14 keys: ``onedof-paper-choices``, Saltelli N = 4096 or Sobol
     N = 65536), planning builds one scenario (sample 0, checked before any run) where it built and
     kept one per row (minutes and hundreds of MB); each other row's is built by the worker that runs its batch.
@@ -622,7 +622,7 @@ class Sleepy:
 
 
 @pytest.mark.parametrize("where", [["run"], ["bench", "--jobs", "2"]], ids=["in-process", "worker"])
-def test_10_run_timeout_stops_a_sleeping_plugin_and_the_others_go_on(tmp_path, capsys, monkeypatch, where):
+def test_run_timeout_stops_a_sleeping_plugin_and_the_others_go_on(tmp_path, capsys, monkeypatch, where):
     (tmp_path / "h28_sleepy.py").write_text(SLEEPY)
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -635,7 +635,7 @@ def test_10_run_timeout_stops_a_sleeping_plugin_and_the_others_go_on(tmp_path, c
     assert by["io-ic"]["metrics"]["stable"] is True and by["io-ic"]["stop_reason"] is None
 
 
-def test_10_run_timeout_is_off_by_default_and_checked(capsys):
+def test_run_timeout_is_off_by_default_and_checked(capsys):
     from fuzzy_foaic.bench.records import RunSpec
     from fuzzy_foaic.cli import build_parser
 
@@ -650,7 +650,7 @@ def test_10_run_timeout_is_off_by_default_and_checked(capsys):
     assert code == 2 and "--run-timeout: not with --engine batch" in one_error_line(err)
 
 
-# ----------------------------------------------------------------------------- 7: a Ray address where nothing listens
+# ----------------------------------------------------------------------------- a Ray address where nothing listens
 
 
 def _free_port() -> int:
@@ -662,7 +662,7 @@ def _free_port() -> int:
 
 
 @pytest.mark.parametrize("command", ["study", "tune"])
-def test_7_an_address_where_nothing_listens_is_one_line_after_the_bounded_wait(tmp_path, capsys, command):
+def test_an_address_where_nothing_listens_is_one_line_after_the_bounded_wait(tmp_path, capsys, command):
     address = f"127.0.0.1:{_free_port()}"
     common = ["--executor", "ray", "--address", address, "--connect-timeout", "1", "--out", str(tmp_path / "o")]
     args = {
@@ -676,7 +676,7 @@ def test_7_an_address_where_nothing_listens_is_one_line_after_the_bounded_wait(t
     assert not any((tmp_path / "o").glob("*.parquet")) and not (tmp_path / "o" / "tuning.json").exists()
 
 
-def test_7_the_default_wait_is_30_s_and_a_listening_address_passes_at_once():
+def test_the_default_wait_is_30_s_and_a_listening_address_passes_at_once():
     import socket
 
     from fuzzy_foaic.cli import build_parser
@@ -691,7 +691,7 @@ def test_7_the_default_wait_is_30_s_and_a_listening_address_passes_at_once():
 
 
 @pytest.mark.skipif(not LINUX, reason="POSIX signals")
-def test_7_sigint_during_the_wait_exits_130_at_once(tmp_path):
+def test_sigint_during_the_wait_exits_130_at_once(tmp_path):
     out = tmp_path / "o"
     proc = subprocess.Popen(
         [sys.executable, "-m", "fuzzy_foaic", "study", "onedof-paper-choices", "--samples", "2", "--executor", "ray",
@@ -713,7 +713,7 @@ def test_7_sigint_during_the_wait_exits_130_at_once(tmp_path):
     assert "interrupted (SIGINT): while waiting for --address" in err and "Traceback" not in err
 
 
-# ----------------------------------------------------------------------------- 9: BLAS threads per process
+# ----------------------------------------------------------------------------- BLAS threads per process
 
 THREADS_PLUGIN = '''
 import os
@@ -737,7 +737,7 @@ class Probe:
 
 
 @pytest.mark.parametrize("jobs", ["1", "2"])
-def test_9_every_simulating_process_has_its_share_of_blas_threads(tmp_path, jobs):
+def test_every_simulating_process_has_its_share_of_blas_threads(tmp_path, jobs):
     """The CLI's processes (the parent running in-process, the pool's workers) start with the
     BLAS/OpenMP thread variables at their share of the cores (1 here), set before NumPy loads."""
     (tmp_path / "h28_threads.py").write_text(THREADS_PLUGIN)
@@ -755,7 +755,7 @@ def test_9_every_simulating_process_has_its_share_of_blas_threads(tmp_path, jobs
     assert seen == {"1,1,1"}, seen
 
 
-def test_9_a_thread_setting_of_the_users_is_kept(monkeypatch):
+def test_a_thread_setting_of_the_users_is_kept(monkeypatch):
     from fuzzy_foaic import _threads
 
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "3")
@@ -767,7 +767,7 @@ def test_9_a_thread_setting_of_the_users_is_kept(monkeypatch):
 
 
 @pytest.mark.parametrize("address", [None, "127.0.0.1:6379"])
-def test_9_ray_workers_get_the_thread_limit_in_their_environment(monkeypatch, address):
+def test_ray_workers_get_the_thread_limit_in_their_environment(monkeypatch, address):
     """Ray's worker processes start with the thread variables set (``runtime_env``), for a local
     instance and for a joined cluster, in a study and in a tuning (``ray.init`` captured, not run)."""
     ray = pytest.importorskip("ray")

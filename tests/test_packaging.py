@@ -78,7 +78,7 @@ def test_wheel_lists_and_runs_from_another_directory(wheel_site, tmp_path):
 
 def test_control_layer_imports_no_simulator():
     code = (
-        "import sys, fuzzy_foaic.control, fuzzy_foaic.control.registry, fuzzy_foaic.control.strategies;"
+        "import sys, fuzzy_foaic.control, fuzzy_foaic.control.registry, fuzzy_foaic.control.builtin_laws;"
         "bad = [m for m in ('mujoco', 'pinocchio', 'rerun') if m in sys.modules];"
         "print(','.join(bad)); sys.exit(1 if bad else 0)"
     )

@@ -8,9 +8,9 @@ period ``k`` every world still running
 
 1. is observed (its plant's wrist force, the seeded noise, its sensor stages, ``f_d``);
 2. gets its offset from its strategy: the built-ins of one structure are one batched strategy
-   (:meth:`~fuzzy_foaic.control.strategies.BuiltinLaw.batch`), each stepping all its
+   (:meth:`~fuzzy_foaic.control.builtin_laws.BuiltinLaw.batch`), each stepping all its
    worlds in one call; any other strategy (a plug-in with the scalar interface only) runs world
-   by world (:class:`~fuzzy_foaic.bench.strategies.ScalarAdapter`);
+   by world (:class:`~fuzzy_foaic.bench.strategy_groups.ScalarAdapter`);
 3. is checked (divergence, limits, contact loss), recorded, commanded and advanced by
    :class:`~fuzzy_foaic.plants.plant_batch.PlantBatch` (the inner loop and the physics of all worlds).
 
@@ -34,7 +34,7 @@ from .construct import check_runs, nonfinite_offset, strategy_error
 from .metrics import guard_metrics, run_metrics
 from .records import TRACE_NAMES, RunResult, RunSpec
 from .stops import lost_share_limit_s, stop_message
-from .strategies import StrategyGroups
+from .strategy_groups import StrategyGroups
 
 BATCH_MAX = 1024
 """The most worlds one :func:`run_lockstep` call takes."""
@@ -106,7 +106,7 @@ class Lockstep:
 
     :meth:`run` steps every world to its end. :meth:`observe` and :meth:`act` are its period in
     two halves, for a driver that chooses the offsets itself (``strategies=False``: the vector
-    environment, :mod:`fuzzy_foaic.gym.vector`); each world keeps its own period count, and
+    environment, :mod:`fuzzy_foaic.gym.vector_env`); each world keeps its own period count, and
     :meth:`restart` gives a world its next run in place."""
 
     def __init__(

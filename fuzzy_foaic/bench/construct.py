@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from ..control.builtin_laws import GROUP_NAMES, BuiltinLaw
 from ..control.interface import Strategy
 from ..control.params import build_params
 from ..control.registry import IMPORT_FAULTS, StrategyError, available, builtin_names, resolve
-from ..control.strategies import GROUP_NAMES, BuiltinLaw
 from ..scenario import Scenario, ScenarioError, scenario_tables, validate_scenario
 from .records import TRACE_SET
 

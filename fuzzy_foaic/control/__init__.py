@@ -3,10 +3,10 @@
 Pure arithmetic on forces and offsets: nothing here imports a simulator.
 """
 
+from .builtin_laws import BUILTINS, AdmittanceStrategy, BuiltinLaw, StrategyConfig
 from .interface import Strategy, StrategyFactory, signals_of
 from .params import Validated, param
 from .registry import available, register, resolve
-from .strategies import BUILTINS, AdmittanceStrategy, BuiltinLaw, StrategyConfig
 
 __all__ = [
     "BUILTINS",

@@ -7,7 +7,7 @@ is ``x_c = x_r + u``. Every form solves one linear law per sample,
     Z(u) = w,   w = gamma(c) + rho_gain * rho,
 
 with ``c = f_d - f_e`` the force error and ``rho`` the adaptive term; the
-strategy (:mod:`fuzzy_foaic.control.strategies`) builds ``w``. ``rho_gain`` is the
+strategy (:mod:`fuzzy_foaic.control.builtin_laws`) builds ``w``. ``rho_gain`` is the
 damping that multiplies ``rho`` in the law (``b`` in eq. 3, ``b/(beta(1-beta))``
 in eq. 9), which the adaptive law divides by (eq. 10).
 

@@ -59,11 +59,11 @@ from typing import Any
 
 import numpy as np
 
+from .builtin_laws import GROUP_NAMES, AdaptiveParams, FractionalParams, ImpedanceParams, PIDParams
 from .fuzzy import FuzzyParams
 from .interface import signals_of
 from .params import Validated, param
 from .registry import StrategyError, resolve
-from .strategies import GROUP_NAMES, AdaptiveParams, FractionalParams, ImpedanceParams, PIDParams
 
 ACTION_MODES = ("offset", "residual", "gains")
 

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from .._check import did_you_mean
+from .builtin_laws import BUILTINS, GROUP_NAMES
 from .interface import StrategyFactory
-from .strategies import BUILTINS, GROUP_NAMES
 
 ENTRY_POINT_GROUP = "fuzzy_foaic.strategies"
 

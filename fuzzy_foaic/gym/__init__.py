@@ -19,7 +19,7 @@ Many worlds in lockstep (:class:`PolishingVectorEnv`, the batched engine)::
 from gymnasium.envs.registration import register, registry
 
 from .env import PolishingEnv, RewardParams
-from .vector import PolishingVectorEnv
+from .vector_env import PolishingVectorEnv
 
 ENV_ID = "fuzzy_foaic/Polishing-v0"
 
@@ -27,7 +27,7 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="fuzzy_foaic.gym.env:PolishingEnv",
-        vector_entry_point="fuzzy_foaic.gym.vector:PolishingVectorEnv",
+        vector_entry_point="fuzzy_foaic.gym.vector_env:PolishingVectorEnv",
         disable_env_checker=False,
     )
 

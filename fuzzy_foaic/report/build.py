@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..assets import scenarios_dir
 from ..bench.results import write_atomic
-from ..control.strategies import BUILTINS
+from ..control.builtin_laws import BUILTINS
 from ..scenario import Scenario, load_scenario, with_override
 from .alpha_sweep import alpha_section
 from .answer import answer_section

@@ -6,7 +6,8 @@ import numpy as np
 
 from ..bench.results import format_value
 from ..control.admittance import IOAEffective, MassDamperSpring
-from ..control.linear import simulate_linear
+from ..control.builtin_laws import AdmittanceStrategy, PIDParams, PrePID
+from ..control.linear_contact import simulate_linear
 from ..control.sigma import (
     ConstantSigma,
     sigma_bound_eq38,
@@ -14,7 +15,6 @@ from ..control.sigma import (
     sigma_bound_io,
 )
 from ..control.stability import SampledLaw
-from ..control.strategies import AdmittanceStrategy, PIDParams, PrePID
 from ..scenario import Scenario
 from .document import Report
 from .plotting import pyplot

@@ -15,7 +15,7 @@ import json
 import shutil
 from pathlib import Path
 
-from ..control.strategies import BUILTINS
+from ..control.builtin_laws import BUILTINS
 from ..tune.objective import DEFAULT_OBJECTIVE, PENALTY, parse_objective
 from ..tune.pipeline import run_tuning
 from ..tune.tuner import RESULTS_NAME, Settings

@@ -33,8 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from .._check import check_int, did_you_mean
+from ..control.builtin_laws import GROUP_NAMES, GROUPS, StrategyConfig
 from ..control.registry import resolve
-from ..control.strategies import GROUP_NAMES, GROUPS, StrategyConfig
 from .bounds import (
     ARRAY_MAX,
     CONTROL_PERIODS_MAX,

@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, field
 
 from .._check import check_choice, check_int, check_range
-from ..control.strategies import StrategyConfig
+from ..control.builtin_laws import StrategyConfig
 from .bounds import CONTROL_PERIODS_MAX, PHYSICS_DT_MIN_S, PHYSICS_STEPS_MAX
 
 

@@ -63,7 +63,7 @@ def run_row(row: Row) -> dict:
     (``stable`` false, ``stop_reason`` ``"strategy_error: ..."``, :func:`fuzzy_foaic.bench.loop.run`),
     never an exception that would stop the study; ``KeyboardInterrupt`` goes on."""
     row = built([row])[0]
-    return _record(row, run(RunSpec(row.strategy, row.spec, row.scenario)))
+    return _record(row, run(RunSpec(row.strategy, row.spec, row.scenario, params=row.params)))
 
 
 def _record(row: Row, result: RunResult) -> dict:
@@ -98,7 +98,7 @@ def run_batch(rows: list[Row], engine: str = "batch", backend: str = "mujoco", t
         by_period.setdefault(r.scenario.timing.period_s, []).append(i)
     out: list[dict | None] = [None] * len(rows)
     for idx in by_period.values():
-        specs = [RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario) for i in idx]
+        specs = [RunSpec(rows[i].strategy, rows[i].spec, rows[i].scenario, params=rows[i].params) for i in idx]
         results = run_lockstep(specs, traces=False, backend=backend, threads=threads)
         for i, result in zip(idx, results):
             out[i] = _record(rows[i], result)

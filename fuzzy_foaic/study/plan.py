@@ -40,12 +40,15 @@ class Row(NamedTuple):
     """``None`` in a study's plan (:meth:`Plan.rows`): the scenario of :attr:`draw`, built where it runs."""
     draw: Draw | None = None
     """The sample a study's row runs on, given to the row when its batch is dispatched (:meth:`Plan.bind`)."""
+    params: Any = None
+    """The strategy's ``Params`` validated on :attr:`scenario` when its sample was built
+    (:func:`built`), which the run carries; ``None``: the run validates them."""
 
 
 def built(rows: list[Row]) -> list[Row]:
     """``rows`` with their scenarios: a drawn sample's built once for its rows here, and validated
     with the parameters of its rows' strategies (a batch of one strategy checks that one)."""
-    scenarios: dict[int, Scenario] = {}
+    scenarios: dict[int, tuple[Scenario, dict[str, Any]]] = {}
     specs: dict[int, dict[str, None]] = {}
     for r in rows:
         specs.setdefault(r.sample, {})[r.spec] = None
@@ -56,7 +59,8 @@ def built(rows: list[Row]) -> list[Row]:
                 raise ValueError(f"row {r.sample}/{r.strategy}: neither a scenario nor a drawn sample")
             if r.sample not in scenarios:
                 scenarios[r.sample] = r.draw.build(tuple(specs[r.sample]))
-            r = Row(r.sample, r.strategy, r.spec, scenarios[r.sample])
+            scenario, params = scenarios[r.sample]
+            r = Row(r.sample, r.strategy, r.spec, scenario, params=params[r.spec])
         out.append(r)
     return out
 

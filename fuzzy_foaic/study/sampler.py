@@ -190,10 +190,10 @@ class Draw:
     base: Base
     sample: Sample
 
-    def build(self, strategies: tuple[str, ...] | None = None) -> Scenario:
-        """The sample's scenario, validated with the parameters of ``strategies`` (default: every
-        strategy of the study)."""
-        return build_scenario(self.base, self.sample, strategies)
+    def build(self, strategies: tuple[str, ...] | None = None) -> tuple[Scenario, dict[str, Any]]:
+        """The sample's scenario and the validated ``Params`` of each of ``strategies`` on it (default:
+        every strategy of the study): :func:`build_checked`."""
+        return build_checked(self.base, self.sample, strategies)
 
 
 def sample_values(study: Study) -> list[dict[str, Any]]:
@@ -203,20 +203,28 @@ def sample_values(study: Study) -> list[dict[str, Any]]:
 
 def build_scenario(base: Base, sample: Sample, strategies: tuple[str, ...] | None = None) -> Scenario:
     """Sample ``sample``'s scenario, validated with the parameters of ``strategies`` on it (default:
-    every strategy of the study); a bad one is one :class:`ScenarioError` line naming the sample and
-    the field first, then its values."""
+    every strategy of the study): :func:`build_checked`'s scenario."""
+    return build_checked(base, sample, strategies)[0]
+
+
+def build_checked(
+    base: Base, sample: Sample, strategies: tuple[str, ...] | None = None
+) -> tuple[Scenario, dict[str, Any]]:
+    """Sample ``sample``'s scenario and each of ``strategies``' validated ``Params`` on it (default:
+    every strategy of the study; ``None`` for a factory without ``Params``), what its runs carry
+    (:attr:`~fuzzy_foaic.bench.records.RunSpec.params`: not validated again); a bad one is one
+    :class:`ScenarioError` line naming the sample and the field first, then its values."""
     raw = copy_tables(base.raw)
     for key, value in sample.values.items():
         set_dotted(raw, key, value)
     raw.setdefault("scenario", {})["seed"] = sample.seed
     try:
         scenario = scenario_from_dict(raw, base.source)
-        for s in base.strategies if strategies is None else strategies:
-            strategy_kwargs(s, scenario)
+        params = {s: strategy_kwargs(s, scenario)[3] for s in (base.strategies if strategies is None else strategies)}
     except ScenarioError as exc:
         shown = ", ".join(f"{k} = {v!r}" for k, v in sample.values.items())
         raise ScenarioError(f"study sample {sample.index}: {exc} (its values: {shown})") from None
-    return scenario
+    return scenario, params
 
 
 def make_samples(study: Study) -> list[tuple[Sample, Scenario]]:

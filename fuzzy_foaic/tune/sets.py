@@ -20,9 +20,9 @@ from typing import Any
 from ..assets import scenarios_dir
 from ..bench.construct import check_strategy_tables, strategy_kwargs
 from ..bench.runner import resolve_scenario
+from ..control.builtin_laws import BuiltinLaw
 from ..control.params import flatten, search_space
 from ..control.registry import StrategyError, resolve
-from ..control.strategies import BuiltinLaw
 from ..scenario import Scenario, ScenarioError, check_input_path, load_scenario, with_override
 from ..scenario.schema import extend_tables, read_toml
 

@@ -38,7 +38,7 @@ SHORT = {"timing.duration_s": 1.5, "timing.contact_stage_s": 0.5}
 LINUX = sys.platform.startswith("linux")
 
 
-# ----------------------------------------------------------------------------- 1, 2: signals, orphans
+# ----------------------------------------------------------------------------- signals, orphans
 
 # runs long enough (about 1.3 s each on a 2-core machine) that the bench is mid-way when signalled
 LONG_BENCH = ["bench", "onedof-constant", "onedof-sine", "--jobs", "2", "--set", "timing.duration_s=60"]
@@ -104,7 +104,7 @@ def _wait_gone(pids: list[int], timeout: float) -> list[int]:
     ],
     ids=["int-parent", "int-group", "term-parent", "term-group"],
 )
-def test_1_signal_stops_the_bench_at_once_and_keeps_finished_runs(tmp_path, sig, group, status):
+def test_signal_stops_the_bench_at_once_and_keeps_finished_runs(tmp_path, sig, group, status):
     out = tmp_path / "out"
     proc = _start([*LONG_BENCH, "--out", str(out)], tmp_path)
     workers = _wait_for_workers(proc, 2)
@@ -136,7 +136,7 @@ def test_1_signal_stops_the_bench_at_once_and_keeps_finished_runs(tmp_path, sig,
 
 
 @pytest.mark.skipif(not LINUX, reason="reads the process tree from /proc")
-def test_2_workers_die_with_a_killed_bench(tmp_path):
+def test_workers_die_with_a_killed_bench(tmp_path):
     proc = _start([*LONG_BENCH, "--out", str(tmp_path / "out")], tmp_path)
     workers = _wait_for_workers(proc, 2)
     os.kill(proc.pid, signal.SIGKILL)  # no handler runs: the workers must notice by themselves
@@ -144,7 +144,7 @@ def test_2_workers_die_with_a_killed_bench(tmp_path):
     assert _wait_gone(workers, SAFETY_S) == []
 
 
-def test_2_pool_kill_stops_running_tasks_and_cancels_queued_ones():
+def test_pool_kill_stops_running_tasks_and_cancels_queued_ones():
     pool = WorkerPool(2)
     futures = [pool.submit(time.sleep, 30.0) for _ in range(5)]
     t0 = time.monotonic()
@@ -158,7 +158,7 @@ def test_2_pool_kill_stops_running_tasks_and_cancels_queued_ones():
     assert [p for p in pids if _alive(p)] == []
 
 
-def test_2_pool_runs_tasks_and_reports_their_errors_with_the_remote_traceback():
+def test_pool_runs_tasks_and_reports_their_errors_with_the_remote_traceback():
     with WorkerPool(2) as pool:
         assert list(pool.map(abs, [-3, 4, -5])) == [3, 4, 5]
         fut = pool.submit(int, "not a number")
@@ -167,7 +167,7 @@ def test_2_pool_runs_tasks_and_reports_their_errors_with_the_remote_traceback():
     assert "Traceback" in str(info.value.__cause__)
 
 
-def test_2_a_worker_killed_from_outside_fails_the_pool_not_the_caller_forever():
+def test_a_worker_killed_from_outside_fails_the_pool_not_the_caller_forever():
     from fuzzy_foaic.bench.runner import WorkerLost
 
     with pytest.raises(WorkerLost, match="ended unexpectedly"):
@@ -181,10 +181,10 @@ def test_2_a_worker_killed_from_outside_fails_the_pool_not_the_caller_forever():
             fut.result(timeout=SAFETY_S)
 
 
-# ----------------------------------------------------------------------------- 3: runaway runs
+# ----------------------------------------------------------------------------- runaway runs
 
 
-def test_3_adaptive_rate_beyond_its_bound_is_a_runaway_not_a_stable_run():
+def test_adaptive_rate_beyond_its_bound_is_a_runaway_not_a_stable_run():
     sc = load_scenario(BASE, {"strategy.adaptive.sigma_fraction": 5.0})
     r = run(RunSpec("io-aic", "io-aic", sc))
     assert r.metrics["stable"] is False
@@ -195,14 +195,14 @@ def test_3_adaptive_rate_beyond_its_bound_is_a_runaway_not_a_stable_run():
 
 
 @pytest.mark.parametrize("override", [{"surface.location_error_m": -0.1}, {"sensor.noise_std_n": 0.5}])
-def test_3_runs_the_issue_saw_end_metres_away_are_failures(override):
+def test_runs_the_issue_saw_end_metres_away_are_failures(override):
     r = run(RunSpec("fuzzy-io-aic", "fuzzy-io-aic", load_scenario(BASE, override)))
     assert r.metrics["stable"] is False
     assert r.stop_reason.split(":")[0] in ("runaway", "contact_lost")
     assert np.all(np.abs(r.traces["x"][:-1]) <= 0.2)
 
 
-def test_3_contact_lost_longer_than_the_tolerance_stops_the_run():
+def test_contact_lost_longer_than_the_tolerance_stops_the_run():
     # The tool starts 0.1 m short of the surface and the contact stage ends after one period:
     # the tracking stage starts out of contact, and the run must stop once the loss exceeds
     # the tolerance: after ceil(tolerance / T) + 1 periods of the tracking stage.
@@ -227,7 +227,7 @@ def test_3_contact_lost_longer_than_the_tolerance_stops_the_run():
     assert r.metrics["contact_lost_s"] == pytest.approx(lost_periods * period)
 
 
-def test_3_contact_lost_s_counts_the_tracking_stage_periods_out_of_contact():
+def test_contact_lost_s_counts_the_tracking_stage_periods_out_of_contact():
     t = np.arange(0.0, 2.0, 0.004)
     f_d = np.full_like(t, 10.0)
     f_e = np.full_like(t, 10.0)
@@ -240,7 +240,7 @@ def test_3_contact_lost_s_counts_the_tracking_stage_periods_out_of_contact():
     assert compute_metrics(t, f_d, f_d, 1.0, True, 1.0, 2.0)["contact_lost_s"] == 0.0
 
 
-def test_3_default_runs_stay_in_contact_and_report_contact_lost_s():
+def test_default_runs_stay_in_contact_and_report_contact_lost_s():
     sc = load_scenario(BASE, SHORT)
     for spec in plan([sc], None):
         r = run(spec)
@@ -258,12 +258,12 @@ def test_3_default_runs_stay_in_contact_and_report_contact_lost_s():
         ({"surface.location_error_m": -0.1, "plant.max_excursion_m": 0.05}, "plant.max_excursion_m"),
     ],
 )
-def test_3_a_desired_force_beyond_the_limit_is_refused_at_load(override, key):
+def test_a_desired_force_beyond_the_limit_is_refused_at_load(override, key):
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         load_scenario(BASE, override)
 
 
-def test_4_integers_beyond_any_float_are_out_of_range_not_a_crash():
+def test_integers_beyond_any_float_are_out_of_range_not_a_crash():
     from fuzzy_foaic._check import check_range
 
     with pytest.raises(ValueError, match="out of range"):
@@ -274,13 +274,13 @@ def test_4_integers_beyond_any_float_are_out_of_range_not_a_crash():
         load_scenario(BASE, {"timing.duration_s": 10**400})
 
 
-def test_3_every_stop_reason_starts_with_its_kind():
+def test_every_stop_reason_starts_with_its_kind():
     sc = load_scenario(BASE, {**SHORT, "plant.kp": 2e5, "plant.kd": 900.0})
     r = run(RunSpec("io-aic", "io-aic", sc))
     assert r.stop_reason.split(":")[0] in STOP_REASONS
 
 
-# ----------------------------------------------------------------------------- 4: unbounded inputs
+# ----------------------------------------------------------------------------- unbounded inputs
 
 
 @pytest.mark.parametrize(
@@ -294,14 +294,14 @@ def test_3_every_stop_reason_starts_with_its_kind():
         ("timing.duration_s", "3000", "(0, 600]"),
     ],
 )
-def test_4_size_and_time_parameters_are_bounded(tmp_path, capsys, key, value, allowed):
+def test_size_and_time_parameters_are_bounded(tmp_path, capsys, key, value, allowed):
     code, err = cli(capsys, "run", "onedof-constant", "--set", f"{key}={value}", "--out", str(tmp_path / "o"))
     err = one_error_line(err)
     assert code == 2 and key in err and allowed in err
     assert not (tmp_path / "o").exists()
 
 
-def test_4_physics_steps_of_a_run_are_bounded():
+def test_physics_steps_of_a_run_are_bounded():
     with pytest.raises(ScenarioError, match=r"timing\.duration_s .*at most 5000000 physics steps"):
         load_scenario(BASE, {"timing.physics_dt_s": 2e-5, "timing.period_s": 0.004, "timing.duration_s": 200.0})
     sc = load_scenario(BASE, {"timing.physics_dt_s": 2e-5, "timing.duration_s": 100.0})  # 5e6 exactly
@@ -318,12 +318,12 @@ def _sweep_file(tmp_path: Path, n: int) -> Path:
     return path
 
 
-def test_4_sweep_length_is_bounded(tmp_path):
+def test_sweep_length_is_bounded(tmp_path):
     with pytest.raises(ScenarioError, match="at most 10000"):
         load_scenario(_sweep_file(tmp_path, 10_001))
 
 
-def test_4_a_long_sweep_validates_every_value_once(tmp_path):
+def test_a_long_sweep_validates_every_value_once(tmp_path):
     """Each value builds only the table it changes: the base tables are built once, not once per value."""
     n = 2000
     path = _sweep_file(tmp_path, n)
@@ -348,7 +348,7 @@ def test_4_a_long_sweep_validates_every_value_once(tmp_path):
         load_scenario(path)
 
 
-def test_4_long_strings_and_big_files_are_refused(tmp_path, capsys):
+def test_long_strings_and_big_files_are_refused(tmp_path, capsys):
     code, err = cli(capsys, "run", "onedof-constant", "--set", "scenario.description=" + "x" * 50_000, "--out", str(tmp_path))
     assert code == 2 and "scenario" in one_error_line(err) and len(err) < 600
     big = tmp_path / "big.toml"
@@ -361,7 +361,7 @@ def test_4_long_strings_and_big_files_are_refused(tmp_path, capsys):
         load_scenario(long_desc)
 
 
-def test_4_too_many_jobs_is_one_error_line(tmp_path, capsys):
+def test_too_many_jobs_is_one_error_line(tmp_path, capsys):
     from fuzzy_foaic.bench.runner import max_jobs
 
     with pytest.raises(SystemExit) as info:
@@ -372,10 +372,10 @@ def test_4_too_many_jobs_is_one_error_line(tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
-# ----------------------------------------------------------------------------- 5: tracebacks
+# ----------------------------------------------------------------------------- tracebacks
 
 
-def test_5_deeply_nested_toml_is_one_error_line(tmp_path, capsys):
+def test_deeply_nested_toml_is_one_error_line(tmp_path, capsys):
     for text in ("a = " + "[" * 5000 + "]" * 5000, "[strategy]\nx = " + "{a = " * 900 + "1" + "}" * 900):
         path = tmp_path / "deep.toml"
         path.write_text(text)
@@ -389,7 +389,7 @@ def test_5_deeply_nested_toml_is_one_error_line(tmp_path, capsys):
         load_scenario(BASE, dict([parse_override("strategy.x.y=" + "[" * 3000 + "]" * 3000)]))
 
 
-def test_5_a_long_extends_chain_is_one_error_line(tmp_path, capsys):
+def test_a_long_extends_chain_is_one_error_line(tmp_path, capsys):
     (tmp_path / "s0.toml").write_text(BASE.read_text())
     for i in range(1, 1200):
         (tmp_path / f"s{i}.toml").write_text(f'[scenario]\nextends = "s{i - 1}.toml"\nname = "s{i}"\n')
@@ -398,21 +398,21 @@ def test_5_a_long_extends_chain_is_one_error_line(tmp_path, capsys):
     assert load_scenario(tmp_path / "s16.toml").name == "s16"  # 16 files above it: allowed
 
 
-def test_5_non_utf8_file_names_the_file(tmp_path, capsys):
+def test_non_utf8_file_names_the_file(tmp_path, capsys):
     path = tmp_path / "latin1.toml"
     path.write_bytes(BASE.read_bytes().replace(b"1-DOF slider", b"1-DOF gl\xeessi\xe8re"))
     code, err = cli(capsys, "run", str(path), "--out", str(tmp_path / "o"))
     assert code == 2 and str(path) in one_error_line(err) and "UTF-8" in err
 
 
-def test_5_results_json_that_is_a_folder_is_refused_before_running(tmp_path, capsys):
+def test_results_json_that_is_a_folder_is_refused_before_running(tmp_path, capsys):
     (tmp_path / "o" / "results.json").mkdir(parents=True)
     code, err = cli(capsys, "run", "onedof-constant", "--strategy", "io-ic", "--out", str(tmp_path / "o"))
     assert code == 2 and "results.json" in one_error_line(err)
 
 
 @pytest.mark.parametrize("fault", ["folder deleted", "results.json became a folder"])
-def test_5_an_oserror_mid_bench_is_an_output_error_naming_the_path(tmp_path, fault):
+def test_an_oserror_mid_bench_is_an_output_error_naming_the_path(tmp_path, fault):
     out = tmp_path / "o"
     out.mkdir()
     specs = plan([load_scenario(BASE, SHORT)], ["io-ic", "fo-ic"])
@@ -429,7 +429,7 @@ def test_5_an_oserror_mid_bench_is_an_output_error_naming_the_path(tmp_path, fau
     assert str(out) in str(info.value)
 
 
-def test_5_and_6_names_that_become_files_are_checked_at_load(tmp_path, capsys):
+def test_and_6_names_that_become_files_are_checked_at_load(tmp_path, capsys):
     for name in ("a/b", "../escaped", "..", "a\\b", ".hidden", "x" * 65, ""):
         path = tmp_path / "named.toml"
         path.write_text(BASE.read_text().replace('name = "onedof-constant"', f"name = {json.dumps(name)}"))
@@ -439,10 +439,10 @@ def test_5_and_6_names_that_become_files_are_checked_at_load(tmp_path, capsys):
         assert not (tmp_path / "escaped.rrd").exists() and not (tmp_path / "o").exists()
 
 
-# ----------------------------------------------------------------------------- 7: lost runs
+# ----------------------------------------------------------------------------- lost runs
 
 
-def test_7_a_second_bench_on_the_same_folder_is_refused_at_once(tmp_path):
+def test_a_second_bench_on_the_same_folder_is_refused_at_once(tmp_path):
     out = tmp_path / "out"
     first = _start(["bench", "onedof-constant", "--jobs", "1", "--set", "timing.duration_s=60", "--out", str(out)], tmp_path)
     try:
@@ -467,7 +467,7 @@ def test_7_a_second_bench_on_the_same_folder_is_refused_at_once(tmp_path):
     assert code == 0
 
 
-def test_7_run_does_not_overwrite_the_bench_results(tmp_path, monkeypatch, capsys):
+def test_run_does_not_overwrite_the_bench_results(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     sets = ["--set", "timing.duration_s=1.2", "--set", "timing.contact_stage_s=0.5"]
     assert main(["bench", "onedof-constant", "--strategy", "io-ic", "--strategy", "fo-ic", "--jobs", "1", *sets]) == 0
@@ -479,10 +479,10 @@ def test_7_run_does_not_overwrite_the_bench_results(tmp_path, monkeypatch, capsy
     assert "results/run-onedof-sine/results.json" in capsys.readouterr().out
 
 
-# ----------------------------------------------------------------------------- 8: memory
+# ----------------------------------------------------------------------------- memory
 
 
-def test_8_recordings_are_written_per_scenario_as_soon_as_its_runs_are_done(tmp_path):
+def test_recordings_are_written_per_scenario_as_soon_as_its_runs_are_done(tmp_path):
     from fuzzy_foaic.cli import _Recordings
 
     scenarios = [load_scenario(ROOT / f"scenarios/onedof-{p}.toml", {"timing.duration_s": 0.6, "timing.contact_stage_s": 0.3})

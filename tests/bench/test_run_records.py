@@ -10,7 +10,7 @@ from pathlib import Path
 
 from conftest import SAFETY_S
 
-from fuzzy_foaic.control.strategies import StrategyConfig
+from fuzzy_foaic.control.builtin_laws import StrategyConfig
 from fuzzy_foaic.scenario.schema import TABLES
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -14,8 +14,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fuzzy_foaic.control.fuzzy import FastFuzzyRule
-from fuzzy_foaic.control.strategies import (
+from fuzzy_foaic.control.builtin_laws import (
     BUILTINS,
     AdaptiveParams,
     AdmittanceStrategy,
@@ -25,6 +24,7 @@ from fuzzy_foaic.control.strategies import (
     PIDParams,
     StrategyConfig,
 )
+from fuzzy_foaic.control.fuzzy import FastFuzzyRule
 
 
 def _config(seed: int, operator: str, inference: str) -> StrategyConfig:

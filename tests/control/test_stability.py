@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from fuzzy_foaic.control.admittance import IOAEffective, MassDamperSpring
-from fuzzy_foaic.control.linear import simulate_linear
+from fuzzy_foaic.control.builtin_laws import AdmittanceStrategy, PIDParams, PrePID
+from fuzzy_foaic.control.linear_contact import simulate_linear
 from fuzzy_foaic.control.sigma import ConstantSigma, sigma_bound_eq38_rederived, sigma_bound_io
 from fuzzy_foaic.control.stability import SampledLaw
-from fuzzy_foaic.control.strategies import AdmittanceStrategy, PIDParams, PrePID
 
 T, K_E = 0.004, 4000.0
 

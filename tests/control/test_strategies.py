@@ -11,12 +11,7 @@ from fuzzy_foaic.control.admittance import (
     IOAParallel,
     MassDamperSpring,
 )
-from fuzzy_foaic.control.fractional import GrunwaldLetnikov
-from fuzzy_foaic.control.fuzzy import FuzzyParams, FuzzySigma
-from fuzzy_foaic.control.linear import simulate_linear
-from fuzzy_foaic.control.registry import StrategyNotFound, builtin_names, resolve
-from fuzzy_foaic.control.sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_io
-from fuzzy_foaic.control.strategies import (
+from fuzzy_foaic.control.builtin_laws import (
     BUILTINS,
     AdaptiveParams,
     AdmittanceStrategy,
@@ -27,6 +22,11 @@ from fuzzy_foaic.control.strategies import (
     StrategyConfig,
     build,
 )
+from fuzzy_foaic.control.fractional import GrunwaldLetnikov
+from fuzzy_foaic.control.fuzzy import FuzzyParams, FuzzySigma
+from fuzzy_foaic.control.linear_contact import simulate_linear
+from fuzzy_foaic.control.registry import StrategyNotFound, builtin_names, resolve
+from fuzzy_foaic.control.sigma import ConstantSigma, sigma_bound_eq38, sigma_bound_io
 
 CFG = StrategyConfig()
 T = 0.004

@@ -206,7 +206,7 @@ def test_the_base_law_as_an_offset_policy_reproduces_its_metrics_in_the_env_and_
     (tmp_path / "gym_policies.py").write_text(
         "import numpy as np\n"
         "from fuzzy_foaic import PolicyStrategy\n"
-        "from fuzzy_foaic.control.strategies import build\n"
+        "from fuzzy_foaic.control.builtin_laws import build\n"
         "class Law:\n"
         "    def __init__(self):\n"
         "        self.law = build('fuzzy-fo-aic')\n"

@@ -125,6 +125,23 @@ def test_every_strategy_sees_the_same_samples_and_seeds(tmp_path):
     assert len({s.seed for s in plan.samples}) == 8  # noise differs between samples
 
 
+def test_a_study_row_carries_the_params_validated_when_its_sample_was_built(tmp_path):
+    """built() validates each sample's strategies once and the rows carry the Params, which their
+    runs use without validating again; a batch of one strategy's rows validates that one only."""
+    from fuzzy_foaic.bench.construct import strategy_kwargs
+    from fuzzy_foaic.study.plan import by_strategy
+
+    study = load_study(study_file(tmp_path, VARY, 'samples = 4\nseed = 2\nsampler = "random"'))
+    plan = make_plan(study)
+    rows = built(plan.bind(plan.rows()))
+    for r in rows:
+        assert r.params is not None and r.params == strategy_kwargs(r.spec, r.scenario)[3]
+    one = [r for r in by_strategy(plan.rows()) if r.strategy == "fuzzy-fo-aic"]
+    draw = plan.bind(one)[0].draw
+    assert list(draw.build(("fuzzy-fo-aic",))[1]) == ["fuzzy-fo-aic"]
+    assert [r.params for r in built(plan.bind(one))] == [r.params for r in rows if r.strategy == "fuzzy-fo-aic"]
+
+
 @pytest.mark.parametrize(
     "vary, study, needle",
     [

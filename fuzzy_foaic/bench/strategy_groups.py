@@ -3,9 +3,9 @@
 :class:`StrategyGroups` builds every world's strategy as :func:`~fuzzy_foaic.bench.loop.run` does
 (the same validation, the same errors), then groups them:
 
-* the built-ins of one :meth:`~fuzzy_foaic.control.strategies.AdmittanceStrategy.structure` become
+* the built-ins of one :meth:`~fuzzy_foaic.control.builtin_laws.AdmittanceStrategy.structure` become
   one batched strategy, the law constructed from their parameters as arrays
-  (:meth:`~fuzzy_foaic.control.strategies.BuiltinLaw.batch`): one ``step(f_e[n], f_d[n])`` call
+  (:meth:`~fuzzy_foaic.control.builtin_laws.BuiltinLaw.batch`): one ``step(f_e[n], f_d[n])`` call
   a period for all its worlds;
 * a plug-in whose factory offers ``batch(period_s, parameters)`` runs in its own batched form
   (:class:`PluginBatch`), one call a period for its worlds;
@@ -24,8 +24,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..control.builtin_laws import AdmittanceStrategy, builtin
 from ..control.registry import builtin_names
-from ..control.strategies import AdmittanceStrategy, builtin
 from ..scenario import ScenarioError
 from .construct import (
     PLUGIN_FAULTS,

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .strategies import AdmittanceStrategy
+from .builtin_laws import AdmittanceStrategy
 
 
 def simulate_linear(
