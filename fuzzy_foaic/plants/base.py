@@ -37,6 +37,19 @@ _COMPILED: dict[tuple, mujoco.MjModel] = {}
 friction actuators: a study's many plants copy it (``mj_copyModel``) instead of compiling again."""
 
 
+def tip_jacobian(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray) -> np.ndarray:
+    """Frame ``frame_id``'s translational Jacobian (3, nv) [world axes, ``LOCAL_WORLD_ALIGNED``] of
+    ``model`` at the joints ``q`` (``data`` its workspace: any data of the model gives the same numbers)."""
+    return pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED).reshape(6, -1)[:3]  # (6,) where nv = 1
+
+
+def feedforward_torques(jac: np.ndarray, force_world: np.ndarray) -> np.ndarray:
+    """``J^T f`` (n, nv) [N m or N]: the joint torques that balance the forces ``force_world`` (n, 3)
+    [N, world] at tips whose translational Jacobians are ``jac`` (n, 3, nv) [world]. One stacked
+    product: each world's numbers are those of its own ``jac.T @ f`` (the same matrix-vector kernel)."""
+    return np.matmul(jac.transpose(0, 2, 1), force_world[:, :, None])[:, :, 0]
+
+
 class Plant(ABC):
     """MuJoCo simulation + Pinocchio computed-torque inner loop + compliant surface.
 
@@ -330,10 +343,19 @@ class Plant(ABC):
     def feedforward_torque(self, q: np.ndarray, force_n: float) -> np.ndarray:
         """``J(q)^T n f`` (nv,) [N m or N]: the joint torques that balance a normal force ``force_n``
         [N] at the tip at the joints ``q`` (``J`` the tip's translational Jacobian in the world frame,
-        Pinocchio's model; ``n`` the controller's normal). The one form of the feed-forward: the single
-        run gives it its own joints and wrist reading, the batched engine each world's."""
-        jac = pin.computeFrameJacobian(self.pin_model, self.pin_data, q, self._tip_frame, pin.LOCAL_WORLD_ALIGNED)
-        return jac[:3].T @ (self.normal * force_n)
+        Pinocchio's model; ``n`` the controller's normal): :func:`feedforward_torques` of one world,
+        the form the batched engine applies to many."""
+        return feedforward_torques(self.tip_jacobian(q)[None], (self.normal * force_n)[None])[0]
+
+    def tip_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The tip frame's translational Jacobian (3, nv) [m/rad or 1, world axes: Pinocchio's
+        ``LOCAL_WORLD_ALIGNED``] on the controller's model at the joints ``q``."""
+        return tip_jacobian(self.pin_model, self.pin_data, self._tip_frame, q)
+
+    @property
+    def tip_frame_id(self) -> int:
+        """The tip site's frame in the controller's Pinocchio model."""
+        return int(self._tip_frame)
 
     # ----------------------------------------------------------------- views for the batched engine
 

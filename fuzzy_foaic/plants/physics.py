@@ -30,10 +30,10 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-import pinocchio as pin
 from mujoco.batch import Batch
 
 from .base import Plant
+from .controller_models import ControllerModels
 from .friction import ACTUATORS as FRICTION_ACTUATORS
 from .warp_model import BATCHABLE
 
@@ -104,10 +104,9 @@ class BatchPhysics:
         self.substeps = p0.substeps
         self.host = np.zeros(n, dtype=bool)
         self.frame_id = p0.ik.frame_id if hasattr(p0, "ik") else None
-        self.controller: list[tuple] = [()] * n
-        """Each world's Pinocchio model and data for the computed torque (the scaled masses)."""
-        self.ik_models: list[tuple] = [()] * n
-        """Each arm world's Pinocchio model and data of its IK (the frame's kinematics)."""
+        self.tip_frame = p0.tip_frame_id
+        self.controllers = ControllerModels(n)
+        """The worlds' controller models (the scaled masses; the IK's model too)."""
         self.plants: list[Plant] = list(plants)
         for j, p in enumerate(plants):
             self._load_row(j, p)
@@ -128,9 +127,9 @@ class BatchPhysics:
             values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
         mujoco.mj_getState(m, p.data, self.batch.state[j], _INTEGRATION)
         self.host[j] = needs_host_data(p)
-        self.controller[j] = (p.pin_model, p.pin_data)
-        if self.frame_id is not None:
-            self.ik_models[j] = (p.ik.model, p.ik.data)
+        if self.frame_id is not None and p.ik.model is not p.pin_model:
+            raise ValueError("BatchPhysics: an arm's IK runs on its controller's model")
+        self.controllers.load(j, p.pin_model)
         self.plants[j] = p
 
     def step(self, rows: np.ndarray, tau: np.ndarray) -> None:
@@ -166,22 +165,19 @@ class BatchPhysics:
 
     def inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
         """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state for the
-        accelerations ``a_cmd`` (n, nv) (Pinocchio's ``rnea`` world by world, the scaled masses)."""
+        accelerations ``a_cmd`` (n, nv) (Pinocchio's ``rnea``, the scaled masses: :mod:`.controller_models`)."""
         qpos, qvel = self.joint_state(listed)
-        rnea, models = pin.rnea, self.controller
-        return np.array([rnea(*models[j], q, v, a) for j, q, v, a in zip(listed, qpos, qvel, a_cmd)])
+        return self.controllers.rnea(listed, qpos, qvel, a_cmd)
 
     def frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)
         (Pinocchio world by world)."""
-        fid, local = self.frame_id, pin.LOCAL
-        jacobians, placement, frame_jacobian = pin.computeJointJacobians, pin.updateFramePlacement, pin.getFrameJacobian
-        poses, jacs = [], []
-        for (model, data), qk in zip([self.ik_models[j] for j in listed], q):
-            jacobians(model, data, qk)  # also the forward kinematics
-            poses.append(placement(model, data, fid).homogeneous)
-            jacs.append(frame_jacobian(model, data, fid, local))
-        return np.array(poses), np.array(jacs)
+        return self.controllers.frame_kinematics(listed, q, self.frame_id)
+
+    def tip_jacobians(self, listed: list[int], q: np.ndarray) -> np.ndarray:
+        """The tip's translational Jacobian (n, 3, nv) [world axes] on the controller's model at ``q``
+        (n, nv) (:func:`~fuzzy_foaic.plants.base.tip_jacobian`, world by world)."""
+        return self.controllers.tip_jacobians(listed, q, self.tip_frame)
 
     def contact_force(self, rows: np.ndarray) -> np.ndarray:
         """The surface's normal contact force (len(rows),) [N] of the last physics step (its touch sensor)."""
@@ -200,3 +196,4 @@ class BatchPhysics:
     def faults(self, rows: np.ndarray) -> dict[int, str]:
         """None: C MuJoCo grows its own buffers, and resets a diverging world itself (the group sees its clock)."""
         return {}
+

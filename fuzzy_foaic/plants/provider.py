@@ -76,6 +76,10 @@ class Physics(Protocol):
         """The IK frame's placement (n, 4, 4) [m, world] and its ``LOCAL`` Jacobian (n, 6, nv) on the
         controller's model at the joint positions ``q`` (n, nv) [rad] (the arms only)."""
 
+    def tip_jacobians(self, listed: list[int], q: np.ndarray) -> np.ndarray:
+        """The tip frame's translational Jacobian (n, 3, nv) [world axes] on the controller's model at
+        the joint positions ``q`` (n, nv) (the force feed-forward's, :meth:`Plant.tip_jacobian`)."""
+
     def contact_force(self, rows: np.ndarray) -> np.ndarray:
         """The surface's normal contact force (n,) [N] after the last :meth:`step`."""
 

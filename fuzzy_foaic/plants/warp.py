@@ -314,6 +314,11 @@ class WarpPhysics:
     def tip_velocity(self, rows):
         return self.velocity[rows]
 
+    def tip_jacobians(self, listed, q):
+        """The tip's translational Jacobian (n, 3, nv) [world axes] at ``q`` (n, nv): each world's
+        plant on the host (Pinocchio, float64: the force feed-forward's)."""
+        return np.array([self.plants[j].tip_jacobian(qk) for j, qk in zip(listed, q)]).reshape(len(listed), 3, -1)
+
     def warnings(self, j: int) -> dict[str, int]:
         """The host plant's own (MuJoCo Warp counts none: ``docs/warp.md``)."""
         return self.plants[j].warnings()

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import lane_linalg
 from .arm import ArmPlant
-from .base import Plant
+from .base import Plant, feedforward_torques
 from .friction import SHARE, SMOOTHING_M_S
 from .ik import axis_task_error, damped_step
 from .onedof import OneDofPlant
@@ -96,7 +96,7 @@ class VectorGroup:
             setattr(self, name, [None] * n)
         for name, dtype in _ROW_SCALARS.items():
             setattr(self, name, np.zeros(n, dtype=dtype))
-        for name, width in (("damping", nv), ("normal", 3), ("friction_normal", 3), ("q_ref_prev", nv),
+        for name, width in (("damping", nv), ("normal", 3), ("friction_normal", 3), ("ff_normal", 3), ("q_ref_prev", nv),
                             ("v_ref_prev", nv), ("vel6", 6)):  # fmt: skip
             setattr(self, name, np.zeros((n, width)))
         self.directions = np.zeros((n, 4, 3))
@@ -126,6 +126,7 @@ class VectorGroup:
         self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0
         self.compensate[j] = p.joint_damping is not None
         self.feedforward[j] = bool(p.force_feedforward)
+        self.ff_normal[j] = p.normal  # the controller's normal of the flat wall's feed-forward (fixed)
         self.tool_mass[j] = p.tool_mass_kg
         self.normal[j] = p.observed_normal  # the observed force's direction
         self.friction_normal[j] = p.friction_normal  # the true normal the friction acts in
@@ -232,9 +233,14 @@ class VectorGroup:
         if ff.any():
             # J^T n f of the wrist reading observed this period; on a workpiece the normal has just
             # moved (the target's), and the plant reads its force along it from its own data
-            for k in np.nonzero(ff)[0].tolist():
-                p = self.plants[listed[k]]
-                tau[k] += p.contact_feedforward() if self.curved else p.feedforward_torque(qpos[k], float(self.wrist[listed[k]]))
+            k = np.nonzero(ff)[0]
+            if self.curved:
+                for i in k.tolist():
+                    tau[i] += self.plants[listed[i]].contact_feedforward()
+            else:
+                w = rows[k]
+                jac = self.physics.tip_jacobians(w.tolist(), qpos[k])
+                tau[k] += feedforward_torques(jac, self.ff_normal[w] * self.wrist[w, None])
         return tau
 
     def _joint_reference(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
