@@ -19,7 +19,6 @@ A world that fails stops there, reported as its single run would be; the others 
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -29,11 +28,11 @@ from ..plants.guard import ForceGuard
 from ..plants.plant_batch import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
-from .approach import Handover, is_guarded, metric_traces
+from .approach import Handover, is_guarded
 from .construct import check_runs, nonfinite_offset, strategy_error
-from .metrics import guard_metrics, run_metrics
+from .metrics import record_metrics
 from .records import TRACE_NAMES, RunResult, RunSpec
-from .stops import lost_share_limit_s, stop_message
+from .stops import contact_lost_limit_s, lost_share_limit_s, period_checks, stop_message
 from .strategy_groups import StrategyGroups
 
 BATCH_MAX = 1024
@@ -174,7 +173,7 @@ class Lockstep:
         self.contact_stage[i] = sc.timing.contact_stage_s
         self.force_limit[i] = sc.plant.force_limit_n
         self.excursion[i] = sc.plant.max_excursion_m
-        self.lost_limit[i] = sc.plant.contact_lost_tolerance_s + 1e-12
+        self.lost_limit[i] = contact_lost_limit_s(sc)
         self.lost_share[i] = lost_share_limit_s(sc)
         self.noise_std[i] = sc.sensor.noise_std_n
         self.handover.setup(i, sc)
@@ -320,15 +319,11 @@ class Lockstep:
         ``alive`` at once (``clock``: the force law's time, ``-inf`` before a handover); the
         flagged ones fail with its message. Returns the flags."""
         reset = self.plants.resets(alive)
-        bad = ~(np.isfinite(f) & np.isfinite(u) & np.isfinite(x)) | reset
-        bad |= np.abs(f) > self.force_limit[alive]
-        bad |= np.abs(x) > self.excursion[alive]
-        out = (clock >= self.contact_stage[alive]) & (f <= 0.0)
-        lost = np.where(out, self.lost[alive] + 1, 0)
-        self.lost[alive] = lost
-        total = self.lost_total[alive] + out
-        self.lost_total[alive] = total
-        bad |= out & ((lost * self.period_s > self.lost_limit[alive]) | (total * self.period_s > self.lost_share[alive]))
+        bad, lost, total = period_checks(
+            f, u, x, reset, clock >= self.contact_stage[alive], self.lost[alive], self.lost_total[alive], self.period_s,
+            self.force_limit[alive], self.excursion[alive], self.lost_limit[alive], self.lost_share[alive],
+        )
+        self.lost[alive], self.lost_total[alive] = lost, total
         faults = self.plants.faults(alive)  # the device's buffers overflowed: the cause, before what followed
         for j, why in faults.items():
             self._fail(int(alive[j]), f"device_overflow: {why} at t = {float(t[j]):.3f} s")
@@ -361,15 +356,8 @@ class Lockstep:
         out.update(signals)
         timing = spec.scenario.timing
         stable = bool(self.stable[i])
-        stage = timing.contact_stage_s  # on the run's clock (from the handover of a guarded approach)
-        if self.handover.guarded[i]:
-            k_h = int(self.handover.k_h[i])
-            since, periods = metric_traces(out, k_h if k_h >= 0 else None, timing.period_s)
-            metrics = run_metrics(since, periods, timing, stable, wall)
-            stage = stage + k_h * timing.period_s if k_h >= 0 else math.inf
-        else:
-            metrics = run_metrics(out, reached, timing, stable, wall)
-        metrics.update(guard_metrics(self.guards.get(i)))
+        k_h = int(self.handover.k_h[i]) if self.handover.guarded[i] else None
+        metrics, stage = record_metrics(out, timing, stable, wall, self.guards.get(i), k_h)
         self.plants.finish(i)
         metrics.update(self.plants.path_metrics(i, out["t"], stage))
         if self.groups is not None:

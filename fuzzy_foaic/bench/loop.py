@@ -36,7 +36,7 @@ from ..plants import make_plant
 from ..plants.guard import ForceGuard
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import Scenario, ScenarioError, with_override
-from .approach import Handover, is_guarded, metric_traces
+from .approach import Handover, is_guarded
 from .construct import (
     PLUGIN_FAULTS,
     RunTimeout,
@@ -54,9 +54,9 @@ from .construct import (
     wall_clock_limit,
     workdir_of,
 )
-from .metrics import guard_metrics, run_metrics
+from .metrics import record_metrics
 from .records import TRACE_NAMES, RunResult, RunSpec
-from .stops import lost_share_limit_s, stop_message
+from .stops import contact_lost_limit_s, lost_share_limit_s, period_checks, stop_message
 
 
 class Observation(NamedTuple):
@@ -138,6 +138,8 @@ class Episode:
         """Consecutive periods of the tracking stage without contact force, up to now."""
         self._lost_total = 0
         """Every period of the tracking stage without contact force, up to now."""
+        self._limits = (sc.plant.force_limit_n, sc.plant.max_excursion_m, contact_lost_limit_s(sc), lost_share_limit_s(sc))
+        """The period checks' limits (:func:`~fuzzy_foaic.bench.stops.period_checks`)."""
         self._obs: Observation | None = None
         self._t0: float | None = None
         self._wall = 0.0
@@ -232,36 +234,17 @@ class Episode:
         self._wall = time.perf_counter() - self._t0 if self._t0 is not None else 0.0
 
     def _divergence(self, obs: Observation, u: float) -> str | None:
-        """Why the run must stop at this period (``"<kind>: ..."``, :data:`~fuzzy_foaic.bench.records.STOP_REASONS`), or ``None``."""
-        plant, timing = self.scenario.plant, self.scenario.timing
-        f = obs.f_e
+        """Why the run must stop at this period (``"<kind>: ..."``, :data:`~fuzzy_foaic.bench.records.STOP_REASONS`),
+        or ``None``: :func:`~fuzzy_foaic.bench.stops.period_checks` on this one world."""
+        sc = self.scenario
         reset = self.plant.diverged()
-        if not math.isfinite(f) or not math.isfinite(u) or not math.isfinite(obs.x) or reset:
-            return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
-        if abs(f) > plant.force_limit_n or abs(obs.x) > plant.max_excursion_m:
-            return stop_message(self.scenario, obs.t, f, u, obs.x, reset, 0)
-        if self._tau >= timing.contact_stage_s and not self.approaching and f <= 0.0:  # the tracking stage
-            self._lost_periods += 1
-            self._lost_total += 1
-            if (
-                self._lost_periods * timing.period_s > plant.contact_lost_tolerance_s + 1e-12
-                or self._lost_total * timing.period_s > lost_share_limit_s(self.scenario)
-            ):
-                return stop_message(self.scenario, obs.t, f, u, obs.x, reset, self._lost_periods, self._lost_total)
-        else:
-            self._lost_periods = 0
-        return None
-
-    def _polishing_metrics(self, traces: dict[str, np.ndarray]) -> dict:
-        """The polishing metrics: the force guard's (``guard_trips``, ``guarded_s``) and the
-        plant's path metrics (``path_error_rms_m``, ``tool_axis_error_rms_deg``; none for the 1-DOF)."""
-        out = guard_metrics(self._guard)
-        stage = self.scenario.timing.contact_stage_s  # on the run's clock: from the handover when guarded
-        k_h = -1 if self._handover is None else int(self._handover.k_h[0])
-        if self._handover is not None:
-            stage = stage + k_h * self.scenario.timing.period_s if k_h >= 0 else math.inf
-        out.update(self.plant.path_metrics(traces["t"], stage))
-        return out
+        tracking = self._tau >= sc.timing.contact_stage_s and not self.approaching
+        stop, self._lost_periods, self._lost_total = period_checks(
+            obs.f_e, u, obs.x, reset, tracking, self._lost_periods, self._lost_total, sc.timing.period_s, *self._limits
+        )
+        if not stop:
+            return None
+        return stop_message(sc, obs.t, obs.f_e, u, obs.x, reset, self._lost_periods, self._lost_total)
 
     def _handover_at(self, f_obs: float) -> float:
         """Hand a guarded approach over when ``f_obs`` exceeds its threshold; the force law's time [s]."""
@@ -284,13 +267,9 @@ class Episode:
         """The run's traces (up to the last period reached), metrics and scene."""
         reached = self.k
         traces = {name: np.ascontiguousarray(arr[:reached]) for name, arr in self.traces.items()}
-        if self._handover is None:
-            metrics = run_metrics(traces, reached, self.scenario.timing, self.stable, self._wall)
-        else:  # a guarded approach: every metric from the handover on
-            k_h = int(self._handover.k_h[0])
-            since, periods = metric_traces(traces, k_h if k_h >= 0 else None, self.scenario.timing.period_s)
-            metrics = run_metrics(since, periods, self.scenario.timing, self.stable, self._wall)
-        metrics.update(self._polishing_metrics(traces))
+        k_h = None if self._handover is None else int(self._handover.k_h[0])
+        metrics, stage = record_metrics(traces, self.scenario.timing, self.stable, self._wall, self._guard, k_h)
+        metrics.update(self.plant.path_metrics(traces["t"], stage))
         scene = None
         if self.capture_scene:
             scene = {

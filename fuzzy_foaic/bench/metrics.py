@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from .approach import metric_traces
+
 SETTLING_BAND = 0.02
 """Settling: ``|f_e - f_d| <= 2 % f_d`` from then on."""
 SETTLED_WINDOW_S = 0.2
@@ -315,6 +317,24 @@ def run_metrics(traces: Mapping[str, np.ndarray], reached: int, timing, stable: 
     metrics = dict.fromkeys(METRIC_NAMES)
     metrics.update(stable=stable, wall_time_s=wall_s, real_time_factor=0.0)
     return metrics
+
+
+def record_metrics(traces: Mapping[str, np.ndarray], timing, stable: bool, wall_s: float, guard: Any,
+                   k_h: int | None) -> tuple[dict, float]:
+    """A finished run's metrics from its traces (every period it reached), the single run's and
+    each batched world's alike: the registry's (:func:`run_metrics`), from the handover on for a
+    guarded approach (``k_h`` its handover period, ``-1`` where it never handed over; ``None``: not
+    guarded), then the force guard's (:func:`guard_metrics`). Also returns the end of the contact
+    stage on the run's clock [s] (``inf``: never handed over), from which the plant's path metrics count."""
+    stage = timing.contact_stage_s
+    if k_h is None:
+        metrics = run_metrics(traces, len(traces["t"]), timing, stable, wall_s)
+    else:
+        since, periods = metric_traces(traces, k_h if k_h >= 0 else None, timing.period_s)
+        metrics = run_metrics(since, periods, timing, stable, wall_s)
+        stage = stage + k_h * timing.period_s if k_h >= 0 else math.inf
+    metrics.update(guard_metrics(guard))
+    return metrics, stage
 
 
 def overshoot_settled_pct(t: np.ndarray, f_e: np.ndarray, contact_stage_s: float) -> float | None:

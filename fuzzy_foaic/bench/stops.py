@@ -1,12 +1,39 @@
-"""Why a run stopped: the tracking stage's contact-loss budget and the ``stop_reason`` message of
-the period's checks (the single run's :class:`~fuzzy_foaic.bench.loop.Episode` and the batched
-engine's, the same words)."""
+"""Why a run stops: the period's checks (:func:`period_checks`, one function that the single
+run's :class:`~fuzzy_foaic.bench.loop.Episode` and the batched engine both call), the tracking
+stage's contact-loss budget and the ``stop_reason`` message of a stopped run."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..scenario import Scenario
+
+
+def period_checks(f, u, x, reset, tracking, lost, lost_total, period_s, force_limit, excursion, lost_limit, lost_share):
+    """The checks of one control period, on worlds as lanes (arrays of one shape) or on one world
+    (scalars): the true force ``f`` [N], offset ``u`` [m] and tip ``x`` [m along the normal];
+    MuJoCo's ``reset``; ``tracking`` (in the tracking stage, on the force law's clock); the periods
+    out of contact in a row and in all, ``lost`` and ``lost_total``, before this one. The limits:
+    ``plant.force_limit_n``, ``plant.max_excursion_m``, :func:`contact_lost_limit_s` and
+    :func:`lost_share_limit_s`.
+
+    Returns ``(stop, lost, lost_total)``: whether the run stops here (non-finite or reset, beyond
+    the force or excursion limit, out of contact too long in one break or in all), and the two
+    counters after this period (:func:`stop_message` says why from them)."""
+    finite = np.isfinite(f) & np.isfinite(u) & np.isfinite(x)
+    out = tracking & (f <= 0.0)  # no contact force in the tracking stage
+    lost = (lost + 1) * out
+    lost_total = lost_total + out
+    stop = ~finite | reset | (abs(f) > force_limit) | (abs(x) > excursion)
+    stop = stop | (out & ((lost * period_s > lost_limit) | (lost_total * period_s > lost_share)))
+    return stop, lost, lost_total
+
+
+def contact_lost_limit_s(sc: Scenario) -> float:
+    """The longest one break of contact may last [s] in the tracking stage: ``plant.contact_lost_tolerance_s``."""
+    return sc.plant.contact_lost_tolerance_s + 1e-12
 
 
 def lost_share_limit_s(sc: Scenario) -> float:

@@ -120,16 +120,17 @@ class StageCosts:
 
 
 COSTS = {
-    False: StageCosts(onedof_run_s=0.042, puma_run_s=0.10, runs_s=12.0, figures_s=9.0, stability_s=4.0, tuning_s=62.0),
+    False: StageCosts(onedof_run_s=0.029, puma_run_s=0.063, runs_s=4.0, figures_s=7.0, stability_s=3.0, tuning_s=40.0),
     True: StageCosts(onedof_run_s=0.06, puma_run_s=0.10, runs_s=3.0, figures_s=7.0, stability_s=3.0, tuning_s=13.0),
 }
 """Measured costs by ``short_runs``, on a 2-core machine with ``--jobs 2`` and the batched engine.
-The paper's runs, in a whole ``make report`` on the idle machine: the 1-DOF study 0.042 s and the
-PUMA 560 study 0.10 s a run per worker process; the runs of the figures, their figures and the
-stability boundary 25 s together (split 12 : 9 : 4 s as the three stages took 15 : 11 : 5 s when
-timed alone with other jobs running); the tuning 62 s. The short runs: a whole ``fuzzy-foaic
-report --reduced`` (47 s) on the same machine with other jobs running, where a study's own
-start-up is most of its few seconds."""
+The paper's runs, in a whole ``make report`` from a clean clone on the idle machine (1 147 s in
+all): the 1-DOF study 359 s for 24 576 runs, 0.029 s a run per worker process, and the PUMA 560
+study 721 s for 23 040 runs, 0.063 s; the runs of the figures 4 s, their figures 7 s, the
+stability boundary 3 s, the tuning 40 s. (``make report-quick`` on the same machine, 151 s in
+all: 0.029 and 0.067 s a study run.) The short runs: a whole ``fuzzy-foaic report --reduced``
+(47 s) on the same machine with other jobs running, where a study's own start-up is most of its
+few seconds."""
 
 
 MEASURED_PROCESSES = 2

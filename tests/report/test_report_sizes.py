@@ -58,17 +58,16 @@ def test_a_reduced_size_says_so_and_names_the_full_sizes():
 
 def test_a_study_s_expected_time_is_runs_times_the_cost_per_run_over_the_processes():
     paper = COSTS[False]
-    assert paper.onedof_run_s == 0.042 and paper.puma_run_s == 0.10
     assert expected_s(24576, 0.042, 2) == pytest.approx(24576 * 0.042 / 2)  # 516 s
-    assert study_s(paper, "onedof", 24576, jobs=2, cores=2) == pytest.approx(516.096)
-    assert study_s(paper, "puma560", 23040, jobs=2, cores=2) == pytest.approx(1152.0)
+    assert study_s(paper, "onedof", 24576, jobs=2, cores=2) == pytest.approx(24576 * paper.onedof_run_s / 2)
+    assert study_s(paper, "puma560", 23040, jobs=2, cores=2) == pytest.approx(23040 * paper.puma_run_s / 2)
     assert study_s(paper, "onedof", 1000, jobs=8, cores=2) == study_s(paper, "onedof", 1000, jobs=2, cores=2)
-    assert study_s(paper, "onedof", 1000, jobs=1, cores=2) == pytest.approx(42.0)
+    assert study_s(paper, "onedof", 1000, jobs=1, cores=2) == pytest.approx(1000 * paper.onedof_run_s)
     assert workers(4, cores=16) == 4 and workers(4, cores=2) == 2
     # a stage measured on 2 processes takes twice as long on one
     assert stage_s(paper.tuning_s, jobs=1, cores=2) == pytest.approx(2 * paper.tuning_s)
     total = total_s(paper, {"onedof": 24576, "puma560": 23040}, jobs=2, cores=2)
-    assert total == pytest.approx(516.096 + 1152.0 + paper.runs_s + paper.tuning_s + paper.figures_s + paper.stability_s)
+    assert total == pytest.approx((24576 * paper.onedof_run_s + 23040 * paper.puma_run_s) / 2 + paper.runs_s + paper.tuning_s + paper.figures_s + paper.stability_s)
     with pytest.raises(ValueError, match="processes = 0"):
         expected_s(10, 0.1, 0)
     with pytest.raises(ValueError, match="plant 'ur5'"):

@@ -1,0 +1,48 @@
+"""The period's checks (``bench.stops.period_checks``): one function over lanes that gives each
+world, alone (scalars) or among many (arrays), the same verdict and counters."""
+
+import math
+
+import numpy as np
+
+from fuzzy_foaic.bench.stops import period_checks
+
+PERIOD = 0.004
+LIMITS = (200.0, 0.05, 0.1 + 1e-12, 0.5 + 1e-12)  # force [N], excursion [m], one break [s], all breaks [s]
+
+
+def _lanes(seed, n=400):
+    rng = np.random.default_rng(seed)
+    f = rng.choice([-5.0, 0.0, 10.0, 250.0, -250.0, math.inf, math.nan], size=n)
+    u = rng.choice([0.0, 1e-3, math.nan, -math.inf], size=n, p=[0.7, 0.2, 0.05, 0.05])
+    x = rng.choice([0.0, 0.01, -0.06, 0.07], size=n)
+    reset = rng.random(n) < 0.05
+    tracking = rng.random(n) < 0.7
+    lost = rng.integers(0, 30, size=n)
+    total = lost + rng.integers(0, 130, size=n)
+    return f, u, x, reset, tracking, lost, total
+
+
+def test_each_lane_gets_the_verdict_and_counters_it_gets_alone():
+    lanes = _lanes(seed=4)
+    stop, lost, total = period_checks(*lanes, PERIOD, *LIMITS)
+    for j in range(len(stop)):
+        one = period_checks(*(float(a[j]) if a.dtype.kind == "f" else a[j].item() for a in lanes), PERIOD, *LIMITS)
+        assert (bool(one[0]), int(one[1]), int(one[2])) == (bool(stop[j]), int(lost[j]), int(total[j]))
+
+
+def test_each_rule_stops_a_world_and_only_its_own():
+    def check(f=10.0, u=0.0, x=0.0, reset=False, tracking=True, lost=0, total=0):
+        return period_checks(f, u, x, reset, tracking, lost, total, PERIOD, *LIMITS)
+
+    assert not check()[0]
+    assert check(f=math.nan)[0] and check(u=math.inf)[0] and check(reset=True)[0]
+    assert check(f=200.1)[0] and not check(f=200.0)[0]  # beyond plant.force_limit_n, not at it
+    assert check(x=-0.051)[0] and not check(x=0.05)[0]
+    # out of contact: 25 periods (0.1 s) in one break are allowed, the 26th stops
+    assert check(f=0.0, lost=24, total=24)[1:] == (25, 25) and not check(f=0.0, lost=24, total=24)[0]
+    assert check(f=0.0, lost=25, total=25)[0]
+    assert check(f=0.0, lost=0, total=125)[0] and not check(f=0.0, lost=0, total=124)[0]  # 125 periods (0.5 s) in all
+    # contact again: the break ends, the total stays; before the tracking stage nothing counts
+    assert check(f=1.0, lost=24, total=40)[1:] == (0, 40)
+    assert check(f=0.0, tracking=False, lost=3, total=40)[1:] == (0, 40) and not check(f=-1.0, tracking=False)[0]
