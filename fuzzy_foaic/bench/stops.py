@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ..scenario import Scenario
 
 
@@ -22,12 +20,12 @@ def period_checks(f, u, x, reset, tracking, lost, lost_total, period_s, force_li
     Returns ``(stop, lost, lost_total)``: whether the run stops here (non-finite or reset, beyond
     the force or excursion limit, out of contact too long in one break or in all), and the two
     counters after this period (:func:`stop_message` says why from them)."""
-    finite = np.isfinite(f) & np.isfinite(u) & np.isfinite(x)
+    inf = math.inf  # |v| < inf: v is finite (false for NaN too), for a float and an array alike
+    ok = (abs(f) < inf) & (abs(u) < inf) & (abs(x) < inf) & (abs(f) <= force_limit) & (abs(x) <= excursion)
     out = tracking & (f <= 0.0)  # no contact force in the tracking stage
     lost = (lost + 1) * out
     lost_total = lost_total + out
-    stop = ~finite | reset | (abs(f) > force_limit) | (abs(x) > excursion)
-    stop = stop | (out & ((lost * period_s > lost_limit) | (lost_total * period_s > lost_share)))
+    stop = (ok ^ True) | reset | (out & ((lost * period_s > lost_limit) | (lost_total * period_s > lost_share)))
     return stop, lost, lost_total
 
 
