@@ -25,6 +25,7 @@ import pinocchio as pin
 from ..scenario import Scenario, ScenarioError
 from .friction import ACTUATORS as FRICTION_ACTUATORS
 from .friction import TipFriction, add_tip_friction
+from .inner_loop import feedforward_torques, pd_acceleration
 from .models import model_path, scaled_pinocchio_model
 from .surface import CompliantSurface, add_contact_sensors
 from .warp_model import structure_key
@@ -41,13 +42,6 @@ def tip_jacobian(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray)
     """Frame ``frame_id``'s translational Jacobian (3, nv) [world axes, ``LOCAL_WORLD_ALIGNED``] of
     ``model`` at the joints ``q`` (``data`` its workspace: any data of the model gives the same numbers)."""
     return pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED).reshape(6, -1)[:3]  # (6,) where nv = 1
-
-
-def feedforward_torques(jac: np.ndarray, force_world: np.ndarray) -> np.ndarray:
-    """``J^T f`` (n, nv) [N m or N]: the joint torques that balance the forces ``force_world`` (n, 3)
-    [N, world] at tips whose translational Jacobians are ``jac`` (n, 3, nv) [world]. One stacked
-    product: each world's numbers are those of its own ``jac.T @ f`` (the same matrix-vector kernel)."""
-    return np.matmul(jac.transpose(0, 2, 1), force_world[:, :, None])[:, :, 0]
 
 
 class Plant(ABC):
@@ -307,19 +301,19 @@ class Plant(ABC):
 
         ``tau = RNEA(q, v, a_ref + k_d (v_ref - v) + k_p (q_ref - q))`` on the controller's
         model, the reference velocity and acceleration by backward differences over the
-        period. The joint-space arithmetic is in plain floats (a handful of joints: cheaper
-        than numpy calls, and the same operations in the same order).
+        period (:func:`~fuzzy_foaic.plants.inner_loop.pd_acceleration`, joint by joint on plain
+        floats: the batched engine's function, on one world).
         """
         self.x_c = x_c
         q, v = self._qpos, self._qvel
         qr = self.joint_reference(x_c, self.time_s).tolist()
         q1 = qr if self._q_ref_prev is None else self._q_ref_prev
         t, kp, kd = self.period_s, self.kp, self.kd
-        v_ref = [(a - b) / t for a, b in zip(qr, q1)]
-        a_cmd = [
-            (vr - vp) / t + kd * (vr - vv) + kp * (a - qq)
-            for a, vr, vp, vv, qq in zip(qr, v_ref, self._v_ref_prev, v.tolist(), q.tolist())
-        ]
+        v_ref, a_cmd = [], []
+        for a, a1, vp, vv, qq in zip(qr, q1, self._v_ref_prev, v.tolist(), q.tolist()):  # joint by joint
+            vr, ac = pd_acceleration(a, a1, vp, qq, vv, kp, kd, t)
+            v_ref.append(vr)
+            a_cmd.append(ac)
         self._q_ref_prev = qr
         self._v_ref_prev = v_ref
         tau = pin.rnea(self.pin_model, self.pin_data, q, v, np.array(a_cmd))

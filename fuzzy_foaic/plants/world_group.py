@@ -25,9 +25,10 @@ import numpy as np
 
 from . import lane_linalg
 from .arm import ArmPlant
-from .base import Plant, feedforward_torques
+from .base import Plant
 from .friction import SHARE, SMOOTHING_M_S
 from .ik import axis_task_error, damped_step
+from .inner_loop import feedforward_torques, pd_acceleration
 from .onedof import OneDofPlant
 from .provider import Physics
 
@@ -219,9 +220,9 @@ class VectorGroup:
         qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
         first = ~self.started[rows]
         q1 = np.where(first[:, None], qr, self.q_ref_prev[rows])
-        t = self.period_s
-        v_ref = (qr - q1) / t
-        a_cmd = (v_ref - self.v_ref_prev[rows]) / t + self.kd[rows, None] * (v_ref - qvel) + self.kp[rows, None] * (qr - qpos)
+        v_ref, a_cmd = pd_acceleration(
+            qr, q1, self.v_ref_prev[rows], qpos, qvel, self.kp[rows, None], self.kd[rows, None], self.period_s
+        )
         self.q_ref_prev[rows] = qr
         self.v_ref_prev[rows] = v_ref
         self.started[rows] = True
