@@ -349,9 +349,11 @@ class VectorGroup:
         self.vel6[rows, 3:] = ph.tip_velocity(rows)
         return ph.time[rows]
 
-    def _solref0(self, rows: list[int], midpoints: list[float]) -> list[float]:
+    def _solref0(self, rows: list[int], midpoints: list[float]) -> list[float] | np.ndarray:
         """The surface ``solref[0]`` of each world for its period's midpoint: ``-k_e(t) s``
         (:meth:`CompliantSurface.set`), computed once for the worlds that share surface and time."""
+        if len(self._surfaces) == 1 and rows and min(midpoints) == max(midpoints):  # one law, one clock
+            return -self.stiffness[rows[0]](midpoints[0]) * self.solref_scales[rows]
         cache: dict[tuple, float] = {}
         out = []
         scales = self.solref_scales[rows].tolist()
