@@ -69,6 +69,8 @@ SHARE = 1.0 / (1.0 + math.sqrt(2.0))
 OCTAGON_BOUND = 1.0 / math.cos(math.pi / 8.0)
 """The largest friction force [in units of ``mu f_n``] the dampers can make together, in any direction."""
 _R = math.sqrt(0.5)
+_SQRT2 = math.sqrt(2.0)
+_ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
 
 
 def add_tip_friction(spec: mujoco.MjSpec, tip_site: str) -> None:
@@ -87,6 +89,53 @@ def add_tip_friction(spec: mujoco.MjSpec, tip_site: str) -> None:
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
         act.forcelimited = 1
         act.forcerange = [-1.0, 1.0]
+
+
+def _choose(cond, a, b):
+    """``a`` if ``cond`` else ``b``: one world's form of ``np.where``."""
+    return a if cond else b
+
+
+FLOATS = (math.sqrt, _choose)
+""":func:`aim_and_scale`'s ``sqrt`` and ``select`` on one world's floats."""
+LANES = (np.sqrt, np.where)
+""":func:`aim_and_scale`'s ``sqrt`` and ``select`` on arrays of worlds (lanes)."""
+
+
+def aim_and_scale(velocity, normal, mu_fn, sqrt, select):
+    """The four dampers' aim and scale (module docstring) for a tip sliding at ``velocity``
+    ``(vx, vy, vz)`` [m/s, world] on a surface of unit ``normal`` ``(nx, ny, nz)`` [world] under a
+    Coulomb force ``mu_fn = mu f_n`` [N]. Written once: on one world's floats (``sqrt, select =``
+    :data:`FLOATS`) or on lanes, each component an array of worlds (:data:`LANES`), the same IEEE
+    operations in the same order.
+
+    Returns ``(directions, damping, limit)``: the four unit directions ``((x, y, z), ...)`` [world]
+    in :data:`ACTUATORS` order (``t_1`` the tangential velocity's direction, any tangent at rest),
+    their dampers' coefficients [N s/m, negative: ``biasprm[2]``] and their force limit ``L`` [N]."""
+    vx, vy, vz = velocity
+    nx, ny, nz = normal
+    vn = vx * nx + vy * ny + vz * nz
+    tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+    speed = sqrt(tx * tx + ty * ty + tz * tz)
+    moving = speed > 1e-9
+    side = abs(nx) < 0.9  # at rest: any tangent (the stick damper is isotropic): n x e_x, else n x e_y
+    ax, ay, az = select(side, 0.0, -nz), select(side, nz, 0.0), select(side, -ny, nx)
+    s = sqrt(ax * ax + ay * ay + az * az)
+    over = select(moving, speed, 1.0)
+    tx, ty, tz = select(moving, tx / over, ax / s), select(moving, ty / over, ay / s), select(moving, tz / over, az / s)
+    bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+    r = _R
+    directions = (
+        (tx, ty, tz),
+        (r * (tx + bx), r * (ty + by), r * (tz + bz)),
+        (bx, by, bz),
+        (r * (bx - tx), r * (by - ty), r * (bz - tz)),
+    )
+    limit = SHARE * mu_fn
+    eps = SMOOTHING_M_S
+    along, diagonal = -limit / eps, -_SQRT2 * limit / eps
+    across = -mu_fn / sqrt(speed * speed + _ACROSS_EPS2)
+    return directions, (along, diagonal, across, diagonal), limit
 
 
 class TipFriction:
@@ -145,22 +194,12 @@ class TipFriction:
                 self.off()
             return
         a = self.velocity_adr
-        vx, vy, vz = self.data.sensordata[a : a + 3].tolist()
-        nx, ny, nz = normal
-        vn = vx * nx + vy * ny + vz * nz
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        speed = math.sqrt(tx * tx + ty * ty + tz * tz)
-        if speed > 1e-9:
-            tx, ty, tz = tx / speed, ty / speed, tz / speed
-        else:  # at rest: any tangent (the stick damper is isotropic)
-            tx, ty, tz = _any_tangent(nx, ny, nz)
-        self._aim(tx, ty, tz, ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx)
-        mu_fn = self.coefficient * normal_force_n
-        limit = SHARE * mu_fn
-        eps = SMOOTHING_M_S
-        along, diagonal = -limit / eps, -math.sqrt(2.0) * limit / eps
-        across = -mu_fn / math.sqrt(speed * speed + (eps / SHARE) ** 2)
-        self._damping[:] = (along, diagonal, across, diagonal)  # in ACTUATORS order
+        directions, damping, limit = aim_and_scale(
+            self.data.sensordata[a : a + 3].tolist(), normal, self.coefficient * normal_force_n, *FLOATS
+        )
+        self._directions = directions
+        self._gear[:] = directions
+        self._damping[:] = damping  # in ACTUATORS order
         self._range[:, 0] = -limit
         self._range[:, 1] = limit
         self._on = True
@@ -197,13 +236,3 @@ class TipFriction:
         for f, (ax, ay, az) in zip(self.data.actuator_force[self._rows].tolist(), self._directions):
             total += f * (ax * x + ay * y + az * z)
         return total
-
-
-def _any_tangent(nx: float, ny: float, nz: float) -> tuple[float, float, float]:
-    """A unit vector orthogonal to the unit ``n``."""
-    if abs(nx) < 0.9:  # n x e_x
-        tx, ty, tz = 0.0, nz, -ny
-    else:  # n x e_y
-        tx, ty, tz = -nz, 0.0, nx
-    s = math.sqrt(tx * tx + ty * ty + tz * tz)
-    return tx / s, ty / s, tz / s

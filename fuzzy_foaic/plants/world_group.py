@@ -17,7 +17,6 @@ worlds.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import mujoco
@@ -26,15 +25,13 @@ import numpy as np
 from . import lane_linalg
 from .arm import ArmPlant
 from .base import Plant
-from .friction import SHARE, SMOOTHING_M_S
+from .friction import LANES as FRICTION_LANES
+from .friction import aim_and_scale
 from .ik import axis_task_error, damped_step
 from .inner_loop import feedforward_torques, pd_acceleration
 from .onedof import OneDofPlant
 from .provider import Physics
 
-_R = math.sqrt(0.5)
-_SQRT2 = math.sqrt(2.0)
-_ACROSS_EPS2 = (SMOOTHING_M_S / SHARE) ** 2
 DENSE_LANES_MIN = 160
 """From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.lane_linalg`);
 below, MuJoCo's own routines world by world are cheaper. Both give the same numbers."""
@@ -366,43 +363,13 @@ class VectorGroup:
         return out
 
     def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
-        """:meth:`TipFriction.update`'s aim and scale for every world of ``rows`` (used where in
-        contact with friction on): the four directions (n, 4, 3), dampers (n, 4) and limits (n,)."""
-        n = self.friction_normal[rows]
-        nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-        v = self.vel6[rows]
-        vx, vy, vz = v[:, 3], v[:, 4], v[:, 5]
-        vn = vx * nx + vy * ny + vz * nz
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        speed = np.sqrt(tx * tx + ty * ty + tz * tz)
-        moving = speed > 1e-9
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ux, uy, uz = tx / speed, ty / speed, tz / speed
-        # at rest: any tangent (the stick damper is isotropic), as friction._any_tangent
-        side = np.abs(nx) < 0.9
-        ax_, ay_, az_ = np.where(side, 0.0, -nz), np.where(side, nz, 0.0), np.where(side, -ny, nx)
-        s = np.sqrt(ax_ * ax_ + ay_ * ay_ + az_ * az_)
-        tx = np.where(moving, ux, ax_ / s)
-        ty = np.where(moving, uy, ay_ / s)
-        tz = np.where(moving, uz, az_ / s)
-        bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-        r = _R
-        gear = np.stack(
-            [
-                np.stack([tx, ty, tz], axis=1),
-                np.stack([r * (tx + bx), r * (ty + by), r * (tz + bz)], axis=1),
-                np.stack([bx, by, bz], axis=1),
-                np.stack([r * (bx - tx), r * (by - ty), r * (bz - tz)], axis=1),
-            ],
-            axis=1,
-        )
-        mu_fn = self.mu[rows] * fn
-        limit = SHARE * mu_fn
-        eps = SMOOTHING_M_S
-        along, diagonal = -limit / eps, -_SQRT2 * limit / eps
-        across = -mu_fn / np.sqrt(speed * speed + _ACROSS_EPS2)
-        damping = np.stack([along, diagonal, across, diagonal], axis=1)
-        return gear, damping, limit
+        """:meth:`TipFriction.update`'s aim and scale (:func:`~fuzzy_foaic.plants.friction.aim_and_scale`
+        on lanes) for every world of ``rows`` (used where in contact with friction on): the four
+        directions (n, 4, 3), dampers (n, 4) and limits (n,)."""
+        n, v = self.friction_normal[rows], self.vel6[rows]
+        directions, damping, limit = aim_and_scale(v[:, 3:].T, n.T, self.mu[rows] * fn, *FRICTION_LANES)
+        gear = np.stack([np.stack(d, axis=1) for d in directions], axis=1)
+        return gear, np.stack(damping, axis=1), limit
 
     def finish(self, j: int) -> None:
         """Give world ``j``'s plant the path log the single run would have kept (for its path metrics)."""

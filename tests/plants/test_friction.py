@@ -22,11 +22,14 @@ from fuzzy_foaic.bench.loop import Episode
 from fuzzy_foaic.plants import OneDofPlant
 from fuzzy_foaic.plants.friction import (
     ACTUATORS,
+    FLOATS,
+    LANES,
     OCTAGON_BOUND,
     SHARE,
     SMOOTHING_M_S,
     TipFriction,
     add_tip_friction,
+    aim_and_scale,
 )
 from fuzzy_foaic.scenario import ScenarioError, load_scenario
 
@@ -237,3 +240,23 @@ def test_a_model_with_other_actuators_before_or_after_the_motors_is_refused():
 
     with pytest.raises(ScenarioError, match="first 1 actuators must be the joint motors, in dof order"):
         ExtraActuator(load_scenario(scenarios_dir() / "onedof-constant.toml"))
+
+
+def test_the_aim_and_scale_on_lanes_equal_each_worlds_own_on_floats():
+    rng = np.random.default_rng(11)
+    n = 200
+    normal = rng.normal(size=(n, 3))
+    normal[:40] = [0.95, 0.1, 0.0]  # |n_x| >= 0.9: the other tangent at rest
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    velocity = rng.normal(scale=0.01, size=(n, 3))
+    velocity[::5] = 0.0  # at rest
+    velocity[1::5] = 3.0 * normal[1::5]  # along the normal only: no tangential speed
+    mu_fn = rng.uniform(0.1, 20.0, size=n)
+    directions, damping, limit = aim_and_scale(velocity.T, normal.T, mu_fn, *LANES)
+    for i in range(n):
+        d1, c1, l1 = aim_and_scale(velocity[i].tolist(), normal[i].tolist(), float(mu_fn[i]), *FLOATS)
+        assert d1 == tuple(tuple(float(c[i]) for c in d) for d in directions)
+        assert c1 == tuple(float(c[i]) for c in damping) and l1 == limit[i]
+        t1, t2 = np.array(d1[0]), np.array(d1[2])
+        assert abs(t1 @ normal[i]) < 1e-12 and abs(t1 @ t1 - 1.0) < 1e-12 and abs(t1 @ t2) < 1e-12
+        assert l1 == pytest.approx(mu_fn[i] / (1.0 + math.sqrt(2.0)), rel=1e-15)

@@ -94,4 +94,8 @@ def test_a_sample_that_clashes_in_a_ray_task_is_its_one_line_error(tmp_path, ray
     with pytest.raises(ScenarioError) as info:
         run_study(load_study(path), out, executor="ray", jobs=2)
     assert str(info.value).startswith("study sample 4: plant.max_excursion_m = 0.04: the tip starts")
-    assert all(s < 4 for s in pq.read_table(out / "study.parquet").column("sample").to_pylist())
+    # the batches that finished before the failing one was seen are kept (which ones is Ray's
+    # scheduling: a later sample's batch may finish first); the failing sample has no row
+    table = pq.read_table(out / "study.parquet")
+    assert 4 not in table.column("sample").to_pylist()
+    assert table.column("stable").null_count == 0
