@@ -29,6 +29,7 @@ from .inner_loop import feedforward_torques, pd_acceleration
 from .models import model_path, scaled_pinocchio_model
 from .surface import CompliantSurface, add_contact_sensors
 from .warp_model import structure_key
+from .wrist import pressing_force
 
 _STRUCTURES: dict[int, tuple[mujoco.MjModel, str]] = {}
 """The structure digest of each compiled scene a plant copied (by the compiled model's id; the model
@@ -272,15 +273,14 @@ class Plant(ABC):
         ``a - g``, both in the tool's frame (their sites share it): the contact force on the tool is
         ``m_tool (a - g) - F_sensor``, and the pressing force is minus its
         component along ``n``. ``F_sensor`` is :meth:`wrist_force_world`'s (MuJoCo's
-        reading with the polishing friction added back). Written in plain floats
-        (it runs every period).
+        reading with the polishing friction added back): :mod:`fuzzy_foaic.plants.wrist`'s
+        functions on this world's floats.
         """
         sd = self._sensordata
         fa, aa = self._force_adr, self._accel_adr
-        fx, fy, fz = sd[fa : fa + 3].tolist()
-        ax, ay, az = sd[aa : aa + 3].tolist()
-        n, m = self._normal_tuple, self._tool_mass
-        pressing = _along(n, self._sensor_xmat.tolist(), fx - m * ax, fy - m * ay, fz - m * az)
+        n = self._normal_tuple
+        pressing = pressing_force(sd[fa : fa + 3].tolist(), sd[aa : aa + 3].tolist(), self._tool_mass,
+                                  self._sensor_xmat.tolist(), n)
         if self._friction is not None:
             pressing -= self._friction.force_along(n)
         return pressing
@@ -436,14 +436,3 @@ class Plant(ABC):
             if w.number:
                 out[mujoco.mjtWarning(i).name] = int(w.number)
         return out
-
-
-def _along(n: tuple[float, float, float], rot9: list[float], x: float, y: float, z: float) -> float:
-    """``n . (R v)`` for a row-major 3 x 3 ``R`` given as 9 floats."""
-    nx, ny, nz = n
-    r = rot9
-    return (
-        nx * (r[0] * x + r[1] * y + r[2] * z)
-        + ny * (r[3] * x + r[4] * y + r[5] * z)
-        + nz * (r[6] * x + r[7] * y + r[8] * z)
-    )

@@ -52,6 +52,8 @@ import math
 import mujoco
 import numpy as np
 
+from .wrist import friction_along
+
 SMOOTHING_M_S = 1e-3
 """``v_eps`` [m/s]: below this tangential speed the friction is a damper (stick)."""
 REFERENCE_SITE = "tip_friction_frame"
@@ -230,9 +232,6 @@ class TipFriction:
         return self.data.actuator_force[self._rows] @ np.array(self._directions)
 
     def force_along(self, direction: tuple[float, float, float]) -> float:
-        """``direction . F`` [N]: :meth:`force_world` along a (unit) world direction, in plain floats."""
-        x, y, z = direction
-        total = 0.0
-        for f, (ax, ay, az) in zip(self.data.actuator_force[self._rows].tolist(), self._directions):
-            total += f * (ax * x + ay * y + az * z)
-        return total
+        """``direction . F`` [N]: :meth:`force_world` along a (unit) world direction, in plain floats
+        (:func:`~fuzzy_foaic.plants.wrist.friction_along`)."""
+        return friction_along(self.data.actuator_force[self._rows].tolist(), self._directions, direction)

@@ -31,6 +31,7 @@ from .ik import axis_task_error, damped_step
 from .inner_loop import feedforward_torques, pd_acceleration
 from .onedof import OneDofPlant
 from .provider import Physics
+from .wrist import friction_along, pressing_force
 
 DENSE_LANES_MIN = 160
 """From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.lane_linalg`);
@@ -184,23 +185,13 @@ class VectorGroup:
         listed = rows.tolist()
         sd, rot, tip = self.physics.sensor_state(listed)
         fa, aa = self.force_adr, self.accel_adr
-        m = self.tool_mass[rows]
         n = self.normal[rows]
         nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-        x = sd[:, fa] - m * sd[:, aa]
-        y = sd[:, fa + 1] - m * sd[:, aa + 1]
-        z = sd[:, fa + 2] - m * sd[:, aa + 2]
-        r = rot.T  # r[i]: entry i of every world's row-major 3 x 3
-        pressing = (
-            nx * (r[0] * x + r[1] * y + r[2] * z) + ny * (r[3] * x + r[4] * y + r[5] * z) + nz * (r[6] * x + r[7] * y + r[8] * z)
-        )
+        pressing = pressing_force(sd[:, fa : fa + 3].T, sd[:, aa : aa + 3].T, self.tool_mass[rows], rot.T, (nx, ny, nz))
         on = self.friction_on[rows]
         if on.any():
             forces = self.physics.friction_forces(listed)
-            d = self.directions[rows]
-            total = 0.0
-            for a in range(4):
-                total = total + forces[:, a] * (d[:, a, 0] * nx + d[:, a, 1] * ny + d[:, a, 2] * nz)
+            total = friction_along(forces.T, self.directions[rows].transpose(1, 2, 0), (nx, ny, nz))
             pressing = np.where(on, pressing - total, pressing)
         if self.curved:  # the depth in the true workpiece along its local normal
             x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
