@@ -6,8 +6,8 @@ MJCF's model whose masses may be scaled (``plant.model_mass_scale``). :class:`Co
 
 - one model and workspace per *kinematic structure* (models alike but for their inertias): the
   frame placements and Jacobians depend on nothing else, so the worlds of a structure share them;
-- one ``pin.ModelPool`` per distinct model (masses included): where every world of a call has the
-  same model, its ``rnea`` is one ``rneaInParallel`` call (a C++ loop over the worlds, on the
+- the distinct models (masses included), found by their inertias: where every world of a call has
+  the same model, its ``rnea`` is one ``rneaInParallel`` call on that model's ``pin.ModelPool`` (a C++ loop over the worlds, on the
   calling thread), else world by world on the structure's workspace.
 
 Every result is bit-identical to the per-world calls on each world's own model and data (a data
@@ -32,6 +32,12 @@ def kinematic_twin(model: pin.Model) -> pin.Model:
     return twin
 
 
+def _inertia_key(model: pin.Model) -> bytes:
+    """Every body's inertial parameters and the gravity of ``model``, as bytes (a lookup key)."""
+    parts = [model.inertias[i].toDynamicParameters() for i in range(model.njoints)]
+    return np.concatenate([*parts, model.gravity.vector]).tobytes()
+
+
 class ControllerModels:
     """The controller models of ``worlds`` worlds (module docstring); :meth:`load` gives world ``j`` its model."""
 
@@ -40,7 +46,9 @@ class ControllerModels:
         self.kinematics: list[tuple[pin.Model, pin.Data]] = []
         """One model and workspace per kinematic structure."""
         self.distinct: list[pin.Model] = []
-        self.pools: list[pin.ModelPool] = []
+        self.pools: dict[int, pin.ModelPool] = {}
+        """A ``pin.ModelPool`` of a distinct model, made when a call first runs on it alone."""
+        self._by_key: dict[tuple, int] = {}
         self.models: list[pin.Model | None] = [None] * worlds
         self.kinematic_of = np.zeros(worlds, dtype=np.intp)
         self.model_of = np.zeros(worlds, dtype=np.intp)
@@ -48,22 +56,26 @@ class ControllerModels:
     def load(self, j: int, model: pin.Model) -> None:
         """World ``j``'s controller model is ``model`` (its next run's)."""
         self.models[j] = model
-        self.model_of[j] = self._entry(model)
         twin = kinematic_twin(model)
         for i, known in enumerate(self.twins):
             if known == twin:
                 self.kinematic_of[j] = i
-                return
-        self.twins.append(twin)
-        self.kinematics.append((model, model.createData()))
-        self.kinematic_of[j] = len(self.twins) - 1
+                break
+        else:
+            self.twins.append(twin)
+            self.kinematics.append((model, model.createData()))
+            self.kinematic_of[j] = len(self.twins) - 1
+        self.model_of[j] = self._entry(model, int(self.kinematic_of[j]))
 
-    def _entry(self, model: pin.Model) -> int:
-        for i, known in enumerate(self.distinct):
-            if known is model or known == model:
-                return i
+    def _entry(self, model: pin.Model, kinematic: int) -> int:
+        """The index of ``model`` among the distinct models (a new entry if none is equal): looked
+        up by its structure and inertias, then confirmed equal (one comparison)."""
+        key = (kinematic, _inertia_key(model))
+        i = self._by_key.get(key)
+        if i is not None and (self.distinct[i] is model or self.distinct[i] == model):
+            return i
         self.distinct.append(model)
-        self.pools.append(pin.ModelPool(model, 1))
+        self._by_key[key] = len(self.distinct) - 1
         return len(self.distinct) - 1
 
     def rnea(self, listed: list[int], q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
@@ -71,7 +83,11 @@ class ControllerModels:
         of = self.model_of[listed]
         if len(listed) and of.min() == of.max():
             out = np.empty((q.shape[1], q.shape[0]), order="F")  # columns: worlds (Pinocchio's batch layout)
-            pin.rneaInParallel(1, self.pools[int(of[0])], q.T, v.T, a.T, out)
+            e = int(of[0])
+            pool = self.pools.get(e)
+            if pool is None:
+                pool = self.pools[e] = pin.ModelPool(self.distinct[e], 1)
+            pin.rneaInParallel(1, pool, q.T, v.T, a.T, out)
             return out.T
         tau = np.empty_like(a)
         rnea, models, kinematics, kin = pin.rnea, self.models, self.kinematics, self.kinematic_of
