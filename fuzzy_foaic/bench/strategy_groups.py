@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -189,6 +190,21 @@ class ScalarAdapter:
         return {name: np.ascontiguousarray(arr[:reached]) for name, arr in self.tables[row].items()}  # first-seen order
 
 
+def _planned(spec: RunSpec, resolved: dict[tuple, tuple]) -> tuple[str, Any, dict, Any]:
+    """:func:`~fuzzy_foaic.bench.construct.planned_strategy` of ``spec``, validated once for the
+    worlds of one build that share a strategy and its scenario's very tables (many seeds of one
+    scenario: ``resolved`` holds them during the build; the Params are frozen, each world gets its
+    own keyword dict)."""
+    if spec.params is not None:
+        return planned_strategy(spec)
+    key = (spec.strategy, id(spec.scenario.strategy), id(spec.scenario.strategy_tables))
+    found = resolved.get(key)
+    if found is None:
+        found = resolved[key] = planned_strategy(spec)
+    name, factory, kwargs, params = found
+    return name, factory, dict(kwargs), params
+
+
 class StrategyGroups:
     """Every world's strategy, built and grouped (module docstring)."""
 
@@ -206,8 +222,9 @@ class StrategyGroups:
         scalar: list[tuple[int, object, str]] = []
         plugins: dict[tuple, list[tuple[int, dict]]] = {}
         factories: dict[tuple, tuple] = {}
+        resolved: dict[tuple, tuple] = {}
         for i, spec in enumerate(specs):
-            name, factory, kwargs, params = planned_strategy(spec)
+            name, factory, kwargs, params = _planned(spec, resolved)
             when = "in the constructor, before t = 0"
             home = workdir_of(name)
             try:
