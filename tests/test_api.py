@@ -171,3 +171,27 @@ def test_an_evaluation_of_a_class_beside_the_builtins(tmp_path, monkeypatch):
     assert set(builtins.scorecard["strategies"]) == set(ff.api.calls.builtin_names())
     card = ff.run_evaluation(PIForceControl, protocol="smoke", out=out)
     assert card.scorecard["evaluated"] == ["pi"] and "pi" in card.sentences and (out / "scorecard.json").is_file()
+
+
+def test_an_evaluation_passes_every_option_the_evaluate_command_reads(tmp_path, monkeypatch):
+    """``run_evaluation`` hands the command what its parser would: every option the ``evaluate``
+    command's parser gives (a new one the call forgot raised inside the command before)."""
+    import fuzzy_foaic.evaluate.cli as evaluate_cli
+    from fuzzy_foaic.cli import build_parser
+
+    handed = {}
+
+    class Handed(Exception):
+        pass
+
+    def command(args):
+        handed.update(vars(args))
+        raise Handed
+
+    monkeypatch.setattr(evaluate_cli, "evaluate_command", command)
+    with pytest.raises(Handed):
+        ff.run_evaluation(builtins=True, protocol="smoke", out=tmp_path / "e")
+    parsed = vars(build_parser().parse_args(["evaluate", "--builtins", "--out", str(tmp_path / "e")]))
+    missing = set(parsed) - set(handed) - {"command", "func", "debug"}  # the last: the top-level parser's
+    assert not missing, f"options of `fuzzy-foaic evaluate` that run_evaluation does not pass: {sorted(missing)}"
+    assert handed["backend"] == parsed["backend"] == "mujoco" and handed["device"] is parsed["device"] is None

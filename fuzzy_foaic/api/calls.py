@@ -294,7 +294,8 @@ def run_evaluation(
         args = argparse.Namespace(strategies=specs, protocol=str(protocol), builtins=bool(builtins),
                                   baseline=None if baseline is None else str(as_path(baseline, "baseline")),
                                   executor="local", address=None, jobs=jobs, engine=engine, out=str(folder),
-                                  resume=bool(resume), backend="mujoco", device=None)  # the CLI's defaults
+                                  resume=bool(resume), backend="mujoco", device=None, graph=None,
+                                  deterministic=None)  # the command line's defaults
         if evaluate_command(args) != 0:
             raise RuntimeError(f"run_evaluation: the evaluation stopped; out = {str(folder)!r} keeps what finished "
                                "(resume=True continues)")
