@@ -120,9 +120,12 @@ def _cell(i: int, j: int) -> _Cell:
     )
 
 
-LANE_FORM_MIN = 96
+LANE_FORM_MIN = 40
 """From this many lanes on, a batch evaluates the fuzzy kernels as array operations (below, lane by
-lane through one world's form, the same numbers)."""
+lane through one world's form, the same numbers). Measured in the whole batched engine (PUMA 560,
+Fuzzy-FO-AIC, 2-core machine, the two forms interleaved): the array form 2-10 % faster per world
+and period at 40, 48 and 64 worlds, about even at 32. (On inputs spread over the whole input plane, where
+a step activates more sets, the evaluator alone breaks even nearer 96 lanes.)"""
 
 _CELLS = tuple(_cell(i, j) for i in range(6) for j in range(6))  # cell (i, j) at 6 i + j
 _CELL_RULES = tuple(c[:4] for c in _CELLS)
