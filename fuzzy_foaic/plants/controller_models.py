@@ -97,9 +97,11 @@ class ControllerModels:
 
     def structures(self, listed: list[int]) -> list[tuple[pin.Model, pin.Data, list[int]]]:
         """``[(model, data, positions)]``: the positions in ``listed`` of each kinematic structure's worlds."""
+        if not listed:
+            return []
         of = self.kinematic_of[listed]
-        if len(self.kinematics) == 1 or (len(listed) and of.min() == of.max()):
-            return [(*self.kinematics[int(of[0])], list(range(len(listed))))] if len(listed) else []
+        if of.min() == of.max():  # one structure (the common case): no grouping
+            return [(*self.kinematics[int(of[0])], list(range(len(listed))))]
         return [(*self.kinematics[int(e)], np.nonzero(of == e)[0].tolist()) for e in np.unique(of)]
 
     def frame_kinematics(self, listed: list[int], q: np.ndarray, frame_id: int) -> tuple[np.ndarray, np.ndarray]:

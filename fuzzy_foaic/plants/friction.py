@@ -104,6 +104,20 @@ LANES = (np.sqrt, np.where)
 """:func:`aim_and_scale`'s ``sqrt`` and ``select`` on arrays of worlds (lanes)."""
 
 
+def damper_directions(t1, t2):
+    """The four dampers' unit directions in :data:`ACTUATORS` order: ``t_1``, ``(t_1 + t_2) / sqrt 2``,
+    ``t_2``, ``(t_2 - t_1) / sqrt 2`` for the orthonormal tangents ``t1``, ``t2`` ``(x, y, z)`` [world]
+    (floats or lanes)."""
+    (ax, ay, az), (bx, by, bz) = t1, t2
+    r = _R
+    return (
+        (ax, ay, az),
+        (r * (ax + bx), r * (ay + by), r * (az + bz)),
+        (bx, by, bz),
+        (r * (bx - ax), r * (by - ay), r * (bz - az)),
+    )
+
+
 def aim_and_scale(velocity, normal, mu_fn, sqrt, select):
     """The four dampers' aim and scale (module docstring) for a tip sliding at ``velocity``
     ``(vx, vy, vz)`` [m/s, world] on a surface of unit ``normal`` ``(nx, ny, nz)`` [world] under a
@@ -125,14 +139,7 @@ def aim_and_scale(velocity, normal, mu_fn, sqrt, select):
     s = sqrt(ax * ax + ay * ay + az * az)
     over = select(moving, speed, 1.0)
     tx, ty, tz = select(moving, tx / over, ax / s), select(moving, ty / over, ay / s), select(moving, tz / over, az / s)
-    bx, by, bz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-    r = _R
-    directions = (
-        (tx, ty, tz),
-        (r * (tx + bx), r * (ty + by), r * (tz + bz)),
-        (bx, by, bz),
-        (r * (bx - tx), r * (by - ty), r * (bz - tz)),
-    )
+    directions = damper_directions((tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx))
     limit = SHARE * mu_fn
     eps = SMOOTHING_M_S
     along, diagonal = -limit / eps, -_SQRT2 * limit / eps
@@ -168,7 +175,7 @@ class TipFriction:
         self._damping = model.actuator_biasprm[self._rows, 2]
         self._range = model.actuator_forcerange[self._rows]
         self.velocity_adr = velocity_adr
-        self._aim(1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+        self._aim(damper_directions((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)))
         self.off()
 
     def off(self) -> None:
@@ -177,16 +184,10 @@ class TipFriction:
         self._range[:] = 0.0
         self._on = False
 
-    def _aim(self, ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> None:
-        """Point the four dampers at ``t_1 = a``, its diagonals with ``t_2 = b`` and ``t_2`` (units, world)."""
-        r = _R
-        self._directions = (
-            (ax, ay, az),
-            (r * (ax + bx), r * (ay + by), r * (az + bz)),
-            (bx, by, bz),
-            (r * (bx - ax), r * (by - ay), r * (bz - az)),
-        )
-        self._gear[:] = self._directions
+    def _aim(self, directions: tuple[tuple[float, float, float], ...]) -> None:
+        """Point the four dampers along ``directions`` (:func:`damper_directions`)."""
+        self._directions = directions
+        self._gear[:] = directions
 
     def update(self, normal_force_n: float, normal: tuple[float, float, float]) -> None:
         """Aim the actuators in the tangent plane of ``normal`` (unit, world) at the tip's current
@@ -199,8 +200,7 @@ class TipFriction:
         directions, damping, limit = aim_and_scale(
             self.data.sensordata[a : a + 3].tolist(), normal, self.coefficient * normal_force_n, *FLOATS
         )
-        self._directions = directions
-        self._gear[:] = directions
+        self._aim(directions)
         self._damping[:] = damping  # in ACTUATORS order
         self._range[:, 0] = -limit
         self._range[:, 1] = limit

@@ -171,7 +171,7 @@ class BatchPhysics:
 
     def frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)
-        (Pinocchio world by world)."""
+        (Pinocchio world by world, on a workspace shared by each kinematic structure: :mod:`.controller_models`)."""
         return self.controllers.frame_kinematics(listed, q, self.frame_id)
 
     def tip_jacobians(self, listed: list[int], q: np.ndarray) -> np.ndarray:
@@ -196,4 +196,3 @@ class BatchPhysics:
     def faults(self, rows: np.ndarray) -> dict[int, str]:
         """None: C MuJoCo grows its own buffers, and resets a diverging world itself (the group sees its clock)."""
         return {}
-
