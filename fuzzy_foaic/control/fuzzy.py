@@ -123,7 +123,7 @@ def _cell(i: int, j: int) -> _Cell:
 LANE_FORM_MIN = 40
 """From this many lanes on, a batch evaluates the fuzzy kernels as array operations (below, lane by
 lane through one world's form, the same numbers). Measured in the whole batched engine (PUMA 560,
-Fuzzy-FO-AIC, 2-core machine, the two forms interleaved): the array form 2-10 % faster per world
+Fuzzy-FO-AIC, 2-core machine, the two forms interleaved): the array form 1-10 % faster per world
 and period at 40, 48 and 64 worlds, about even at 32. (On inputs spread over the whole input plane, where
 a step activates more sets, the evaluator alone breaks even nearer 96 lanes.)"""
 
