@@ -21,38 +21,11 @@ gives the same answer as the true one.
 
 from __future__ import annotations
 
-import math
-
 import eigenpy
-import mujoco
 import numpy as np
 import pinocchio as pin
 
-
-def axis_task_error(r, dx, dy, dz, ax, ay, az):
-    """The 5-D task's error in the tool frame, ``e = [R^T d; (e_z x R^T a)_xy]`` with ``e_z x v =
-    (-v_y, v_x, 0)``: returns ``(e0, e1, e2, d0, d1)`` (the error is ``(e0, e1, e2, -d1, d0)``) for
-    ``R`` as its 9 entries row by row, ``d = p_d - p`` [m] and the tool axis ``a``, all in the world
-    frame. Plain arithmetic: floats for one world, arrays (one lane per world) for a batch."""
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
-    e0 = r00 * dx + r10 * dy + r20 * dz
-    e1 = r01 * dx + r11 * dy + r21 * dz
-    e2 = r02 * dx + r12 * dy + r22 * dz
-    d0 = r00 * ax + r10 * ay + r20 * az
-    d1 = r01 * ax + r11 * ay + r21 * az
-    return e0, e1, e2, d0, d1
-
-
-def damped_step(jac: np.ndarray, err: np.ndarray, damping_eye: np.ndarray, gram: np.ndarray, x: np.ndarray,
-                dq: np.ndarray) -> None:  # fmt: skip
-    """``dq = J^T (J J^T + lambda^2 I)^-1 e`` in MuJoCo's small dense routines (``mju_*``): ``jac``
-    (r, nv), ``err`` (r,), ``damping_eye`` = lambda^2 I (r, r); ``gram`` (r, r) and ``x`` (r,) are
-    work buffers, ``dq`` (nv,) the output."""
-    mujoco.mju_mulMatMatT(gram, jac, jac)
-    gram += damping_eye
-    mujoco.mju_cholFactor(gram, mujoco.mjMINVAL)  # SPD for damping > 0
-    mujoco.mju_cholSolve(x, gram, err)
-    mujoco.mju_mulMatTVec(dq, jac, x)
+from .ik_step import damped_axis_steps
 
 
 class DampedLeastSquaresIK:
@@ -87,13 +60,11 @@ class DampedLeastSquaresIK:
         self.lower = model.lowerPositionLimit.copy()
         self.upper = model.upperPositionLimit.copy()
         self._damping_eye = self.lambda2 * np.eye(6)
-        self._damping_eye5 = self.lambda2 * np.eye(5)
         self._err = np.zeros(6)
-        self._err5 = np.zeros(5)
-        self._jac5 = np.zeros((5, model.nv))
-        self._gram = np.zeros((5, 5))
-        self._x5 = np.zeros(5)
-        self._dq = np.zeros(model.nv)
+        # the tool-axis step's arguments, a stack of one world (plants.ik_step)
+        self._pose, self._jac = np.zeros((1, 4, 4)), np.zeros((1, 6, model.nv))
+        self._target, self._axis, self._error = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1)
+        self._lambda2, self._tolerance = np.full(1, self.lambda2), np.full(1, tolerance)
         self.last_error = np.inf
 
     def solve(self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray, clip: bool = True) -> np.ndarray:
@@ -120,31 +91,22 @@ class DampedLeastSquaresIK:
         return q
 
     def _solve_axis(self, position: np.ndarray, axis: np.ndarray, q: np.ndarray, clip: bool) -> np.ndarray:
-        """The 5-D task (position and tool axis ``axis`` (3,), world frame) in the tool frame.
-
-        Runs once per control period: the 3 x 3 algebra is in plain floats and the damped
-        solve ``J^T (J J^T + lambda^2 I)^-1 e`` in MuJoCo's small dense routines (``mju_*``),
-        each a fraction of a numpy call's overhead at this size.
-        """
+        """The 5-D task (position and tool axis ``axis`` (3,), world frame) in the tool frame: each
+        iteration :func:`~fuzzy_foaic.plants.ik_step.damped_axis_steps` on a stack of one world, the
+        batched engine's own step."""
         model, data, fid = self.model, self.data, self.frame_id
-        px, py, pz = position.tolist()
-        ax, ay, az = axis.tolist()
-        jac, gram, x, dq, err = self._jac5, self._gram, self._x5, self._dq, self._err5
+        pose, jac, error = self._pose, self._jac, self._error
+        self._target[0] = position
+        self._axis[0] = axis
+        lanes = q[None]  # q itself, as a stack of one
         for _ in range(self.iterations):
             pin.computeJointJacobians(model, data, q)  # also the forward kinematics
-            current = pin.updateFramePlacement(model, data, fid)
-            (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = current.rotation.tolist()
-            tx, ty, tz = current.translation.tolist()
-            e0, e1, e2, d0, d1 = axis_task_error(
-                (r00, r01, r02, r10, r11, r12, r20, r21, r22), px - tx, py - ty, pz - tz, ax, ay, az
-            )
-            self.last_error = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
+            pose[0] = pin.updateFramePlacement(model, data, fid).homogeneous
+            jac[0] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            damped_axis_steps(pose, jac, self._target, self._axis, self._lambda2, self._tolerance, lanes, error)
+            self.last_error = float(error[0])
             if self.last_error < self.tolerance:
                 break
-            err[:] = (e0, e1, e2, -d1, d0)
-            jac[:] = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:5]
-            damped_step(jac, err, self._damping_eye5, gram, x, dq)
-            q += dq
             if clip:
                 np.clip(q, self.lower, self.upper, out=q)
         return q

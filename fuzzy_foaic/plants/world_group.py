@@ -5,7 +5,7 @@ is a closed form (the 1-DOF slider) or one damped-least-squares step towards a p
 wall (the arms on ``surface.shape = "plane"`` without tilt). It performs, for all of them, what
 :class:`~fuzzy_foaic.plants.base.Plant`'s ``observed_force``, ``command`` and ``advance`` perform
 for one, in the same order and with the same IEEE operations written on arrays (one row per
-world); the IK's damped 5 x 5 solve is MuJoCo's own arithmetic over lanes (:mod:`~fuzzy_foaic.plants.lane_linalg`),
+world); the IK step is the single run's own compiled loop over worlds (:mod:`~fuzzy_foaic.plants.ik_step`),
 so every number equals the single run's bit for bit. Everything the group asks of the simulators
 goes through its physics provider (:class:`~fuzzy_foaic.plants.provider.Physics`): one
 ``mujoco.batch.Batch`` and Pinocchio's calls world by world on the CPU
@@ -19,23 +19,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 
-from . import lane_linalg
 from .arm import ArmPlant
 from .base import Plant
 from .friction import LANES as FRICTION_LANES
 from .friction import aim_and_scale
-from .ik import axis_task_error, damped_step
+from .ik_step import damped_axis_steps
 from .inner_loop import feedforward_torques, pd_acceleration
 from .onedof import OneDofPlant
 from .provider import Physics
 from .wrist import friction_along, pressing_force
-
-DENSE_LANES_MIN = 160
-"""From this many worlds on, the IK's damped solve runs over lanes (:mod:`~fuzzy_foaic.plants.lane_linalg`);
-below, MuJoCo's own routines world by world are cheaper. Both give the same numbers."""
 
 
 def vector_key(plant: Plant) -> tuple | None:
@@ -59,7 +53,7 @@ def group_key(plant: Plant) -> tuple | None:
 
 
 _ROW_LISTS = (
-    "plants", "keep_directions", "surface_of", "stiffness", "damping_eye",
+    "plants", "keep_directions", "surface_of", "stiffness",
 )  # fmt: skip
 """A :class:`VectorGroup`'s per-world Python objects (one list entry per world)."""
 _ROW_SCALARS = {
@@ -158,7 +152,6 @@ class VectorGroup:
             ik = p.ik
             self.q_ik[j] = p.ik_reference
             self.lambda2[j] = ik.lambda2
-            self.damping_eye[j] = ik.lambda2 * np.eye(5)  # the IK's own lambda^2 I, the same product
             self.tolerance[j] = ik.tolerance
             self.axis[j] = p.tool_rotation[:, 2]
             self.surface_x[j] = p.surface_x_m
@@ -245,7 +238,7 @@ class VectorGroup:
             axis = np.array([n for _, n in targets])
             self.normal[rows] = axis
             self.friction_normal[rows] = [self.plants[j].friction_normal for j in listed]
-            return self._ik_step(rows, target[:, 0], target[:, 1], target[:, 2], axis)
+            return self._ik_step(rows, target, axis)
         strokes = self.path_of[rows]
         if len(self.paths) == 1 and t_now.min() == t_now.max():  # one stroke, one clock: one y
             path, stage = self.paths[0]
@@ -260,34 +253,16 @@ class VectorGroup:
         slot = self.path_count[rows]
         self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
         self.path_count[rows] = slot + 1
-        return self._ik_step(rows, px, py, pz, self.axis[rows])
+        return self._ik_step(rows, np.stack([px, py, pz], axis=1), self.axis[rows])
 
-    def _ik_step(self, rows: np.ndarray, px, py, pz, axis: np.ndarray) -> np.ndarray:
+    def _ik_step(self, rows: np.ndarray, target: np.ndarray, axis: np.ndarray) -> np.ndarray:
         """One damped-least-squares step of every world of ``rows`` towards the tip at
-        ``(px, py, pz)`` [m, world] with the tool axis ``axis`` (len(rows), 3)
+        ``target`` (len(rows), 3) [m, world] with the tool axis ``axis`` (len(rows), 3)
         (:meth:`DampedLeastSquaresIK._solve_axis`, one iteration, no clipping)."""
-        count = len(rows)
-        # the IK step: Pinocchio's kinematics per world, the algebra over all
         q = self.q_ik[rows]
-        pose, jac6 = self.physics.frame_kinematics(rows.tolist(), q)
-        jac = jac6[:, :5]
-        rot = pose[:, :3, :3]
-        trans = pose[:, :3, 3]
-        tx, ty, tz = trans.T
-        ax, ay, az = axis.T
-        e0, e1, e2, d0, d1 = axis_task_error(rot.reshape(count, 9).T, px - tx, py - ty, pz - tz, ax, ay, az)
-        error = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
-        err = np.stack([e0, e1, e2, -d1, d0], axis=1)
-        if count >= DENSE_LANES_MIN:
-            gram = lane_linalg.gram_lower(jac) + self.lambda2[rows, None, None] * np.eye(5)
-            dq = lane_linalg.mul_mat_t_vec(jac, lane_linalg.chol_solve_spd(gram, err, mujoco.mjMINVAL))
-        else:  # a few worlds: MuJoCo's routines themselves, world by world (the same numbers)
-            dq = np.empty((count, self.nv))
-            gram, x = np.empty((5, 5)), np.empty(5)
-            for k, j in enumerate(rows.tolist()):
-                damped_step(jac6[k, :5], err[k], self.damping_eye[j], gram, x, dq[k])
-        step = ~(error < self.tolerance[rows])  # below the tolerance the single run stops before the step
-        q = np.where(step[:, None], q + dq, q)
+        pose, jac = self.physics.frame_kinematics(rows.tolist(), q)  # Pinocchio's kinematics per world
+        error = np.empty(len(rows))
+        damped_axis_steps(pose, jac, target, axis, self.lambda2[rows], self.tolerance[rows], q, error)
         self.q_ik[rows] = q
         return q
 

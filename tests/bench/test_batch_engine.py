@@ -81,14 +81,12 @@ def _mixed_specs() -> list[RunSpec]:
 
 @pytest.mark.parametrize("form", ["small", "lanes"])
 def test_a_mixed_batch_equals_its_single_runs(form, monkeypatch):
-    """``form = "lanes"``: the fuzzy kernels and the IK's solve as array operations whatever the
-    batch size (large batches' form); ``small``: lane by lane, as a small batch does them."""
+    """``form = "lanes"``: the fuzzy kernels as array operations whatever the batch size (large
+    batches' form); ``small``: lane by lane, as a small batch does them."""
     if form == "lanes":
         from fuzzy_foaic.control import fuzzy
-        from fuzzy_foaic.plants import world_group
 
         monkeypatch.setattr(fuzzy, "LANE_FORM_MIN", 1)
-        monkeypatch.setattr(world_group, "DENSE_LANES_MIN", 1)
     specs = _mixed_specs()
     batch = run_lockstep(specs)
     reasons = set()
@@ -251,38 +249,71 @@ def test_bench_engine_batch_refuses_recordings(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("nv", [1, 5, 6, 7])
-def test_dense_routines_over_lanes_are_mujocos(nv):
-    """``plants.lane_linalg``: MuJoCo's ``mju_mulMatMatT``, ``mju_cholFactor`` + ``mju_cholSolve`` and
-    ``mju_mulMatTVec`` over a stack of worlds, bit for bit the C routines (the IK step's solve)."""
+def test_the_ik_step_is_mujocos_dense_routines_bit_for_bit(nv):
+    """``plants.ik_step.damped_axis_steps`` over a stack of worlds: the task error, then MuJoCo's
+    ``mju_mulMatMatT`` + lambda^2 I, ``mju_cholFactor`` + ``mju_cholSolve`` and ``mju_mulMatTVec``,
+    bit for bit the C routines called world by world; no step where the error is below the tolerance."""
     import mujoco
 
-    from fuzzy_foaic.plants import lane_linalg
+    from fuzzy_foaic.plants.ik_step import damped_axis_steps
 
     rng = np.random.default_rng(nv)
-    jac = rng.normal(size=(50, 5, nv))
-    err = rng.normal(size=(50, 5))
-    gram = lane_linalg.gram_lower(jac) + 1e-6 * np.eye(5)
-    dq = lane_linalg.mul_mat_t_vec(jac, lane_linalg.chol_solve_spd(gram, err, mujoco.mjMINVAL))
-    for k in range(50):
-        g, x, d = np.zeros((5, 5)), np.zeros(5), np.zeros(nv)
-        mujoco.mju_mulMatMatT(g, jac[k], jac[k])
-        assert np.array_equal(np.tril(g), np.tril(gram[k] - 1e-6 * np.eye(5)) + 0.0) or np.array_equal(
-            np.tril(g + 1e-6 * np.eye(5)), np.tril(gram[k]))  # fmt: skip
-        g += 1e-6 * np.eye(5)
+    worlds = 50
+    pose = np.zeros((worlds, 4, 4))
+    for k in range(worlds):
+        pose[k, :3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    pose[:, :3, 3] = rng.normal(size=(worlds, 3))
+    jac = rng.normal(size=(worlds, 6, nv))
+    target = rng.normal(size=(worlds, 3))
+    axis = rng.normal(size=(worlds, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    lambda2 = rng.uniform(1e-8, 1e-2, worlds)
+    tolerance = np.full(worlds, 1e-10)
+    tolerance[7] = 1e3  # this world's error is below it: no step
+    q0 = rng.normal(size=(worlds, nv))
+    q, error = q0.copy(), np.empty(worlds)
+    damped_axis_steps(pose, jac, target, axis, lambda2, tolerance, q, error)
+    for k in range(worlds):
+        rot, d = pose[k, :3, :3], target[k] - pose[k, :3, 3]
+        e, a = rot.T @ d, rot.T @ axis[k]  # R^T d and R^T a (three products each, as the step sums them)
+        err = np.array([e[0], e[1], e[2], -a[1], a[0]])
+        assert error[k] == pytest.approx(np.linalg.norm(err), rel=1e-14)
+        g, x, dq = np.zeros((5, 5)), np.zeros(5), np.zeros(nv)
+        mujoco.mju_mulMatMatT(g, jac[k, :5], jac[k, :5])
+        g += lambda2[k] * np.eye(5)
         mujoco.mju_cholFactor(g, mujoco.mjMINVAL)
-        mujoco.mju_cholSolve(x, g, err[k])
-        mujoco.mju_mulMatTVec(d, jac[k], x)
-        assert np.array_equal(d, dq[k])
+        ours = np.empty(worlds)
+        one = q0[k : k + 1].copy()
+        damped_axis_steps(pose[k : k + 1], jac[k : k + 1], target[k : k + 1], axis[k : k + 1], lambda2[k : k + 1],
+                          tolerance[k : k + 1], one, ours)  # fmt: skip
+        assert np.array_equal(one[0], q[k])  # a world alone: the same bits as in the stack
+        if k == 7:
+            assert np.array_equal(q[k], q0[k])
+            continue
+        # the C routines on this world's own error as the step computed it
+        err_c = _task_error_of(pose[k], target[k], axis[k])
+        mujoco.mju_cholSolve(x, g, err_c)
+        mujoco.mju_mulMatTVec(dq, jac[k, :5].copy(), x)
+        assert np.array_equal(q[k], q0[k] + dq)
+
+
+def _task_error_of(pose, target, axis):
+    """The tool-axis task's error ``(e0, e1, e2, -d1, d0)`` in the order of the step's own sums."""
+    r, (dx, dy, dz), (ax, ay, az) = pose[:3, :3].tolist(), (target - pose[:3, 3]).tolist(), axis.tolist()
+    e = [r[0][i] * dx + r[1][i] * dy + r[2][i] * dz for i in range(3)]
+    d = [r[0][i] * ax + r[1][i] * ay + r[2][i] * az for i in range(2)]
+    return np.array([e[0], e[1], e[2], -d[1], d[0]])
 
 
 @pytest.mark.parametrize("n", [1, 3, 4, 5, 7, 8, 9, 12, 13])
-def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
-    """``plants.lane_linalg.chol_solve_spd`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve`` for every
-    shape of MuJoCo 4.1.0's solve: rows of fewer than four, whole blocks of four and the rows past them
-    (the IK solves 5 x 5; the sizes above reach the blocks' own update, from 8), a deficient diagonal too."""
+def test_the_compiled_cholesky_solve_is_mujocos_at_every_size(n):
+    """``plants.ik_step.chol_factor`` + ``chol_solve`` bit for bit ``mju_cholFactor`` + ``mju_cholSolve``
+    for every shape of MuJoCo 4.1.0's solve: rows of fewer than four, whole blocks of four and the rows
+    past them (the IK solves 5 x 5; the sizes above reach the blocks' own update, from 8), a deficient
+    diagonal too."""
     import mujoco
 
-    from fuzzy_foaic.plants import lane_linalg
+    from fuzzy_foaic.plants.ik_step import chol_factor, chol_solve
 
     rng = np.random.default_rng(100 + n)
     a = rng.normal(size=(40, n, n + 2))
@@ -290,12 +321,15 @@ def test_chol_solve_over_lanes_is_mujocos_at_every_size(n):
     mat[0] = 0.0  # every diagonal below mindiag: the factor's deficient branch
     vec = rng.normal(size=(40, n))
     mindiag = 1e-6
-    ours = lane_linalg.chol_solve_spd(mat, vec, mindiag)
     for k in range(40):
         g, x = mat[k].copy(), np.zeros(n)
         mujoco.mju_cholFactor(g, mindiag)
         mujoco.mju_cholSolve(x, g, vec[k])
-        assert np.array_equal(x, ours[k]), k
+        ours, y = mat[k].copy(), np.zeros(n)
+        chol_factor(ours, mindiag)
+        chol_solve(y, ours, vec[k].copy())
+        assert np.array_equal(np.tril(g), np.tril(ours)), k
+        assert np.array_equal(x, y), k
 
 
 class _BatchedPI:
