@@ -51,6 +51,7 @@ import math
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from .wrist import friction_along
 
@@ -93,21 +94,10 @@ def add_tip_friction(spec: mujoco.MjSpec, tip_site: str) -> None:
         act.forcerange = [-1.0, 1.0]
 
 
-def _choose(cond, a, b):
-    """``a`` if ``cond`` else ``b``: one world's form of ``np.where``."""
-    return a if cond else b
-
-
-FLOATS = (math.sqrt, _choose)
-""":func:`aim_and_scale`'s ``sqrt`` and ``select`` on one world's floats."""
-LANES = (np.sqrt, np.where)
-""":func:`aim_and_scale`'s ``sqrt`` and ``select`` on arrays of worlds (lanes)."""
-
-
-def damper_directions(t1, t2):
+@njit(cache=True, nogil=True)
+def damper_directions(t1, t2):  # pragma: no cover - compiled
     """The four dampers' unit directions in :data:`ACTUATORS` order: ``t_1``, ``(t_1 + t_2) / sqrt 2``,
-    ``t_2``, ``(t_2 - t_1) / sqrt 2`` for the orthonormal tangents ``t1``, ``t2`` ``(x, y, z)`` [world]
-    (floats or lanes)."""
+    ``t_2``, ``(t_2 - t_1) / sqrt 2`` for the orthonormal tangents ``t1``, ``t2`` ``(x, y, z)`` [world]."""
     (ax, ay, az), (bx, by, bz) = t1, t2
     r = _R
     return (
@@ -118,33 +108,40 @@ def damper_directions(t1, t2):
     )
 
 
-def aim_and_scale(velocity, normal, mu_fn, sqrt, select):
-    """The four dampers' aim and scale (module docstring) for a tip sliding at ``velocity``
-    ``(vx, vy, vz)`` [m/s, world] on a surface of unit ``normal`` ``(nx, ny, nz)`` [world] under a
-    Coulomb force ``mu_fn = mu f_n`` [N]. Written once: on one world's floats (``sqrt, select =``
-    :data:`FLOATS`) or on lanes, each component an array of worlds (:data:`LANES`), the same IEEE
-    operations in the same order.
+@njit(cache=True, nogil=True)
+def aim_and_scale(velocity, normal, mu_fn, gear, damping, limit):  # pragma: no cover - compiled
+    """The four dampers' aim and scale (module docstring) of each world ``w`` of a stack (a single
+    run's a stack of one), its tip sliding at ``velocity[w]`` (3,) [m/s, world] on a surface of
+    unit ``normal[w]`` [world] under a Coulomb force ``mu_fn[w] = mu f_n`` [N]. One compiled loop
+    (no fast-math: IEEE operations in the order written).
 
-    Returns ``(directions, damping, limit)``: the four unit directions ``((x, y, z), ...)`` [world]
-    in :data:`ACTUATORS` order (``t_1`` the tangential velocity's direction, any tangent at rest),
-    their dampers' coefficients [N s/m, negative: ``biasprm[2]``] and their force limit ``L`` [N]."""
-    vx, vy, vz = velocity
-    nx, ny, nz = normal
-    vn = vx * nx + vy * ny + vz * nz
-    tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-    speed = sqrt(tx * tx + ty * ty + tz * tz)
-    moving = speed > 1e-9
-    side = abs(nx) < 0.9  # at rest: any tangent (the stick damper is isotropic): n x e_x, else n x e_y
-    ax, ay, az = select(side, 0.0, -nz), select(side, nz, 0.0), select(side, -ny, nx)
-    s = sqrt(ax * ax + ay * ay + az * az)
-    over = select(moving, speed, 1.0)
-    tx, ty, tz = select(moving, tx / over, ax / s), select(moving, ty / over, ay / s), select(moving, tz / over, az / s)
-    directions = damper_directions((tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx))
-    limit = SHARE * mu_fn
+    Writes ``gear[w]`` (4, 3): the four unit directions [world] in :data:`ACTUATORS` order (``t_1``
+    the tangential velocity's direction, any tangent at rest); ``damping[w]`` (4,): their dampers'
+    coefficients [N s/m, negative: ``biasprm[2]``]; ``limit[w]``: their force limit ``L`` [N]."""
     eps = SMOOTHING_M_S
-    along, diagonal = -limit / eps, -_SQRT2 * limit / eps
-    across = -mu_fn / sqrt(speed * speed + _ACROSS_EPS2)
-    return directions, (along, diagonal, across, diagonal), limit
+    for w in range(mu_fn.shape[0]):
+        vx, vy, vz = velocity[w, 0], velocity[w, 1], velocity[w, 2]
+        nx, ny, nz = normal[w, 0], normal[w, 1], normal[w, 2]
+        vn = vx * nx + vy * ny + vz * nz
+        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+        speed = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if abs(nx) < 0.9:  # at rest: any tangent (the stick damper is isotropic): n x e_x, else n x e_y
+            ax, ay, az = 0.0, nz, -ny
+        else:
+            ax, ay, az = -nz, 0.0, nx
+        if speed > 1e-9:
+            tx, ty, tz = tx / speed, ty / speed, tz / speed
+        else:
+            s = math.sqrt(ax * ax + ay * ay + az * az)
+            tx, ty, tz = ax / s, ay / s, az / s
+        directions = damper_directions((tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx))
+        for k in range(4):
+            gear[w, k, 0], gear[w, k, 1], gear[w, k, 2] = directions[k]
+        lim = SHARE * mu_fn[w]
+        along, diagonal = -lim / eps, -_SQRT2 * lim / eps
+        damping[w, 0], damping[w, 1] = along, diagonal
+        damping[w, 2], damping[w, 3] = -mu_fn[w] / math.sqrt(speed * speed + _ACROSS_EPS2), diagonal
+        limit[w] = lim
 
 
 class TipFriction:
@@ -175,6 +172,8 @@ class TipFriction:
         self._damping = model.actuator_biasprm[self._rows, 2]
         self._range = model.actuator_forcerange[self._rows]
         self.velocity_adr = velocity_adr
+        # aim_and_scale's arguments, a stack of one world: velocity, normal, mu f_n, gears, dampers, limit
+        self._lanes = (np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 4, 3)), np.zeros((1, 4)), np.zeros(1))
         self._aim(damper_directions((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)))
         self.off()
 
@@ -196,14 +195,15 @@ class TipFriction:
             if self._on:
                 self.off()
             return
-        a = self.velocity_adr
-        directions, damping, limit = aim_and_scale(
-            self.data.sensordata[a : a + 3].tolist(), normal, self.coefficient * normal_force_n, *FLOATS
-        )
-        self._aim(directions)
-        self._damping[:] = damping  # in ACTUATORS order
-        self._range[:, 0] = -limit
-        self._range[:, 1] = limit
+        a, (velocity, normal_, mu_fn, gear, damping, limit) = self.velocity_adr, self._lanes
+        velocity[0] = self.data.sensordata[a : a + 3]
+        normal_[0] = normal
+        mu_fn[0] = self.coefficient * normal_force_n
+        aim_and_scale(velocity, normal_, mu_fn, gear, damping, limit)
+        self._aim(tuple(tuple(g) for g in gear[0].tolist()))
+        self._damping[:] = damping[0]  # in ACTUATORS order
+        self._range[:, 0] = -limit[0]
+        self._range[:, 1] = limit[0]
         self._on = True
 
     @property

@@ -23,7 +23,6 @@ import numpy as np
 
 from .arm import ArmPlant
 from .base import Plant
-from .friction import LANES as FRICTION_LANES
 from .friction import aim_and_scale
 from .ik_step import damped_axis_steps
 from .inner_loop import feedforward_torques, pd_acceleration
@@ -329,13 +328,13 @@ class VectorGroup:
         return out
 
     def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
-        """:meth:`TipFriction.update`'s aim and scale (:func:`~fuzzy_foaic.plants.friction.aim_and_scale`
-        on lanes) for every world of ``rows`` (used where in contact with friction on): the four
-        directions (n, 4, 3), dampers (n, 4) and limits (n,)."""
-        n, v = self.friction_normal[rows], self.vel6[rows]
-        directions, damping, limit = aim_and_scale(v[:, 3:].T, n.T, self.mu[rows] * fn, *FRICTION_LANES)
-        gear = np.stack([np.stack(d, axis=1) for d in directions], axis=1)
-        return gear, np.stack(damping, axis=1), limit
+        """:meth:`TipFriction.update`'s aim and scale (:func:`~fuzzy_foaic.plants.friction.aim_and_scale`)
+        for every world of ``rows`` (used where in contact with friction on): the four directions
+        (n, 4, 3), dampers (n, 4) and limits (n,)."""
+        count = len(rows)
+        gear, damping, limit = np.empty((count, 4, 3)), np.empty((count, 4)), np.empty(count)
+        aim_and_scale(self.vel6[rows, 3:], self.friction_normal[rows], self.mu[rows] * fn, gear, damping, limit)
+        return gear, damping, limit
 
     def finish(self, j: int) -> None:
         """Give world ``j``'s plant the path log the single run would have kept (for its path metrics)."""

@@ -22,8 +22,6 @@ from fuzzy_foaic.bench.loop import Episode
 from fuzzy_foaic.plants import OneDofPlant
 from fuzzy_foaic.plants.friction import (
     ACTUATORS,
-    FLOATS,
-    LANES,
     OCTAGON_BOUND,
     SHARE,
     SMOOTHING_M_S,
@@ -242,7 +240,12 @@ def test_a_model_with_other_actuators_before_or_after_the_motors_is_refused():
         ExtraActuator(load_scenario(scenarios_dir() / "onedof-constant.toml"))
 
 
-def test_the_aim_and_scale_on_lanes_equal_each_worlds_own_on_floats():
+def test_the_aim_and_scale_of_a_stack_is_each_worlds_alone_and_the_laws():
+    """``aim_and_scale`` over 200 worlds: each world's numbers are its own alone (a stack of one, the
+    single run's call) bit for bit, and they are the law's: ``t_1`` the tangential velocity's
+    direction (any unit tangent at rest), ``t_2 = n x t_1``, the diagonals between, ``L = mu f_n /
+    (1 + sqrt 2)``, dampers ``L / v_eps``, ``sqrt 2 L / v_eps`` and ``mu f_n / sqrt(|v_t|^2 +
+    ((1 + sqrt 2) v_eps)^2)``."""
     rng = np.random.default_rng(11)
     n = 200
     normal = rng.normal(size=(n, 3))
@@ -252,11 +255,23 @@ def test_the_aim_and_scale_on_lanes_equal_each_worlds_own_on_floats():
     velocity[::5] = 0.0  # at rest
     velocity[1::5] = 3.0 * normal[1::5]  # along the normal only: no tangential speed
     mu_fn = rng.uniform(0.1, 20.0, size=n)
-    directions, damping, limit = aim_and_scale(velocity.T, normal.T, mu_fn, *LANES)
+    gear, damping, limit = np.empty((n, 4, 3)), np.empty((n, 4)), np.empty(n)
+    aim_and_scale(velocity, normal, mu_fn, gear, damping, limit)
     for i in range(n):
-        d1, c1, l1 = aim_and_scale(velocity[i].tolist(), normal[i].tolist(), float(mu_fn[i]), *FLOATS)
-        assert d1 == tuple(tuple(float(c[i]) for c in d) for d in directions)
-        assert c1 == tuple(float(c[i]) for c in damping) and l1 == limit[i]
-        t1, t2 = np.array(d1[0]), np.array(d1[2])
-        assert abs(t1 @ normal[i]) < 1e-12 and abs(t1 @ t1 - 1.0) < 1e-12 and abs(t1 @ t2) < 1e-12
-        assert l1 == pytest.approx(mu_fn[i] / (1.0 + math.sqrt(2.0)), rel=1e-15)
+        g1, c1, l1 = np.empty((1, 4, 3)), np.empty((1, 4)), np.empty(1)
+        aim_and_scale(velocity[i : i + 1], normal[i : i + 1], mu_fn[i : i + 1], g1, c1, l1)
+        assert np.array_equal(g1[0], gear[i]) and np.array_equal(c1[0], damping[i]) and l1[0] == limit[i]
+        t1, t2 = gear[i, 0], gear[i, 2]
+        assert abs(t1 @ normal[i]) < 1e-12 and abs(t1 @ t1 - 1.0) < 1e-12
+        np.testing.assert_allclose(t2, np.cross(normal[i], t1), atol=1e-12)
+        np.testing.assert_allclose(gear[i, 1], (t1 + t2) / math.sqrt(2.0), atol=1e-12)
+        np.testing.assert_allclose(gear[i, 3], (t2 - t1) / math.sqrt(2.0), atol=1e-12)
+        v_t = velocity[i] - (velocity[i] @ normal[i]) * normal[i]
+        speed = np.linalg.norm(v_t)
+        if speed > 1e-9:
+            np.testing.assert_allclose(t1, v_t / speed, atol=1e-12)
+        lim = mu_fn[i] / (1.0 + math.sqrt(2.0))
+        assert limit[i] == pytest.approx(lim, rel=1e-15)
+        across = mu_fn[i] / math.sqrt(speed**2 + (SMOOTHING_M_S * (1.0 + math.sqrt(2.0))) ** 2)
+        np.testing.assert_allclose(-damping[i], [lim / SMOOTHING_M_S, math.sqrt(2.0) * lim / SMOOTHING_M_S,
+                                                 across, math.sqrt(2.0) * lim / SMOOTHING_M_S], rtol=1e-12)  # fmt: skip
