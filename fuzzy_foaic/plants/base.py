@@ -29,7 +29,7 @@ from .inner_loop import feedforward_torques, pd_acceleration
 from .models import model_path, scaled_pinocchio_model
 from .surface import CompliantSurface, add_contact_sensors
 from .warp_model import structure_key
-from .wrist import pressing_force
+from .wrist import wrist_readings
 
 _STRUCTURES: dict[int, tuple[mujoco.MjModel, str]] = {}
 """The structure digest of each compiled scene a plant copied (by the compiled model's id; the model
@@ -239,6 +239,13 @@ class Plant(ABC):
         self._motor_ctrl = d.ctrl[: m.nv]
         self._sensor_xmat = d.site_xmat[self._site_id]  # also the accelerometer's orientation
         self._sensordata = d.sensordata
+        # wrist_readings' arguments, a stack of one world (views of MjData and the friction's aim)
+        f = self._friction
+        self._wrist_lanes = (
+            d.sensordata[None], self._force_adr, self._accel_adr, np.full(1, self._tool_mass), self._sensor_xmat[None],
+            np.zeros((1, 3)), np.full(1, f is not None), f.force_lane if f is not None else np.zeros((1, 4)),
+            f.direction_lane if f is not None else np.zeros((1, 4, 3)), np.zeros(1),
+        )  # fmt: skip
         self._qpos, self._qvel = d.qpos, d.qvel  # views: MjData's attribute access makes a new one each time
         self._damping_torque = np.zeros(m.nv)
         """Buffer of the joint damping's torque ``D v`` [N m or N] that the computed torque adds."""
@@ -273,17 +280,13 @@ class Plant(ABC):
         ``a - g``, both in the tool's frame (their sites share it): the contact force on the tool is
         ``m_tool (a - g) - F_sensor``, and the pressing force is minus its
         component along ``n``. ``F_sensor`` is :meth:`wrist_force_world`'s (MuJoCo's
-        reading with the polishing friction added back): :mod:`fuzzy_foaic.plants.wrist`'s
-        functions on this world's floats.
+        reading with the polishing friction added back): :func:`~fuzzy_foaic.plants.wrist.wrist_readings`
+        on a stack of one, the batched engine's own loop.
         """
-        sd = self._sensordata
-        fa, aa = self._force_adr, self._accel_adr
-        n = self._normal_tuple
-        pressing = pressing_force(sd[fa : fa + 3].tolist(), sd[aa : aa + 3].tolist(), self._tool_mass,
-                                  self._sensor_xmat.tolist(), n)
-        if self._friction is not None:
-            pressing -= self._friction.force_along(n)
-        return pressing
+        lanes = self._wrist_lanes
+        lanes[5][0] = self._normal_tuple
+        wrist_readings(*lanes)
+        return float(lanes[-1][0])
 
     def wrist_force_world(self) -> np.ndarray:
         """The wrist force sensor's reading (3,) [N], rotated into the world frame: the force the

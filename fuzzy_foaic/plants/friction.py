@@ -53,8 +53,6 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from .wrist import friction_along
-
 SMOOTHING_M_S = 1e-3
 """``v_eps`` [m/s]: below this tangential speed the friction is a damper (stick)."""
 REFERENCE_SITE = "tip_friction_frame"
@@ -174,6 +172,8 @@ class TipFriction:
         self.velocity_adr = velocity_adr
         # aim_and_scale's arguments, a stack of one world: velocity, normal, mu f_n, gears, dampers, limit
         self._lanes = (np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 4, 3)), np.zeros((1, 4)), np.zeros(1))
+        self._direction_lane = np.zeros((1, 4, 3))
+        self._force_lane = data.actuator_force[self._rows][None]  # a view: MuJoCo writes it in place
         self._aim(damper_directions((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)))
         self.off()
 
@@ -186,6 +186,7 @@ class TipFriction:
     def _aim(self, directions: tuple[tuple[float, float, float], ...]) -> None:
         """Point the four dampers along ``directions`` (:func:`damper_directions`)."""
         self._directions = directions
+        self._direction_lane[0] = directions
         self._gear[:] = directions
 
     def update(self, normal_force_n: float, normal: tuple[float, float, float]) -> None:
@@ -221,6 +222,7 @@ class TipFriction:
         engine writes their gears into its own model): :meth:`force_world` then reads this data's
         actuator forces along them."""
         self._directions = directions
+        self._direction_lane[0] = directions
 
     @property
     def sliding_direction(self) -> np.ndarray:
@@ -231,7 +233,14 @@ class TipFriction:
         """The friction force (3,) [N] on the tool at the tip, world frame, of the last physics step."""
         return self.data.actuator_force[self._rows] @ np.array(self._directions)
 
-    def force_along(self, direction: tuple[float, float, float]) -> float:
-        """``direction . F`` [N]: :meth:`force_world` along a (unit) world direction, in plain floats
-        (:func:`~fuzzy_foaic.plants.wrist.friction_along`)."""
-        return friction_along(self.data.actuator_force[self._rows].tolist(), self._directions, direction)
+    @property
+    def direction_lane(self) -> np.ndarray:
+        """:attr:`directions` as a stack of one world (1, 4, 3) [world], kept up to date (the wrist
+        reading's argument, :func:`~fuzzy_foaic.plants.wrist.wrist_readings`)."""
+        return self._direction_lane
+
+    @property
+    def force_lane(self) -> np.ndarray:
+        """The dampers' forces of the last physics step (1, 4) [N], :data:`ACTUATORS` order: a live
+        view of the data's ``actuator_force``."""
+        return self._force_lane

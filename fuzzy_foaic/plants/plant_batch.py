@@ -120,6 +120,7 @@ class PlantBatch:
                 self._group_of[i] = g
                 self._row_of[i] = row
         self._pending: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._split_key, self._split_memo = None, None
 
     def _place(self, i: int) -> tuple[int, int] | None:
         """World ``i``'s ``(group, row)``, or ``None`` for a world stepped through its plant."""
@@ -131,15 +132,20 @@ class PlantBatch:
 
     def _split(self, worlds: np.ndarray) -> tuple[list[tuple[int, np.ndarray, np.ndarray]], list[int]]:
         """``worlds`` by group: ``[(group, rows in it, positions in worlds)]`` and the positions of the
-        worlds stepped through their plants."""
+        worlds stepped through their plants. A period asks it of the same worlds several times
+        (observe, the resets, the command): the last answer is kept for the same worlds."""
         worlds = np.asarray(worlds, dtype=np.intp)
+        key = worlds.tobytes()
+        if key == self._split_key:
+            return self._split_memo
         groups = self._group_of[worlds]
         split = []
         for g in range(len(self.groups)):
             pos = np.nonzero(groups == g)[0]
             if pos.size:
                 split.append((g, self._row_of[worlds[pos]], pos))
-        return split, np.nonzero(groups < 0)[0].tolist()
+        self._split_key, self._split_memo = key, (split, np.nonzero(groups < 0)[0].tolist())
+        return self._split_memo
 
     def rest_force(self, i: int) -> float:
         """World ``i``'s wrist reading at rest, before the first period [N] (what a tare zeroes)."""
@@ -221,8 +227,10 @@ class PlantBatch:
         split, scalar = self._split(worlds)
         for g, rows, _ in split:
             held_rows, tau = self._pending[g]
-            keep = np.isin(held_rows, rows)
-            self.groups[g].advance(held_rows[keep], tau[keep])
+            if not np.array_equal(held_rows, rows):  # some stopped after their command
+                keep = np.isin(held_rows, rows)
+                held_rows, tau = held_rows[keep], tau[keep]
+            self.groups[g].advance(held_rows, tau)
         for pos in scalar:
             self.plants[int(worlds[pos])].advance()
         self._pending = {}

@@ -28,7 +28,7 @@ from .ik_step import damped_axis_steps
 from .inner_loop import feedforward_torques, pd_acceleration
 from .onedof import OneDofPlant
 from .provider import Physics
-from .wrist import friction_along, pressing_force
+from .wrist import wrist_readings
 
 
 def vector_key(plant: Plant) -> tuple | None:
@@ -176,15 +176,14 @@ class VectorGroup:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
         listed = rows.tolist()
         sd, rot, tip = self.physics.sensor_state(listed)
-        fa, aa = self.force_adr, self.accel_adr
         n = self.normal[rows]
-        nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-        pressing = pressing_force(sd[:, fa : fa + 3].T, sd[:, aa : aa + 3].T, self.tool_mass[rows], rot.T, (nx, ny, nz))
         on = self.friction_on[rows]
-        if on.any():
-            forces = self.physics.friction_forces(listed)
-            total = friction_along(forces.T, self.directions[rows].transpose(1, 2, 0), (nx, ny, nz))
-            pressing = np.where(on, pressing - total, pressing)
+        count = len(rows)
+        forces = np.ascontiguousarray(self.physics.friction_forces(listed)) if on.any() else np.zeros((count, 4))
+        pressing = np.empty(count)
+        wrist_readings(sd, self.force_adr, self.accel_adr, self.tool_mass[rows], rot, n, on, forces, self.directions[rows],
+                       pressing)  # fmt: skip
+        nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
         if self.curved:  # the depth in the true workpiece along its local normal
             x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
         else:

@@ -8,38 +8,39 @@ misses the polishing friction, which its actuators apply through the joints
 (:mod:`fuzzy_foaic.plants.friction`); its component along ``n`` is taken off, as the tool would
 carry it to a real sensor.
 
-Each function works element by element: on one world's floats (:meth:`Plant.observed_force
-<fuzzy_foaic.plants.base.Plant.observed_force>`, a few floats are cheaper than numpy calls) or on
-arrays of worlds (:class:`~fuzzy_foaic.plants.world_group.VectorGroup`), the same IEEE operations
-in the same order.
+:func:`wrist_readings` is one compiled loop (numba, no fast-math: the IEEE operations in the order
+written) over a stack of worlds: a single run's :meth:`Plant.observed_force
+<fuzzy_foaic.plants.base.Plant.observed_force>` calls it on a stack of one,
+:class:`~fuzzy_foaic.plants.world_group.VectorGroup` on its worlds.
 """
 
 from __future__ import annotations
 
-
-def along(n, rot9, x, y, z):
-    """``n . (R v)``: the rotated vector ``v = (x, y, z)`` along ``n = (nx, ny, nz)``, ``R`` a
-    row-major 3 x 3 given as its 9 entries (``rot9[i]``)."""
-    nx, ny, nz = n
-    r = rot9
-    return nx * (r[0] * x + r[1] * y + r[2] * z) + ny * (r[3] * x + r[4] * y + r[5] * z) + nz * (r[6] * x + r[7] * y + r[8] * z)
+from numba import njit
 
 
-def pressing_force(force, accel, tool_mass, rot9, n):
-    """The pressing force [N] along the unit ``n`` [world] from the wrist's force reading ``force``
-    ``(fx, fy, fz)`` [N] and the accelerometer's ``accel`` [m/s^2], both in the sensor frame whose
-    rotation to the world is ``rot9``; ``tool_mass`` [kg] the sensed tool's."""
-    fx, fy, fz = force
-    ax, ay, az = accel
-    m = tool_mass
-    return along(n, rot9, fx - m * ax, fy - m * ay, fz - m * az)
-
-
-def friction_along(forces, directions, n):
-    """``sum_a f_a (d_a . n)`` [N]: the friction dampers' forces ``forces`` (one per damper, in
-    ``friction.ACTUATORS`` order) along their unit ``directions`` ``((dx, dy, dz), ...)``, seen along ``n``."""
-    nx, ny, nz = n
-    total = 0.0
-    for f, (dx, dy, dz) in zip(forces, directions):
-        total = total + f * (dx * nx + dy * ny + dz * nz)
-    return total
+@njit(cache=True, nogil=True)
+def wrist_readings(sensordata, force_adr, accel_adr, tool_mass, rot9, normal, friction, forces, directions, out):  # pragma: no cover - compiled
+    """The pressing force [N] of each world ``w`` of a stack along its unit ``normal[w]`` [world],
+    into ``out[w]``: ``n . R (F - m_tool a)`` from the wrist's force reading ``F`` [N] at
+    ``sensordata[w, force_adr:+3]`` and the accelerometer's ``a`` [m/s^2] at
+    ``sensordata[w, accel_adr:+3]`` (sensor frame, whose rotation to the world is ``rot9[w]``, 9
+    entries row by row; ``tool_mass[w]`` [kg] the sensed tool's), less, where ``friction[w]``, the
+    friction dampers' share ``sum_a f_a (d_a . n)`` (``forces[w]`` (4,) [N] along the unit
+    ``directions[w]`` (4, 3) [world], in ``friction.ACTUATORS`` order)."""
+    for w in range(out.shape[0]):
+        m = tool_mass[w]
+        x = sensordata[w, force_adr] - m * sensordata[w, accel_adr]
+        y = sensordata[w, force_adr + 1] - m * sensordata[w, accel_adr + 1]
+        z = sensordata[w, force_adr + 2] - m * sensordata[w, accel_adr + 2]
+        r = rot9[w]
+        nx, ny, nz = normal[w, 0], normal[w, 1], normal[w, 2]
+        pressing = (nx * (r[0] * x + r[1] * y + r[2] * z) + ny * (r[3] * x + r[4] * y + r[5] * z)
+                    + nz * (r[6] * x + r[7] * y + r[8] * z))  # fmt: skip
+        if friction[w]:
+            total = 0.0
+            for a in range(4):
+                d = directions[w, a]
+                total = total + forces[w, a] * (d[0] * nx + d[1] * ny + d[2] * nz)
+            pressing = pressing - total
+        out[w] = pressing
