@@ -53,13 +53,26 @@ def _guard_worker(parent_pid: int) -> None:
 
 
 def _alive(pid: int) -> bool:
+    """Process ``pid`` runs: it exists and, where ``/proc`` tells, is not a zombie (a parent killed
+    but not yet reaped by its own parent still answers ``kill(pid, 0)``)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    return not _zombie(pid)
+
+
+def _zombie(pid: int) -> bool:
+    """``/proc/<pid>/stat`` gives the state ``Z`` (Linux; ``False`` where it cannot be read)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+    except OSError:
+        return False
+    end = stat.rfind(b")")  # the state follows the command name, which may hold spaces and parentheses
+    return stat[end + 2 : end + 3] == b"Z"
 
 
 def _watch_parent(parent_pid: int, ppid: int) -> None:

@@ -685,3 +685,22 @@ def test_a_full_standard_output_is_one_error_line():
                               text=True, timeout=SAFETY_S)  # fmt: skip
     assert proc.returncode == 1
     assert "cannot write the standard output" in one_error_line(proc.stderr)
+
+
+@pytest.mark.skipif(not LINUX, reason="reads the process state from /proc")
+def test_a_worker_counts_a_killed_parent_not_yet_reaped_as_gone():
+    """A bench killed while its workers start is a zombie until its own parent reaps it; it still
+    answers ``kill(pid, 0)``, so the workers' guard must read its state, or they would run on."""
+    from fuzzy_foaic.bench import pool
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    t0 = time.monotonic()
+    while not pool._zombie(child.pid) and time.monotonic() - t0 < SAFETY_S:
+        time.sleep(0.01)
+    try:
+        os.kill(child.pid, 0)  # the zombie answers
+        assert not pool._alive(child.pid)
+        assert pool._alive(os.getpid())
+    finally:
+        child.wait()
+    assert not pool._alive(child.pid)
