@@ -241,10 +241,11 @@ class Plant(ABC):
         self._sensordata = d.sensordata
         # wrist_readings' arguments, a stack of one world (views of MjData and the friction's aim)
         f = self._friction
+        self._normal_lane, self._pressing = np.zeros((1, 3)), np.zeros(1)
         self._wrist_lanes = (
             d.sensordata[None], self._force_adr, self._accel_adr, np.full(1, self._tool_mass), self._sensor_xmat[None],
-            np.zeros((1, 3)), np.full(1, f is not None), f.force_lane if f is not None else np.zeros((1, 4)),
-            f.direction_lane if f is not None else np.zeros((1, 4, 3)), np.zeros(1),
+            self._normal_lane, np.full(1, f is not None), f.force_lane if f is not None else np.zeros((1, 4)),
+            f.direction_lane if f is not None else np.zeros((1, 4, 3)), self._pressing,
         )  # fmt: skip
         self._qpos, self._qvel = d.qpos, d.qvel  # views: MjData's attribute access makes a new one each time
         self._damping_torque = np.zeros(m.nv)
@@ -283,10 +284,9 @@ class Plant(ABC):
         reading with the polishing friction added back): :func:`~fuzzy_foaic.plants.wrist.wrist_readings`
         on a stack of one, the batched engine's own loop.
         """
-        lanes = self._wrist_lanes
-        lanes[5][0] = self._normal_tuple
-        wrist_readings(*lanes)
-        return float(lanes[-1][0])
+        self._normal_lane[0] = self._normal_tuple
+        wrist_readings(*self._wrist_lanes)
+        return float(self._pressing[0])
 
     def wrist_force_world(self) -> np.ndarray:
         """The wrist force sensor's reading (3,) [N], rotated into the world frame: the force the

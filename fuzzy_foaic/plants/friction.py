@@ -170,9 +170,10 @@ class TipFriction:
         self._damping = model.actuator_biasprm[self._rows, 2]
         self._range = model.actuator_forcerange[self._rows]
         self.velocity_adr = velocity_adr
-        # aim_and_scale's arguments, a stack of one world: velocity, normal, mu f_n, gears, dampers, limit
-        self._lanes = (np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 4, 3)), np.zeros((1, 4)), np.zeros(1))
         self._direction_lane = np.zeros((1, 4, 3))
+        """The last aim: the four dampers' unit directions [world], a stack of one world (1, 4, 3)."""
+        # aim_and_scale's other arguments, a stack of one world: velocity, normal, mu f_n, dampers, limit
+        self._lanes = (np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1), np.zeros((1, 4)), np.zeros(1))
         self._force_lane = data.actuator_force[self._rows][None]  # a view: MuJoCo writes it in place
         self._aim(damper_directions((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)))
         self.off()
@@ -183,11 +184,10 @@ class TipFriction:
         self._range[:] = 0.0
         self._on = False
 
-    def _aim(self, directions: tuple[tuple[float, float, float], ...]) -> None:
-        """Point the four dampers along ``directions`` (:func:`damper_directions`)."""
-        self._directions = directions
+    def _aim(self, directions) -> None:
+        """Point the four dampers along ``directions`` (4, 3) (:func:`damper_directions`)."""
         self._direction_lane[0] = directions
-        self._gear[:] = directions
+        self._gear[:] = self._direction_lane[0]
 
     def update(self, normal_force_n: float, normal: tuple[float, float, float]) -> None:
         """Aim the actuators in the tangent plane of ``normal`` (unit, world) at the tip's current
@@ -196,12 +196,12 @@ class TipFriction:
             if self._on:
                 self.off()
             return
-        a, (velocity, normal_, mu_fn, gear, damping, limit) = self.velocity_adr, self._lanes
+        a, (velocity, normal_, mu_fn, damping, limit) = self.velocity_adr, self._lanes
         velocity[0] = self.data.sensordata[a : a + 3]
         normal_[0] = normal
         mu_fn[0] = self.coefficient * normal_force_n
-        aim_and_scale(velocity, normal_, mu_fn, gear, damping, limit)
-        self._aim(tuple(tuple(g) for g in gear[0].tolist()))
+        aim_and_scale(velocity, normal_, mu_fn, self._direction_lane, damping, limit)
+        self._gear[:] = self._direction_lane[0]
         self._damping[:] = damping[0]  # in ACTUATORS order
         self._range[:, 0] = -limit[0]
         self._range[:, 1] = limit[0]
@@ -212,31 +212,26 @@ class TipFriction:
         """The friction actuators' rows in the model's actuator arrays (the last four)."""
         return self._rows
 
-    @property
-    def directions(self) -> tuple[tuple[float, float, float], ...]:
-        """The four dampers' unit directions [world] (:data:`ACTUATORS` order) of the last aim."""
-        return self._directions
-
-    def hold(self, directions: tuple[tuple[float, float, float], ...]) -> None:
-        """Take ``directions`` as the last aim, the dampers having been aimed elsewhere (the batched
-        engine writes their gears into its own model): :meth:`force_world` then reads this data's
-        actuator forces along them."""
-        self._directions = directions
+    def hold(self, directions) -> None:
+        """Take ``directions`` (4, 3) as the last aim, the dampers having been aimed elsewhere (the
+        batched engine writes their gears into its own model): :meth:`force_world` then reads this
+        data's actuator forces along them."""
         self._direction_lane[0] = directions
 
     @property
     def sliding_direction(self) -> np.ndarray:
         """``t_1`` (3,), unit, world frame: the tip's tangential velocity direction at the period's start."""
-        return np.array(self._directions[0])
+        return self._direction_lane[0, 0].copy()
 
     def force_world(self) -> np.ndarray:
         """The friction force (3,) [N] on the tool at the tip, world frame, of the last physics step."""
-        return self.data.actuator_force[self._rows] @ np.array(self._directions)
+        return self.data.actuator_force[self._rows] @ self._direction_lane[0]
 
     @property
     def direction_lane(self) -> np.ndarray:
-        """:attr:`directions` as a stack of one world (1, 4, 3) [world], kept up to date (the wrist
-        reading's argument, :func:`~fuzzy_foaic.plants.wrist.wrist_readings`)."""
+        """The four dampers' unit directions of the last aim (:data:`ACTUATORS` order) as a stack of one
+        world (1, 4, 3) [world], the live array (the wrist reading's argument,
+        :func:`~fuzzy_foaic.plants.wrist.wrist_readings`)."""
         return self._direction_lane
 
     @property

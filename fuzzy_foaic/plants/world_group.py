@@ -126,7 +126,7 @@ class VectorGroup:
         f = p.tip_friction
         self.friction_on[j] = f is not None
         self.mu[j] = f.coefficient if f is not None else 0.0
-        self.directions[j] = f.directions if f is not None else 0.0
+        self.directions[j] = f.direction_lane[0] if f is not None else 0.0
         self.time_s[j] = p.time_s
         self.x_c[j] = p.x_c
         self.q_ref_prev[j] = 0.0
@@ -183,11 +183,10 @@ class VectorGroup:
         pressing = np.empty(count)
         wrist_readings(sd, self.force_adr, self.accel_adr, self.tool_mass[rows], rot, n, on, forces, self.directions[rows],
                        pressing)  # fmt: skip
-        nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
         if self.curved:  # the depth in the true workpiece along its local normal
             x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
         else:
-            x_n = tip[:, 0] * nx + tip[:, 1] * ny + tip[:, 2] * nz - self.offset[rows]
+            x_n = tip[:, 0] * n[:, 0] + tip[:, 1] * n[:, 1] + tip[:, 2] * n[:, 2] - self.offset[rows]
         self.wrist[rows] = pressing  # the feed-forward's force (command, at the same state)
         return self.fn[rows].copy(), x_n, pressing
 
@@ -284,7 +283,7 @@ class VectorGroup:
             for k in np.nonzero(on)[0].tolist():
                 j = listed[k]
                 if self.keep_directions[j]:
-                    self.plants[j].tip_friction.hold(tuple(tuple(g) for g in gear[k].tolist()))
+                    self.plants[j].tip_friction.hold(gear[k])
         self.time_s[rows] += self.period_s
         self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
 
