@@ -195,9 +195,7 @@ class PlantBatch:
         """The positions in ``worlds`` of the worlds that a device group stopped (its buffers
         overflowed: :meth:`~fuzzy_foaic.plants.warp.WarpPhysics.faults`), with why."""
         out: dict[int, str] = {}
-        if self.backend == "mujoco":  # C MuJoCo grows its own buffers
-            return out
-        for g, rows, pos in self._split(worlds)[0]:
+        for g, rows, pos in self._split(worlds)[0]:  # the period's split (resets asked it already)
             for k, why in self.groups[g].physics.faults(rows).items():
                 out[int(pos[k])] = why
         return out
