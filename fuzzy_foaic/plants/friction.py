@@ -107,39 +107,45 @@ def damper_directions(t1, t2):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def aim_and_scale(velocity, normal, mu_fn, gear, damping, limit):  # pragma: no cover - compiled
-    """The four dampers' aim and scale (module docstring) of each world ``w`` of a stack (a single
-    run's a stack of one), its tip sliding at ``velocity[w]`` (3,) [m/s, world] on a surface of
-    unit ``normal[w]`` [world] under a Coulomb force ``mu_fn[w] = mu f_n`` [N]. One compiled loop
-    (no fast-math: IEEE operations in the order written).
-
-    Writes ``gear[w]`` (4, 3): the four unit directions [world] in :data:`ACTUATORS` order (``t_1``
-    the tangential velocity's direction, any tangent at rest); ``damping[w]`` (4,): their dampers'
-    coefficients [N s/m, negative: ``biasprm[2]``]; ``limit[w]``: their force limit ``L`` [N]."""
+def aim_one(vx, vy, vz, nx, ny, nz, mu_fn, gear, damping):  # pragma: no cover - compiled
+    """The four dampers' aim and scale (module docstring) of one world, its tip sliding at
+    ``(vx, vy, vz)`` [m/s, world] on a surface of unit normal ``(nx, ny, nz)`` [world] under a
+    Coulomb force ``mu_fn = mu f_n`` [N]. Writes ``gear`` (4, 3): the four unit directions [world]
+    in :data:`ACTUATORS` order (``t_1`` the tangential velocity's direction, any tangent at rest);
+    ``damping`` (4,): their dampers' coefficients [N s/m, negative: ``biasprm[2]``]. Returns their
+    force limit ``L`` [N]."""
     eps = SMOOTHING_M_S
+    vn = vx * nx + vy * ny + vz * nz
+    tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+    speed = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if abs(nx) < 0.9:  # at rest: any tangent (the stick damper is isotropic): n x e_x, else n x e_y
+        ax, ay, az = 0.0, nz, -ny
+    else:
+        ax, ay, az = -nz, 0.0, nx
+    if speed > 1e-9:
+        tx, ty, tz = tx / speed, ty / speed, tz / speed
+    else:
+        s = math.sqrt(ax * ax + ay * ay + az * az)
+        tx, ty, tz = ax / s, ay / s, az / s
+    directions = damper_directions((tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx))
+    for k in range(4):
+        gear[k, 0], gear[k, 1], gear[k, 2] = directions[k]
+    lim = SHARE * mu_fn
+    along, diagonal = -lim / eps, -_SQRT2 * lim / eps
+    damping[0], damping[1] = along, diagonal
+    damping[2], damping[3] = -mu_fn / math.sqrt(speed * speed + _ACROSS_EPS2), diagonal
+    return lim
+
+
+@njit(cache=True, nogil=True)
+def aim_and_scale(velocity, normal, mu_fn, gear, damping, limit):  # pragma: no cover - compiled
+    """:func:`aim_one` of each world ``w`` of a stack (a single run's a stack of one): its tip's
+    ``velocity[w]`` (3,) [m/s, world], ``normal[w]``, ``mu_fn[w]``, into ``gear[w]`` (4, 3),
+    ``damping[w]`` (4,) and ``limit[w]`` [N]. One compiled loop (no fast-math: IEEE operations in
+    the order written)."""
     for w in range(mu_fn.shape[0]):
-        vx, vy, vz = velocity[w, 0], velocity[w, 1], velocity[w, 2]
-        nx, ny, nz = normal[w, 0], normal[w, 1], normal[w, 2]
-        vn = vx * nx + vy * ny + vz * nz
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        speed = math.sqrt(tx * tx + ty * ty + tz * tz)
-        if abs(nx) < 0.9:  # at rest: any tangent (the stick damper is isotropic): n x e_x, else n x e_y
-            ax, ay, az = 0.0, nz, -ny
-        else:
-            ax, ay, az = -nz, 0.0, nx
-        if speed > 1e-9:
-            tx, ty, tz = tx / speed, ty / speed, tz / speed
-        else:
-            s = math.sqrt(ax * ax + ay * ay + az * az)
-            tx, ty, tz = ax / s, ay / s, az / s
-        directions = damper_directions((tx, ty, tz), (ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx))
-        for k in range(4):
-            gear[w, k, 0], gear[w, k, 1], gear[w, k, 2] = directions[k]
-        lim = SHARE * mu_fn[w]
-        along, diagonal = -lim / eps, -_SQRT2 * lim / eps
-        damping[w, 0], damping[w, 1] = along, diagonal
-        damping[w, 2], damping[w, 3] = -mu_fn[w] / math.sqrt(speed * speed + _ACROSS_EPS2), diagonal
-        limit[w] = lim
+        limit[w] = aim_one(velocity[w, 0], velocity[w, 1], velocity[w, 2], normal[w, 0], normal[w, 1], normal[w, 2],
+                           mu_fn[w], gear[w], damping[w])  # fmt: skip
 
 
 class TipFriction:

@@ -115,40 +115,44 @@ def chol_solve(x, mat, vec):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def damped_axis_steps(pose, jac, target, axis, lambda2, tolerance, q, error):  # pragma: no cover - compiled
-    """One damped-least-squares step of each world ``w`` towards the tip at ``target[w]`` [m, world]
-    with the tool axis ``axis[w]`` (unit, world), from the frame's placement ``pose[w]`` (4, 4
-    homogeneous, world) and its ``LOCAL`` Jacobian ``jac[w]`` (6, nv) at ``q[w]`` [rad];
-    ``lambda2[w]`` the damping squared, ``tolerance[w]`` [m, rad].
+def damped_one(r, j, target, axis, lambda2, tolerance, q, scratch):  # pragma: no cover - compiled
+    """One damped-least-squares step of one world towards the tip at ``target`` (3,) [m, world]
+    with the tool axis ``axis`` (3,) (unit, world), from the frame's placement ``r`` (4, 4
+    homogeneous, world) and its ``LOCAL`` Jacobian ``j`` (6, nv) at ``q`` (nv,) [rad];
+    ``lambda2`` the damping squared, ``tolerance`` [m, rad]; ``scratch`` (7, 5) working memory.
 
-    Writes the task error's norm into ``error[w]`` and, where it is not below the tolerance, adds
-    the step to ``q[w]`` in place (below it the step is not taken)."""
-    nv = q.shape[1]
-    gram = np.empty((5, 5))
-    err = np.empty(5)
-    x = np.empty(5)
+    Returns the task error's norm; where it is not below the tolerance, adds the step to ``q`` in
+    place (below it the step is not taken)."""
+    nv = q.shape[0]
+    dx, dy, dz = target[0] - r[0, 3], target[1] - r[1, 3], target[2] - r[2, 3]
+    ax, ay, az = axis[0], axis[1], axis[2]
+    e0 = r[0, 0] * dx + r[1, 0] * dy + r[2, 0] * dz
+    e1 = r[0, 1] * dx + r[1, 1] * dy + r[2, 1] * dz
+    e2 = r[0, 2] * dx + r[1, 2] * dy + r[2, 2] * dz
+    d0 = r[0, 0] * ax + r[1, 0] * ay + r[2, 0] * az
+    d1 = r[0, 1] * ax + r[1, 1] * ay + r[2, 1] * az
+    norm = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
+    if norm < tolerance:
+        return norm
+    gram, err, x = scratch[:5], scratch[5], scratch[6]
+    err[0], err[1], err[2], err[3], err[4] = e0, e1, e2, -d1, d0
+    for a in range(5):  # mju_mulMatMatT, then + lambda^2 I (the single solve's own sum)
+        for b in range(a + 1):
+            gram[a, b] = _dot(j[a], j[b], nv) + (lambda2 if a == b else 0.0)
+    chol_factor(gram, MINDIAG)
+    chol_solve(x, gram, err)
+    for k in range(nv):  # mju_mulMatTVec: the rows added in turn
+        total = 0.0 + j[0, k] * x[0]
+        for a in range(1, 5):
+            total = total + j[a, k] * x[a]
+        q[k] = q[k] + total
+    return norm
+
+
+@njit(cache=True, nogil=True)
+def damped_axis_steps(pose, jac, target, axis, lambda2, tolerance, q, error):  # pragma: no cover - compiled
+    """:func:`damped_one` of each world ``w`` of a stack: ``pose[w]``, ``jac[w]``, ``target[w]``,
+    ``axis[w]``, ``lambda2[w]``, ``tolerance[w]``, ``q[w]`` (in place); the error norms into ``error[w]``."""
+    scratch = np.empty((7, 5))
     for w in range(q.shape[0]):
-        r = pose[w]
-        dx, dy, dz = target[w, 0] - r[0, 3], target[w, 1] - r[1, 3], target[w, 2] - r[2, 3]
-        ax, ay, az = axis[w, 0], axis[w, 1], axis[w, 2]
-        e0 = r[0, 0] * dx + r[1, 0] * dy + r[2, 0] * dz
-        e1 = r[0, 1] * dx + r[1, 1] * dy + r[2, 1] * dz
-        e2 = r[0, 2] * dx + r[1, 2] * dy + r[2, 2] * dz
-        d0 = r[0, 0] * ax + r[1, 0] * ay + r[2, 0] * az
-        d1 = r[0, 1] * ax + r[1, 1] * ay + r[2, 1] * az
-        norm = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2 + d1 * d1 + d0 * d0)
-        error[w] = norm
-        if norm < tolerance[w]:
-            continue
-        err[0], err[1], err[2], err[3], err[4] = e0, e1, e2, -d1, d0
-        j = jac[w]
-        for a in range(5):  # mju_mulMatMatT, then + lambda^2 I (the single solve's own sum)
-            for b in range(a + 1):
-                gram[a, b] = _dot(j[a], j[b], nv) + (lambda2[w] if a == b else 0.0)
-        chol_factor(gram, MINDIAG)
-        chol_solve(x, gram, err)
-        for k in range(nv):  # mju_mulMatTVec: the rows added in turn
-            total = 0.0 + j[0, k] * x[0]
-            for a in range(1, 5):
-                total = total + j[a, k] * x[a]
-            q[w, k] = q[w, k] + total
+        error[w] = damped_one(pose[w], jac[w], target[w], axis[w], lambda2[w], tolerance[w], q[w], scratch)

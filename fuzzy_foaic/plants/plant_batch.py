@@ -21,6 +21,7 @@ from .base import Plant
 from .factory import make_plant
 from .physics import BatchPhysics
 from .provider import Physics
+from .row_kernels import torques_ok
 from .world_group import VectorGroup, group_key
 
 MAX_VALUE = Plant.MAX_VALUE
@@ -209,8 +210,8 @@ class PlantBatch:
         self._pending = {}
         for g, rows, pos in split:
             tau = self.groups[g].command(rows, x_c[pos])
-            mag = np.abs(tau)
-            ok = ~np.isnan(mag[:, 0]) & (np.fmax.reduce(mag, axis=1) < MAX_VALUE)
+            ok = np.empty(len(rows), dtype=bool)
+            torques_ok(tau, MAX_VALUE, ok)
             self._pending[g] = (rows[ok], tau[ok])
             bad += [int(worlds[p]) for p in pos[~ok]]
         for pos in scalar:

@@ -23,12 +23,10 @@ import numpy as np
 
 from .arm import ArmPlant
 from .base import Plant
-from .friction import aim_and_scale
-from .ik_step import damped_axis_steps
-from .inner_loop import feedforward_torques, pd_acceleration
+from .inner_loop import feedforward_torques
 from .onedof import OneDofPlant
 from .provider import Physics
-from .wrist import wrist_readings
+from .row_kernels import add_damping, after_step, before_step, ik_rows, observe_rows, pd_rows, plane_targets
 
 
 def vector_key(plant: Plant) -> tuple | None:
@@ -93,6 +91,8 @@ class VectorGroup:
             setattr(self, name, np.zeros((n, width)))
         self.directions = np.zeros((n, 4, 3))
         self._surfaces: dict[tuple, int] = {}
+        self._scratch = np.empty((7, 5))
+        """The IK step's working memory (:func:`~fuzzy_foaic.plants.row_kernels.ik_rows`)."""
         if self.arm:
             self.q_ik = np.zeros((n, nv))
             self.axis = np.zeros((n, 3))
@@ -102,6 +102,12 @@ class VectorGroup:
         self.physics = physics
         for j, p in enumerate(plants):
             self.load(j, p)
+
+    @property
+    def _any(self) -> tuple[bool, bool, bool]:
+        """Whether some world of the group has the friction model, the force feed-forward, a plant
+        that keeps the friction's aim (what the period then asks for)."""
+        return bool(self.friction_on.any()), bool(self.feedforward.any()), any(self.keep_directions)
 
     def load(self, j: int, p: Plant) -> None:
         """Give row ``j`` to the plant ``p`` at rest (a world of the batch, or its next episode's
@@ -169,6 +175,7 @@ class VectorGroup:
             self.path_count[j] = 0
         else:
             self.joint_offset[j] = p.joint_offset_m
+        self.friction_any, self.feedforward_any, self.keep_any = self._any
 
     # ------------------------------------------------------------------ the period
 
@@ -176,19 +183,14 @@ class VectorGroup:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
         listed = rows.tolist()
         sd, rot, tip = self.physics.sensor_state(listed)
-        n = self.normal[rows]
-        on = self.friction_on[rows]
         count = len(rows)
-        forces = np.ascontiguousarray(self.physics.friction_forces(listed)) if on.any() else np.zeros((count, 4))
-        pressing = np.empty(count)
-        wrist_readings(sd, self.force_adr, self.accel_adr, self.tool_mass[rows], rot, n, on, forces, self.directions[rows],
-                       pressing)  # fmt: skip
+        forces = np.ascontiguousarray(self.physics.friction_forces(listed)) if self.friction_any else np.zeros((count, 4))
+        f_e, x_n = np.empty(count), np.empty(count)
+        observe_rows(rows, sd, rot, tip, forces, self.force_adr, self.accel_adr, self.tool_mass, self.normal, self.friction_on,
+                     self.directions, self.offset, self.fn, not self.curved, self.wrist, f_e, x_n)  # fmt: skip
         if self.curved:  # the depth in the true workpiece along its local normal
             x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
-        else:
-            x_n = tip[:, 0] * n[:, 0] + tip[:, 1] * n[:, 1] + tip[:, 2] * n[:, 2] - self.offset[rows]
-        self.wrist[rows] = pressing  # the feed-forward's force (command, at the same state)
-        return self.fn[rows].copy(), x_n, pressing
+        return f_e, x_n, self.wrist[rows]
 
     def command(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
         """The inner loop's torques of ``rows`` towards ``x_c`` [m along n]: ``(len(rows), nv)``."""
@@ -196,20 +198,11 @@ class VectorGroup:
         listed = rows.tolist()
         qpos, qvel = self.physics.joint_state(listed)
         qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
-        first = ~self.started[rows]
-        q1 = np.where(first[:, None], qr, self.q_ref_prev[rows])
-        v_ref, a_cmd = pd_acceleration(
-            qr, q1, self.v_ref_prev[rows], qpos, qvel, self.kp[rows, None], self.kd[rows, None], self.period_s
-        )
-        self.q_ref_prev[rows] = qr
-        self.v_ref_prev[rows] = v_ref
-        self.started[rows] = True
-        ff = self.feedforward[rows]
+        a_cmd = np.empty(qr.shape)
+        pd_rows(rows, qr, qpos, qvel, self.q_ref_prev, self.v_ref_prev, self.started, self.kp, self.kd, self.period_s, a_cmd)
         tau = self.physics.inverse_dynamics(listed, a_cmd)
-        comp = self.compensate[rows]
-        if comp.any():
-            tau = np.where(comp[:, None], tau + self.damping[rows] * qvel, tau)
-        if ff.any():
+        add_damping(rows, tau, qvel, self.damping, self.compensate)
+        if self.feedforward_any and (ff := self.feedforward[rows]).any():
             # J^T n f of the wrist reading observed this period; on a workpiece the normal has just
             # moved (the target's), and the plant reads its force along it from its own data
             k = np.nonzero(ff)[0]
@@ -236,78 +229,45 @@ class VectorGroup:
             self.normal[rows] = axis
             self.friction_normal[rows] = [self.plants[j].friction_normal for j in listed]
             return self._ik_step(rows, target, axis)
-        strokes = self.path_of[rows]
         if len(self.paths) == 1 and t_now.min() == t_now.max():  # one stroke, one clock: one y
             path, stage = self.paths[0]
             py = np.full(count, path.y(float(t_now[0]), stage))
         else:
-            py = np.array([self.paths[g][0].y(float(t), self.paths[g][1]) for g, t in zip(strokes.tolist(), t_now.tolist())])
-        px = self.surface_x[rows] + x_c
-        pz = self.height[rows]
-        listed = rows.tolist()
-        tip, tip_axis = self.physics.tip_state(listed)
-        ey, ez = tip[:, 1] - py, tip[:, 2] - pz
-        slot = self.path_count[rows]
-        self.path_log[rows, slot] = np.stack([t_now, ey * ey + ez * ez, tip_axis], axis=1)
-        self.path_count[rows] = slot + 1
-        return self._ik_step(rows, np.stack([px, py, pz], axis=1), self.axis[rows])
+            strokes = self.path_of[rows].tolist()
+            py = np.array([self.paths[g][0].y(float(t), self.paths[g][1]) for g, t in zip(strokes, t_now.tolist())])
+        tip, tip_axis = self.physics.tip_state(rows.tolist())
+        target = np.empty((count, 3))
+        plane_targets(rows, x_c, py, tip, tip_axis, self.time_s, self.surface_x, self.height, self.path_log, self.path_count,
+                      target)  # fmt: skip
+        return self._ik_step(rows, target, self.axis[rows])
 
     def _ik_step(self, rows: np.ndarray, target: np.ndarray, axis: np.ndarray) -> np.ndarray:
         """One damped-least-squares step of every world of ``rows`` towards the tip at
         ``target`` (len(rows), 3) [m, world] with the tool axis ``axis`` (len(rows), 3)
         (:meth:`DampedLeastSquaresIK._solve_axis`, one iteration, no clipping)."""
-        q = self.q_ik[rows]
-        pose, jac = self.physics.frame_kinematics(rows.tolist(), q)  # Pinocchio's kinematics per world
-        error = np.empty(len(rows))
-        damped_axis_steps(pose, jac, target, axis, self.lambda2[rows], self.tolerance[rows], q, error)
-        self.q_ik[rows] = q
-        return q
+        pose, jac = self.physics.frame_kinematics(rows.tolist(), self.q_ik[rows])  # Pinocchio's kinematics per world
+        ik_rows(rows, pose, jac, target, axis, self.lambda2, self.tolerance, self.q_ik, self._scratch)
+        return self.q_ik[rows]
 
     def advance(self, rows: np.ndarray, tau: np.ndarray) -> None:
-        """Write ``tau``, aim the friction, set ``k_e`` and run the physics of ``rows`` (one period);
-        read what the next period's observation needs (contact force, tip velocity)."""
-        fn = self.fn[rows]
-        on = self.friction_on[rows] & (fn > 0.0)
-        aimed = on.any()
-        if aimed:
-            gear, damping, limit = self._friction_coefficients(rows, fn)
-            ranges = np.stack([-limit, limit], axis=1)[:, None, :].repeat(4, axis=1)  # (n, 4, 2)
-            self.directions[rows[on]] = gear[on]
-        off = self.friction_on[rows] & ~on
+        """Set ``k_e`` and aim the friction (:func:`~fuzzy_foaic.plants.row_kernels.before_step`), run
+        the physics of ``rows`` with the torques ``tau`` (one period) and read what the next period's
+        observation needs (:func:`~fuzzy_foaic.plants.row_kernels.after_step`)."""
+        ph = self.physics
         listed = rows.tolist()
-        midpoints = (self.physics.time[listed] + self.half_span[listed]).tolist()  # where ``k_e`` is taken [s]
-        solref0 = self._solref0(listed, midpoints)
-        friction = (gear, damping, ranges) if aimed else None
-        times = self._step_physics(rows, tau, solref0, on, off, friction)
-        if aimed:
-            for k in np.nonzero(on)[0].tolist():
+        midpoints = (ph.time[listed] + self.half_span[listed]).tolist()  # where ``k_e`` is taken [s]
+        solref0 = np.asarray(self._solref0(listed, midpoints), dtype=float)
+        lit = np.empty(len(rows), dtype=bool)
+        before_step(rows, self.fn, self.friction_on, self.mu, self.vel6, self.friction_normal, self.directions, solref0,
+                    self.solref_damping, ph.solref, ph.gear, ph.bias, ph.range, lit)  # fmt: skip
+        ph.step(rows, tau)
+        if self.keep_any:  # what the plant's own wrist reading reads (its friction's aim)
+            for k in np.nonzero(lit)[0].tolist():
                 j = listed[k]
                 if self.keep_directions[j]:
-                    self.plants[j].tip_friction.hold(gear[k])
-        self.time_s[rows] += self.period_s
-        self.reset_flag[rows] |= times < self.time_s[rows] - 0.5 * self.dt[rows]
-
-    def _step_physics(self, rows, tau, solref0, on, off, friction) -> np.ndarray:
-        """Write the torques, the surface ``solref`` and the friction's aim (``friction``: gears,
-        dampers and ranges where ``on``; zeroed where ``off``), run the worlds' period, read their
-        normal force and tip velocity; returns the worlds' physics clocks [s]."""
-        ph = self.physics
-        ph.solref[rows, 0] = solref0
-        ph.solref[rows, 1] = self.solref_damping[rows]
-        if friction is not None:
-            gear, damping, ranges = friction
-            lit = rows[on]
-            ph.gear[lit] = gear[on]
-            ph.bias[lit] = damping[on]
-            ph.range[lit] = ranges[on]
-        if off.any():
-            dark = rows[off]
-            ph.bias[dark] = 0.0
-            ph.range[dark] = 0.0
-        ph.step(rows, tau)
-        self.fn[rows] = ph.contact_force(rows)
-        self.vel6[rows, 3:] = ph.tip_velocity(rows)
-        return ph.time[rows]
+                    self.plants[j].tip_friction.hold(self.directions[j])
+        after_step(rows, ph.contact_force(rows), ph.tip_velocity(rows), ph.time[rows], self.period_s, self.dt, self.fn, self.vel6,
+                   self.time_s, self.reset_flag)  # fmt: skip
 
     def _solref0(self, rows: list[int], midpoints: list[float]) -> list[float] | np.ndarray:
         """The surface ``solref[0]`` of each world for its period's midpoint: ``-k_e(t) s``
@@ -324,15 +284,6 @@ class VectorGroup:
                 k_e = cache[key] = self.stiffness[j](t)
             out.append(-k_e * scale)
         return out
-
-    def _friction_coefficients(self, rows: np.ndarray, fn: np.ndarray):
-        """:meth:`TipFriction.update`'s aim and scale (:func:`~fuzzy_foaic.plants.friction.aim_and_scale`)
-        for every world of ``rows`` (used where in contact with friction on): the four directions
-        (n, 4, 3), dampers (n, 4) and limits (n,)."""
-        count = len(rows)
-        gear, damping, limit = np.empty((count, 4, 3)), np.empty((count, 4)), np.empty(count)
-        aim_and_scale(self.vel6[rows, 3:], self.friction_normal[rows], self.mu[rows] * fn, gear, damping, limit)
-        return gear, damping, limit
 
     def finish(self, j: int) -> None:
         """Give world ``j``'s plant the path log the single run would have kept (for its path metrics)."""

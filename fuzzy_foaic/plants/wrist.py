@@ -8,10 +8,10 @@ misses the polishing friction, which its actuators apply through the joints
 (:mod:`fuzzy_foaic.plants.friction`); its component along ``n`` is taken off, as the tool would
 carry it to a real sensor.
 
-:func:`wrist_readings` is one compiled loop (numba, no fast-math: the IEEE operations in the order
-written) over a stack of worlds: a single run's :meth:`Plant.observed_force
-<fuzzy_foaic.plants.base.Plant.observed_force>` calls it on a stack of one,
-:class:`~fuzzy_foaic.plants.world_group.VectorGroup` on its worlds.
+:func:`pressing_force` is one world's reading, compiled (numba, no fast-math: the IEEE operations in
+the order written); :func:`wrist_readings` loops it over a stack of worlds (a single run's
+:meth:`Plant.observed_force <fuzzy_foaic.plants.base.Plant.observed_force>` calls it on a stack of
+one) and :func:`~fuzzy_foaic.plants.row_kernels.observe_rows` over a group's rows.
 """
 
 from __future__ import annotations
@@ -20,27 +20,32 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
+def pressing_force(reading, force_adr, accel_adr, m, r, nx, ny, nz, friction, forces, directions):  # pragma: no cover - compiled
+    """One world's pressing force [N] along the unit normal ``(nx, ny, nz)`` [world]:
+    ``n . R (F - m a)`` from the wrist's force reading ``F`` [N] at ``reading[force_adr:+3]`` and
+    the accelerometer's ``a`` [m/s^2] at ``reading[accel_adr:+3]`` (sensor frame, whose rotation
+    to the world is ``r``, 9 entries row by row; ``m`` [kg] the sensed tool's), less, where
+    ``friction``, the friction dampers' share ``sum_a f_a (d_a . n)`` (``forces`` (4,) [N] along the
+    unit ``directions`` (4, 3) [world], in ``friction.ACTUATORS`` order)."""
+    x = reading[force_adr] - m * reading[accel_adr]
+    y = reading[force_adr + 1] - m * reading[accel_adr + 1]
+    z = reading[force_adr + 2] - m * reading[accel_adr + 2]
+    pressing = (nx * (r[0] * x + r[1] * y + r[2] * z) + ny * (r[3] * x + r[4] * y + r[5] * z)
+                + nz * (r[6] * x + r[7] * y + r[8] * z))  # fmt: skip
+    if friction:
+        total = 0.0
+        for a in range(4):
+            d = directions[a]
+            total = total + forces[a] * (d[0] * nx + d[1] * ny + d[2] * nz)
+        pressing = pressing - total
+    return pressing
+
+
+@njit(cache=True, nogil=True)
 def wrist_readings(sensordata, force_adr, accel_adr, tool_mass, rot9, normal, friction, forces, directions, out):  # pragma: no cover - compiled
-    """The pressing force [N] of each world ``w`` of a stack along its unit ``normal[w]`` [world],
-    into ``out[w]``: ``n . R (F - m_tool a)`` from the wrist's force reading ``F`` [N] at
-    ``sensordata[w, force_adr:+3]`` and the accelerometer's ``a`` [m/s^2] at
-    ``sensordata[w, accel_adr:+3]`` (sensor frame, whose rotation to the world is ``rot9[w]``, 9
-    entries row by row; ``tool_mass[w]`` [kg] the sensed tool's), less, where ``friction[w]``, the
-    friction dampers' share ``sum_a f_a (d_a . n)`` (``forces[w]`` (4,) [N] along the unit
-    ``directions[w]`` (4, 3) [world], in ``friction.ACTUATORS`` order)."""
+    """:func:`pressing_force` of each world ``w`` of a stack into ``out[w]``: its reading
+    ``sensordata[w]``, tool mass ``tool_mass[w]``, sensor rotation ``rot9[w]``, ``normal[w]``,
+    ``friction[w]``, ``forces[w]``, ``directions[w]``."""
     for w in range(out.shape[0]):
-        m = tool_mass[w]
-        x = sensordata[w, force_adr] - m * sensordata[w, accel_adr]
-        y = sensordata[w, force_adr + 1] - m * sensordata[w, accel_adr + 1]
-        z = sensordata[w, force_adr + 2] - m * sensordata[w, accel_adr + 2]
-        r = rot9[w]
-        nx, ny, nz = normal[w, 0], normal[w, 1], normal[w, 2]
-        pressing = (nx * (r[0] * x + r[1] * y + r[2] * z) + ny * (r[3] * x + r[4] * y + r[5] * z)
-                    + nz * (r[6] * x + r[7] * y + r[8] * z))  # fmt: skip
-        if friction[w]:
-            total = 0.0
-            for a in range(4):
-                d = directions[w, a]
-                total = total + forces[w, a] * (d[0] * nx + d[1] * ny + d[2] * nz)
-            pressing = pressing - total
-        out[w] = pressing
+        out[w] = pressing_force(sensordata[w], force_adr, accel_adr, tool_mass[w], rot9[w], normal[w, 0], normal[w, 1],
+                                normal[w, 2], friction[w], forces[w], directions[w])  # fmt: skip
