@@ -31,8 +31,9 @@ from ..scenario import ScenarioError
 from .approach import Handover, is_guarded
 from .construct import check_runs, nonfinite_offset, strategy_error
 from .metrics import record_metrics
+from .period_rows import checks_rows, law_table, laws_rows, noisy_rows, refills_due
 from .records import TRACE_NAMES, RunResult, RunSpec
-from .stops import contact_lost_limit_s, lost_share_limit_s, period_checks, stop_message
+from .stops import contact_lost_limit_s, lost_share_limit_s, stop_message
 from .strategy_groups import StrategyGroups
 
 BATCH_MAX = 1024
@@ -43,17 +44,13 @@ _BLOCK = 256
 """Periods of noise drawn at once per world (the same numbers as one draw a period)."""
 
 
-def _law_values(law, times: np.ndarray, desired: bool) -> np.ndarray:
-    """``f_d(t)`` (``desired``: ``law`` is ``(force, contact stage)``) or ``k_e(t)`` (``law`` a surface)
-    at each of ``times``, computed once per distinct time (the worlds of a run share theirs)."""
-    first = float(times[0])
+def _desired_values(law, times: np.ndarray) -> np.ndarray:
+    """``f_d(t)`` of ``law`` (``(force, contact stage)``) at each of ``times`` (a guarded approach's
+    clocks), computed once per distinct time (the worlds of a run share theirs)."""
     if times.min() == times.max():
-        value = law[0].desired(first, law[1]) if desired else law.stiffness(first)
-        return np.full(times.size, value)
+        return np.full(times.size, law[0].desired(float(times[0]), law[1]))
     distinct, where = np.unique(times, return_inverse=True)  # a few (worlds that stopped keep theirs)
-    if desired:
-        return np.array([law[0].desired(t, law[1]) for t in distinct.tolist()])[where]
-    return np.array([law.stiffness(t) for t in distinct.tolist()])[where]
+    return np.array([law[0].desired(t, law[1]) for t in distinct.tolist()])[where]
 
 
 def _shared(values: Sequence, key=None) -> list[tuple[object, np.ndarray]]:
@@ -140,6 +137,9 @@ class Lockstep:
             setattr(self, name, np.zeros(n))
         self.rngs: list[np.random.Generator] = [None] * n  # type: ignore[list-item]
         self.noise = np.zeros((n, _BLOCK))
+        self._due = np.zeros(n, dtype=np.intp)
+        self._tables: dict[tuple, np.ndarray] = {}
+        """Each distinct law's values at every period's start (:func:`~fuzzy_foaic.bench.period_rows.law_table`), by law."""
         self.sensors: dict[int, ForceSensorPipeline] = {}
         self.guards: dict[int, ForceGuard] = {}
         self.handover = Handover(n)
@@ -192,9 +192,29 @@ class Lockstep:
             )
 
     def _laws(self) -> None:
-        """The worlds that share a force law and a surface (their ``f_d(t)``, ``k_e(t)`` computed once)."""
-        self.desired = _shared([(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs])
-        self.stiffness = _shared([s.scenario.surface for s in self.specs], key=_stiffness_law)
+        """The worlds that share a force law and a surface: their ``f_d(k T)`` and ``k_e(k T)``
+        tabulated once (a guarded approach's ``f_d``, on the handover's clock, computed each period)."""
+        laws = [(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs]
+        self.desired = _shared(laws)
+        self.law_of, self.f_d_table = self._tabulate(laws, laws, lambda law: lambda t: law[0].desired(t, law[1]))
+        surfaces = [s.scenario.surface for s in self.specs]
+        keys = [_stiffness_law(sf) for sf in surfaces]
+        self.surface_of, self.k_e_table = self._tabulate(keys, surfaces, lambda surface: surface.stiffness)
+
+    def _tabulate(self, keys: list, laws: list, value) -> tuple[np.ndarray, np.ndarray]:
+        """Each world's row in a table of its law's values at every period's start (one row per
+        distinct key; a row one entry longer than the longest run: a finished world's clock)."""
+        steps = self.table.shape[1] + 1
+        rows: dict = {}
+        of = np.empty(self.n, dtype=np.intp)
+        for j, (key, law) in enumerate(zip(keys, laws)):
+            if key not in rows:
+                table = self._tables.get((key, self.period_s))
+                if table is None or table.size < steps:
+                    table = self._tables[(key, self.period_s)] = law_table(value(law), steps, self.period_s)
+                rows[key] = (len(rows), table[:steps])
+            of[j] = rows[key][0]
+        return of, np.stack([table for _, table in rows.values()])
 
     def restart(self, i: int, spec: RunSpec) -> None:
         """World ``i`` starts ``spec`` (the same plant kind and control period) at ``t = 0``."""
@@ -246,19 +266,19 @@ class Lockstep:
         for every world)."""
         k = self.k[alive]
         t = k * self.period_s
-        refill = alive[(k % _BLOCK == 0) & (self.noise_std[alive] != 0.0)]  # each observed once a period
-        for i in refill:
-            self.noise[i] = self.rngs[i].standard_normal(_BLOCK)
+        for i in self._due[: refills_due(alive, self.k, self.noise_std, _BLOCK, self._due)].tolist():
+            self.noise[i] = self.rngs[i].standard_normal(_BLOCK)  # each world observed once a period
         guarded = self.handover.any
-        for law, idx in self.desired:  # a guarded approach: f_d from the handover on
-            tau = self.handover.tau(idx, self.k[idx], self.period_s) if guarded else self.k[idx] * self.period_s
-            self.f_d[idx] = _law_values(law, tau, True)
-        for law, idx in self.stiffness:
-            self.k_e[idx] = _law_values(law, self.k[idx] * self.period_s, False)
-        self.f_d[self.done] = 0.0  # a world that is done: a zero force error for its strategy's lanes
+        if guarded:  # a guarded approach: f_d from the handover on
+            for law, idx in self.desired:
+                self.f_d[idx] = _desired_values(law, self.handover.tau(idx, self.k[idx], self.period_s))
+        # every world's k_e and f_d (a world that is done: a zero force error for its strategy's lanes)
+        laws_rows(self.k, self.done, not guarded, self.law_of, self.f_d_table, self.surface_of, self.k_e_table, self.f_d,
+                  self.k_e)  # fmt: skip
         k_e = self.k_e[alive]
         f_e, x, raw = self.plants.observe(alive)
-        obs = raw + self.noise_std[alive] * self.noise[alive, k % _BLOCK]
+        obs = np.empty(len(alive))
+        noisy_rows(alive, self.k, _BLOCK, self.noise_std, self.noise, raw, obs)
         for j in np.nonzero([i in self.sensors for i in alive])[0] if self.sensors else ():
             obs[j] = self.sensors[int(alive[j])].process(float(obs[j]), float(t[j]))
         if guarded:
@@ -319,11 +339,9 @@ class Lockstep:
         ``alive`` at once (``clock``: the force law's time, ``-inf`` before a handover); the
         flagged ones fail with its message. Returns the flags."""
         reset = self.plants.resets(alive)
-        bad, lost, total = period_checks(
-            f, u, x, reset, clock >= self.contact_stage[alive], self.lost[alive], self.lost_total[alive], self.period_s,
-            self.force_limit[alive], self.excursion[alive], self.lost_limit[alive], self.lost_share[alive],
-        )
-        self.lost[alive], self.lost_total[alive] = lost, total
+        bad = np.empty(len(alive), dtype=bool)
+        checks_rows(alive, f, u, x, reset, clock >= self.contact_stage[alive], self.lost, self.lost_total, self.period_s,
+                    self.force_limit, self.excursion, self.lost_limit, self.lost_share, bad)  # fmt: skip
         faults = self.plants.faults(alive)  # the device's buffers overflowed: the cause, before what followed
         for j, why in faults.items():
             self._fail(int(alive[j]), f"device_overflow: {why} at t = {float(t[j]):.3f} s")
@@ -332,8 +350,8 @@ class Lockstep:
                 continue
             i = int(alive[j])
             reason = stop_message(
-                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(lost[j]),
-                int(total[j]),
+                self.specs[i].scenario, float(t[j]), float(f[j]), float(u[j]), float(x[j]), bool(reset[j]), int(self.lost[i]),
+                int(self.lost_total[i]),
             )
             self._fail(i, reason)
         bad[list(faults)] = True

@@ -1,0 +1,74 @@
+"""The lockstep engine's bookkeeping of a period as compiled loops over its worlds.
+
+:class:`~fuzzy_foaic.bench.batch.Lockstep` keeps one entry per world in arrays; each function
+here does, world by world in one compiled loop (numba, no fast-math: IEEE operations in the order
+written), what the single run does for its one world, so that a period costs a few calls whatever
+the batch's size. The per-world arithmetic is the single run's own: the checks are
+:func:`~fuzzy_foaic.bench.stops.period_checks` compiled from its source; the force law and the
+stiffness at ``t = k T`` are the laws' own values, tabulated once per distinct law (:func:`law_table`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .stops import period_checks
+
+_checks = njit(cache=True, nogil=True)(period_checks)
+"""One world's checks: :func:`~fuzzy_foaic.bench.stops.period_checks`'s own source, compiled."""
+
+
+def law_table(value, steps: int, period_s: float) -> np.ndarray:
+    """``value(k T)`` for ``k = 0 .. steps - 1`` (a force law's ``f_d`` or a surface's ``k_e`` at
+    each period's start): the law's own floats, computed once for the worlds that share it."""
+    return np.array([value(k * period_s) for k in range(steps)])
+
+
+@njit(cache=True, nogil=True)
+def laws_rows(k, done, desired, law_of, f_d_table, surface_of, k_e_table, f_d, k_e):  # pragma: no cover - compiled
+    """Every world's ``k_e`` [N/m] and, where ``desired``, its ``f_d`` [N] at its period ``k[j]``
+    (from its law's table row); a world that is ``done`` gets ``f_d = 0`` (a zero force error for
+    its strategy's lanes)."""
+    for j in range(k.shape[0]):
+        k_e[j] = k_e_table[surface_of[j], k[j]]
+        if done[j]:
+            f_d[j] = 0.0
+        elif desired:
+            f_d[j] = f_d_table[law_of[j], k[j]]
+
+
+@njit(cache=True, nogil=True)
+def refills_due(alive, k, noise_std, block, due):  # pragma: no cover - compiled
+    """The worlds of ``alive`` whose block of noise is used up (``k`` a multiple of ``block``) and
+    that have noise: into ``due``; returns their count."""
+    count = 0
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        if k[j] % block == 0 and noise_std[j] != 0.0:
+            due[count] = j
+            count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def noisy_rows(alive, k, block, noise_std, noise, raw, obs):  # pragma: no cover - compiled
+    """The wrist readings ``raw`` of ``alive`` with each world's seeded noise of its period added:
+    ``raw + sigma n_k`` into ``obs``."""
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        obs[i] = raw[i] + noise_std[j] * noise[j, k[j] % block]
+
+
+@njit(cache=True, nogil=True)
+def checks_rows(alive, f, u, x, reset, tracking, lost, lost_total, period_s, force_limit, excursion, lost_limit, lost_share,
+                stop):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`~fuzzy_foaic.bench.stops.period_checks` of each world of ``alive`` (its ``f``, ``u``,
+    ``x``, ``reset``, ``tracking`` in ``alive``'s order; its counters and limits by world), the
+    counters updated in place, the flags into ``stop``."""
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        stop[i], lost[j], lost_total[j] = _checks(
+            f[i], u[i], x[i], reset[i], tracking[i], lost[j], lost_total[j], period_s, force_limit[j], excursion[j],
+            lost_limit[j], lost_share[j],
+        )
