@@ -31,7 +31,7 @@ from ..scenario import ScenarioError
 from .approach import Handover, is_guarded
 from .construct import check_runs, nonfinite_offset, strategy_error
 from .metrics import record_metrics
-from .period_rows import checks_rows, law_table, laws_rows, noisy_rows, refills_due
+from .period_rows import checks_rows, finish_rows, law_table, laws_rows, noisy_rows, record_rows, refills_due
 from .records import TRACE_NAMES, RunResult, RunSpec
 from .stops import contact_lost_limit_s, lost_share_limit_s, stop_message
 from .strategy_groups import StrategyGroups
@@ -123,6 +123,7 @@ class Lockstep:
         self.plants = PlantBatch(scenarios, backend=backend, threads=threads)
         n = self.n = len(specs)
         self.columns = TRACE_NAMES if traces else ("t", "f_e", "f_d")
+        self._sources = np.array([TRACE_NAMES.index(c) for c in self.columns], dtype=np.intp)
         self.steps = np.zeros(n, dtype=np.intp)
         self.table = np.full((n, max(sc.timing.steps for sc in scenarios) + 1, len(self.columns)), np.nan)
         self.k = np.zeros(n, dtype=np.intp)
@@ -308,18 +309,15 @@ class Lockstep:
         for j in np.nonzero([i in self.guards for i in alive])[0] if self.guards else ():
             i = int(alive[j])
             x_c[j] = self.guards[i].command(float(obs[j]), float(x_c[j]), plants.last_command(i))
-        row = {"t": t, "f_e": f_e, "f_obs": obs, "f_d": self.f_d[alive], "k_e": k_e, "x": x, "x_c": x_c, "u": u}
-        self.table[alive, k] = np.stack([row[c] for c in self.columns], axis=1)
-        self.reached[alive] = k + 1
+        u = np.asarray(u, dtype=float)
+        record_rows(alive, k, self.table, self._sources, t, f_e, obs, self.f_d, k_e, x, x_c, u, self.reached)
         stop = self._check(alive, t, f_e, u, x, clock)
-        last = k == self.steps[alive] - 1
-        self.done[alive[last]] = True
-        go = ~stop & ~last
-        if go.any():
+        go = np.empty(len(alive), dtype=bool)
+        if finish_rows(alive, k, self.steps, stop, self.done, go):
             commanded = alive[go]
-            times = dict(zip(alive.tolist(), t.tolist()))
             for i in plants.command(commanded, x_c[go]):
-                self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {times[i]:.3f} s")
+                at = float(self.k[i]) * self.period_s  # its period's time (t, as its other messages)
+                self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {at:.3f} s")
             plants.advance(commanded[~self.done[commanded]])
         self.k[alive] = k + 1
 

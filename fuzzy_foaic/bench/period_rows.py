@@ -72,3 +72,48 @@ def checks_rows(alive, f, u, x, reset, tracking, lost, lost_total, period_s, for
             f[i], u[i], x[i], reset[i], tracking[i], lost[j], lost_total[j], period_s, force_limit[j], excursion[j],
             lost_limit[j], lost_share[j],
         )
+
+
+@njit(cache=True, nogil=True)
+def record_rows(alive, k, table, sources, t, f_e, f_obs, f_d, k_e, x, x_c, u, reached):  # pragma: no cover - compiled
+    """Each world's row of its period ``k[i]`` in ``table[j, k]``: the trace columns chosen by
+    ``sources`` (their indices in :data:`~fuzzy_foaic.bench.records.TRACE_NAMES`, whose order the
+    arguments ``t .. u`` follow; all in ``alive``'s order but ``f_d``, by world); ``reached[j]`` the
+    periods recorded."""
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        row = table[j, k[i]]
+        for c in range(sources.shape[0]):
+            s = sources[c]
+            if s == 0:
+                row[c] = t[i]
+            elif s == 1:
+                row[c] = f_e[i]
+            elif s == 2:
+                row[c] = f_obs[i]
+            elif s == 3:
+                row[c] = f_d[j]
+            elif s == 4:
+                row[c] = k_e[i]
+            elif s == 5:
+                row[c] = x[i]
+            elif s == 6:
+                row[c] = x_c[i]
+            else:
+                row[c] = u[i]
+        reached[j] = k[i] + 1
+
+
+@njit(cache=True, nogil=True)
+def finish_rows(alive, k, steps, stop, done, go):  # pragma: no cover - compiled
+    """After the checks: a world at its last period (``k[i] = steps[j] - 1``) is ``done``; ``go[i]``
+    the worlds neither stopped nor done, to command and advance. Returns their count."""
+    count = 0
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        last = k[i] == steps[j] - 1
+        if last:
+            done[j] = True
+        go[i] = not stop[i] and not last
+        count += go[i]
+    return count

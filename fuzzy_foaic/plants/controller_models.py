@@ -66,6 +66,9 @@ class ControllerModels:
             self.kinematics.append((model, model.createData()))
             self.kinematic_of[j] = len(self.twins) - 1
         self.model_of[j] = self._entry(model, int(self.kinematic_of[j]))
+        self.one_model = len(self.distinct) == 1
+        """Every world so far has one model (a call needs no look-up); set again by each :meth:`load`."""
+        self.one_structure = len(self.twins) == 1
 
     def _entry(self, model: pin.Model, kinematic: int) -> int:
         """The index of ``model`` among the distinct models (a new entry if none is equal): looked
@@ -81,7 +84,7 @@ class ControllerModels:
     def rnea(self, listed: list[int], q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``rnea`` (n, nv) of each world of ``listed`` on its model at the rows of ``q``, ``v``, ``a`` (n, nv)."""
         of = self.model_of[listed]
-        if len(listed) and of.min() == of.max():
+        if len(listed) and (self.one_model or of.min() == of.max()):
             out = np.empty((q.shape[1], q.shape[0]), order="F")  # columns: worlds (Pinocchio's batch layout)
             e = int(of[0])
             pool = self.pools.get(e)
@@ -100,7 +103,7 @@ class ControllerModels:
         if not listed:
             return []
         of = self.kinematic_of[listed]
-        if of.min() == of.max():  # one structure (the common case): no grouping
+        if self.one_structure or of.min() == of.max():  # one structure (the common case): no grouping
             return [(*self.kinematics[int(of[0])], list(range(len(listed))))]
         return [(*self.kinematics[int(e)], np.nonzero(of == e)[0].tolist()) for e in np.unique(of)]
 

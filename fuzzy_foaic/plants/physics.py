@@ -127,6 +127,7 @@ class BatchPhysics:
             values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
         mujoco.mj_getState(m, p.data, self.batch.state[j], _INTEGRATION)
         self.host[j] = needs_host_data(p)
+        self.any_host = bool(self.host.any())
         if self.frame_id is not None and p.ik.model is not p.pin_model:
             raise ValueError("BatchPhysics: an arm's IK runs on its controller's model")
         self.controllers.load(j, p.pin_model)
@@ -138,6 +139,8 @@ class BatchPhysics:
         nv = tau.shape[1]
         self.ctrl[rows, :nv] = tau
         self.batch.step(rows, self.substeps)
+        if not self.any_host:
+            return
         for j in rows[self.host[rows]].tolist():
             data = self.plants[j].data
             for name, values in self.bound.items():

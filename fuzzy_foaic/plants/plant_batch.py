@@ -212,7 +212,7 @@ class PlantBatch:
             tau = self.groups[g].command(rows, x_c[pos])
             ok = np.empty(len(rows), dtype=bool)
             torques_ok(tau, MAX_VALUE, ok)
-            self._pending[g] = (rows[ok], tau[ok])
+            self._pending[g] = (rows, tau) if ok.all() else (rows[ok], tau[ok])
             bad += [int(worlds[p]) for p in pos[~ok]]
         for pos in scalar:
             plant = self.plants[int(worlds[pos])]
@@ -226,7 +226,7 @@ class PlantBatch:
         split, scalar = self._split(worlds)
         for g, rows, _ in split:
             held_rows, tau = self._pending[g]
-            if not np.array_equal(held_rows, rows):  # some stopped after their command
+            if held_rows is not rows and not np.array_equal(held_rows, rows):  # some stopped after their command
                 keep = np.isin(held_rows, rows)
                 held_rows, tau = held_rows[keep], tau[keep]
             self.groups[g].advance(held_rows, tau)

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from fuzzy_foaic.bench.period_rows import checks_rows
 from fuzzy_foaic.bench.stops import period_checks
 
 PERIOD = 0.004
@@ -29,6 +30,23 @@ def test_each_lane_gets_the_verdict_and_counters_it_gets_alone():
     for j in range(len(stop)):
         one = period_checks(*(float(a[j]) if a.dtype.kind == "f" else a[j].item() for a in lanes), PERIOD, *LIMITS)
         assert (bool(one[0]), int(one[1]), int(one[2])) == (bool(stop[j]), int(lost[j]), int(total[j]))
+
+
+def test_the_compiled_loop_over_worlds_gives_each_world_its_scalar_verdict_and_counters():
+    f, u, x, reset, tracking, lost, total = _lanes(seed=9)
+    n = len(f)
+    alive = np.random.default_rng(3).permutation(2 * n)[:n]  # the batch's worlds in any order, some absent
+    lost_all, total_all = np.zeros(2 * n, dtype=np.int64), np.zeros(2 * n, dtype=np.int64)
+    lost_all[alive], total_all[alive] = lost, total
+    limits = [np.full(2 * n, v) for v in LIMITS]
+    stop = np.empty(n, dtype=bool)
+    checks_rows(alive, f, u, x, reset, tracking, lost_all, total_all, PERIOD, *limits, stop)
+    for i, j in enumerate(alive.tolist()):
+        one = period_checks(float(f[i]), float(u[i]), float(x[i]), bool(reset[i]), bool(tracking[i]), int(lost[i]),
+                            int(total[i]), PERIOD, *LIMITS)  # fmt: skip
+        assert (bool(stop[i]), int(lost_all[j]), int(total_all[j])) == (bool(one[0]), int(one[1]), int(one[2]))
+    absent = np.setdiff1d(np.arange(2 * n), alive)
+    assert not lost_all[absent].any() and not total_all[absent].any()  # the others' counters untouched
 
 
 def test_each_rule_stops_a_world_and_only_its_own():

@@ -37,3 +37,27 @@ def test_feedforward_over_worlds_equals_each_worlds_own_product(nv):
         np.testing.assert_array_equal(tau[i], jac[i].T @ force[i])
         np.testing.assert_array_equal(feedforward_torques(jac[i : i + 1], force[i : i + 1])[0], tau[i])
     np.testing.assert_allclose(tau, np.einsum("nki,nk->ni", jac, force), rtol=1e-12, atol=1e-12)
+
+
+def test_the_compiled_torque_check_refuses_what_a_plants_own_check_refuses():
+    from fuzzy_foaic.plants.base import Plant
+    from fuzzy_foaic.plants.row_kernels import torques_ok
+
+    big = Plant.MAX_VALUE
+    rows = [
+        [1.0, -2.0, 3.0], [big, 0.0, 0.0], [0.0, -big, 0.0], [np.nextafter(big, 0.0), 0.0, -1.0],
+        [np.nan, 0.0, 0.0], [0.0, np.nan, 1.0], [0.0, np.nan, 2e10], [np.inf, 0.0, 0.0], [0.0, 0.0, -np.inf],
+        [-0.0, 0.0, 0.0], [np.nan, np.nan, np.nan],
+    ]  # fmt: skip
+    tau = np.array(rows)
+    ok = np.empty(len(rows), dtype=bool)
+    torques_ok(tau, big, ok)
+
+    class _Motors:  # the plant's own check reads only its motors' torques
+        command_is_finite = Plant.command_is_finite
+        MAX_VALUE = big
+
+    for row, verdict in zip(rows, ok.tolist()):
+        motors = _Motors()
+        motors._motor_ctrl = np.array(row)
+        assert verdict == motors.command_is_finite(), row
