@@ -57,6 +57,12 @@ class ArmPlant(Plant):
     """``normal_estimate = "force_compensated"``: above this ratio of the tip's speed along the
     normal to its tangential speed (5.7 degrees out of the tangent plane) the estimate is held."""
 
+    @property
+    def reads_own_data(self) -> bool:
+        """On a workpiece the geometry and the force feed-forward read the plant's data each
+        period; on the flat wall only a force-based normal estimate does."""
+        return self._workpiece is not None or super().reads_own_data
+
     def _setup(self) -> None:
         self._ik = DampedLeastSquaresIK(self.pin_model, self.tip_site, iterations=200, axis_only=True)
         self._target_buf = np.zeros(3)

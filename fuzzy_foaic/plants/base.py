@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -37,6 +38,36 @@ kept with it): a plant edits only fields that may differ between the worlds of o
 _COMPILED: dict[tuple, mujoco.MjModel] = {}
 """Each scene compiled in this process, by plant class, file (path, size, mtime), tool tip and
 friction actuators: a study's many plants copy it (``mj_copyModel``) instead of compiling again."""
+_SCRATCH: dict[int, tuple[mujoco.MjModel, mujoco.MjData]] = {}
+"""One ``MjData`` per compiled scene (by its id; the scene kept with it) that the plants of a batch
+share while they compute their rest state (:attr:`Plant.shares_data`)."""
+
+
+@dataclass(frozen=True)
+class RestState:
+    """A plant's world at rest, as :meth:`Plant.reset` left it: what a batch's row starts from."""
+
+    state: np.ndarray
+    """MuJoCo's integration state (``mjSTATE_INTEGRATION``)."""
+    contact_force_n: float
+    """The surface's normal contact force [N]."""
+    tip_velocity: np.ndarray
+    """The tip's linear velocity (3,) [m/s, world]."""
+    observed_force_n: float
+    """The wrist sensor's normal force [N] (what a tare zeroes)."""
+
+
+def _scratch_data(scene: mujoco.MjModel) -> mujoco.MjData:
+    """The process's shared ``MjData`` of the compiled ``scene`` (made on first use)."""
+    entry = _SCRATCH.get(id(scene))
+    if entry is None or entry[0] is not scene:
+        if len(_SCRATCH) >= 16:
+            _SCRATCH.clear()
+        entry = _SCRATCH[id(scene)] = (scene, mujoco.MjData(scene))
+    return entry[1]
+
+
+_INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 def tip_jacobian(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray) -> np.ndarray:
@@ -67,14 +98,19 @@ class Plant(ABC):
         """(MuJoCo model, Pinocchio model) files: ``model_file`` and ``pinocchio_file`` in ``models/``."""
         return model_path(cls.model_file), model_path(cls.pinocchio_file or cls.model_file)
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, shared_data: bool = False) -> None:
         self.scenario = scenario
         timing, plant = scenario.timing, scenario.plant
         mj_file, pin_file = self.model_files(scenario)
         self.model = self._load_model(mj_file)
         self.model.opt.timestep = timing.physics_dt_s
         self.model.dof_frictionloss[:] *= plant.coulomb_friction_scale
-        self.data = mujoco.MjData(self.model)
+        self.shares_data = shared_data and not self.reads_own_data
+        """The plant computed its rest state (:attr:`rest`) in its scene's shared ``MjData``, which
+        the next plant of the scene overwrites: a world of a batch, whose state lives in the batch
+        from then on (``shared_data``, where the plant's own code does not read its data each
+        period: :attr:`reads_own_data`). Its own per-period methods are then not to be called."""
+        self.data = _scratch_data(self._source_model) if self.shares_data else mujoco.MjData(self.model)
         self.pin_model = scaled_pinocchio_model(pin_file, plant.model_mass_scale)
         self.pin_data = self.pin_model.createData()
         if self.pin_model.nv != self.model.nv:
@@ -223,6 +259,13 @@ class Plant(ABC):
         ``ramp`` approach ``x_r`` less the distance still to go (:meth:`PlantParams.approach_left_m`)."""
         return self.reference_position - self.scenario.plant.approach_left_m(t)
 
+    @property
+    def reads_own_data(self) -> bool:
+        """The plant's own code reads its ``MjData`` every period (a force-based normal estimate;
+        an arm's workpiece, :class:`~fuzzy_foaic.plants.arm.ArmPlant`): in a batch, its data is
+        written from the batch after each period."""
+        return self.scenario.surface.normal_estimate != "nominal"
+
     def reset(self) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
@@ -252,11 +295,16 @@ class Plant(ABC):
         """Buffer of the joint damping's torque ``D v`` [N m or N] that the computed torque adds."""
         self._periods = 0
         """Control periods advanced since :meth:`reset` (keys the contact-force cache)."""
-        self._fn_period = -1
-        self._fn = 0.0
+        self._fn_period = 0
+        self._fn = self.surface.normal_force(d)  # the first period's, read at rest
         self._q_ref_prev: list[float] | None = None
         self._v_ref_prev = [0.0] * m.nv
         self.x_c = self.start_position
+        state = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
+        mujoco.mj_getState(m, d, state, _INTEGRATION)
+        va = self.surface.velocity_adr
+        self.rest = RestState(state, self._fn, d.sensordata[va : va + 3].copy(), self.observed_force())
+        """The world at rest (what a batch's row starts from; read before a shared data is overwritten)."""
 
     def tip_normal_position(self) -> float:
         """Tip coordinate along ``n`` relative to the true surface [m] (> 0: penetrating)."""

@@ -22,5 +22,6 @@ def mujoco_model_file(scenario: Scenario) -> Path:
     return PLANT_TYPES[scenario.plant.model].model_files(scenario)[0]
 
 
-def make_plant(scenario: Scenario) -> Plant:
-    return PLANT_TYPES[scenario.plant.model](scenario)
+def make_plant(scenario: Scenario, shared_data: bool = False) -> Plant:
+    """The scenario's plant at rest; ``shared_data``: a world of a batch (:attr:`Plant.shares_data`)."""
+    return PLANT_TYPES[scenario.plant.model](scenario, shared_data)

@@ -56,7 +56,7 @@ def needs_host_data(p: Plant) -> bool:
     """The world's own plant code reads its ``MjData`` each period (a workpiece's geometry, its
     force feed-forward, a force-based normal estimate): it is written after each call. (The
     feed-forward on the flat wall reads the batch's joints and wrist reading.)"""
-    return bool(getattr(p, "workpiece", None) is not None or p.scenario.surface.normal_estimate != "nominal")
+    return p.reads_own_data
 
 
 class BatchPhysics:
@@ -125,7 +125,7 @@ class BatchPhysics:
                     self.expanded[f] = self.batch.expand(f)  # every world keeps its value (the shared one)
         for f, values in self.expanded.items():
             values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
-        mujoco.mj_getState(m, p.data, self.batch.state[j], _INTEGRATION)
+        self.batch.state[j] = p.rest.state  # its data may be its scene's shared one, since overwritten
         self.host[j] = needs_host_data(p)
         self.any_host = bool(self.host.any())
         if self.frame_id is not None and p.ik.model is not p.pin_model:

@@ -87,9 +87,11 @@ class PlantBatch:
         self, scenarios: Sequence[Scenario], vectorise: bool = True, backend: str = "mujoco", threads: int = 1
     ) -> None:
         backend, device = parse_backend(backend)
-        self.plants: list[Plant] = [make_plant(sc) for sc in scenarios]
         self.backend = backend
         self._vectorise = vectorise = vectorise or backend == "warp"
+        self._shared = vectorise and backend == "mujoco"
+        """The worlds' plants compute their rest state in their scene's shared ``MjData`` (:attr:`Plant.shares_data`)."""
+        self.plants: list[Plant] = [self._plant(sc) for sc in scenarios]
         self.x_r = np.array([p.reference_position for p in self.plants])
         """Each world's reference ``x_r`` [m along its normal]."""
         self._ramp = np.zeros((len(self.plants), 2))
@@ -123,6 +125,14 @@ class PlantBatch:
         self._pending: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._split_key, self._split_memo = None, None
 
+    def _plant(self, scenario: Scenario) -> Plant:
+        """The plant of a world of this batch, at rest: sharing its scene's data where its world joins a
+        group (the batch holds its state), its own where it is stepped through its own methods."""
+        plant = make_plant(scenario, shared_data=self._shared)
+        if plant.shares_data and group_key(plant) is None:
+            plant = make_plant(scenario)
+        return plant
+
     def _place(self, i: int) -> tuple[int, int] | None:
         """World ``i``'s ``(group, row)``, or ``None`` for a world stepped through its plant."""
         g = int(self._group_of[i])
@@ -150,7 +160,7 @@ class PlantBatch:
 
     def rest_force(self, i: int) -> float:
         """World ``i``'s wrist reading at rest, before the first period [N] (what a tare zeroes)."""
-        return self.plants[i].observed_force()
+        return self.plants[i].rest.observed_force_n
 
     def last_command(self, i: int) -> float:
         """The tip command world ``i`` was sent last [m along n] (its start, ``x_r - plant.start_offset_m``, before the first)."""
@@ -243,7 +253,7 @@ class PlantBatch:
     def replace(self, i: int, scenario: Scenario) -> None:
         """World ``i`` takes a new plant for ``scenario`` (built as a single run builds it), at rest:
         its next run. The plant must be of the world's kind (:func:`~fuzzy_foaic.plants.world_group.group_key`)."""
-        plant = make_plant(scenario)
+        plant = self._plant(scenario)
         where = self._place(i)
         if where is None:
             if group_key(plant) is not None and self._vectorise:

@@ -139,10 +139,10 @@ class VectorGroup:
         self.v_ref_prev[j] = 0.0
         self.started[j] = False
         self.reset_flag[j] = False
-        self.fn[j] = p.contact_force()
+        rest = p.rest  # (its data may be its scene's shared one, since overwritten)
+        self.fn[j] = rest.contact_force_n
         self.vel6[j] = 0.0
-        va = p.surface.velocity_adr
-        self.vel6[j, 3:] = p.data.sensordata[va : va + 3]  # the tip's velocity at rest (the friction's aim)
+        self.vel6[j, 3:] = rest.tip_velocity  # the tip's velocity at rest (the friction's aim)
         self.half_span[j] = 0.5 * (p.substeps - 1) * p.model.opt.timestep
         self.solref_scales[j] = p.surface.solref_scale
         self.solref_damping[j] = -p.scenario.surface.damping_n_s_per_m * p.surface.solref_scale
