@@ -93,7 +93,7 @@ class ArmPlant(Plant):
                 _WORKPIECE_MODELS.clear()
             _WORKPIECE_MODELS[key] = cached
         model, self._workpiece, self._nominal = cached
-        return self._copy_of(model)
+        return self._scene_of(model)
 
     def _build_workpiece_model(self, mj_file: Path) -> tuple[mujoco.MjModel, Workpiece, Workpiece]:
         """(compiled model, true workpiece, nominal workpiece) for the scenario's surface."""

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import copy
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -28,8 +27,9 @@ from .friction import ACTUATORS as FRICTION_ACTUATORS
 from .friction import TipFriction, add_tip_friction
 from .inner_loop import feedforward_torques, pd_acceleration
 from .models import model_path, scaled_pinocchio_model
+from .rest import RestState, scene_workspace
 from .surface import CompliantSurface, add_contact_sensors
-from .warp_model import structure_key
+from .warp_model import BATCHABLE, structure_key
 from .wrist import wrist_readings
 
 _STRUCTURES: dict[int, tuple[mujoco.MjModel, str]] = {}
@@ -38,35 +38,6 @@ kept with it): a plant edits only fields that may differ between the worlds of o
 _COMPILED: dict[tuple, mujoco.MjModel] = {}
 """Each scene compiled in this process, by plant class, file (path, size, mtime), tool tip and
 friction actuators: a study's many plants copy it (``mj_copyModel``) instead of compiling again."""
-_SCRATCH: dict[int, tuple[mujoco.MjModel, mujoco.MjData]] = {}
-"""One ``MjData`` per compiled scene (by its id; the scene kept with it) that the plants of a batch
-share while they compute their rest state (:attr:`Plant.shares_data`)."""
-
-
-@dataclass(frozen=True)
-class RestState:
-    """A plant's world at rest, as :meth:`Plant.reset` left it: what a batch's row starts from."""
-
-    state: np.ndarray
-    """MuJoCo's integration state (``mjSTATE_INTEGRATION``)."""
-    contact_force_n: float
-    """The surface's normal contact force [N]."""
-    tip_velocity: np.ndarray
-    """The tip's linear velocity (3,) [m/s, world]."""
-    observed_force_n: float
-    """The wrist sensor's normal force [N] (what a tare zeroes)."""
-
-
-def _scratch_data(scene: mujoco.MjModel) -> mujoco.MjData:
-    """The process's shared ``MjData`` of the compiled ``scene`` (made on first use)."""
-    entry = _SCRATCH.get(id(scene))
-    if entry is None or entry[0] is not scene:
-        if len(_SCRATCH) >= 16:
-            _SCRATCH.clear()
-        entry = _SCRATCH[id(scene)] = (scene, mujoco.MjData(scene))
-    return entry[1]
-
-
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
@@ -102,15 +73,20 @@ class Plant(ABC):
         self.scenario = scenario
         timing, plant = scenario.timing, scenario.plant
         mj_file, pin_file = self.model_files(scenario)
-        self.model = self._load_model(mj_file)
+        scene = self._load_model(mj_file)
+        self.shares_data = shared_data and not self.reads_own_data
+        """The plant computed its rest state (:attr:`rest`) in its scene's shared model copy and
+        ``MjData``, which the next plant of the scene overwrites: a world of a batch, whose model
+        values and state live in the batch from then on (``shared_data``, where the plant's own
+        code does not read its data each period: :attr:`reads_own_data`). Its own per-period
+        methods and its model and data are then not to be used."""
+        if self.shares_data:
+            self.model, self.data = scene_workspace(scene)
+        else:  # its own copy (it edits it: time step, friction loss, solref) and data
+            self.model = copy.copy(scene)
+            self.data = mujoco.MjData(self.model)
         self.model.opt.timestep = timing.physics_dt_s
         self.model.dof_frictionloss[:] *= plant.coulomb_friction_scale
-        self.shares_data = shared_data and not self.reads_own_data
-        """The plant computed its rest state (:attr:`rest`) in its scene's shared ``MjData``, which
-        the next plant of the scene overwrites: a world of a batch, whose state lives in the batch
-        from then on (``shared_data``, where the plant's own code does not read its data each
-        period: :attr:`reads_own_data`). Its own per-period methods are then not to be called."""
-        self.data = _scratch_data(self._source_model) if self.shares_data else mujoco.MjData(self.model)
         self.pin_model = scaled_pinocchio_model(pin_file, plant.model_mass_scale)
         self.pin_data = self.pin_model.createData()
         if self.pin_model.nv != self.model.nv:
@@ -177,9 +153,8 @@ class Plant(ABC):
         """Per-plant set-up once the model is loaded, before the first :meth:`reset` (default: none)."""
 
     def _load_model(self, mj_file: Path) -> mujoco.MjModel:
-        """The MuJoCo model of ``mj_file`` (the arms edit the workpiece's geom first), compiled once
-        per process for each file and friction setting and copied for each plant (the plant edits
-        its copy: time step, friction loss, ``solref``)."""
+        """The compiled scene of ``mj_file`` (the arms edit the workpiece's geom first), compiled once
+        per process for each file and friction setting (shared: the plant edits a copy)."""
         stat = mj_file.stat()
         key = (type(self), str(mj_file), stat.st_size, stat.st_mtime_ns, self.tip_site, self.scenario.surface.friction > 0.0)
         model = _COMPILED.get(key)
@@ -189,13 +164,12 @@ class Plant(ABC):
             if len(_COMPILED) >= 16:
                 _COMPILED.clear()
             model = _COMPILED[key] = spec.compile()
-        return self._copy_of(model)
+        return self._scene_of(model)
 
-    def _copy_of(self, compiled: mujoco.MjModel) -> mujoco.MjModel:
-        """The plant's own copy of a compiled scene (it edits its copy: time step, friction loss,
-        ``solref``); the scene is kept as the source of :attr:`structure`."""
+    def _scene_of(self, compiled: mujoco.MjModel) -> mujoco.MjModel:
+        """Keep ``compiled`` as the plant's scene (the source of :attr:`structure`); returns it."""
         self._source_model = compiled
-        return copy.copy(compiled)
+        return compiled
 
     @property
     def compiled_scene(self) -> mujoco.MjModel:
@@ -303,7 +277,9 @@ class Plant(ABC):
         state = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
         mujoco.mj_getState(m, d, state, _INTEGRATION)
         va = self.surface.velocity_adr
-        self.rest = RestState(state, self._fn, d.sensordata[va : va + 3].copy(), self.observed_force())
+        fields = {f: getattr(m, f).copy() for f in BATCHABLE}
+        fields["opt.timestep"] = m.opt.timestep
+        self.rest = RestState(state, fields, self._fn, d.sensordata[va : va + 3].copy(), self.observed_force())
         """The world at rest (what a batch's row starts from; read before a shared data is overwritten)."""
 
     def tip_normal_position(self) -> float:

@@ -70,7 +70,7 @@ class BatchPhysics:
 
     def __init__(self, plants: Sequence[Plant], threads: int = 1) -> None:
         p0 = plants[0]
-        m0 = p0.model
+        m0 = p0.compiled_scene  # every value a world may differ in is expanded, set from its plant
         n = len(plants)
         self.batch = batch = Batch(m0, n, threads)
         friction = m0.nu > m0.nv
@@ -118,13 +118,13 @@ class BatchPhysics:
         self.batch.forward([j])
 
     def _load_row(self, j: int, p: Plant) -> None:
-        m = p.model
+        fields = p.rest.fields  # its model's values (its model may be its scene's shared copy, since overwritten)
         if p.compiled_scene is not self.scene:  # a scene of the same structure: expand what it differs in
             for f in BATCHABLE:
-                if f not in self.expanded and not np.array_equal(getattr(m, f), getattr(self.batch.model, f)):
+                if f not in self.expanded and not np.array_equal(fields[f], getattr(self.batch.model, f)):
                     self.expanded[f] = self.batch.expand(f)  # every world keeps its value (the shared one)
         for f, values in self.expanded.items():
-            values[j] = m.opt.timestep if f == "opt.timestep" else getattr(m, f)
+            values[j] = fields[f]
         self.batch.state[j] = p.rest.state  # its data may be its scene's shared one, since overwritten
         self.host[j] = needs_host_data(p)
         self.any_host = bool(self.host.any())

@@ -119,7 +119,8 @@ class VectorGroup:
         if self.plants[j] is not None and self.plants[j] is not p:
             self.physics.load(j, p)  # a world's next run (at construction the physics is built from the plants)
         self.plants[j] = p
-        self.dt[j] = p.model.opt.timestep
+        rest = p.rest  # (its model and data may be its scene's shared ones, since overwritten)
+        self.dt[j] = rest.fields["opt.timestep"]
         self.kp[j], self.kd[j] = p.kp, p.kd
         self.damping[j] = p.joint_damping if p.joint_damping is not None else 0.0
         self.compensate[j] = p.joint_damping is not None
@@ -139,11 +140,10 @@ class VectorGroup:
         self.v_ref_prev[j] = 0.0
         self.started[j] = False
         self.reset_flag[j] = False
-        rest = p.rest  # (its data may be its scene's shared one, since overwritten)
         self.fn[j] = rest.contact_force_n
         self.vel6[j] = 0.0
         self.vel6[j, 3:] = rest.tip_velocity  # the tip's velocity at rest (the friction's aim)
-        self.half_span[j] = 0.5 * (p.substeps - 1) * p.model.opt.timestep
+        self.half_span[j] = 0.5 * (p.substeps - 1) * rest.fields["opt.timestep"]
         self.solref_scales[j] = p.surface.solref_scale
         self.solref_damping[j] = -p.scenario.surface.damping_n_s_per_m * p.surface.solref_scale
         self.keep_directions[j] = f is not None and (  # what the plant's own wrist reading needs
