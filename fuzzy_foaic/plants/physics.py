@@ -71,7 +71,7 @@ class BatchPhysics:
     def __init__(self, plants: Sequence[Plant], threads: int = 1) -> None:
         p0 = plants[0]
         m0 = p0.compiled_scene  # every value a world may differ in is expanded, set from its plant
-        n = len(plants)
+        self.n = n = len(plants)
         self.batch = batch = Batch(m0, n, threads)
         friction = m0.nu > m0.nv
         self.scene = p0.compiled_scene
@@ -137,8 +137,12 @@ class BatchPhysics:
         """``tau`` (len(rows), nv) as the motors' controls, then one control period of ``rows``
         (``substeps`` MuJoCo steps each, the model values written before held over it)."""
         nv = tau.shape[1]
-        self.ctrl[rows, :nv] = tau
-        self.batch.step(rows, self.substeps)
+        if len(rows) == self.n:  # every world (rows are sorted and unique): no ids to check
+            self.ctrl[:, :nv] = tau
+            self.batch.step(None, self.substeps)
+        else:
+            self.ctrl[rows, :nv] = tau
+            self.batch.step(rows, self.substeps)
         if not self.any_host:
             return
         for j in rows[self.host[rows]].tolist():
