@@ -308,3 +308,53 @@ def test_no_module_passes_on_names_it_does_not_use():
     assert not found, f"names imported to be passed on: {found}"
     stale = [rel for rel in RE_EXPORTS_ALLOWED if not _re_exports(PACKAGE / rel)]
     assert not stale, f"listed re-exports no longer made: {stale}"
+
+
+def _compiled_cross_module_names(path: Path, text: str | None = None) -> set[str]:
+    """The names imported from other ``fuzzy_foaic`` modules that a numba-compiled function of a file
+    (its ``text``, by default read from ``path``) reads: ``@njit`` functions and ``name = njit(...)(f)``."""
+    tree = ast.parse(path.read_text() if text is None else text)
+    imported = {
+        alias.asname or alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").startswith("fuzzy_foaic"))
+        for alias in node.names
+    }
+    defs = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef)}
+
+    def njit_call(node) -> bool:
+        call = node.func if isinstance(node, ast.Call) and isinstance(node.func, ast.Call) else node
+        return isinstance(call, ast.Call) and isinstance(call.func, ast.Name) and call.func.id == "njit"
+
+    compiled = [d for d in defs.values() if any(njit_call(dec) or getattr(dec, "id", "") == "njit" for dec in d.decorator_list)]
+    found = set()
+    for node in tree.body:  # name = njit(...)(f): f's own body is compiled
+        if isinstance(node, ast.Assign) and njit_call(node.value) and isinstance(node.value, ast.Call):
+            wrapped = node.value.args[0] if node.value.args else None
+            if isinstance(wrapped, ast.Name) and wrapped.id in imported:
+                found.add(wrapped.id)  # another module's function compiled here: its source is elsewhere
+            elif isinstance(wrapped, ast.Name) and wrapped.id in defs:
+                compiled.append(defs[wrapped.id])
+    return found | {n.id for d in compiled for n in ast.walk(d) if isinstance(n, ast.Name) and n.id in imported}
+
+
+def test_a_compiled_function_reads_nothing_compiled_in_another_module():
+    """numba's cache (``cache=True``) renews a compiled function when its own file changes, not when a
+    file it read a function or a constant from does: a compiled loop that called another module's
+    compiled function would keep running the old copy of it after an edit there (and the single run
+    the new one). So a compiled function reads only its own module's compiled functions and constants."""
+    found = {path.relative_to(PACKAGE).as_posix(): names for path in _sources() if (names := _compiled_cross_module_names(path))}
+    assert not found, f"compiled functions reading another module's names: {found}"
+
+
+def test_the_compiled_cross_module_rule_can_fail():
+    """A compiled loop calling an imported compiled function, and a compiled copy of an imported
+    function, are found; a module-local call is not."""
+    text = (
+        "from numba import njit\nfrom .wrist import pressing_force\nfrom .stops import period_checks\n"
+        "@njit(cache=True)\ndef local(x):\n    return x\n"
+        "@njit(cache=True)\ndef rows(a):\n    return pressing_force(a) + local(a)\n"
+    )
+    assert _compiled_cross_module_names(PACKAGE / "plants" / "x.py", text) == {"pressing_force"}
+    copied = "from numba import njit\nfrom .stops import period_checks\n_checks = njit(cache=True)(period_checks)\n"
+    assert _compiled_cross_module_names(PACKAGE / "bench" / "x.py", copied) == {"period_checks"}

@@ -31,9 +31,9 @@ from ..scenario import ScenarioError
 from .approach import Handover, is_guarded
 from .construct import check_runs, nonfinite_offset, strategy_error
 from .metrics import record_metrics
-from .period_rows import checks_rows, finish_rows, law_table, laws_rows, noisy_rows, record_rows, refills_due
+from .period_rows import LawRows, finish_rows, laws_rows, noisy_rows, record_rows, refills_due
 from .records import TRACE_NAMES, RunResult, RunSpec
-from .stops import contact_lost_limit_s, lost_share_limit_s, stop_message
+from .stops import checks_rows, contact_lost_limit_s, lost_share_limit_s, stop_message
 from .strategy_groups import StrategyGroups
 
 BATCH_MAX = 1024
@@ -139,8 +139,6 @@ class Lockstep:
         self.rngs: list[np.random.Generator] = [None] * n  # type: ignore[list-item]
         self.noise = np.zeros((n, _BLOCK))
         self._due = np.zeros(n, dtype=np.intp)
-        self._tables: dict[tuple, np.ndarray] = {}
-        """Each distinct law's values at every period's start (:func:`~fuzzy_foaic.bench.period_rows.law_table`), by law."""
         self.sensors: dict[int, ForceSensorPipeline] = {}
         self.guards: dict[int, ForceGuard] = {}
         self.handover = Handover(n)
@@ -193,37 +191,38 @@ class Lockstep:
             )
 
     def _laws(self) -> None:
-        """The worlds that share a force law and a surface: their ``f_d(k T)`` and ``k_e(k T)``
-        tabulated once (a guarded approach's ``f_d``, on the handover's clock, computed each period)."""
-        laws = [(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs]
-        self.desired = _shared(laws)
-        self.law_of, self.f_d_table = self._tabulate(laws, laws, lambda law: lambda t: law[0].desired(t, law[1]))
-        surfaces = [s.scenario.surface for s in self.specs]
-        keys = [_stiffness_law(sf) for sf in surfaces]
-        self.surface_of, self.k_e_table = self._tabulate(keys, surfaces, lambda surface: surface.stiffness)
-
-    def _tabulate(self, keys: list, laws: list, value) -> tuple[np.ndarray, np.ndarray]:
-        """Each world's row in a table of its law's values at every period's start (one row per
-        distinct key; a row one entry longer than the longest run: a finished world's clock)."""
+        """Every world's force law and surface: their ``f_d(k T)`` and ``k_e(k T)`` tabulated once per
+        distinct law (:class:`~fuzzy_foaic.bench.period_rows.LawRows`); a guarded approach's ``f_d``,
+        on the handover's clock, computed each period for the worlds sharing its law."""
         steps = self.table.shape[1] + 1
-        rows: dict = {}
-        of = np.empty(self.n, dtype=np.intp)
-        for j, (key, law) in enumerate(zip(keys, laws)):
-            if key not in rows:
-                table = self._tables.get((key, self.period_s))
-                if table is None or table.size < steps:
-                    table = self._tables[(key, self.period_s)] = law_table(value(law), steps, self.period_s)
-                rows[key] = (len(rows), table[:steps])
-            of[j] = rows[key][0]
-        return of, np.stack([table for _, table in rows.values()])
+        self.forces, self.surfaces = LawRows(self.n, steps, self.period_s), LawRows(self.n, steps, self.period_s)
+        for i in range(self.n):
+            self._law(i)
+        self._guarded_laws()
+
+    def _law(self, i: int) -> None:
+        """World ``i``'s rows of the laws' tables (its scenario's force law and surface)."""
+        sc = self.specs[i].scenario
+        force = (sc.force, sc.timing.contact_stage_s)
+        self.forces.assign(i, force, lambda t: force[0].desired(t, force[1]))
+        self.surfaces.assign(i, _stiffness_law(sc.surface), sc.surface.stiffness)
+
+    def _guarded_laws(self) -> None:
+        """The worlds sharing a force law (a guarded approach's ``f_d``, computed each period)."""
+        self.desired = _shared([(s.scenario.force, s.scenario.timing.contact_stage_s) for s in self.specs]) if self.handover.any else []
 
     def restart(self, i: int, spec: RunSpec) -> None:
         """World ``i`` starts ``spec`` (the same plant kind and control period) at ``t = 0``."""
         if spec.scenario.timing.period_s != self.period_s:
             raise ScenarioError("timing.period_s: a restarted world keeps the batch's control period")
         self.plants.replace(i, spec.scenario)
+        longer = spec.scenario.timing.steps + 2 > self.forces.steps  # a longer run than the tables hold
         self._setup(i, spec)
-        self._laws()
+        if longer:
+            self._laws()
+        else:
+            self._law(i)
+            self._guarded_laws()
 
     def _fail(self, i: int, reason: str) -> None:
         self.stable[i] = False
@@ -274,8 +273,8 @@ class Lockstep:
             for law, idx in self.desired:
                 self.f_d[idx] = _desired_values(law, self.handover.tau(idx, self.k[idx], self.period_s))
         # every world's k_e and f_d (a world that is done: a zero force error for its strategy's lanes)
-        laws_rows(self.k, self.done, not guarded, self.law_of, self.f_d_table, self.surface_of, self.k_e_table, self.f_d,
-                  self.k_e)  # fmt: skip
+        forces, surfaces = self.forces, self.surfaces
+        laws_rows(self.k, self.done, not guarded, forces.of, forces.table, surfaces.of, surfaces.table, self.f_d, self.k_e)
         k_e = self.k_e[alive]
         f_e, x, raw = self.plants.observe(alive)
         obs = np.empty(len(alive))

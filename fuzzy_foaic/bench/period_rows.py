@@ -3,20 +3,16 @@
 :class:`~fuzzy_foaic.bench.batch.Lockstep` keeps one entry per world in arrays; each function
 here does, world by world in one compiled loop (numba, no fast-math: IEEE operations in the order
 written), what the single run does for its one world, so that a period costs a few calls whatever
-the batch's size. The per-world arithmetic is the single run's own: the checks are
-:func:`~fuzzy_foaic.bench.stops.period_checks` compiled from its source; the force law and the
-stiffness at ``t = k T`` are the laws' own values, tabulated once per distinct law (:func:`law_table`).
+the batch's size. The per-world arithmetic is the single run's own: the force law and the
+stiffness at ``t = k T`` are the laws' own values, tabulated once per distinct law
+(:func:`law_table`); the checks' loop is :func:`~fuzzy_foaic.bench.stops.checks_rows`, beside the
+function it compiles (numba renews a cached function when its own file changes, not another).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-from .stops import period_checks
-
-_checks = njit(cache=True, nogil=True)(period_checks)
-"""One world's checks: :func:`~fuzzy_foaic.bench.stops.period_checks`'s own source, compiled."""
 
 
 def law_table(value, steps: int, period_s: float) -> np.ndarray:
@@ -58,20 +54,6 @@ def noisy_rows(alive, k, block, noise_std, noise, raw, obs):  # pragma: no cover
     for i in range(alive.shape[0]):
         j = alive[i]
         obs[i] = raw[i] + noise_std[j] * noise[j, k[j] % block]
-
-
-@njit(cache=True, nogil=True)
-def checks_rows(alive, f, u, x, reset, tracking, lost, lost_total, period_s, force_limit, excursion, lost_limit, lost_share,
-                stop):  # fmt: skip  # pragma: no cover - compiled
-    """:func:`~fuzzy_foaic.bench.stops.period_checks` of each world of ``alive`` (its ``f``, ``u``,
-    ``x``, ``reset``, ``tracking`` in ``alive``'s order; its counters and limits by world), the
-    counters updated in place, the flags into ``stop``."""
-    for i in range(alive.shape[0]):
-        j = alive[i]
-        stop[i], lost[j], lost_total[j] = _checks(
-            f[i], u[i], x[i], reset[i], tracking[i], lost[j], lost_total[j], period_s, force_limit[j], excursion[j],
-            lost_limit[j], lost_share[j],
-        )
 
 
 @njit(cache=True, nogil=True)
@@ -117,3 +99,56 @@ def finish_rows(alive, k, steps, stop, done, go):  # pragma: no cover - compiled
         go[i] = not stop[i] and not last
         count += go[i]
     return count
+
+
+class LawRows:
+    """Each distinct law's values at every period's start (:func:`law_table`), one row per law in
+    use by a batch's worlds, and each world's row (:attr:`of`): what :func:`laws_rows` reads. A
+    world given another law (its next run) takes the row of an equal law, or a row no world uses
+    any more, or a new one: a law's values are computed once while some world uses it.
+
+    Args:
+        worlds: the batch's worlds.
+        steps: the periods tabulated (one more than the longest run's: a finished world's clock).
+        period_s: the control period [s].
+    """
+
+    def __init__(self, worlds: int, steps: int, period_s: float) -> None:
+        self.steps, self.period_s = steps, period_s
+        self.table = np.empty((0, steps))
+        """The laws' values, one row per law (rows of no law are left as they were)."""
+        self.of = np.zeros(worlds, dtype=np.intp)
+        self._keys: list = [None] * worlds
+        self._row: dict = {}
+        self._users: list[int] = []
+        self._free: list[int] = []
+
+    def assign(self, j: int, key, value) -> None:
+        """World ``j`` follows the law ``key`` (hashable), whose value at ``t`` [s] is ``value(t)``."""
+        old = self._keys[j]
+        if old is not None:
+            if old == key:
+                return
+            r = self._row[old]
+            self._users[r] -= 1
+            if not self._users[r]:
+                del self._row[old]
+                self._free.append(r)
+        r = self._row.get(key)
+        if r is None:
+            r = self._free.pop() if self._free else self._grow()
+            self.table[r] = law_table(value, self.steps, self.period_s)
+            self._row[key] = r
+        self._users[r] += 1
+        self.of[j] = r
+        self._keys[j] = key
+
+    def _grow(self) -> int:
+        """A new row (the table's capacity doubled when full); its index."""
+        used = len(self._users)
+        if used == self.table.shape[0]:
+            grown = np.empty((max(1, 2 * used), self.steps))
+            grown[:used] = self.table
+            self.table = grown
+        self._users.append(0)
+        return used

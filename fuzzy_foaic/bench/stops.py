@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 
+from numba import njit
+
 from ..scenario import Scenario
 
 
@@ -27,6 +29,24 @@ def period_checks(f, u, x, reset, tracking, lost, lost_total, period_s, force_li
     lost_total = lost_total + out
     stop = (ok ^ True) | reset | (out & ((lost * period_s > lost_limit) | (lost_total * period_s > lost_share)))
     return stop, lost, lost_total
+
+
+_checks = njit(cache=True, nogil=True)(period_checks)
+"""One world's checks: :func:`period_checks`'s own source, compiled (for :func:`checks_rows`)."""
+
+
+@njit(cache=True, nogil=True)
+def checks_rows(alive, f, u, x, reset, tracking, lost, lost_total, period_s, force_limit, excursion, lost_limit, lost_share,
+                stop):  # fmt: skip  # pragma: no cover - compiled
+    """:func:`period_checks` of each world of a batch's ``alive`` (its ``f``, ``u``, ``x``, ``reset``,
+    ``tracking`` in ``alive``'s order; its counters and limits by world), the counters updated in
+    place, the flags into ``stop``."""
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        stop[i], lost[j], lost_total[j] = _checks(
+            f[i], u[i], x[i], reset[i], tracking[i], lost[j], lost_total[j], period_s, force_limit[j], excursion[j],
+            lost_limit[j], lost_share[j],
+        )
 
 
 def contact_lost_limit_s(sc: Scenario) -> float:

@@ -148,6 +148,34 @@ def aim_and_scale(velocity, normal, mu_fn, gear, damping, limit):  # pragma: no 
                            mu_fn[w], gear[w], damping[w])  # fmt: skip
 
 
+@njit(cache=True, nogil=True)
+def aim_rows(rows, fn, friction_on, mu, vel6, friction_normal, directions, gear, bias, force_range, lit):  # pragma: no cover - compiled
+    """The friction of each row of a batch group over its next period: with friction on, its dampers
+    aimed and scaled at the tip's velocity (``vel6[j, 3:]`` [m/s, world]) for the normal force
+    ``fn[j]`` [N] (:func:`aim_one`; ``directions[j]`` keeps the aim, ``gear``, ``bias``,
+    ``force_range`` the model's rows), or switched off out of contact. ``lit[k]``: the row's
+    dampers were aimed."""
+    aim, damping = np.empty((4, 3)), np.empty(4)
+    for k in range(rows.shape[0]):
+        j = rows[k]
+        lit[k] = friction_on[j] and fn[j] > 0.0
+        if lit[k]:
+            lim = aim_one(vel6[j, 3], vel6[j, 4], vel6[j, 5], friction_normal[j, 0], friction_normal[j, 1],
+                          friction_normal[j, 2], mu[j] * fn[j], aim, damping)  # fmt: skip
+            for a in range(4):
+                for c in range(3):
+                    directions[j, a, c] = aim[a, c]
+                    gear[j, a, c] = aim[a, c]
+                bias[j, a] = damping[a]
+                force_range[j, a, 0] = -lim
+                force_range[j, a, 1] = lim
+        elif friction_on[j]:
+            for a in range(4):
+                bias[j, a] = 0.0
+                force_range[j, a, 0] = 0.0
+                force_range[j, a, 1] = 0.0
+
+
 class TipFriction:
     """The friction actuators of a compiled model, re-aimed and re-scaled once per control period.
 

@@ -156,3 +156,13 @@ def damped_axis_steps(pose, jac, target, axis, lambda2, tolerance, q, error):  #
     scratch = np.empty((7, 5))
     for w in range(q.shape[0]):
         error[w] = damped_one(pose[w], jac[w], target[w], axis[w], lambda2[w], tolerance[w], q[w], scratch)
+
+
+@njit(cache=True, nogil=True)
+def ik_rows(rows, pose, jac, target, axis, lambda2, tolerance, q_ik, scratch):  # pragma: no cover - compiled
+    """One damped-least-squares step of each row's IK reference ``q_ik[j]`` (in place) towards
+    ``target[k]`` with its tool axis ``axis[k]``, from the frame's placement and Jacobian at it
+    (``pose``, ``jac``: :meth:`Physics.frame_kinematics`); ``scratch`` (7, 5)."""
+    for k in range(rows.shape[0]):
+        j = rows[k]
+        damped_one(pose[k], jac[k], target[k], axis[k], lambda2[j], tolerance[j], q_ik[j], scratch)

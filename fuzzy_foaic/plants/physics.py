@@ -137,7 +137,7 @@ class BatchPhysics:
         """``tau`` (len(rows), nv) as the motors' controls, then one control period of ``rows``
         (``substeps`` MuJoCo steps each, the model values written before held over it)."""
         nv = tau.shape[1]
-        if len(rows) == self.n:  # every world (rows are sorted and unique): no ids to check
+        if len(rows) == self.n and rows[0] == 0 and rows[-1] == self.n - 1:  # every world (rows sorted, unique): no ids
             self.ctrl[:, :nv] = tau
             self.batch.step(None, self.substeps)
         else:

@@ -19,9 +19,9 @@ import numpy as np
 from ..scenario import Scenario, ScenarioError
 from .base import Plant
 from .factory import make_plant
+from .inner_loop import torques_ok
 from .physics import BatchPhysics
 from .provider import Physics
-from .row_kernels import torques_ok
 from .world_group import VectorGroup, group_key
 
 MAX_VALUE = Plant.MAX_VALUE

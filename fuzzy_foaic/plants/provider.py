@@ -12,7 +12,7 @@ operations; two providers serve it:
 - :class:`~fuzzy_foaic.plants.warp.WarpPhysics` (the ``warp`` backend): MuJoCo Warp on a device,
   float32, the controller's model on the device too.
 
-Rows are the group's world indices (``listed``: a list of them, ``rows``: an integer array); ``n``
+Rows are the group's world indices, ascending (``listed``: a list of them, ``rows``: an integer array); ``n``
 below is their count. Every returned array is float64 and may be a view the next call refreshes:
 the group copies what it keeps.
 """

@@ -4,7 +4,8 @@ A batch's world lives in the batch (its model values expanded, its state a row):
 its own MuJoCo model copy and data only to compute where the world starts. The plants of one
 compiled scene therefore share one copy of it and one ``MjData`` (:func:`scene_workspace`), each in
 turn, and keep what the batch starts from in a :class:`RestState` (:attr:`Plant.shares_data
-<fuzzy_foaic.plants.base.Plant.shares_data>`).
+<fuzzy_foaic.plants.base.Plant.shares_data>`). The workspace is the process's: a process builds
+one batch's plants at a time (the bench's parallelism is processes, not threads).
 """
 
 from __future__ import annotations

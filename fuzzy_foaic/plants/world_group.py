@@ -23,10 +23,13 @@ import numpy as np
 
 from .arm import ArmPlant
 from .base import Plant
-from .inner_loop import feedforward_torques
+from .friction import aim_rows
+from .ik_step import ik_rows
+from .inner_loop import add_damping, feedforward_torques, pd_rows
 from .onedof import OneDofPlant
 from .provider import Physics
-from .row_kernels import add_damping, after_step, before_step, ik_rows, observe_rows, pd_rows, plane_targets
+from .row_kernels import after_step, plane_targets, set_solref
+from .wrist import observe_rows
 
 
 def vector_key(plant: Plant) -> tuple | None:
@@ -92,7 +95,7 @@ class VectorGroup:
         self.directions = np.zeros((n, 4, 3))
         self._surfaces: dict[tuple, int] = {}
         self._scratch = np.empty((7, 5))
-        """The IK step's working memory (:func:`~fuzzy_foaic.plants.row_kernels.ik_rows`)."""
+        """The IK step's working memory (:func:`~fuzzy_foaic.plants.ik_step.ik_rows`)."""
         if self.arm:
             self.q_ik = np.zeros((n, nv))
             self.axis = np.zeros((n, 3))
@@ -250,7 +253,7 @@ class VectorGroup:
         return self.q_ik[rows]
 
     def advance(self, rows: np.ndarray, tau: np.ndarray) -> None:
-        """Set ``k_e`` and aim the friction (:func:`~fuzzy_foaic.plants.row_kernels.before_step`), run
+        """Set ``k_e`` and aim the friction (:func:`~fuzzy_foaic.plants.friction.aim_rows`), run
         the physics of ``rows`` with the torques ``tau`` (one period) and read what the next period's
         observation needs (:func:`~fuzzy_foaic.plants.row_kernels.after_step`)."""
         ph = self.physics
@@ -258,8 +261,9 @@ class VectorGroup:
         midpoints = (ph.time[listed] + self.half_span[listed]).tolist()  # where ``k_e`` is taken [s]
         solref0 = np.asarray(self._solref0(listed, midpoints), dtype=float)
         lit = np.empty(len(rows), dtype=bool)
-        before_step(rows, self.fn, self.friction_on, self.mu, self.vel6, self.friction_normal, self.directions, solref0,
-                    self.solref_damping, ph.solref, ph.gear, ph.bias, ph.range, lit)  # fmt: skip
+        set_solref(rows, solref0, self.solref_damping, ph.solref)
+        aim_rows(rows, self.fn, self.friction_on, self.mu, self.vel6, self.friction_normal, self.directions, ph.gear, ph.bias,
+                 ph.range, lit)  # fmt: skip
         ph.step(rows, tau)
         if self.keep_any:  # what the plant's own wrist reading reads (its friction's aim)
             for k in np.nonzero(lit)[0].tolist():

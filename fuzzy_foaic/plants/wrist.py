@@ -11,7 +11,9 @@ carry it to a real sensor.
 :func:`pressing_force` is one world's reading, compiled (numba, no fast-math: the IEEE operations in
 the order written); :func:`wrist_readings` loops it over a stack of worlds (a single run's
 :meth:`Plant.observed_force <fuzzy_foaic.plants.base.Plant.observed_force>` calls it on a stack of
-one) and :func:`~fuzzy_foaic.plants.row_kernels.observe_rows` over a group's rows.
+one) and :func:`observe_rows` over a batch group's rows (the batch's compiled loops that call a
+compiled function live in its module: numba's cache of a function is renewed when its own file
+changes, not when another file does).
 """
 
 from __future__ import annotations
@@ -49,3 +51,20 @@ def wrist_readings(sensordata, force_adr, accel_adr, tool_mass, rot9, normal, fr
     for w in range(out.shape[0]):
         out[w] = pressing_force(sensordata[w], force_adr, accel_adr, tool_mass[w], rot9[w], normal[w, 0], normal[w, 1],
                                 normal[w, 2], friction[w], forces[w], directions[w])  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def observe_rows(rows, sd, rot, tip, forces, force_adr, accel_adr, tool_mass, normal, friction_on, directions, offset, fn,
+                 flat, wrist, f_e, x_n):  # fmt: skip  # pragma: no cover - compiled
+    """The wrist's pressing force of each row (into ``wrist[j]``, the feed-forward's force),
+    its true normal force ``f_e`` [N] and, on the flat wall (``flat``), the tip's depth ``x_n`` [m]
+    along the normal (``n . tip - offset``); ``sd``, ``rot``, ``tip``, ``forces``: the rows' sensor
+    data, sensor rotations (9), tip positions [m, world] and friction forces (4) [N]."""
+    for k in range(rows.shape[0]):
+        j = rows[k]
+        nx, ny, nz = normal[j, 0], normal[j, 1], normal[j, 2]
+        wrist[j] = pressing_force(sd[k], force_adr, accel_adr, tool_mass[j], rot[k], nx, ny, nz, friction_on[j], forces[k],
+                                  directions[j])  # fmt: skip
+        f_e[k] = fn[j]
+        if flat:
+            x_n[k] = tip[k, 0] * nx + tip[k, 1] * ny + tip[k, 2] * nz - offset[j]

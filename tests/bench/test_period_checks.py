@@ -5,8 +5,7 @@ import math
 
 import numpy as np
 
-from fuzzy_foaic.bench.period_rows import checks_rows
-from fuzzy_foaic.bench.stops import period_checks
+from fuzzy_foaic.bench.stops import checks_rows, period_checks
 
 PERIOD = 0.004
 LIMITS = (200.0, 0.05, 0.1 + 1e-12, 0.5 + 1e-12)  # force [N], excursion [m], one break [s], all breaks [s]
@@ -64,3 +63,28 @@ def test_each_rule_stops_a_world_and_only_its_own():
     # contact again: the break ends, the total stays; before the tracking stage nothing counts
     assert check(f=1.0, lost=24, total=40)[1:] == (0, 40)
     assert check(f=0.0, tracking=False, lost=3, total=40)[1:] == (0, 40) and not check(f=-1.0, tracking=False)[0]
+
+
+def test_a_laws_values_are_tabulated_once_while_some_world_follows_it_and_its_row_is_reused_after():
+    from fuzzy_foaic.bench.period_rows import LawRows, law_table
+
+    calls = []
+
+    def law(scale):
+        def value(t):
+            calls.append(scale)
+            return scale * math.sin(t)
+
+        return value
+
+    rows = LawRows(worlds=3, steps=5, period_s=PERIOD)
+    for j, scale in enumerate((1.0, 2.0, 1.0)):
+        rows.assign(j, scale, law(scale))
+    assert calls.count(1.0) == 5 and calls.count(2.0) == 5  # the shared law once
+    for j, scale in enumerate((1.0, 2.0, 1.0)):
+        assert np.array_equal(rows.table[rows.of[j]], law_table(law(scale), 5, PERIOD))
+    rows.assign(1, 3.0, law(3.0))  # world 1's next run: its old law's row is free, and taken
+    assert rows.table.shape[0] == 2 and np.array_equal(rows.table[rows.of[1]], law_table(law(3.0), 5, PERIOD))
+    rows.assign(0, 3.0, law(3.0))  # an equal law: its row, not computed again
+    assert rows.of[0] == rows.of[1] and calls.count(3.0) == 10  # (5 for the row, 5 for the comparisons above)
+    assert np.array_equal(rows.table[rows.of[2]], law_table(law(1.0), 5, PERIOD))  # world 2 keeps its row

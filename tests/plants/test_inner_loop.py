@@ -41,7 +41,7 @@ def test_feedforward_over_worlds_equals_each_worlds_own_product(nv):
 
 def test_the_compiled_torque_check_refuses_what_a_plants_own_check_refuses():
     from fuzzy_foaic.plants.base import Plant
-    from fuzzy_foaic.plants.row_kernels import torques_ok
+    from fuzzy_foaic.plants.inner_loop import torques_ok
 
     big = Plant.MAX_VALUE
     rows = [
