@@ -260,11 +260,18 @@ class Lockstep:
             if i not in errors:
                 errors[i] = strategy_error(nonfinite_offset(u[i]), f"at t = {t:.3f} s")
 
+    def _sel(self, alive: np.ndarray) -> np.ndarray | slice:
+        """``alive`` (ascending), or where it is every world the slice of them all (the batch's
+        arrays are then read as views, not gathered)."""
+        n = self.n
+        return slice(None) if len(alive) == n and alive[0] == 0 and alive[-1] == n - 1 else alive
+
     def observe(self, alive: np.ndarray):
-        """The observation of each world of ``alive`` at its period: ``(t, f_obs, f_e, x, k_e)``
-        (arrays in ``alive``'s order; ``f_obs`` and ``f_d`` also kept in :attr:`f_obs`, :attr:`f_d`
-        for every world)."""
-        k = self.k[alive]
+        """The observation of each world of ``alive`` (ascending) at its period: ``(t, f_obs, f_e, x,
+        k_e)`` (arrays in ``alive``'s order; ``f_obs`` and ``f_d`` also kept in :attr:`f_obs`,
+        :attr:`f_d` for every world)."""
+        sel = self._sel(alive)
+        k = self.k[sel]
         t = k * self.period_s
         for i in self._due[: refills_due(alive, self.k, self.noise_std, _BLOCK, self._due)].tolist():
             self.noise[i] = self.rngs[i].standard_normal(_BLOCK)  # each world observed once a period
@@ -275,7 +282,7 @@ class Lockstep:
         # every world's k_e and f_d (a world that is done: a zero force error for its strategy's lanes)
         forces, surfaces = self.forces, self.surfaces
         laws_rows(self.k, self.done, not guarded, forces.of, forces.table, surfaces.of, surfaces.table, self.f_d, self.k_e)
-        k_e = self.k_e[alive]
+        k_e = self.k_e[sel]
         f_e, x, raw = self.plants.observe(alive)
         obs = np.empty(len(alive))
         noisy_rows(alive, self.k, _BLOCK, self.noise_std, self.noise, raw, obs)
@@ -285,9 +292,9 @@ class Lockstep:
             now = self.handover.update(alive, k, obs)
             if now.size and self.groups is not None:
                 self.groups.release(now)
-        self.f_obs[alive] = obs
-        self.f_e[alive] = f_e
-        self.x[alive] = x
+        self.f_obs[sel] = obs
+        self.f_e[sel] = f_e
+        self.x[sel] = x
         return t, obs, f_e, x, k_e
 
     def act(self, alive: np.ndarray, u: np.ndarray, f_e: np.ndarray, x: np.ndarray, k_e: np.ndarray) -> None:
@@ -295,9 +302,10 @@ class Lockstep:
         :meth:`~fuzzy_foaic.bench.loop.Episode.step` does): the guard, the record, the checks, the
         inner loop and the physics; a world that stops is :attr:`done`."""
         plants = self.plants
-        k = self.k[alive]
+        sel = self._sel(alive)
+        k = self.k[sel]
         t = k * self.period_s
-        obs = self.f_obs[alive]
+        obs = self.f_obs[sel]
         clock = t
         if self.handover.any:  # a guarded approach: the approach's reference, the offset ignored before the handover
             u = np.where(self.handover.waiting(alive), 0.0, u)
@@ -318,7 +326,7 @@ class Lockstep:
                 at = float(self.k[i]) * self.period_s  # its period's time (t, as its other messages)
                 self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {at:.3f} s")
             plants.advance(commanded[~self.done[commanded]])
-        self.k[alive] = k + 1
+        self.k[sel] = k + 1
 
     def record_signals(self, i: int, signals: dict[str, float]) -> None:
         """World ``i``'s signals of its current period (a driver's: ``strategies=False``)."""

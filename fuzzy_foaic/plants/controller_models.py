@@ -100,7 +100,7 @@ class ControllerModels:
 
     def structures(self, listed: list[int]) -> list[tuple[pin.Model, pin.Data, list[int]]]:
         """``[(model, data, positions)]``: the positions in ``listed`` of each kinematic structure's worlds."""
-        if not listed:
+        if len(listed) == 0:
             return []
         of = self.kinematic_of[listed]
         if self.one_structure or of.min() == of.max():  # one structure (the common case): no grouping

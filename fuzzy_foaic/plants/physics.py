@@ -137,7 +137,7 @@ class BatchPhysics:
         """``tau`` (len(rows), nv) as the motors' controls, then one control period of ``rows``
         (``substeps`` MuJoCo steps each, the model values written before held over it)."""
         nv = tau.shape[1]
-        if len(rows) == self.n and rows[0] == 0 and rows[-1] == self.n - 1:  # every world (rows sorted, unique): no ids
+        if self._all(rows):  # every world: no ids to check
             self.ctrl[:, :nv] = tau
             self.batch.step(None, self.substeps)
         else:
@@ -153,47 +153,57 @@ class BatchPhysics:
                 else:
                     getattr(data, name)[:] = values[j]
 
-    def sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _all(self, rows: np.ndarray) -> bool:
+        """``rows`` (ascending) are every world of the batch: its arrays are then read as views."""
+        return len(rows) == self.n and rows[0] == 0 and rows[-1] == self.n - 1
+
+    def sensor_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The worlds' sensor data ``(n, nsensordata)``, the sensor site's rotation (n, 9, row-major)
         and the tip's position (n, 3) [m, world]."""
-        return self.sensordata[listed], self.sensor_xmat[listed], self.tip_xpos[listed]
+        if self._all(rows):
+            return self.sensordata, self.sensor_xmat, self.tip_xpos
+        return self.sensordata[rows], self.sensor_xmat[rows], self.tip_xpos[rows]
 
-    def friction_forces(self, listed: list[int]) -> np.ndarray:
+    def friction_forces(self, rows: np.ndarray) -> np.ndarray:
         """The friction actuators' forces (n, 4) [N] (a group's worlds all have them, or none is asked)."""
-        return self.actuator_force[listed][:, self.friction_rows]
+        return (self.actuator_force if self._all(rows) else self.actuator_force[rows])[:, self.friction_rows]
 
-    def joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    def joint_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
-        return self.qpos[listed], self.qvel[listed]
+        if self._all(rows):
+            return self.qpos, self.qvel
+        return self.qpos[rows], self.qvel[rows]
 
-    def tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    def tip_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tip's position (n, 3) [m, world] and its axis' world-x component (n,)."""
-        return self.tip_xpos[listed], self.tip_xmat[listed, 2]
+        if self._all(rows):
+            return self.tip_xpos, self.tip_xmat[:, 2]
+        return self.tip_xpos[rows], self.tip_xmat[rows, 2]
 
-    def inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
+    def inverse_dynamics(self, rows: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
         """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state for the
         accelerations ``a_cmd`` (n, nv) (Pinocchio's ``rnea``, the scaled masses: :mod:`.controller_models`)."""
-        qpos, qvel = self.joint_state(listed)
-        return self.controllers.rnea(listed, qpos, qvel, a_cmd)
+        qpos, qvel = self.joint_state(rows)
+        return self.controllers.rnea(rows, qpos, qvel, a_cmd)
 
-    def frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def frame_kinematics(self, rows: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The IK frame's placement (n, 4, 4) [m, world] and LOCAL Jacobian (n, 6, nv) at ``q`` (n, nv)
         (Pinocchio world by world, on a workspace shared by each kinematic structure: :mod:`.controller_models`)."""
-        return self.controllers.frame_kinematics(listed, q, self.frame_id)
+        return self.controllers.frame_kinematics(rows, q, self.frame_id)
 
-    def tip_jacobians(self, listed: list[int], q: np.ndarray) -> np.ndarray:
+    def tip_jacobians(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The tip's translational Jacobian (n, 3, nv) [world axes] on the controller's model at ``q``
         (n, nv) (:func:`~fuzzy_foaic.plants.base.tip_jacobian`, world by world)."""
-        return self.controllers.tip_jacobians(listed, q, self.tip_frame)
+        return self.controllers.tip_jacobians(rows, q, self.tip_frame)
 
     def contact_force(self, rows: np.ndarray) -> np.ndarray:
         """The surface's normal contact force (len(rows),) [N] of the last physics step (its touch sensor)."""
-        return self.sensordata[rows, self.touch_adr]
+        return self.sensordata[:, self.touch_adr] if self._all(rows) else self.sensordata[rows, self.touch_adr]
 
     def tip_velocity(self, rows: np.ndarray) -> np.ndarray:
         """The tip's linear velocity (len(rows), 3) [m/s, world] of the last physics step."""
         a = self.velocity_adr
-        return self.sensordata[rows, a : a + 3]
+        return self.sensordata[:, a : a + 3] if self._all(rows) else self.sensordata[rows, a : a + 3]
 
     def warnings(self, j: int) -> dict[str, int]:
         """World ``j``'s MuJoCo warnings so far, by name (:meth:`Plant.warnings`)."""

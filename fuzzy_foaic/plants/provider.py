@@ -12,7 +12,7 @@ operations; two providers serve it:
 - :class:`~fuzzy_foaic.plants.warp.WarpPhysics` (the ``warp`` backend): MuJoCo Warp on a device,
   float32, the controller's model on the device too.
 
-Rows are the group's world indices, ascending (``listed``: a list of them, ``rows``: an integer array); ``n``
+Rows are the group's world indices, an ascending integer array ``rows``; ``n``
 below is their count. Every returned array is float64 and may be a view the next call refreshes:
 the group copies what it keeps.
 """
@@ -55,28 +55,28 @@ class Physics(Protocol):
         (the plant's ``substeps`` physics steps, the model fields written before held over it); the
         other worlds keep their state."""
 
-    def sensor_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def sensor_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The worlds' sensor data (n, nsensordata), the sensor site's rotation (n, 9, row-major) and
         the tip's position (n, 3) [m, world]."""
 
-    def friction_forces(self, listed: list[int]) -> np.ndarray:
+    def friction_forces(self, rows: np.ndarray) -> np.ndarray:
         """The friction actuators' forces (n, 4) [N]."""
 
-    def joint_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    def joint_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
 
-    def tip_state(self, listed: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    def tip_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tip's position (n, 3) [m, world] and its tool axis' world-x component (n,)."""
 
-    def inverse_dynamics(self, listed: list[int], a_cmd: np.ndarray) -> np.ndarray:
+    def inverse_dynamics(self, rows: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
         """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) [N m or N] at each world's state
         (:meth:`joint_state`) for the joint accelerations ``a_cmd`` (n, nv) [rad/s^2 or m/s^2]."""
 
-    def frame_kinematics(self, listed: list[int], q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def frame_kinematics(self, rows: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The IK frame's placement (n, 4, 4) [m, world] and its ``LOCAL`` Jacobian (n, 6, nv) on the
         controller's model at the joint positions ``q`` (n, nv) [rad] (the arms only)."""
 
-    def tip_jacobians(self, listed: list[int], q: np.ndarray) -> np.ndarray:
+    def tip_jacobians(self, rows: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The tip frame's translational Jacobian (n, 3, nv) [world axes] on the controller's model at
         the joint positions ``q`` (n, nv) (the force feed-forward's, :meth:`Plant.tip_jacobian`)."""
 

@@ -182,28 +182,32 @@ class VectorGroup:
 
     # ------------------------------------------------------------------ the period
 
+    def _sel(self, rows: np.ndarray) -> np.ndarray | slice:
+        """``rows`` (ascending), or where they are every row of the group the slice of them all (the
+        group's arrays are then read as views, not gathered)."""
+        n = len(self.plants)
+        return slice(None) if len(rows) == n and rows[0] == 0 and rows[-1] == n - 1 else rows
+
     def observe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
-        listed = rows.tolist()
-        sd, rot, tip = self.physics.sensor_state(listed)
+        sd, rot, tip = self.physics.sensor_state(rows)
         count = len(rows)
-        forces = np.ascontiguousarray(self.physics.friction_forces(listed)) if self.friction_any else np.zeros((count, 4))
+        forces = np.ascontiguousarray(self.physics.friction_forces(rows)) if self.friction_any else np.zeros((count, 4))
         f_e, x_n = np.empty(count), np.empty(count)
         observe_rows(rows, sd, rot, tip, forces, self.force_adr, self.accel_adr, self.tool_mass, self.normal, self.friction_on,
                      self.directions, self.offset, self.fn, not self.curved, self.wrist, f_e, x_n)  # fmt: skip
         if self.curved:  # the depth in the true workpiece along its local normal
-            x_n = np.array([self.plants[j].tip_normal_position() for j in listed])
-        return f_e, x_n, self.wrist[rows]
+            x_n = np.array([self.plants[j].tip_normal_position() for j in rows.tolist()])
+        return f_e, x_n, self.wrist[self._sel(rows)]
 
     def command(self, rows: np.ndarray, x_c: np.ndarray) -> np.ndarray:
         """The inner loop's torques of ``rows`` towards ``x_c`` [m along n]: ``(len(rows), nv)``."""
-        self.x_c[rows] = x_c
-        listed = rows.tolist()
-        qpos, qvel = self.physics.joint_state(listed)
+        self.x_c[self._sel(rows)] = x_c
+        qpos, qvel = self.physics.joint_state(rows)
         qr = self._joint_reference(rows, x_c) if self.arm else (x_c - self.joint_offset[rows])[:, None]
         a_cmd = np.empty(qr.shape)
         pd_rows(rows, qr, qpos, qvel, self.q_ref_prev, self.v_ref_prev, self.started, self.kp, self.kd, self.period_s, a_cmd)
-        tau = self.physics.inverse_dynamics(listed, a_cmd)
+        tau = self.physics.inverse_dynamics(rows, a_cmd)
         add_damping(rows, tau, qvel, self.damping, self.compensate)
         if self.feedforward_any and (ff := self.feedforward[rows]).any():
             # J^T n f of the wrist reading observed this period; on a workpiece the normal has just
@@ -211,10 +215,10 @@ class VectorGroup:
             k = np.nonzero(ff)[0]
             if self.curved:
                 for i in k.tolist():
-                    tau[i] += self.plants[listed[i]].contact_feedforward()
+                    tau[i] += self.plants[int(rows[i])].contact_feedforward()
             else:
                 w = rows[k]
-                jac = self.physics.tip_jacobians(w.tolist(), qpos[k])
+                jac = self.physics.tip_jacobians(w, qpos[k])
                 tau[k] += feedforward_torques(jac, self.ff_normal[w] * self.wrist[w, None])
         return tau
 
@@ -223,7 +227,8 @@ class VectorGroup:
         from each world's last reference towards the tip on the wall at ``x_c``, logging the path
         error first (:meth:`ArmPlant._log_path_plane`)."""
         count = len(rows)
-        t_now = self.time_s[rows]
+        sel = self._sel(rows)
+        t_now = self.time_s[sel]
         if self.curved:
             targets = [self.plants[j].workpiece_target(float(x), float(t)) for j, x, t in zip(rows.tolist(), x_c.tolist(), t_now.tolist())]
             listed = rows.tolist()
@@ -238,19 +243,20 @@ class VectorGroup:
         else:
             strokes = self.path_of[rows].tolist()
             py = np.array([self.paths[g][0].y(float(t), self.paths[g][1]) for g, t in zip(strokes, t_now.tolist())])
-        tip, tip_axis = self.physics.tip_state(rows.tolist())
+        tip, tip_axis = self.physics.tip_state(rows)
         target = np.empty((count, 3))
         plane_targets(rows, x_c, py, tip, tip_axis, self.time_s, self.surface_x, self.height, self.path_log, self.path_count,
                       target)  # fmt: skip
-        return self._ik_step(rows, target, self.axis[rows])
+        return self._ik_step(rows, target, self.axis[sel])
 
     def _ik_step(self, rows: np.ndarray, target: np.ndarray, axis: np.ndarray) -> np.ndarray:
         """One damped-least-squares step of every world of ``rows`` towards the tip at
         ``target`` (len(rows), 3) [m, world] with the tool axis ``axis`` (len(rows), 3)
         (:meth:`DampedLeastSquaresIK._solve_axis`, one iteration, no clipping)."""
-        pose, jac = self.physics.frame_kinematics(rows.tolist(), self.q_ik[rows])  # Pinocchio's kinematics per world
+        sel = self._sel(rows)
+        pose, jac = self.physics.frame_kinematics(rows, self.q_ik[sel])  # Pinocchio's kinematics per world
         ik_rows(rows, pose, jac, target, axis, self.lambda2, self.tolerance, self.q_ik, self._scratch)
-        return self.q_ik[rows]
+        return self.q_ik[sel]
 
     def advance(self, rows: np.ndarray, tau: np.ndarray) -> None:
         """Set ``k_e`` and aim the friction (:func:`~fuzzy_foaic.plants.friction.aim_rows`), run
@@ -258,7 +264,8 @@ class VectorGroup:
         observation needs (:func:`~fuzzy_foaic.plants.row_kernels.after_step`)."""
         ph = self.physics
         listed = rows.tolist()
-        midpoints = (ph.time[listed] + self.half_span[listed]).tolist()  # where ``k_e`` is taken [s]
+        sel = self._sel(rows)
+        midpoints = (ph.time[sel] + self.half_span[sel]).tolist()  # where ``k_e`` is taken [s]
         solref0 = np.asarray(self._solref0(listed, midpoints), dtype=float)
         lit = np.empty(len(rows), dtype=bool)
         set_solref(rows, solref0, self.solref_damping, ph.solref)
