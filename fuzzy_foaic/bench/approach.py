@@ -62,6 +62,8 @@ class Handover:
         self.start = np.zeros(n)
         self.speed = np.zeros(n)
         self.threshold = np.zeros(n)
+        self.any = False
+        """Some world is guarded (kept by :meth:`setup`)."""
 
     def setup(self, i: int, scenario) -> None:
         """World ``i`` runs ``scenario`` from ``t = 0``."""
@@ -71,10 +73,7 @@ class Handover:
         self.start[i] = start_position(scenario)
         self.speed[i] = scenario.plant.approach_speed_m_s
         self.threshold[i] = scenario.plant.contact_threshold_n
-
-    @property
-    def any(self) -> bool:
-        return bool(self.guarded.any())
+        self.any = bool(self.guarded.any())
 
     def waiting(self, worlds: np.ndarray) -> np.ndarray:
         """Which of ``worlds`` still approach (before their handover)."""

@@ -31,7 +31,7 @@ from ..scenario import ScenarioError
 from .approach import Handover, is_guarded
 from .construct import check_runs, nonfinite_offset, strategy_error
 from .metrics import record_metrics
-from .period_rows import LawRows, finish_rows, laws_rows, noisy_rows, record_rows, refills_due
+from .period_rows import LawRows, finish_rows, laws_rows, noisy_rows, nonfinite_rows, record_rows, refills_due
 from .records import TRACE_NAMES, RunResult, RunSpec
 from .stops import checks_rows, contact_lost_limit_s, lost_share_limit_s, stop_message
 from .strategy_groups import StrategyGroups
@@ -243,9 +243,8 @@ class Lockstep:
             if errors:
                 keep = ~self.done[alive]
                 alive, f_e, x, k_e = alive[keep], f_e[keep], x[keep], k_e[keep]
-            self.act(alive, u[alive], f_e, x, k_e)
-            ended = alive[self.done[alive]]
-            if ended.size:  # their strategies' lanes step on with a zero force error (not recorded)
+            if self.act(alive, u[self._sel(alive)], f_e, x, k_e):
+                ended = alive[self.done[alive]]  # their strategies' lanes step on with a zero force error (not recorded)
                 self.f_obs[ended] = 0.0  # (observe gives them f_d = 0)
                 alive = alive[~self.done[alive]]
             k += 1
@@ -255,8 +254,7 @@ class Lockstep:
     def _nonfinite(self, alive: np.ndarray, u: np.ndarray, t: float, errors: dict[int, str]) -> None:
         """Add to ``errors`` the worlds of ``alive`` whose strategy gave a non-finite offset for
         finite forces (:func:`~fuzzy_foaic.bench.construct.finite_offset`, as the single run)."""
-        bad = ~np.isfinite(u[alive]) & np.isfinite(self.f_obs[alive]) & np.isfinite(self.f_d[alive])
-        for i in alive[bad].tolist():
+        for i in self._due[: nonfinite_rows(alive, u, self.f_obs, self.f_d, self._due)].tolist():
             if i not in errors:
                 errors[i] = strategy_error(nonfinite_offset(u[i]), f"at t = {t:.3f} s")
 
@@ -297,10 +295,10 @@ class Lockstep:
         self.x[sel] = x
         return t, obs, f_e, x, k_e
 
-    def act(self, alive: np.ndarray, u: np.ndarray, f_e: np.ndarray, x: np.ndarray, k_e: np.ndarray) -> None:
+    def act(self, alive: np.ndarray, u: np.ndarray, f_e: np.ndarray, x: np.ndarray, k_e: np.ndarray) -> bool:
         """Finish the period of each world of ``alive`` with its offset ``u`` [m] (what
         :meth:`~fuzzy_foaic.bench.loop.Episode.step` does): the guard, the record, the checks, the
-        inner loop and the physics; a world that stops is :attr:`done`."""
+        inner loop and the physics; a world that stops is :attr:`done`. Returns whether one did."""
         plants = self.plants
         sel = self._sel(alive)
         k = self.k[sel]
@@ -320,13 +318,18 @@ class Lockstep:
         record_rows(alive, k, self.table, self._sources, t, f_e, obs, self.f_d, k_e, x, x_c, u, self.reached)
         stop = self._check(alive, t, f_e, u, x, clock)
         go = np.empty(len(alive), dtype=bool)
-        if finish_rows(alive, k, self.steps, stop, self.done, go):
-            commanded = alive[go]
-            for i in plants.command(commanded, x_c[go]):
+        going = finish_rows(alive, k, self.steps, stop, self.done, go)
+        ended = going < len(alive)
+        if going:
+            commanded, x_c = (alive, x_c) if not ended else (alive[go], x_c[go])
+            failed = plants.command(commanded, x_c)
+            for i in failed:
                 at = float(self.k[i]) * self.period_s  # its period's time (t, as its other messages)
                 self._fail(i, f"torque_limit: joint torque beyond MuJoCo's limit (1e10) or non-finite at t = {at:.3f} s")
-            plants.advance(commanded[~self.done[commanded]])
+            plants.advance(commanded[~self.done[commanded]] if failed else commanded)
+            ended = ended or bool(failed)
         self.k[sel] = k + 1
+        return ended
 
     def record_signals(self, i: int, signals: dict[str, float]) -> None:
         """World ``i``'s signals of its current period (a driver's: ``strategies=False``)."""
@@ -345,9 +348,11 @@ class Lockstep:
         flagged ones fail with its message. Returns the flags."""
         reset = self.plants.resets(alive)
         bad = np.empty(len(alive), dtype=bool)
-        checks_rows(alive, f, u, x, reset, clock >= self.contact_stage[alive], self.lost, self.lost_total, self.period_s,
-                    self.force_limit, self.excursion, self.lost_limit, self.lost_share, bad)  # fmt: skip
+        stops = checks_rows(alive, f, u, x, reset, clock >= self.contact_stage[self._sel(alive)], self.lost, self.lost_total,
+                            self.period_s, self.force_limit, self.excursion, self.lost_limit, self.lost_share, bad)  # fmt: skip
         faults = self.plants.faults(alive)  # the device's buffers overflowed: the cause, before what followed
+        if not stops and not faults:
+            return bad
         for j, why in faults.items():
             self._fail(int(alive[j]), f"device_overflow: {why} at t = {float(t[j]):.3f} s")
         for j in np.nonzero(bad)[0]:

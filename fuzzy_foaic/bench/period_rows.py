@@ -152,3 +152,16 @@ class LawRows:
             self.table = grown
         self._users.append(0)
         return used
+
+
+@njit(cache=True, nogil=True)
+def nonfinite_rows(alive, u, f_obs, f_d, bad):  # pragma: no cover - compiled
+    """The worlds of ``alive`` whose offset ``u[j]`` is not finite for finite forces ``f_obs[j]``,
+    ``f_d[j]`` (a strategy's error, as the single run's check): into ``bad``; returns their count."""
+    count = 0
+    for i in range(alive.shape[0]):
+        j = alive[i]
+        if not np.isfinite(u[j]) and np.isfinite(f_obs[j]) and np.isfinite(f_d[j]):
+            bad[count] = j
+            count += 1
+    return count

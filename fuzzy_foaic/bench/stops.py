@@ -40,13 +40,16 @@ def checks_rows(alive, f, u, x, reset, tracking, lost, lost_total, period_s, for
                 stop):  # fmt: skip  # pragma: no cover - compiled
     """:func:`period_checks` of each world of a batch's ``alive`` (its ``f``, ``u``, ``x``, ``reset``,
     ``tracking`` in ``alive``'s order; its counters and limits by world), the counters updated in
-    place, the flags into ``stop``."""
+    place, the flags into ``stop``. Returns how many stop."""
+    count = 0
     for i in range(alive.shape[0]):
         j = alive[i]
         stop[i], lost[j], lost_total[j] = _checks(
             f[i], u[i], x[i], reset[i], tracking[i], lost[j], lost_total[j], period_s, force_limit[j], excursion[j],
             lost_limit[j], lost_share[j],
         )
+        count += stop[i]
+    return count
 
 
 def contact_lost_limit_s(sc: Scenario) -> float:

@@ -71,7 +71,8 @@ def add_damping(rows, tau, qvel, damping, compensate):  # pragma: no cover - com
 def torques_ok(tau, limit, ok):  # pragma: no cover - compiled
     """Each row's torque is finite and below ``limit`` (MuJoCo's ``mjMAXVAL``): the first joint's
     not NaN and the largest magnitude of the others below it (a NaN after the first ignored, as
-    ``max`` over Python floats and ``numpy.fmax`` ignore it), into ``ok``."""
+    ``max`` over Python floats and ``numpy.fmax`` ignore it), into ``ok``. Returns how many are."""
+    count = 0
     for k in range(tau.shape[0]):
         top = abs(tau[k, 0])
         if math.isnan(top):
@@ -82,3 +83,5 @@ def torques_ok(tau, limit, ok):  # pragma: no cover - compiled
             if v > top:
                 top = v
         ok[k] = top < limit
+        count += ok[k]
+    return count

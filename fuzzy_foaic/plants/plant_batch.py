@@ -221,8 +221,8 @@ class PlantBatch:
         for g, rows, pos in split:
             tau = self.groups[g].command(rows, x_c[pos])
             ok = np.empty(len(rows), dtype=bool)
-            torques_ok(tau, MAX_VALUE, ok)
-            self._pending[g] = (rows, tau) if ok.all() else (rows[ok], tau[ok])
+            fine = torques_ok(tau, MAX_VALUE, ok)
+            self._pending[g] = (rows, tau) if fine == len(rows) else (rows[ok], tau[ok])
             bad += [int(worlds[p]) for p in pos[~ok]]
         for pos in scalar:
             plant = self.plants[int(worlds[pos])]
@@ -268,14 +268,16 @@ class PlantBatch:
     def _set_approach(self, i: int, plant: Plant) -> None:
         pp = plant.scenario.plant
         self._ramp[i] = (pp.start_offset_m, pp.approach_speed_m_s) if pp.ramped else (0.0, 0.0)
+        self._ramped = bool(self._ramp[:, 0].any())
+        """Some world approaches on a ramp (its reference moves)."""
 
     def references(self, worlds: np.ndarray, t: np.ndarray) -> np.ndarray:
         """The references of ``worlds`` at their times ``t`` [s] that the strategies' offsets add to
         [m along n]: :meth:`Plant.reference_at` of each (the same float operations, bit for bit)."""
         x_r = self.x_r[worlds]
-        ramp = self._ramp[worlds]
-        if not ramp[:, 0].any():
+        if not self._ramped:
             return x_r
+        ramp = self._ramp[worlds]
         return x_r - np.maximum(0.0, ramp[:, 0] - ramp[:, 1] * t)
 
     def path_metrics(self, i: int, t: np.ndarray, contact_stage_s: float) -> dict:

@@ -237,7 +237,7 @@ class VectorGroup:
             self.normal[rows] = axis
             self.friction_normal[rows] = [self.plants[j].friction_normal for j in listed]
             return self._ik_step(rows, target, axis)
-        if len(self.paths) == 1 and t_now.min() == t_now.max():  # one stroke, one clock: one y
+        if len(self.paths) == 1 and (count == 1 or t_now.min() == t_now.max()):  # one stroke, one clock: one y
             path, stage = self.paths[0]
             py = np.full(count, path.y(float(t_now[0]), stage))
         else:
