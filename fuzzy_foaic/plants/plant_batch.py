@@ -172,10 +172,13 @@ class PlantBatch:
     def observe(self, worlds: Sequence[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``worlds``: the true normal contact force [N], the tip's position
         along the normal from the true surface [m] and the wrist sensor's normal force [N] (tool
-        weight and inertia removed, before noise and the sensor stages)."""
+        weight and inertia removed, before noise and the sensor stages); arrays valid until the
+        next period (they may be views of the groups' own)."""
         count = len(worlds)
-        f_e, x, f_raw = np.empty(count), np.empty(count), np.empty(count)
         split, scalar = self._split(worlds)
+        if len(split) == 1 and not scalar:  # one group: its answer in the worlds' order
+            return self.groups[split[0][0]].observe(split[0][1])
+        f_e, x, f_raw = np.empty(count), np.empty(count), np.empty(count)
         for g, rows, pos in split:
             f_e[pos], x[pos], f_raw[pos] = self.groups[g].observe(rows)
         for pos in scalar:
@@ -194,8 +197,10 @@ class PlantBatch:
 
     def resets(self, worlds: np.ndarray) -> np.ndarray:
         """:meth:`diverged` of every world of ``worlds``."""
-        out = np.zeros(len(worlds), dtype=bool)
         split, scalar = self._split(worlds)
+        if len(split) == 1 and not scalar:
+            return self.groups[split[0][0]].reset_flag[split[0][1]]
+        out = np.zeros(len(worlds), dtype=bool)
         for g, rows, pos in split:
             out[pos] = self.groups[g].reset_flag[rows]
         for pos in scalar:
@@ -219,7 +224,7 @@ class PlantBatch:
         split, scalar = self._split(worlds)
         self._pending = {}
         for g, rows, pos in split:
-            tau = self.groups[g].command(rows, x_c[pos])
+            tau = self.groups[g].command(rows, x_c if len(split) == 1 and not scalar else x_c[pos])
             ok = np.empty(len(rows), dtype=bool)
             fine = torques_ok(tau, MAX_VALUE, ok)
             self._pending[g] = (rows, tau) if fine == len(rows) else (rows[ok], tau[ok])
