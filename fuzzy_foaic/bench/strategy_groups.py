@@ -46,20 +46,31 @@ from .records import TRACE_SET, RunSpec
 
 
 class BuiltinGroup:
-    """Built-in worlds of one structure, stepped as one batched strategy."""
+    """Built-in worlds of one structure, stepped as one batched strategy (a group of one world: its
+    own scalar form, whose numbers are its lane's)."""
 
     def __init__(self, worlds: list[int], strategies: list[AdmittanceStrategy], steps: int) -> None:
         self.worlds = np.array(worlds, dtype=np.intp)
         (period_s,) = {s.period_s for s in strategies}  # one period a batch (run_lockstep checks it)
-        groups = [{f.name: getattr(s.params, f.name) for f in dataclasses.fields(s.params)} for s in strategies]
-        self.strategy = builtin(strategies[0].name).batch(period_s, groups)  # each world's resolved parameters
+        self.one = worlds[0] if len(worlds) == 1 else None
+        """The group's world where it has one: stepped in its own scalar form (the single run's, whose
+        numbers its lane would give), not as a batch of one lane."""
+        if self.one is not None:
+            self.strategy = strategies[0]
+        else:
+            groups = [{f.name: getattr(s.params, f.name) for f in dataclasses.fields(s.params)} for s in strategies]
+            self.strategy = builtin(strategies[0].name).batch(period_s, groups)  # each world's resolved parameters
         self.strategy.reset()
         self.names = ("sigma", "rho") if steps else ()
         self.tables = {name: np.full((len(worlds), steps), np.nan) for name in self.names}
 
     def step(self, f_obs: np.ndarray, f_d: np.ndarray, u: np.ndarray, k: int, t: float, errors: dict) -> None:
-        idx = self.worlds
-        u[idx] = self.strategy.step(f_obs[idx], f_d[idx])
+        if self.one is not None:
+            i = self.one
+            u[i] = self.strategy.step(float(f_obs[i]), float(f_d[i]))
+        else:
+            idx = self.worlds
+            u[idx] = self.strategy.step(f_obs[idx], f_d[idx])
         if self.names:
             signals = self.strategy.signals()
             for name in self.names:
