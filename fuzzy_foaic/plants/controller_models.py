@@ -81,7 +81,7 @@ class ControllerModels:
         self._by_key[key] = len(self.distinct) - 1
         return len(self.distinct) - 1
 
-    def rnea(self, listed: list[int], q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    def rnea(self, listed: list[int] | np.ndarray, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``rnea`` (n, nv) of each world of ``listed`` on its model at the rows of ``q``, ``v``, ``a`` (n, nv)."""
         of = self.model_of[listed]
         if len(listed) and (self.one_model or of.min() == of.max()):
@@ -94,8 +94,9 @@ class ControllerModels:
             return out.T
         tau = np.empty_like(a)
         rnea, models, kinematics, kin = pin.rnea, self.models, self.kinematics, self.kinematic_of
-        for i, j in enumerate(listed):
-            tau[i] = rnea(models[j], kinematics[kin[j]][1], q[i], v[i], a[i])
+        structure = kin[listed].tolist()  # Python ints: the loop indexes lists with them
+        for i, (j, e) in enumerate(zip(np.asarray(listed).tolist(), structure)):
+            tau[i] = rnea(models[j], kinematics[e][1], q[i], v[i], a[i])
         return tau
 
     def structures(self, listed: list[int]) -> list[tuple[pin.Model, pin.Data, list[int]]]:
