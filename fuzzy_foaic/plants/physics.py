@@ -103,6 +103,7 @@ class BatchPhysics:
         self.velocity_adr = p0.surface.velocity_adr
         self.substeps = p0.substeps
         self.host = np.zeros(n, dtype=bool)
+        self._mirrors: list[list] = [[] for _ in range(n)]
         self.frame_id = p0.ik.frame_id if hasattr(p0, "ik") else None
         self.tip_frame = p0.tip_frame_id
         self.controllers = ControllerModels(n)
@@ -128,6 +129,8 @@ class BatchPhysics:
         self.batch.state[j] = p.rest.state  # its data may be its scene's shared one, since overwritten
         self.host[j] = needs_host_data(p)
         self.any_host = bool(self.host.any())
+        self._mirrors[j] = [(getattr(p.data, f), self.bound[f]) for f in MIRRORED if f != "time"] if self.host[j] else []
+        """World ``j``'s ``MjData`` fields its plant's code reads, with the batch's arrays they are written from."""
         if self.frame_id is not None and p.ik.model is not p.pin_model:
             raise ValueError("BatchPhysics: an arm's IK runs on its controller's model")
         self.controllers.load(j, p.pin_model)
@@ -146,12 +149,9 @@ class BatchPhysics:
         if not self.any_host:
             return
         for j in rows[self.host[rows]].tolist():
-            data = self.plants[j].data
-            for name, values in self.bound.items():
-                if name == "time":
-                    data.time = values[j]
-                else:
-                    getattr(data, name)[:] = values[j]
+            self.plants[j].data.time = self.time[j]
+            for view, values in self._mirrors[j]:
+                view[...] = values[j]
 
     def _all(self, rows: np.ndarray) -> bool:
         """``rows`` (ascending) are every world of the batch: its arrays are then read as views."""
