@@ -16,6 +16,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check $(PIP_SOURCE) -c requirements.lock -e '.[test,ray,warp]'
+	$(PY) -m fuzzy_foaic.bench.warmup
 	touch $(STAMP)
 
 # The API reference from the docstrings (Sphinx, the docs extra; warnings are errors): build/docs/index.html
