@@ -26,6 +26,7 @@ import numpy as np
 
 from ..plants.guard import ForceGuard
 from ..plants.plant_batch import BACKENDS, PlantBatch, backend_name, check_backend  # noqa: F401 (the bench's names)
+from ..plants.provider import row_selector
 from ..plants.sensor import ForceSensorPipeline
 from ..scenario import ScenarioError
 from .approach import Handover, is_guarded
@@ -259,10 +260,8 @@ class Lockstep:
                 errors[i] = strategy_error(nonfinite_offset(u[i]), f"at t = {t:.3f} s")
 
     def _sel(self, alive: np.ndarray) -> np.ndarray | slice:
-        """``alive`` (ascending), or where it is every world the slice of them all (the batch's
-        arrays are then read as views, not gathered)."""
-        n = self.n
-        return slice(None) if len(alive) == n and alive[0] == 0 and alive[-1] == n - 1 else alive
+        """The index of ``alive`` (ascending) into the batch's arrays (:func:`~fuzzy_foaic.plants.provider.row_selector`)."""
+        return row_selector(alive, self.n)
 
     def observe(self, alive: np.ndarray):
         """The observation of each world of ``alive`` (ascending) at its period: ``(t, f_obs, f_e, x,

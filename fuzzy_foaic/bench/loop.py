@@ -111,7 +111,7 @@ class Episode:
             self.plant.reset()
         self._plant_fresh = False
         self.rng = np.random.default_rng(sc.seed)
-        self.sensor.reset(self.plant.observed_force())  # the tare's reading at rest, t = 0
+        self.sensor.reset(self.plant.rest.observed_force_n)  # the tare's reading at rest, t = 0 (the plant's reset read it)
         if self._guard is not None:
             self._guard.reset()
         if self._handover is not None:

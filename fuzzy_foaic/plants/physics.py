@@ -15,7 +15,7 @@ refreshed by every call: the sensor data (the wrist sensor, the accelerometer, t
 contact force and the tip's velocity, :func:`~fuzzy_foaic.plants.surface.add_contact_sensors`),
 the sites' poses, the actuators' forces, the joints' state and the clocks. A world whose plant code
 reads its own ``MjData`` each period (a workpiece's geometry and its force feed-forward, a force-based
-normal estimate: :func:`needs_host_data`) gets the fields that code reads written into its
+normal estimate: :attr:`Plant.reads_own_data <fuzzy_foaic.plants.base.Plant.reads_own_data>`) gets the fields that code reads written into its
 ``MjData`` after each call (:data:`MIRRORED`: state, sensors, sites, actuator forces, the clock).
 
 The group's calls into Pinocchio, the controller's model (the computed torque's ``rnea`` and the IK
@@ -35,6 +35,7 @@ from mujoco.batch import Batch
 from .base import Plant
 from .controller_models import ControllerModels
 from .friction import ACTUATORS as FRICTION_ACTUATORS
+from .provider import row_selector
 from .warp_model import BATCHABLE
 
 PERIOD_FIELDS = ("geom_solref", "actuator_gear", "actuator_biasprm", "actuator_forcerange")
@@ -46,17 +47,10 @@ of one scene can differ."""
 _BOUND = ("sensordata", "site_xpos", "site_xmat", "actuator_force")
 """The derived fields the engine reads after each call."""
 MIRRORED = ("time", "qpos", "qvel", *_BOUND)
-"""The fields a plant's own per-period code reads in its ``MjData`` (:func:`needs_host_data`): the
+"""The fields a plant's own per-period code reads in its ``MjData`` (:attr:`Plant.reads_own_data <fuzzy_foaic.plants.base.Plant.reads_own_data>`): the
 wrist reading, the tip's pose and velocity, the friction's forces, the joints (the feed-forward's
 Jacobian), written from the batch after each call."""
 _INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
-
-
-def needs_host_data(p: Plant) -> bool:
-    """The world's own plant code reads its ``MjData`` each period (a workpiece's geometry, its
-    force feed-forward, a force-based normal estimate): it is written after each call. (The
-    feed-forward on the flat wall reads the batch's joints and wrist reading.)"""
-    return p.reads_own_data
 
 
 class BatchPhysics:
@@ -104,6 +98,7 @@ class BatchPhysics:
         self.substeps = p0.substeps
         self.host = np.zeros(n, dtype=bool)
         self._mirrors: list[list] = [[] for _ in range(n)]
+        """Each host world's ``MjData`` fields its plant's code reads, with the batch's arrays they are written from."""
         self.frame_id = p0.ik.frame_id if hasattr(p0, "ik") else None
         self.tip_frame = p0.tip_frame_id
         self.controllers = ControllerModels(n)
@@ -127,10 +122,9 @@ class BatchPhysics:
         for f, values in self.expanded.items():
             values[j] = fields[f]
         self.batch.state[j] = p.rest.state  # its data may be its scene's shared one, since overwritten
-        self.host[j] = needs_host_data(p)
+        self.host[j] = p.reads_own_data
         self.any_host = bool(self.host.any())
         self._mirrors[j] = [(getattr(p.data, f), self.bound[f]) for f in MIRRORED if f != "time"] if self.host[j] else []
-        """World ``j``'s ``MjData`` fields its plant's code reads, with the batch's arrays they are written from."""
         if self.frame_id is not None and p.ik.model is not p.pin_model:
             raise ValueError("BatchPhysics: an arm's IK runs on its controller's model")
         self.controllers.load(j, p.pin_model)
@@ -140,12 +134,9 @@ class BatchPhysics:
         """``tau`` (len(rows), nv) as the motors' controls, then one control period of ``rows``
         (``substeps`` MuJoCo steps each, the model values written before held over it)."""
         nv = tau.shape[1]
-        if self._all(rows):  # every world: no ids to check
-            self.ctrl[:, :nv] = tau
-            self.batch.step(None, self.substeps)
-        else:
-            self.ctrl[rows, :nv] = tau
-            self.batch.step(rows, self.substeps)
+        sel = row_selector(rows, self.n)
+        self.ctrl[sel, :nv] = tau
+        self.batch.step(None if isinstance(sel, slice) else rows, self.substeps)  # every world: no ids to check
         if not self.any_host:
             return
         for j in rows[self.host[rows]].tolist():
@@ -153,32 +144,25 @@ class BatchPhysics:
             for view, values in self._mirrors[j]:
                 view[...] = values[j]
 
-    def _all(self, rows: np.ndarray) -> bool:
-        """``rows`` (ascending) are every world of the batch: its arrays are then read as views."""
-        return len(rows) == self.n and rows[0] == 0 and rows[-1] == self.n - 1
-
     def sensor_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The worlds' sensor data ``(n, nsensordata)``, the sensor site's rotation (n, 9, row-major)
         and the tip's position (n, 3) [m, world]."""
-        if self._all(rows):
-            return self.sensordata, self.sensor_xmat, self.tip_xpos
-        return self.sensordata[rows], self.sensor_xmat[rows], self.tip_xpos[rows]
+        sel = row_selector(rows, self.n)
+        return self.sensordata[sel], self.sensor_xmat[sel], self.tip_xpos[sel]
 
     def friction_forces(self, rows: np.ndarray) -> np.ndarray:
         """The friction actuators' forces (n, 4) [N] (a group's worlds all have them, or none is asked)."""
-        return (self.actuator_force if self._all(rows) else self.actuator_force[rows])[:, self.friction_rows]
+        return self.actuator_force[row_selector(rows, self.n)][:, self.friction_rows]
 
     def joint_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The worlds' ``qpos`` and ``qvel`` (n, nv) [rad or m, rad/s or m/s]."""
-        if self._all(rows):
-            return self.qpos, self.qvel
-        return self.qpos[rows], self.qvel[rows]
+        sel = row_selector(rows, self.n)
+        return self.qpos[sel], self.qvel[sel]
 
     def tip_state(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tip's position (n, 3) [m, world] and its axis' world-x component (n,)."""
-        if self._all(rows):
-            return self.tip_xpos, self.tip_xmat[:, 2]
-        return self.tip_xpos[rows], self.tip_xmat[rows, 2]
+        sel = row_selector(rows, self.n)
+        return self.tip_xpos[sel], self.tip_xmat[sel, 2]
 
     def inverse_dynamics(self, rows: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
         """The controller model's ``M(q) a + C(q, v) v + g(q)`` (n, nv) at each world's state for the
@@ -198,12 +182,12 @@ class BatchPhysics:
 
     def contact_force(self, rows: np.ndarray) -> np.ndarray:
         """The surface's normal contact force (len(rows),) [N] of the last physics step (its touch sensor)."""
-        return self.sensordata[:, self.touch_adr] if self._all(rows) else self.sensordata[rows, self.touch_adr]
+        return self.sensordata[row_selector(rows, self.n), self.touch_adr]
 
     def tip_velocity(self, rows: np.ndarray) -> np.ndarray:
         """The tip's linear velocity (len(rows), 3) [m/s, world] of the last physics step."""
         a = self.velocity_adr
-        return self.sensordata[:, a : a + 3] if self._all(rows) else self.sensordata[rows, a : a + 3]
+        return self.sensordata[row_selector(rows, self.n), a : a + 3]
 
     def warnings(self, j: int) -> dict[str, int]:
         """World ``j``'s MuJoCo warnings so far, by name (:meth:`Plant.warnings`)."""

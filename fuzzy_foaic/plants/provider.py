@@ -26,6 +26,12 @@ import numpy as np
 from .base import Plant
 
 
+def row_selector(rows: np.ndarray, n: int) -> np.ndarray | slice:
+    """``rows`` (ascending indices into arrays of ``n`` entries), or where they are all ``n`` the slice
+    of them all: an index that reads such arrays as views instead of gathering them."""
+    return slice(None) if len(rows) == n and rows[0] == 0 and rows[-1] == n - 1 else rows
+
+
 @runtime_checkable
 class Physics(Protocol):
     """The operations a batch group calls on its physics (module docstring).

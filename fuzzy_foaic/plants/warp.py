@@ -35,7 +35,6 @@ import numpy as np
 from ..scenario import ScenarioError
 from .arm import ArmPlant
 from .base import Plant
-from .physics import needs_host_data
 from .warp_io import Gather, Scatter, assign_rows, capture, runs
 from .warp_model import BatchedModel, controller_model
 from .world_group import group_key
@@ -228,7 +227,7 @@ class WarpPhysics:
         self.host: dict[str, np.ndarray] = {}
         """The host's copy of the device state (``qpos``, ``qvel``, ``sensordata``, the sites, the
         actuator forces: (worlds, ...) float64), refreshed by each :meth:`step`."""
-        self.mirrored = np.array([needs_host_data(p) for p in plants])
+        self.mirrored = np.array([p.reads_own_data for p in plants])
         self._graph = None
         self._warm = False
         for j, p in enumerate(plants):
@@ -267,7 +266,7 @@ class WarpPhysics:
         self.time[j] = p.data.time
         self.timestep[j] = p.model.opt.timestep
         self.ctrl[j] = 0.0
-        self.mirrored[j] = needs_host_data(p)
+        self.mirrored[j] = p.reads_own_data
         self.overflow[j] = 0
         self._host_row(j, p)
         self._write_state([j], [p])

@@ -27,7 +27,7 @@ from .friction import aim_rows
 from .ik_step import ik_rows
 from .inner_loop import add_damping, feedforward_torques, pd_rows
 from .onedof import OneDofPlant
-from .provider import Physics
+from .provider import Physics, row_selector
 from .row_kernels import after_step, plane_targets, set_solref
 from .wrist import observe_rows
 
@@ -183,10 +183,8 @@ class VectorGroup:
     # ------------------------------------------------------------------ the period
 
     def _sel(self, rows: np.ndarray) -> np.ndarray | slice:
-        """``rows`` (ascending), or where they are every row of the group the slice of them all (the
-        group's arrays are then read as views, not gathered)."""
-        n = len(self.plants)
-        return slice(None) if len(rows) == n and rows[0] == 0 and rows[-1] == n - 1 else rows
+        """The index of ``rows`` into the group's arrays (:func:`~fuzzy_foaic.plants.provider.row_selector`)."""
+        return row_selector(rows, len(self.plants))
 
     def observe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(f_e, x, f_raw)`` of ``rows`` (:meth:`PlantBatch.observe`)."""
